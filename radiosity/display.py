@@ -1,0 +1,222 @@
+"""Reconstruction of a solution for display, and its rendering through the scene camera.
+
+``constant``: every leaf shows its own radiosity (the report's images).
+``gouraud``: radiosity at mesh vertices, averaged over the leaves of the same
+surface around each vertex, interpolated linearly. T-vertices (a vertex of a
+finer leaf lying on the edge of a coarser neighbour) are inserted into the
+coarser leaf, which is then triangulated around its centroid, so the
+interpolated surface has no cracks and no bands.
+
+Mitsuba renders the result: the triangles become an emissive mesh whose
+radiance is ``B / pi`` per vertex or per face, seen by the same sensor and
+film as the reference.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from . import backend
+from . import geometry as geo
+from .mitsuba_scene import emissive_scene, render
+
+DISPLAYS = ("constant", "gouraud")
+
+
+def leaf_polygons(h, leaves):
+    """Unpadded leaf polygons, list of ``(k, 3)`` float."""
+    return [h.verts[e, : h.nverts[e]] for e in leaves]
+
+
+def constant_mesh(h, leaves, values):
+    """Fan-triangulated leaves with one value per face.
+
+    Returns
+    -------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    face_values : (m, c) float
+    """
+    nv = h.nverts[leaves]
+    V = h.verts.shape[1]
+    base = np.arange(len(leaves)) * V
+    verts = h.verts[leaves].reshape(-1, 3)
+    k = np.arange(1, V - 1)
+    tri_ok = k[None, :] < (nv[:, None] - 1)  # fan triangle (0, k, k+1) exists
+    rows, cols = np.nonzero(tri_ok)
+    faces = np.stack([base[rows], base[rows] + k[cols], base[rows] + k[cols] + 1], axis=1)
+    return verts, faces, np.asarray(values)[rows]
+
+
+def gouraud_mesh(scene, h, leaves, values, *, sharp=None):
+    """Vertex-interpolated reconstruction without cracks at T-vertices.
+
+    Parameters
+    ----------
+    values : (len(leaves), c) float
+        Per-leaf values.
+    sharp : callable, optional
+        ``sharp(surface_index, points2d (n, 2)) -> (n,) int`` side labels:
+        vertices are averaged only with leaves of the same label (a value
+        discontinuity, e.g. where an occluder touches the surface).
+
+    Returns
+    -------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    vertex_values : (n, c) float
+    """
+    values = np.asarray(values, dtype=float)
+    out_v, out_f, out_c = [], [], []
+    base = 0
+    surf_of = h.surface[leaves]
+    for s in np.unique(surf_of):
+        sel = np.nonzero(surf_of == s)[0]
+        v, f, c = _gouraud_surface(scene.surfaces[s], h, leaves[sel], values[sel])
+        out_v.append(v)
+        out_f.append(f + base)
+        out_c.append(c)
+        base += len(v)
+    return np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c)
+
+
+def _gouraud_surface(surface, h, leaves, values):
+    frame = surface.frame
+    nv = h.nverts[leaves]
+    polys = h.verts[leaves]  # (L, V, 3)
+    L, V, _ = polys.shape
+    corner_mask = np.arange(V)[None, :] < nv[:, None]
+    pts3 = polys[corner_mask]  # (P, 3) corners, leaf-major
+    owner = np.repeat(np.arange(L), nv)
+    p2 = geo.to_2d(pts3, frame)
+    scale = max(float(np.ptp(p2, axis=0).max()), 1e-300)
+    r = 1e-7 * scale
+
+    # Merge coincident corners into unique vertices
+    tree = cKDTree(p2)
+    pairs = tree.query_pairs(r, output_type="ndarray")
+    g = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(p2), len(p2)))
+    _, label = connected_components(g, directed=False)
+    _, first = np.unique(label, return_index=True)  # labels are 0..K-1: first[k] represents label k
+    uniq2, uniq3, corner_id = p2[first], pts3[first], label
+
+    # T-vertices: unique vertices lying inside a leaf edge
+    start = np.r_[0, np.cumsum(nv)[:-1]]
+    e_a = corner_id
+    nxt = np.arange(len(corner_id)) + 1
+    last = start + nv - 1
+    nxt[last] = start
+    e_b = corner_id[nxt]
+    a2, b2 = uniq2[e_a], uniq2[e_b]
+    mid = 0.5 * (a2 + b2)
+    half = 0.5 * np.linalg.norm(b2 - a2, axis=1)
+    utree = cKDTree(uniq2)
+    cand = utree.query_ball_point(mid, half + r)
+    extra = [[] for _ in range(len(e_a))]
+    for e, cs in enumerate(cand):
+        if len(cs) <= 2:
+            continue
+        cs = np.asarray([c for c in cs if c != e_a[e] and c != e_b[e]])
+        if len(cs) == 0:
+            continue
+        d = b2[e] - a2[e]
+        ll = float(d @ d)
+        t = ((uniq2[cs] - a2[e]) @ d) / ll
+        perp = np.abs((uniq2[cs, 0] - a2[e, 0]) * d[1] - (uniq2[cs, 1] - a2[e, 1]) * d[0]) / math.sqrt(ll)
+        ok = (t > 1e-9) & (t < 1 - 1e-9) & (perp < r)
+        if ok.any():
+            extra[e] = list(cs[ok][np.argsort(t[ok])])
+
+    # Vertex values: area-weighted mean of the leaves touching each vertex
+    loops = []
+    for k in range(L):
+        loop = []
+        for c in range(start[k], start[k] + nv[k]):
+            loop.append(int(corner_id[c]))
+            loop.extend(int(x) for x in extra[c])
+        loops.append(loop)
+    rows = np.concatenate([np.full(len(lp), k) for k, lp in enumerate(loops)])
+    cols = np.concatenate([np.asarray(lp) for lp in loops])
+    w = h.area[leaves][rows]
+    acc = np.zeros((len(uniq2), values.shape[1]))
+    np.add.at(acc, cols, values[rows] * w[:, None])
+    wsum = np.bincount(cols, weights=w, minlength=len(uniq2))
+    vval = acc / np.maximum(wsum, 1e-300)[:, None]
+
+    # Triangulate: plain fans where a leaf has no T-vertex, centroid fans where it has
+    verts3 = [uniq3]
+    vals = [vval]
+    faces = []
+    nextra = len(uniq3)
+    cents, cvals = [], []
+    for k, lp in enumerate(loops):
+        if len(lp) == nv[k]:
+            faces.extend((lp[0], lp[i], lp[i + 1]) for i in range(1, len(lp) - 1))
+        else:
+            ci = nextra + len(cents)
+            corners = [int(corner_id[c]) for c in range(start[k], start[k] + nv[k])]
+            cents.append(uniq3[corners].mean(axis=0))
+            cvals.append(vval[corners].mean(axis=0))
+            faces.extend((ci, lp[i], lp[(i + 1) % len(lp)]) for i in range(len(lp)))
+    if cents:
+        verts3.append(np.array(cents))
+        vals.append(np.array(cvals))
+    return np.concatenate(verts3), np.array(faces, dtype=np.int64).reshape(-1, 3), np.concatenate(vals)
+
+
+def display_mesh(solution, display="gouraud"):
+    """The triangles and radiosity values of a solution's leaves for ``display``.
+
+    Returns
+    -------
+    vertices : (n, 3), faces : (m, 3), values : (n, 3) or (m, 3) radiosity, per_vertex : bool
+    """
+    h = solution.hierarchy
+    leaves = h.leaves
+    B = solution.B[leaves]
+    if display == "constant":
+        v, f, c = constant_mesh(h, leaves, B)
+        return v, f, c, False
+    if display == "gouraud":
+        v, f, c = gouraud_mesh(solution.scene, h, leaves, B)
+        return v, f, c, True
+    raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
+
+
+def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None):
+    """Render a solution through its scene's camera, ``-> (h, w, 3) float32`` linear radiance."""
+    mi = backend.mitsuba(variant)
+    v, f, c, per_vertex = display_mesh(solution, display)
+    kw = {"vertex_radiance": c / math.pi} if per_vertex else {"face_radiance": c / math.pi}
+    ms = emissive_scene(mi, solution.scene.camera, v, f, spp=spp, resolution=resolution, **kw)
+    return render(mi, ms, seed=seed, spp=spp)
+
+
+def surface_labels(scene, *, spp=16, variant=None):
+    """Which surface each pixel sees entirely, ``-> (h, w) int`` (``-1``: background or an edge pixel).
+
+    Rendered through the scene camera with the same film as every other image:
+    each surface emits ``(k + 1, (k + 1)^2, 1)``; a pixel whose samples all hit
+    surface ``k`` has exactly those values.
+    """
+    mi = backend.mitsuba(variant)
+    verts, faces, vals = [], [], []
+    base = 0
+    for k, s in enumerate(scene.surfaces):
+        v, f = s.triangles()
+        verts.append(v)
+        faces.append(f + base)
+        vals.append(np.tile([k + 1.0, (k + 1.0) ** 2, 1.0], (len(f), 1)))
+        base += len(v)
+    ms = emissive_scene(mi, scene.camera, np.concatenate(verts), np.concatenate(faces),
+                        face_radiance=np.concatenate(vals), spp=spp)
+    img = render(mi, ms, seed=0, spp=spp).astype(np.float64)
+    k = np.rint(img[..., 0])
+    pure = (np.abs(img[..., 0] - k) < 1e-4) & (np.abs(img[..., 1] - k * k) < 1e-3 * np.maximum(k * k, 1)) \
+        & (np.abs(img[..., 2] - 1.0) < 1e-5) & (k >= 1)
+    return np.where(pure, k - 1, -1).astype(np.int64)

@@ -1,0 +1,190 @@
+"""Form factors: Lambert's contour formula, point to polygon, and element to element.
+
+The point-to-polygon form factor of a differential area at ``x`` with normal
+``n`` to a polygon ``P`` is exact (Lambert 1760; Baum, Rushmeier and Winget
+1989):
+
+    F(x -> P) = 1 / (2 pi) * sum_k theta_k * n . (r_k x r_k+1) / |r_k x r_k+1|
+
+with ``r_k = p_k - x`` and ``theta_k`` the angle between ``r_k`` and
+``r_k+1``. Only the part of ``P`` in front of ``x``'s tangent plane counts,
+so ``P`` is clipped to it first; a point behind ``P``'s plane sees its back
+and receives nothing (one-sided polygons).
+
+Element-to-element form factors average ``F(x -> P_j)`` over quadrature
+points ``x`` on the receiver ``i``: the centroids of ``i``'s midpoint
+subdivision children, weighted by their areas.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import geometry as geo
+
+CHUNK = 32768
+
+
+def point_polygon(points, normals, polys):
+    """Unoccluded point-to-polygon form factors (polygons already clipped).
+
+    Parameters
+    ----------
+    points : (m, q, 3) float
+        Receiver points.
+    normals : (m, 3) float
+        Unit receiver normal (one per row, shared by its ``q`` points).
+    polys : (m, V, 3) float
+        Padded source polygons, counter-clockwise seen from their front.
+
+    Returns
+    -------
+    (m, q) float, non-negative
+    """
+    r = polys[:, None, :, :] - points[:, :, None, :]  # (m, q, V, 3)
+    rn = np.roll(r, -1, axis=2)
+    c = np.cross(r, rn)
+    cn = np.linalg.norm(c, axis=-1)
+    dot = np.einsum("mqvk,mqvk->mqv", r, rn)
+    theta = np.arctan2(cn, dot)
+    proj = np.einsum("mqvk,mk->mqv", c, normals)
+    term = np.where(cn > 1e-300, theta * proj / np.where(cn > 1e-300, cn, 1.0), 0.0)
+    f = -term.sum(axis=-1) / (2.0 * np.pi)
+    return np.maximum(f, 0.0)
+
+
+def point_to_polygons(points, normals, polys):
+    """Point-to-polygon form factors with clipping to each point's tangent plane.
+
+    Parameters
+    ----------
+    points : (m, q, 3) float
+        Receiver points; all ``q`` points of a row share one tangent plane.
+    normals : (m, 3) float
+    polys : (m, V, 3) float
+        Padded convex source polygons.
+
+    Returns
+    -------
+    (m, q) float
+    """
+    out = np.empty(points.shape[:2])
+    for s in range(0, len(points), CHUNK):
+        sl = slice(s, s + CHUNK)
+        clipped, empty = geo.clip_polygons(polys[sl], points[sl, 0], normals[sl])
+        f = point_polygon(points[sl], normals[sl], clipped)
+        f[empty] = 0.0
+        out[sl] = f
+    return out
+
+
+def quadrature(verts):
+    """Quadrature points and weights of padded convex polygons.
+
+    The points are the centroids of the polygon's midpoint-subdivision
+    children and the weights their area fractions.
+
+    Parameters
+    ----------
+    verts : (m, V, 3) float
+
+    Returns
+    -------
+    points : (m, C, 3) float
+    weights : (m, C) float, rows summing to 1
+    """
+    kids, _ = subdivide_midpoint(verts)  # (m, C, V, 3)
+    m, C, V, _ = kids.shape
+    flat = kids.reshape(m * C, V, 3)
+    pts = geo.polygon_centroids(flat).reshape(m, C, 3)
+    a = np.linalg.norm(geo.polygon_area_vectors(flat), axis=-1).reshape(m, C)
+    w = a / np.where(a.sum(1, keepdims=True) > 0, a.sum(1, keepdims=True), 1.0)
+    return pts, w
+
+
+def element_form_factors(recv_verts, recv_normals, src_verts, n_points=None):
+    """Unoccluded element-to-element form factors ``F(i -> j)``.
+
+    Parameters
+    ----------
+    recv_verts : (m, V, 3) float
+        Padded receiver polygons ``i``.
+    recv_normals : (m, 3) float
+    src_verts : (m, W, 3) float
+        Padded source polygons ``j``.
+    n_points : int, optional
+        Use an ``n x n`` stratified grid of receiver points instead of the
+        subdivision quadrature (for convergence tests).
+
+    Returns
+    -------
+    (m,) float
+    """
+    if n_points is None:
+        pts, w = quadrature(recv_verts)
+    else:
+        g = (np.arange(n_points) + 0.5) / n_points
+        u = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(1, -1, 2).repeat(len(recv_verts), 0)
+        pts = geo.sample_polygons(recv_verts, u)
+        w = np.full(pts.shape[:2], 1.0 / pts.shape[1])
+    f = point_to_polygons(pts, recv_normals, src_verts)
+    return (f * w).sum(axis=1)
+
+
+def subdivide_midpoint(verts):
+    """Children of padded convex polygons under the midpoint rule.
+
+    A triangle splits into four triangles at its edge midpoints; a polygon of
+    ``k >= 4`` vertices into ``k`` quadrilaterals ``(v_i, m_i, c, m_i-1)``
+    around its centroid ``c`` (four for a quadrilateral).
+
+    Parameters
+    ----------
+    verts : (m, V, 3) float
+
+    Returns
+    -------
+    children : (m, C, V, 3) float
+        ``C = max(4, V)`` padded children per polygon; polygons with fewer
+        children repeat their last child.
+    counts : (m,) int
+    """
+    m, V, _ = verts.shape
+    nv = polygon_vertex_counts(verts)
+    C = max(4, V)
+    out = np.empty((m, C, V, 3))
+    counts = np.where(nv == 3, 4, nv)
+    tri = nv == 3
+    if tri.any():
+        v = verts[tri]
+        a, b, c = v[:, 0], v[:, 1], v[:, 2]
+        ab, bc, ca = (a + b) / 2, (b + c) / 2, (c + a) / 2
+        kids = np.stack([np.stack([a, ab, ca], 1), np.stack([ab, b, bc], 1), np.stack([ca, bc, c], 1),
+                         np.stack([ab, bc, ca], 1)], 1)  # (t, 4, 3, 3)
+        kids = np.concatenate([kids, kids[:, :, -1:, :].repeat(V - 3, 2)], axis=2)
+        kids = np.concatenate([kids, kids[:, -1:].repeat(C - 4, 1)], axis=1)
+        out[tri] = kids
+    for k in np.unique(nv[~tri]):
+        sel = nv == k
+        v = verts[sel][:, :k]  # (t, k, 3)
+        mids = (v + np.roll(v, -1, axis=1)) / 2  # m_i between v_i and v_i+1
+        if k == 4:
+            cen = mids.mean(axis=1)
+        else:
+            cen = geo.polygon_centroids(verts[sel])
+        prev = np.roll(mids, 1, axis=1)
+        q = np.stack([v, mids, np.broadcast_to(cen[:, None, :], v.shape), prev], axis=2)  # (t, k, 4, 3)
+        q = np.concatenate([q, q[:, :, -1:, :].repeat(V - 4, 2)], axis=2) if V > 4 else q
+        q = np.concatenate([q, q[:, -1:].repeat(C - k, 1)], axis=1) if C > k else q
+        out[sel] = q
+    return out, counts
+
+
+def polygon_vertex_counts(verts):
+    """Vertex counts of padded polygons (trailing repeats removed), ``(m, V, 3) -> (m,)``."""
+    same = np.all(verts[:, 1:] == verts[:, :-1], axis=-1)  # (m, V-1)
+    # count trailing repeats
+    rev = same[:, ::-1]
+    trailing = np.argmin(rev, axis=1)
+    trailing = np.where(rev.all(axis=1), same.shape[1], trailing)
+    return verts.shape[1] - trailing

@@ -1,0 +1,411 @@
+"""Pure numpy geometry of planar polygons.
+
+Conventions
+-----------
+* A *contour* is an ``(n, 3)`` or ``(n, 2)`` float array of vertices, implicitly
+  closed (the last vertex connects back to the first).
+* A polygon's *front* is the side from which its outer contour runs
+  counter-clockwise; its normal follows the right-hand rule.
+* Batches of convex polygons are stored *padded*: ``verts`` is ``(m, V, 3)``
+  and a polygon with ``k < V`` vertices repeats its last vertex ``V - k``
+  times. Every formula that sums over the edges ``(i, i + 1 mod V)`` is then
+  exact without knowing ``k``: the padding edges have zero length.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .tolerances import tol
+
+
+# ----------------------------------------------------------------------------
+# Single contours
+# ----------------------------------------------------------------------------
+
+def area_vector(contour):
+    """Newell's area vector of a closed 3D contour.
+
+    Parameters
+    ----------
+    contour : (n, 3) float
+
+    Returns
+    -------
+    (3,) float
+        Normal direction times the enclosed area (zero for a degenerate contour).
+    """
+    p = np.asarray(contour, dtype=float)
+    q = np.roll(p, -1, axis=0)
+    return 0.5 * np.cross(p, q).sum(axis=0)
+
+
+def signed_area_2d(contour):
+    """Signed area of a 2D contour, positive when counter-clockwise.
+
+    Parameters
+    ----------
+    contour : (n, 2) float
+    """
+    p = np.asarray(contour, dtype=float)
+    q = np.roll(p, -1, axis=0)
+    return 0.5 * float(np.sum(p[:, 0] * q[:, 1] - q[:, 0] * p[:, 1]))
+
+
+def diameter(points):
+    """Largest pairwise distance of a small point set, ``(n, d) -> float``."""
+    p = np.asarray(points, dtype=float)
+    d = p[:, None, :] - p[None, :, :]
+    return float(np.sqrt((d * d).sum(-1)).max()) if len(p) else 0.0
+
+
+def plane_frame(normal, origin, first_edge=None):
+    """Orthonormal frame ``(origin, u, v, n)`` of a plane.
+
+    ``u`` follows ``first_edge`` (projected into the plane) when given, so that
+    an axis-aligned wall gets an axis-aligned 2D frame. ``(u, v, n)`` is
+    right-handed, so counter-clockwise in 2D is counter-clockwise seen from the
+    front.
+
+    Returns
+    -------
+    origin, u, v, n : (3,) float each
+    """
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    if first_edge is not None:
+        u = np.asarray(first_edge, dtype=float)
+        u = u - n * np.dot(u, n)
+    else:
+        u = np.zeros(3)
+    if np.linalg.norm(u) < 1e-12:
+        axis = np.eye(3)[int(np.argmin(np.abs(n)))]
+        u = axis - n * np.dot(axis, n)
+    u = u / np.linalg.norm(u)
+    v = np.cross(n, u)
+    return np.asarray(origin, dtype=float), u, v, n
+
+
+def to_2d(points, frame):
+    """Coordinates of 3D points in a plane frame, ``(m, 3) -> (m, 2)``."""
+    o, u, v, _ = frame
+    d = np.asarray(points, dtype=float) - o
+    return np.stack([d @ u, d @ v], axis=-1)
+
+
+def to_3d(points2d, frame):
+    """Inverse of :func:`to_2d`, ``(m, 2) -> (m, 3)``."""
+    o, u, v, _ = frame
+    p = np.asarray(points2d, dtype=float)
+    return o + p[..., :1] * u + p[..., 1:2] * v
+
+
+def _segments_cross(a0, a1, b0, b1):
+    """Whether 2D segments properly intersect or touch, batched over the
+    leading axes. Shared endpoints must be excluded by the caller."""
+    def orient(p, q, r):
+        return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+
+    scale = max(float(np.abs(a0).max(initial=0.0)), float(np.abs(b0).max(initial=0.0)), 1e-300)
+    eps = (tol.merge * scale) ** 2
+    d1 = orient(b0, b1, a0)
+    d2 = orient(b0, b1, a1)
+    d3 = orient(a0, a1, b0)
+    d4 = orient(a0, a1, b1)
+    proper = ((d1 > eps) & (d2 < -eps) | (d1 < -eps) & (d2 > eps)) & ((d3 > eps) & (d4 < -eps) | (d3 < -eps) & (d4 > eps))
+
+    def on_segment(p, q, r, d):
+        # r collinear with p-q and inside its bounding box
+        return (np.abs(d) <= eps) & (np.minimum(p[..., 0], q[..., 0]) - 1e-12 <= r[..., 0]) & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]) + 1e-12) \
+            & (np.minimum(p[..., 1], q[..., 1]) - 1e-12 <= r[..., 1]) & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1]) + 1e-12)
+
+    touch = on_segment(b0, b1, a0, d1) | on_segment(b0, b1, a1, d2) | on_segment(a0, a1, b0, d3) | on_segment(a0, a1, b1, d4)
+    return proper | touch
+
+
+def contour_self_intersections(contour):
+    """Pairs of non-adjacent edges of a 2D contour that intersect or touch.
+
+    Parameters
+    ----------
+    contour : (n, 2) float
+
+    Returns
+    -------
+    list of (int, int)
+        Edge index pairs; edge ``i`` runs from vertex ``i`` to ``i + 1``.
+    """
+    p = np.asarray(contour, dtype=float)
+    n = len(p)
+    q = np.roll(p, -1, axis=0)
+    i, j = np.triu_indices(n, k=2)
+    keep = ~((i == 0) & (j == n - 1))
+    i, j = i[keep], j[keep]
+    hit = _segments_cross(p[i], q[i], p[j], q[j])
+    return [(int(a), int(b)) for a, b in zip(i[hit], j[hit])]
+
+
+def contours_intersect(a, b):
+    """Whether any edge of 2D contour ``a`` intersects or touches one of ``b``."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a1 = np.roll(a, -1, axis=0)
+    b1 = np.roll(b, -1, axis=0)
+    return bool(_segments_cross(a[:, None], a1[:, None], b[None, :], b1[None, :]).any())
+
+
+def points_in_contour(points, contour):
+    """Even-odd point-in-polygon test, ``(m, 2), (n, 2) -> (m,) bool``."""
+    pts = np.asarray(points, dtype=float)
+    c = np.asarray(contour, dtype=float)
+    c1 = np.roll(c, -1, axis=0)
+    x, y = pts[:, None, 0], pts[:, None, 1]
+    yi, yj = c[None, :, 1], c1[None, :, 1]
+    xi, xj = c[None, :, 0], c1[None, :, 0]
+    crosses = (yi > y) != (yj > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = xi + (y - yi) * (xj - xi) / (yj - yi)
+    return (np.count_nonzero(crosses & (x < xint), axis=1) % 2) == 1
+
+
+def is_convex_2d(contour):
+    """Whether a counter-clockwise 2D contour is convex (collinear vertices allowed)."""
+    p = np.asarray(contour, dtype=float)
+    e = np.roll(p, -1, axis=0) - p
+    cr = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    scale = float((np.abs(e).max()) ** 2) if len(e) else 1.0
+    return bool(np.all(cr >= -tol.merge * scale))
+
+
+def remove_collinear_2d(contour):
+    """Drop vertices of a 2D contour that repeat their predecessor or lie on the
+    line through their neighbours, ``(n, 2) -> (k, 2)``."""
+    p = np.asarray(contour, dtype=float)
+    scale = max(diameter(p), 1e-300)
+    while len(p) > 3:
+        prev = np.roll(p, 1, axis=0)
+        nxt = np.roll(p, -1, axis=0)
+        cr = (p[:, 0] - prev[:, 0]) * (nxt[:, 1] - prev[:, 1]) - (p[:, 1] - prev[:, 1]) * (nxt[:, 0] - prev[:, 0])
+        bad = np.nonzero(np.abs(cr) <= tol.merge * scale * scale)[0]
+        if len(bad) == 0:
+            break
+        p = np.delete(p, bad[0], axis=0)
+    return p
+
+
+# ----------------------------------------------------------------------------
+# Decomposition of a polygon with holes into convex pieces
+# ----------------------------------------------------------------------------
+
+def convex_pieces_2d(outer, holes=()):
+    """Decompose a 2D polygon with holes into convex pieces.
+
+    A convex polygon without holes is returned whole. Anything else is cut into
+    trapezoids by vertical lines through its vertices (the ``x`` axis of the
+    2D frame; choose the frame so that it follows the polygon's edges), and
+    trapezoids of neighbouring slabs that lie between the same two edges are
+    merged again, so that a wall with a rectangular window becomes four
+    rectangles.
+
+    Parameters
+    ----------
+    outer : (n, 2) float
+        Counter-clockwise outer contour.
+    holes : sequence of (k, 2) float
+        Inner contours (any orientation).
+
+    Returns
+    -------
+    list of (k, 2) float
+        Counter-clockwise convex pieces with 3 or more vertices.
+    """
+    outer = remove_collinear_2d(np.asarray(outer, dtype=float))
+    holes = [np.asarray(h, dtype=float) for h in holes]
+    if not holes and is_convex_2d(outer):
+        return [outer]
+    contours = [outer] + holes
+    a = np.concatenate([c for c in contours])
+    b = np.concatenate([np.roll(c, -1, axis=0) for c in contours])
+    scale = diameter(outer)
+    eps = tol.merge * scale
+    xs = np.unique(np.round(a[:, 0] / max(eps, 1e-300)) * max(eps, 1e-300)) if eps > 0 else np.unique(a[:, 0])
+    # merge x positions closer than eps
+    keep = np.concatenate([[True], np.diff(xs) > eps])
+    xs = xs[keep]
+    lo = np.minimum(a[:, 0], b[:, 0])
+    hi = np.maximum(a[:, 0], b[:, 0])
+
+    def y_at(e, x):
+        t = (x - a[e, 0]) / (b[e, 0] - a[e, 0])
+        return a[e, 1] + t * (b[e, 1] - a[e, 1])
+
+    # Build the trapezoids of every slab
+    slabs = []
+    for k in range(len(xs) - 1):
+        x0, x1 = xs[k], xs[k + 1]
+        xm = 0.5 * (x0 + x1)
+        edges = np.nonzero((lo < xm) & (hi > xm))[0]
+        ym = np.array([y_at(e, xm) for e in edges])
+        order = np.argsort(ym, kind="stable")
+        edges = edges[order]
+        traps = []
+        for p in range(0, len(edges) - 1, 2):
+            traps.append((int(edges[p]), int(edges[p + 1])))
+        slabs.append(traps)
+
+    # Merge runs of trapezoids between the same pair of edges
+    pieces = []
+    open_runs = {}
+    for k, traps in enumerate(slabs):
+        new_runs = {}
+        for pair in traps:
+            start = open_runs.pop(pair, k)
+            new_runs[pair] = start
+        for pair, start in open_runs.items():
+            pieces.append((pair, start, k))
+        open_runs = new_runs
+    for pair, start in open_runs.items():
+        pieces.append((pair, start, len(slabs)))
+
+    out = []
+    for (el, eu), k0, k1 in pieces:
+        x0, x1 = xs[k0], xs[k1]
+        poly = np.array([[x0, y_at(el, x0)], [x1, y_at(el, x1)], [x1, y_at(eu, x1)], [x0, y_at(eu, x0)]])
+        # drop a zero-length vertical side (triangle)
+        keep = [0, 1]
+        if abs(poly[2, 1] - poly[1, 1]) > eps:
+            keep.append(2)
+        if abs(poly[3, 1] - poly[0, 1]) > eps:
+            keep.append(3)
+        poly = poly[keep]
+        if len(poly) >= 3 and signed_area_2d(poly) > tol.area * scale * scale:
+            out.append(poly)
+    return out
+
+
+def hole_point_2d(contour):
+    """A point strictly inside a simple 2D contour, ``(n, 2) -> (2,)``."""
+    c = np.asarray(contour, dtype=float)
+    if signed_area_2d(c) < 0:
+        c = c[::-1]
+    for piece in convex_pieces_2d(c):
+        if abs(signed_area_2d(piece)) > 0:
+            return piece.mean(axis=0)
+    return c.mean(axis=0)
+
+
+# ----------------------------------------------------------------------------
+# Batches of padded convex polygons
+# ----------------------------------------------------------------------------
+
+def pad_polygons(polys, width=None):
+    """Stack convex polygons of varying vertex count into a padded array.
+
+    Parameters
+    ----------
+    polys : sequence of (k_i, d) float
+    width : int, optional
+        Padded vertex count (at least the largest ``k_i``).
+
+    Returns
+    -------
+    verts : (m, V, d) float
+    nverts : (m,) int
+    """
+    nv = np.array([len(p) for p in polys], dtype=np.int64)
+    V = int(max(nv.max(initial=3), width or 0))
+    d = np.asarray(polys[0]).shape[1] if len(polys) else 3
+    out = np.empty((len(polys), V, d))
+    for i, p in enumerate(polys):
+        p = np.asarray(p, dtype=float)
+        out[i, : len(p)] = p
+        out[i, len(p):] = p[-1]
+    return out, nv
+
+
+def polygon_area_vectors(verts):
+    """Area vectors of padded 3D polygons, ``(m, V, 3) -> (m, 3)``."""
+    return 0.5 * np.cross(verts, np.roll(verts, -1, axis=1)).sum(axis=1)
+
+
+def polygon_centroids(verts):
+    """Area centroids of padded planar convex polygons, ``(m, V, 3) -> (m, 3)``."""
+    v0 = verts[:, :1, :]
+    a = verts[:, 1:-1, :]
+    b = verts[:, 2:, :]
+    w = np.linalg.norm(np.cross(a - v0, b - v0), axis=-1)  # (m, V-2), twice the fan areas
+    c = (v0 + a + b) / 3.0
+    total = w.sum(axis=1, keepdims=True)
+    safe = np.where(total > 0, total, 1.0)
+    cen = (c * w[..., None]).sum(axis=1) / safe
+    return np.where(total > 0, cen, verts.mean(axis=1))
+
+
+def sample_polygons(verts, u):
+    """Points distributed uniformly on padded convex polygons.
+
+    Parameters
+    ----------
+    verts : (m, V, 3) float
+    u : (m, k, 2) float
+        Uniform samples in [0, 1)^2 (stratified samples stay stratified).
+
+    Returns
+    -------
+    (m, k, 3) float
+    """
+    v0 = verts[:, :1, :]
+    a = verts[:, 1:-1, :]
+    b = verts[:, 2:, :]
+    w = np.linalg.norm(np.cross(a - v0, b - v0), axis=-1)  # (m, T)
+    cdf = np.cumsum(w, axis=1)
+    total = cdf[:, -1:]
+    cdf = cdf / np.where(total > 0, total, 1.0)
+    u0 = u[..., 0]
+    t = np.minimum((u0[..., None] >= cdf[:, None, :]).sum(-1), w.shape[1] - 1)  # (m, k)
+    lo = np.where(t > 0, np.take_along_axis(cdf, np.maximum(t - 1, 0), axis=1), 0.0)
+    hi = np.take_along_axis(cdf, t, axis=1)
+    s = np.clip((u0 - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0, 1.0 - 1e-12)
+    r = np.sqrt(s)[..., None]
+    q = u[..., 1:2]
+    pa = np.take_along_axis(a, t[..., None].repeat(3, -1), axis=1)
+    pb = np.take_along_axis(b, t[..., None].repeat(3, -1), axis=1)
+    return v0 * (1 - r) + pa * (r * (1 - q)) + pb * (r * q)
+
+
+def clip_polygons(verts, origin, normal):
+    """Clip padded convex polygons to the half-spaces ``normal . (x - origin) >= 0``.
+
+    Parameters
+    ----------
+    verts : (m, V, 3) float
+    origin, normal : (m, 3) float
+
+    Returns
+    -------
+    clipped : (m, V + 1, 3) float
+        Padded clipped polygons; an empty result is all zeros.
+    empty : (m,) bool
+    """
+    m, V, _ = verts.shape
+    d = np.einsum("mvk,mk->mv", verts - origin[:, None, :], normal)
+    nxt = np.roll(verts, -1, axis=1)
+    dn = np.roll(d, -1, axis=1)
+    inside = d >= 0
+    cross = inside != (dn >= 0)
+    denom = np.where(cross, d - dn, 1.0)
+    t = np.where(cross, d / denom, 0.0)[..., None]
+    ip = verts + t * (nxt - verts)
+    # Each edge emits its start vertex (if inside) then the crossing (if any)
+    pts = np.stack([verts, ip], axis=2).reshape(m, 2 * V, 3)
+    mask = np.stack([inside, cross], axis=2).reshape(m, 2 * V)
+    order = np.argsort(~mask, axis=1, kind="stable")
+    pts = np.take_along_axis(pts, order[..., None].repeat(3, -1), axis=1)
+    count = mask.sum(axis=1)
+    W = V + 1
+    pts = pts[:, :W]
+    idx = np.minimum(np.arange(W)[None, :], np.maximum(count - 1, 0)[:, None])
+    pts = np.take_along_axis(pts, idx[..., None].repeat(3, -1), axis=1)
+    empty = count < 3
+    pts[empty] = 0.0
+    return pts, empty

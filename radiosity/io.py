@@ -1,0 +1,157 @@
+"""File output and input at the edges: EXR, PNG, PLY and JSON, all written atomically.
+
+Every writer writes a temporary file beside its target and renames it into
+place, so an interrupted run never leaves a half-written file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path``; rename it onto ``path`` on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.stem + ".", suffix=path.suffix + ".partial" + path.suffix,
+                               dir=path.parent)
+    os.close(fd)
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_json(path, obj):
+    with atomic_path(path) as tmp:
+        with open(tmp, "w") as f:
+            json.dump(obj, f, indent=2, sort_keys=False, default=_json_default)
+            f.write("\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+def write_exr(path, rgb, *, variance=None, header=None):
+    """Write linear RGB float32 (and optionally a float16 variance layer) as a ZIP-compressed EXR.
+
+    Parameters
+    ----------
+    rgb : (h, w, 3) float
+    variance : (h, w, 3) float, optional
+        Stored as the layer ``variance.RGB`` in half precision.
+    header : dict of str -> str, optional
+        Extra string attributes.
+    """
+    import OpenEXR
+
+    rgb = np.ascontiguousarray(rgb, dtype=np.float32)
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"expected an (h, w, 3) image, got shape {rgb.shape}")
+    channels = {"RGB": rgb}
+    if variance is not None:
+        channels["variance.RGB"] = np.ascontiguousarray(variance, dtype=np.float16)
+    hdr = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    for k, v in (header or {}).items():
+        hdr[k] = str(v)
+    with atomic_path(path) as tmp:
+        OpenEXR.File(hdr, channels).write(tmp)
+
+
+def read_exr(path, layer="RGB"):
+    """Read one RGB layer of an EXR as ``(h, w, 3) float32``."""
+    import OpenEXR
+
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no such image")
+    f = OpenEXR.File(str(path))
+    ch = f.channels()
+    if layer not in ch:
+        raise KeyError(f"{path}: no layer {layer!r} (has {', '.join(ch)})")
+    return np.asarray(ch[layer].pixels, dtype=np.float32)
+
+
+def tonemap(rgb, exposure=0.0):
+    """Linear HDR to 8-bit sRGB: scale by ``2**exposure``, clip, sRGB curve.
+
+    ``(h, w, 3) float -> (h, w, 3) uint8``
+    """
+    x = np.clip(np.asarray(rgb, dtype=np.float64) * 2.0 ** exposure, 0.0, 1.0)
+    s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1 / 2.4) - 0.055)
+    return np.round(s * 255).astype(np.uint8)
+
+
+def write_png(path, image):
+    """Write an ``(h, w, 3)`` uint8 image (or a float image, tone-mapped) as PNG."""
+    import imageio.v3 as iio
+
+    img = np.asarray(image)
+    if img.dtype != np.uint8:
+        img = tonemap(img)
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, img, extension=".png")
+
+
+def write_ply(path, vertices, faces, *, colors=None, face_colors=None):
+    """Binary little-endian PLY of a triangle mesh.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    colors : (n, 3) uint8, optional
+        Per-vertex colours.
+    face_colors : (m, 3) uint8, optional
+        Per-face colours.
+    """
+    v = np.asarray(vertices, dtype=np.float32)
+    f = np.asarray(faces, dtype=np.int32)
+    head = ["ply", "format binary_little_endian 1.0", f"element vertex {len(v)}",
+            "property float x", "property float y", "property float z"]
+    vdt = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+    if colors is not None:
+        head += ["property uchar red", "property uchar green", "property uchar blue"]
+        vdt += [("r", "u1"), ("g", "u1"), ("b", "u1")]
+    head += [f"element face {len(f)}", "property list uchar int vertex_indices"]
+    fdt = [("n", "u1"), ("i", "<i4", (3,))]
+    if face_colors is not None:
+        head += ["property uchar red", "property uchar green", "property uchar blue"]
+        fdt += [("r", "u1"), ("g", "u1"), ("b", "u1")]
+    head.append("end_header")
+    va = np.empty(len(v), dtype=vdt)
+    va["x"], va["y"], va["z"] = v[:, 0], v[:, 1], v[:, 2]
+    if colors is not None:
+        c = np.asarray(colors, dtype=np.uint8)
+        va["r"], va["g"], va["b"] = c[:, 0], c[:, 1], c[:, 2]
+    fa = np.empty(len(f), dtype=fdt)
+    fa["n"] = 3
+    fa["i"] = f
+    if face_colors is not None:
+        c = np.asarray(face_colors, dtype=np.uint8)
+        fa["r"], fa["g"], fa["b"] = c[:, 0], c[:, 1], c[:, 2]
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as fh:
+            fh.write(("\n".join(head) + "\n").encode("ascii"))
+            fh.write(va.tobytes())
+            fh.write(fa.tobytes())

@@ -1,0 +1,176 @@
+"""A :class:`~radiosity.scene.Scene` as Mitsuba objects: one camera, one film, for every image.
+
+The path-traced references, the rendering of radiosity solutions and the
+shadow-ray scene all come from here, so every image of a scene is
+pixel-aligned with every other: the same ``perspective`` sensor, the same
+``hdrfilm`` and the same ``box`` pixel filter.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from .io import atomic_path, write_ply
+
+FILTER = "box"
+
+
+def surface_triangles(scene):
+    """Triangle meshes of the scene's surfaces.
+
+    Returns
+    -------
+    list of (name, vertices (n, 3) float, faces (m, 3) int)
+    """
+    return [(s.name, *s.triangles()) for s in scene.surfaces]
+
+
+def sensor_dict(mi, camera, spp, resolution=None):
+    """The scene camera as a Mitsuba ``perspective`` sensor dictionary."""
+    w, h = resolution or camera.resolution
+    return {
+        "type": "perspective",
+        "fov": float(camera.fov),
+        "fov_axis": "x",
+        "to_world": mi.ScalarTransform4f().look_at(origin=camera.origin.tolist(), target=camera.target.tolist(),
+                                                   up=camera.up.tolist()),
+        "film": {"type": "hdrfilm", "width": int(w), "height": int(h), "rfilter": {"type": FILTER},
+                 "pixel_format": "rgb"},
+        "sampler": {"type": "independent", "sample_count": int(spp)},
+    }
+
+
+def triangle_mesh(mi, name, vertices, faces, *, bsdf, emitter=None, attributes=None):
+    """A Mitsuba mesh built from arrays (flat shading, face normals).
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    attributes : dict of name -> (n, 3) or (m, 3) float, optional
+        ``vertex_*`` or ``face_*`` mesh attributes (e.g. ``vertex_color``).
+    """
+    props = mi.Properties()
+    props["bsdf"] = bsdf
+    if emitter is not None:
+        props["emitter"] = emitter
+    props["face_normals"] = True
+    mesh = mi.Mesh(name, len(vertices), len(faces), props=props, has_vertex_normals=False)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(np.asarray(vertices, dtype=np.float32).ravel())
+    params["faces"] = mi.UInt32(np.asarray(faces, dtype=np.uint32).ravel())
+    for aname, values in (attributes or {}).items():
+        v = np.asarray(values, dtype=np.float32)
+        mesh.add_attribute(aname, v.shape[1], mi.Float(v.ravel()))
+    params.update()
+    return mesh
+
+
+def diffuse(mi, rgb):
+    return mi.load_dict({"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(x) for x in rgb]}})
+
+
+def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None):
+    """The scene for unbiased path tracing (diffuse BSDFs, area emitters, all bounces)."""
+    d = {"type": "scene", "integrator": {"type": "path", "max_depth": int(max_depth)},
+         "sensor": sensor_dict(mi, scene.camera, spp, resolution)}
+    for s, (name, v, f) in zip(scene.surfaces, surface_triangles(scene)):
+        m = scene.material_of(s)
+        em = None
+        if m.emissive:
+            em = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": m.radiance.tolist()}})
+        d[_key(name)] = triangle_mesh(mi, name, v, f, bsdf=diffuse(mi, m.reflectance), emitter=em)
+    return mi.load_dict(d)
+
+
+def geometry_scene(mi, scene):
+    """Shapes only, for shadow rays (``scene.ray_test``)."""
+    d = {"type": "scene"}
+    black = diffuse(mi, [0.0, 0.0, 0.0])
+    for name, v, f in surface_triangles(scene):
+        d[_key(name)] = triangle_mesh(mi, name, v, f, bsdf=black)
+    return mi.load_dict(d)
+
+
+def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_radiance=None, spp=16,
+                   resolution=None):
+    """A mesh that shows given radiances through the camera (``path``, ``max_depth`` 1).
+
+    Exactly one of ``vertex_radiance`` (``(n, 3)``, Gouraud-interpolated) and
+    ``face_radiance`` (``(m, 3)``, constant per face) is given.
+    """
+    if (vertex_radiance is None) == (face_radiance is None):
+        raise ValueError("give exactly one of vertex_radiance and face_radiance")
+    name, values = ("vertex_color", vertex_radiance) if vertex_radiance is not None else ("face_color", face_radiance)
+    em = mi.load_dict({"type": "area", "radiance": {"type": "mesh_attribute", "name": name}})
+    mesh = triangle_mesh(mi, "solution", vertices, faces, bsdf=diffuse(mi, [0.0, 0.0, 0.0]), emitter=em,
+                         attributes={name: values})
+    return mi.load_dict({"type": "scene", "integrator": {"type": "path", "max_depth": 1},
+                         "sensor": sensor_dict(mi, camera, spp, resolution), "solution": mesh})
+
+
+def render(mi, mscene, *, seed=0, spp=None):
+    """Render synchronously, ``-> (h, w, 3) float32``."""
+    import drjit as dr
+
+    img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0)
+    out = np.array(img, dtype=np.float32)
+    dr.sync_thread()
+    return out[..., :3]
+
+
+def _key(name):
+    return "shape_" + "".join(c if c.isalnum() else "_" for c in name)
+
+
+def export_xml(scene, path, *, spp=256):
+    """Write the scene as a Mitsuba 3 XML file plus one PLY per surface.
+
+    The meshes go to ``<stem>_meshes/`` beside the XML. ``mitsuba PATH``
+    renders the same image as :func:`path_scene` with the same seed and spp.
+    """
+    path = Path(path)
+    mesh_dir = path.parent / f"{path.stem}_meshes"
+    c = scene.camera
+
+    def vec(a):
+        return ", ".join(repr(float(x)) for x in a)
+
+    lines = ['<?xml version="1.0" encoding="utf-8"?>',
+             f"<!-- {scene.name} (scene hash {scene.digest}), exported by radiosity -->",
+             '<scene version="3.0.0">',
+             '    <integrator type="path"><integer name="max_depth" value="-1"/></integrator>',
+             '    <sensor type="perspective">',
+             f'        <float name="fov" value="{float(c.fov)!r}"/>',
+             '        <string name="fov_axis" value="x"/>',
+             '        <transform name="to_world">',
+             f'            <lookat origin="{vec(c.origin)}" target="{vec(c.target)}" up="{vec(c.up)}"/>',
+             '        </transform>',
+             f'        <sampler type="independent"><integer name="sample_count" value="{int(spp)}"/></sampler>',
+             '        <film type="hdrfilm">',
+             f'            <integer name="width" value="{c.resolution[0]}"/>',
+             f'            <integer name="height" value="{c.resolution[1]}"/>',
+             '            <string name="pixel_format" value="rgb"/>',
+             f'            <rfilter type="{FILTER}"/>',
+             '        </film>',
+             '    </sensor>']
+    for s, (name, v, f) in zip(scene.surfaces, surface_triangles(scene)):
+        m = scene.material_of(s)
+        fname = f"{_key(name)[6:]}.ply"
+        write_ply(mesh_dir / fname, v, f)
+        rel = os.path.relpath(mesh_dir / fname, path.parent)
+        lines += [f'    <shape type="ply" id={quoteattr(_key(name))}>',
+                  f'        <string name="filename" value={quoteattr(rel)}/>',
+                  '        <boolean name="face_normals" value="true"/>',
+                  f'        <bsdf type="diffuse"><rgb name="reflectance" value="{vec(m.reflectance)}"/></bsdf>']
+        if m.emissive:
+            lines.append(f'        <emitter type="area"><rgb name="radiance" value="{vec(m.radiance)}"/></emitter>')
+        lines.append("    </shape>")
+    lines.append("</scene>")
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text("\n".join(lines) + "\n")
+    return path

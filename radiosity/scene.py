@@ -1,0 +1,530 @@
+"""Scenes of planar polygons: the TOML format, its validation, and the loaded scene.
+
+One scene description drives both the radiosity solver and Mitsuba, through
+one camera. A scene file is strict: an unknown key anywhere is an error, and
+every error names the file, the object and the problem. Nothing is returned
+until the whole file has been checked.
+
+See ``README.md`` ("Scene format") for every key.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import geometry as geo
+from .tolerances import tol
+
+SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
+BOX_FACES = ("top", "bottom", "left", "right", "front", "back")
+
+
+class SceneError(ValueError):
+    """A scene file is invalid; the message names the file, the object and the problem."""
+
+    def __init__(self, path, obj, problem):
+        self.path, self.obj, self.problem = str(path), obj, problem
+        where = f"{path}: {obj}: " if obj else f"{path}: "
+        super().__init__(where + problem)
+
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    reflectance: np.ndarray  #: (3,) float, each in [0, 1)
+    radiance: np.ndarray  #: (3,) float, emitted radiance (Mitsuba's area emitter)
+
+    @property
+    def emissive(self) -> bool:
+        return bool(np.any(self.radiance > 0))
+
+
+@dataclass(frozen=True)
+class Camera:
+    origin: np.ndarray  #: (3,) float
+    target: np.ndarray  #: (3,) float
+    up: np.ndarray  #: (3,) float
+    fov: float  #: horizontal field of view, degrees
+    resolution: tuple  #: (width, height)
+
+
+@dataclass
+class Surface:
+    """One planar input polygon (possibly with holes).
+
+    Attributes
+    ----------
+    outer : (n, 3) float
+        Outer contour, counter-clockwise seen from the front.
+    holes : list of (k, 3) float
+        Inner contours, clockwise seen from the front.
+    normal : (3,) float
+        Unit front normal.
+    area : float
+        Area with the holes removed.
+    frame : tuple of (3,) float
+        ``(origin, u, v, n)`` of the surface's plane, ``u`` along the first edge.
+    """
+
+    name: str
+    material: str
+    outer: np.ndarray
+    holes: list
+    origin_kind: str  # "polygon", "box" or "mesh"
+    normal: np.ndarray = field(init=False)
+    area: float = field(init=False)
+    frame: tuple = field(init=False)
+    _pieces: list = field(init=False, default=None, repr=False)
+
+    def __post_init__(self):
+        av = geo.area_vector(self.outer) + sum((geo.area_vector(h) for h in self.holes), np.zeros(3))
+        self.area = float(np.linalg.norm(av))
+        self.normal = av / self.area if self.area > 0 else np.array([0.0, 0.0, 1.0])
+        self.frame = geo.plane_frame(self.normal, self.outer[0], self.outer[1] - self.outer[0])
+
+    def outer_2d(self):
+        """Outer contour in the surface frame, ``(n, 2)``, counter-clockwise."""
+        return geo.to_2d(self.outer, self.frame)
+
+    def holes_2d(self):
+        """Inner contours in the surface frame, list of ``(k, 2)``, clockwise."""
+        return [geo.to_2d(h, self.frame) for h in self.holes]
+
+    def convex_pieces(self):
+        """Convex pieces covering the surface, list of ``(k, 3)`` float,
+        counter-clockwise seen from the front.
+
+        The slab direction of the decomposition is chosen among the directions
+        of the polygon's edges as the one giving the fewest pieces.
+        """
+        if self._pieces is None:
+            best = None
+            contours = [self.outer] + list(self.holes)
+            for c in contours:
+                for e in np.roll(c, -1, axis=0) - c:
+                    frame = geo.plane_frame(self.normal, self.outer[0], e)
+                    pieces = geo.convex_pieces_2d(geo.to_2d(self.outer, frame),
+                                                  [geo.to_2d(h, frame) for h in self.holes])
+                    if best is None or len(pieces) < len(best[1]):
+                        best = (frame, pieces)
+                    if len(pieces) == 1:
+                        break
+                if len(best[1]) == 1:
+                    break
+            frame, pieces = best
+            self._pieces = [geo.to_3d(p, frame) for p in pieces]
+        return self._pieces
+
+    def triangles(self):
+        """A triangulation of the surface (holes respected).
+
+        Returns
+        -------
+        vertices : (k, 3) float
+        faces : (t, 3) int, counter-clockwise seen from the front
+        """
+        verts, faces = [], []
+        for piece in self.convex_pieces():
+            base = sum(len(v) for v in verts)
+            verts.append(piece)
+            faces.extend([(base, base + i, base + i + 1) for i in range(1, len(piece) - 1)])
+        return np.concatenate(verts), np.array(faces, dtype=np.int64)
+
+
+@dataclass
+class Scene:
+    name: str
+    path: Path
+    description: str
+    materials: dict
+    surfaces: list
+    camera: Camera
+    digest: str = ""
+
+    def material_of(self, surface) -> Material:
+        return self.materials[surface.material]
+
+    @property
+    def emitters(self):
+        """Indices of the surfaces whose material emits."""
+        return [i for i, s in enumerate(self.surfaces) if self.materials[s.material].emissive]
+
+    def surface_index(self, name):
+        for i, s in enumerate(self.surfaces):
+            if s.name == name:
+                return i
+        raise KeyError(f"scene {self.name!r} has no surface {name!r}")
+
+    @property
+    def bbox(self):
+        pts = np.concatenate([s.outer for s in self.surfaces])
+        return pts.min(axis=0), pts.max(axis=0)
+
+    @property
+    def diagonal(self) -> float:
+        lo, hi = self.bbox
+        return float(np.linalg.norm(hi - lo))
+
+    @property
+    def total_area(self) -> float:
+        return float(sum(s.area for s in self.surfaces))
+
+    def summary(self) -> dict:
+        lo, hi = self.bbox
+        return {
+            "scene": self.name,
+            "file": str(self.path),
+            "polygons": len(self.surfaces),
+            "emitters": [self.surfaces[i].name for i in self.emitters],
+            "total_area": self.total_area,
+            "bbox": [lo.tolist(), hi.tolist()],
+            "hash": self.digest,
+        }
+
+
+# ----------------------------------------------------------------------------
+# Loading
+# ----------------------------------------------------------------------------
+
+def builtin_scenes():
+    """Names of the built-in scenes (the TOML files in ``scenes/``)."""
+    return sorted(p.stem for p in SCENE_DIR.glob("*.toml"))
+
+
+def resolve_scene_path(name_or_path) -> Path:
+    """A built-in scene name or a path to a scene file."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        return p
+    cand = SCENE_DIR / f"{name_or_path}.toml"
+    if cand.exists():
+        return cand
+    raise SceneError(name_or_path, None, f"no such scene file, and not a built-in scene (built-in: {', '.join(builtin_scenes())})")
+
+
+def load_scene(name_or_path) -> Scene:
+    """Load and validate a scene by built-in name or path.
+
+    Raises
+    ------
+    SceneError
+        On any problem, naming the file, the object and the problem.
+    """
+    path = resolve_scene_path(name_or_path)
+    if not path.exists():
+        raise SceneError(path, None, "file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(path, None, f"not valid TOML: {e}") from None
+    return parse_scene(data, path)
+
+
+def parse_scene(data: dict, path, name=None) -> Scene:
+    """Validate a parsed scene dictionary (the TOML document) into a :class:`Scene`.
+
+    ``path`` is used in error messages and to resolve mesh files.
+    """
+    path = Path(path)
+    p = _Parser(path)
+    p.keys(data, None, required={"camera"}, optional={"description", "materials", "polygon", "box", "mesh"})
+    description = data.get("description", "")
+    if not isinstance(description, str):
+        p.fail(None, "'description' must be a string")
+    camera = p.camera(data["camera"])
+    materials = {}
+    mats = data.get("materials", {})
+    if not isinstance(mats, dict):
+        p.fail(None, "'materials' must be a table of tables")
+    for mname, m in mats.items():
+        materials[mname] = p.material(mname, m)
+
+    surfaces = []
+    for i, poly in enumerate(p.array_of_tables(data, "polygon")):
+        surfaces.append(p.polygon(i, poly, materials))
+    for i, box in enumerate(p.array_of_tables(data, "box")):
+        surfaces.extend(p.box(i, box, materials))
+    for i, mesh in enumerate(p.array_of_tables(data, "mesh")):
+        surfaces.extend(p.mesh(i, mesh, materials))
+
+    seen = {}
+    for s in surfaces:
+        if s.name in seen:
+            p.fail(f"surface {s.name!r}", f"duplicate name (also used by a {seen[s.name]})")
+        seen[s.name] = s.origin_kind
+    if not surfaces:
+        p.fail(None, "the scene has no polygons")
+    if not any(materials[s.material].emissive for s in surfaces):
+        p.fail(None, "the scene has no emitter (no surface has a material with positive radiance)")
+
+    scene = Scene(name=name or path.stem, path=path, description=description, materials=materials,
+                  surfaces=surfaces, camera=camera)
+    scene.digest = scene_hash(scene)
+    return scene
+
+
+def scene_hash(scene: Scene) -> str:
+    """Content hash of a scene's geometry, materials and camera (hex, 16 digits)."""
+    def r(a):
+        return [float(f"{x:.9g}") for x in np.asarray(a, dtype=float).ravel()]
+
+    doc = {
+        "camera": [r(scene.camera.origin), r(scene.camera.target), r(scene.camera.up),
+                   float(f"{scene.camera.fov:.9g}"), list(scene.camera.resolution)],
+        "materials": {k: [r(m.reflectance), r(m.radiance)] for k, m in sorted(scene.materials.items())},
+        "surfaces": [[s.name, s.material, r(s.outer), [r(h) for h in s.holes]] for s in scene.surfaces],
+    }
+    return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+
+
+class _Parser:
+    def __init__(self, path):
+        self.path = path
+
+    def fail(self, obj, problem):
+        raise SceneError(self.path, obj, problem)
+
+    def keys(self, table, obj, required=(), optional=()):
+        if not isinstance(table, dict):
+            self.fail(obj, "must be a table")
+        allowed = set(required) | set(optional)
+        for k in table:
+            if k not in allowed:
+                self.fail(obj, f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})")
+        for k in required:
+            if k not in table:
+                self.fail(obj, f"missing key {k!r}")
+
+    def array_of_tables(self, data, key):
+        v = data.get(key, [])
+        if not isinstance(v, list) or not all(isinstance(t, dict) for t in v):
+            self.fail(None, f"'{key}' must be an array of tables ([[{key}]])")
+        return v
+
+    def number(self, obj, key, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(obj, f"'{key}' must be a number, got {v!r}")
+        if not math.isfinite(v):
+            self.fail(obj, f"'{key}' is not finite ({v})")
+        return float(v)
+
+    def vector(self, obj, key, v, n=3):
+        if not isinstance(v, list) or len(v) != n:
+            self.fail(obj, f"'{key}' must be a list of {n} numbers, got {v!r}")
+        return np.array([self.number(obj, key, x) for x in v])
+
+    def points(self, obj, key, v):
+        if not isinstance(v, list):
+            self.fail(obj, f"'{key}' must be a list of [x, y, z] points")
+        pts = np.array([self.vector(obj, key, x) for x in v]).reshape(-1, 3)
+        return pts
+
+    def name(self, obj, table):
+        n = table.get("name")
+        if not isinstance(n, str) or not n:
+            self.fail(obj, "'name' must be a non-empty string")
+        return n
+
+    def camera(self, c):
+        obj = "camera"
+        self.keys(c, obj, required={"origin", "target", "up", "fov", "resolution"})
+        origin = self.vector(obj, "origin", c["origin"])
+        target = self.vector(obj, "target", c["target"])
+        up = self.vector(obj, "up", c["up"])
+        fov = self.number(obj, "fov", c["fov"])
+        if not 0 < fov < 180:
+            self.fail(obj, f"'fov' must be in (0, 180) degrees, got {fov}")
+        res = c["resolution"]
+        if (not isinstance(res, list) or len(res) != 2
+                or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in res)):
+            self.fail(obj, f"'resolution' must be [width, height] positive integers, got {res!r}")
+        fwd = target - origin
+        if np.linalg.norm(fwd) == 0:
+            self.fail(obj, "'target' equals 'origin'")
+        if np.linalg.norm(np.cross(fwd, up)) <= 1e-9 * np.linalg.norm(fwd) * max(np.linalg.norm(up), 1e-300):
+            self.fail(obj, "'up' is zero or parallel to the viewing direction")
+        return Camera(origin, target, up, fov, (int(res[0]), int(res[1])))
+
+    def material(self, mname, m):
+        obj = f"material {mname!r}"
+        self.keys(m, obj, required={"reflectance"}, optional={"radiance"})
+        rho = self.vector(obj, "reflectance", m["reflectance"])
+        if np.any(rho < 0) or np.any(rho >= 1):
+            self.fail(obj, f"reflectance {rho.tolist()} outside [0, 1) (a reflectance of 1 or more makes the radiosity system singular)")
+        le = self.vector(obj, "radiance", m.get("radiance", [0.0, 0.0, 0.0]))
+        if np.any(le < 0):
+            self.fail(obj, f"negative radiance {le.tolist()}")
+        return Material(mname, rho, le)
+
+    def check_material(self, obj, table, materials):
+        mat = table.get("material")
+        if not isinstance(mat, str):
+            self.fail(obj, "'material' must be a string")
+        if mat not in materials:
+            self.fail(obj, f"unknown material {mat!r} (defined: {', '.join(sorted(materials)) or 'none'})")
+        return mat
+
+    def make_surface(self, obj, name, mat, outer, holes, kind):
+        """Validate one polygon with holes and build its :class:`Surface`."""
+        if len(outer) < 3:
+            self.fail(obj, f"fewer than 3 vertices ({len(outer)})")
+        for h, hole in enumerate(holes):
+            if len(hole) < 3:
+                self.fail(obj, f"hole {h} has fewer than 3 vertices ({len(hole)})")
+        allpts = np.concatenate([outer] + list(holes))
+        diam = geo.diameter(allpts)
+        av = geo.area_vector(outer)
+        a_outer = float(np.linalg.norm(av))
+        if diam == 0 or a_outer <= tol.area * diam * diam:
+            self.fail(obj, f"zero or near-zero area ({a_outer:.3g}, below {tol.area:g} x diameter^2)")
+        normal = av / a_outer
+        dev = np.abs((allpts - outer.mean(axis=0)) @ normal)
+        if dev.max() > tol.planarity * diam:
+            self.fail(obj, f"non-planar: a vertex lies {dev.max():.4g} from the polygon's plane "
+                           f"(tolerance {tol.planarity:g} x diameter = {tol.planarity * diam:.4g})")
+        frame = geo.plane_frame(normal, outer[0], outer[1] - outer[0])
+        o2 = geo.to_2d(outer, frame)
+        if geo.contour_self_intersections(o2):
+            i, j = geo.contour_self_intersections(o2)[0]
+            self.fail(obj, f"self-intersecting contour (edges {i} and {j} cross)")
+        fixed_holes = []
+        h2s = []
+        for h, hole in enumerate(holes):
+            h2 = geo.to_2d(hole, frame)
+            if geo.contour_self_intersections(h2):
+                self.fail(obj, f"hole {h} is a self-intersecting contour")
+            if geo.contours_intersect(o2, h2) or not geo.points_in_contour(h2, o2).all():
+                self.fail(obj, f"hole {h} is not strictly inside the polygon")
+            for g, other in enumerate(h2s):
+                if geo.contours_intersect(other, h2) or geo.points_in_contour(h2[:1], other).any() \
+                        or geo.points_in_contour(other[:1], h2).any():
+                    self.fail(obj, f"holes {g} and {h} overlap")
+            if abs(geo.signed_area_2d(h2)) <= tol.area * diam * diam:
+                self.fail(obj, f"hole {h} has zero or near-zero area")
+            h2s.append(h2)
+            fixed_holes.append(hole[::-1].copy() if geo.signed_area_2d(h2) > 0 else hole.copy())
+        return Surface(name=name, material=mat, outer=outer.copy(), holes=fixed_holes, origin_kind=kind)
+
+    def polygon(self, i, t, materials):
+        obj = f"polygon {t.get('name', '#%d' % i)!r}"
+        self.keys(t, obj, required={"name", "material", "vertices"}, optional={"holes"})
+        name = self.name(obj, t)
+        mat = self.check_material(obj, t, materials)
+        outer = self.points(obj, "vertices", t["vertices"])
+        holes_in = t.get("holes", [])
+        if not isinstance(holes_in, list):
+            self.fail(obj, "'holes' must be a list of contours")
+        holes = [self.points(obj, "holes", h) for h in holes_in]
+        return self.make_surface(obj, name, mat, outer, holes, "polygon")
+
+    def box(self, i, t, materials):
+        obj = f"box {t.get('name', '#%d' % i)!r}"
+        self.keys(t, obj, required={"name", "material", "center", "size"}, optional={"rotate_y", "faces"})
+        name = self.name(obj, t)
+        mat = self.check_material(obj, t, materials)
+        center = self.vector(obj, "center", t["center"])
+        size = self.vector(obj, "size", t["size"])
+        if np.any(size <= 0):
+            self.fail(obj, f"'size' must be positive, got {size.tolist()}")
+        angle = self.number(obj, "rotate_y", t.get("rotate_y", 0.0))
+        faces = t.get("faces", list(BOX_FACES))
+        if not isinstance(faces, list) or not faces or any(f not in BOX_FACES for f in faces) \
+                or len(set(faces)) != len(faces):
+            self.fail(obj, f"'faces' must be a non-empty list of distinct names from {list(BOX_FACES)}, got {faces!r}")
+        return [self.make_surface(obj, f"{name}.{f}", mat, pts, [], "box")
+                for f, pts in box_faces(center, size, angle).items() if f in faces]
+
+    def mesh(self, i, t, materials):
+        obj = f"mesh {t.get('name', '#%d' % i)!r}"
+        self.keys(t, obj, required={"name", "material", "file"}, optional={"scale", "translate"})
+        name = self.name(obj, t)
+        mat = self.check_material(obj, t, materials)
+        if not isinstance(t["file"], str):
+            self.fail(obj, "'file' must be a string")
+        f = (self.path.parent / t["file"]).resolve()
+        if not f.exists():
+            self.fail(obj, f"mesh file not found: {f}")
+        scale = self.number(obj, "scale", t.get("scale", 1.0))
+        translate = self.vector(obj, "translate", t.get("translate", [0.0, 0.0, 0.0]))
+        try:
+            polys = mesh_polygons(f)
+        except Exception as e:  # trimesh raises many kinds
+            self.fail(obj, f"cannot read mesh file {f}: {e}")
+        out = []
+        for k, (outer, holes) in enumerate(polys):
+            out.append(self.make_surface(f"{obj} facet {k}", f"{name}.{k}", mat, outer * scale + translate,
+                                         [h * scale + translate for h in holes], "mesh"))
+        return out
+
+
+def box_faces(center, size, rotate_y_deg=0.0):
+    """The six outward-facing faces of a box rotated about +y.
+
+    ``left``/``right`` are the -x/+x faces, ``front``/``back`` -z/+z,
+    ``bottom``/``top`` -y/+y (before rotation).
+
+    Returns
+    -------
+    dict of name -> (4, 3) float, counter-clockwise seen from outside
+    """
+    h = np.asarray(size, dtype=float) / 2
+    c = np.asarray(center, dtype=float)
+    a = math.radians(rotate_y_deg)
+    rot = np.array([[math.cos(a), 0, math.sin(a)], [0, 1, 0], [-math.sin(a), 0, math.cos(a)]])
+    corner = {
+        "top": [(-1, 1, -1), (-1, 1, 1), (1, 1, 1), (1, 1, -1)],
+        "bottom": [(-1, -1, -1), (1, -1, -1), (1, -1, 1), (-1, -1, 1)],
+        "left": [(-1, -1, -1), (-1, -1, 1), (-1, 1, 1), (-1, 1, -1)],
+        "right": [(1, -1, -1), (1, 1, -1), (1, 1, 1), (1, -1, 1)],
+        "front": [(-1, -1, -1), (-1, 1, -1), (1, 1, -1), (1, -1, -1)],
+        "back": [(-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)],
+    }
+    return {f: c + (np.array(v, dtype=float) * h) @ rot.T for f, v in corner.items()}
+
+
+def mesh_polygons(path):
+    """Planar polygons (with holes) of a triangle mesh file, coplanar neighbours merged.
+
+    Adjacent coplanar triangles (trimesh's facets) are merged by a 2D polygon
+    union in their common plane; every other triangle stays a polygon of its own.
+
+    Returns
+    -------
+    list of (outer (n, 3) float, holes list of (k, 3) float)
+    """
+    import manifold3d
+    import trimesh
+
+    mesh = trimesh.load(path, force="mesh", process=True)
+    tris = mesh.triangles
+    groups = [np.asarray(f) for f in mesh.facets]
+    in_facet = np.zeros(len(tris), dtype=bool)
+    for g in groups:
+        in_facet[g] = True
+    groups += [np.array([k]) for k in np.nonzero(~in_facet)[0]]
+    out = []
+    for g in groups:
+        t = tris[g]
+        av = geo.area_vector(t[0])
+        frame = geo.plane_frame(av, t[0, 0], t[0, 1] - t[0, 0])
+        t2 = geo.to_2d(t.reshape(-1, 3), frame).reshape(-1, 3, 2)
+        lo = t2.reshape(-1, 2).min(0)
+        span = max(float(np.ptp(t2.reshape(-1, 2), axis=0).max()), 1e-300)
+        unit = (t2 - lo) / span
+        cs = manifold3d.CrossSection([tri if geo.signed_area_2d(tri) > 0 else tri[::-1] for tri in unit],
+                                     manifold3d.FillRule.NonZero)
+        for comp in cs.decompose():
+            contours = [np.asarray(c) * span + lo for c in comp.to_polygons()]
+            areas = [geo.signed_area_2d(c) for c in contours]
+            k = int(np.argmax(areas))
+            outer = geo.remove_collinear_2d(contours[k])
+            holes = [geo.remove_collinear_2d(c) for j, c in enumerate(contours) if j != k]
+            out.append((geo.to_3d(outer, frame), [geo.to_3d(h, frame) for h in holes]))
+    return out

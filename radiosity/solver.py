@@ -1,0 +1,393 @@
+"""Hierarchical radiosity (Hanrahan, Salzman and Aupperle 1991) over array-stored elements.
+
+Outline
+-------
+1. A mesher builds the element hierarchy's roots (and maybe trees under them).
+2. Initial links join every pair of roots on different surfaces whose fronts
+   face each other. A link is an unordered pair ``(i, j)`` carrying both
+   one-sided form factors ``F_ij`` (from quadrature on ``i``) and ``F_ji``,
+   and their shared visible fraction ``V`` (shadow rays between jittered
+   points on both elements).
+3. Refinement, in batches: a link is accepted when its transport
+   ``max(B_j F_ij V A_i, B_i F_ji V A_j)`` is at most ``bf_eps`` times the
+   scene's emitted power (``bf_eps * partial_eps`` when it is partly
+   visible); otherwise the larger element (area above ``a_eps`` times the
+   scene area) is subdivided and its children linked to the other.
+4. Solve by Jacobi iteration with gather and push-pull:
+   ``B_leaf = E + rho * Anc (G (Avg B_leaf))``, where ``G`` gathers over
+   links, ``Anc`` pushes irradiance down to the leaves and ``Avg`` pulls
+   area-weighted radiosity up.
+5. Multigridding: re-test every link with the new radiosities, refine what
+   fails, solve again, until no link changes.
+
+Radiosity ``B`` is in the units where an emitter of radiance ``L`` has
+``B = pi L``.
+"""
+
+from __future__ import annotations
+
+import math
+import resource
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import geometry as geo
+from .formfactor import element_form_factors
+from .meshing import build_mesh
+from .progress import Progress
+from .tolerances import tol
+from .visibility import Visibility
+
+
+@dataclass
+class SolveOptions:
+    #: refinement threshold on a link's transported power, as a fraction of the total emitted power
+    bf_eps: float = 2e-4
+    #: smallest area the solver subdivides, as a fraction of the scene's total area
+    a_eps: float = 2e-5
+    #: the threshold of partly visible links is bf_eps * partial_eps
+    partial_eps: float = 0.25
+    #: refine a link whose form factor (either way) exceeds f_eps, so no link's source
+    #: subtends a large solid angle (HSA's original oracle); 1 disables it
+    f_eps: float = 1.0
+    #: shadow rays per link
+    rays_per_link: int = 16
+    #: solve -> refine rounds at most
+    max_rounds: int = 6
+    #: Jacobi stops when max |B_new - B| / max |B| falls below this
+    residual: float = 1e-6
+    max_iterations: int = 5000
+    #: refinement stops subdividing past this many elements (a safety net)
+    max_elements: int = 400_000
+    seed: int = 0
+    variant: str | None = None
+
+
+@dataclass
+class Links:
+    """Unordered element pairs with both one-sided form factors and their visibility."""
+
+    i: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    j: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    fij: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    fji: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    vis: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __len__(self):
+        return len(self.i)
+
+    FIELDS = ("i", "j", "fij", "fji", "vis")
+
+    def extend(self, **arrays):
+        for k in self.FIELDS:
+            setattr(self, k, np.concatenate([getattr(self, k), arrays[k]]))
+
+    def keep(self, mask):
+        for k in self.FIELDS:
+            setattr(self, k, getattr(self, k)[mask])
+
+
+@dataclass
+class Solution:
+    scene: object
+    hierarchy: object
+    links: Links
+    B: np.ndarray  #: (N, 3) radiosity of every node
+    H: np.ndarray  #: (N, 3) irradiance gathered at the leaves (zero elsewhere)
+    stats: dict
+    options: SolveOptions
+    mesh_stats: dict
+
+
+def facing(h, i, j):
+    """Whether elements ``i`` and ``j`` have parts strictly in front of each other, ``(m,) bool``."""
+    eps = tol.facing * np.sqrt(np.maximum(h.area[i], h.area[j]))
+    di = np.einsum("mvk,mk->mv", h.verts[j] - h.centroid[i][:, None, :], h.normal[i]).max(axis=1)
+    dj = np.einsum("mvk,mk->mv", h.verts[i] - h.centroid[j][:, None, :], h.normal[j]).max(axis=1)
+    return (di > eps) & (dj > eps) & (h.surface[i] != h.surface[j])
+
+
+def initial_pairs(h):
+    """All facing pairs of roots, ``-> (i, j)`` with ``i < j``."""
+    r = h.roots
+    a, b = np.triu_indices(len(r), k=1)
+    i, j = r[a], r[b]
+    m = facing(h, i, j)
+    return i[m], j[m]
+
+
+def _strata(m, R, rng):
+    """Jittered stratified samples in [0, 1)^2, ``(m, R, 2)``."""
+    k = int(math.ceil(math.sqrt(R)))
+    cells = np.stack(np.meshgrid(np.arange(k), np.arange(k), indexing="ij"), -1).reshape(-1, 2)[:R]
+    return (cells[None, :, :] + rng.random((m, R, 2))) / k
+
+
+class _Solver:
+    def __init__(self, scene, mesh, options, progress=True):
+        self.scene, self.opt = scene, options
+        self.h = mesh.hierarchy
+        self.vis = Visibility(scene, options.variant)
+        self.progress = progress
+        mats = [scene.material_of(s) for s in scene.surfaces]
+        self.rho_s = np.array([m.reflectance for m in mats])  # (S, 3)
+        self.E_s = np.array([math.pi * m.radiance for m in mats])  # (S, 3)
+        self.total_area = scene.total_area
+        self.power = float((self.E_s * np.array([s.area for s in scene.surfaces])[:, None]).sum(0).max())
+        self.bf_abs = options.bf_eps * self.power
+        self.a_min = options.a_eps * self.total_area
+        self.offset = self.vis.offset
+        self.links = Links()
+        self.round = 0
+        self.B = self.E_s[self.h.surface[: self.h.n]].copy()
+        self.evaluated = 0
+        self.t_vis = 0.0
+
+    # -- link evaluation ------------------------------------------------------------------------
+    def evaluate(self, i, j):
+        """Form factors both ways and visible fractions of pairs ``(i, j)``."""
+        h, R = self.h, self.opt.rays_per_link
+        fij = element_form_factors(h.verts[i], h.normal[i], h.verts[j])
+        fji = element_form_factors(h.verts[j], h.normal[j], h.verts[i])
+        # The quadrature runs over the receiver and the contour integral is exact over the
+        # source, so the estimate from the smaller element is the accurate one: take it for
+        # both directions (reciprocity A_i F_ij = A_j F_ji).
+        ai, aj = h.area[i], h.area[j]
+        small_i = ai <= aj
+        fij = np.where(small_i, fij, fji * aj / ai)
+        fji = np.where(small_i, fij * ai / aj, fji)
+        vis = np.zeros(len(i))
+        live = (fij > 0) | (fji > 0)
+        if live.any():
+            li, lj = i[live], j[live]
+            rng = np.random.default_rng([self.opt.seed, self.round, self.evaluated])
+            x = geo.sample_polygons(h.verts[li], _strata(len(li), R, rng))
+            u = _strata(len(li), R, rng)
+            u = np.take_along_axis(u, rng.permuted(np.tile(np.arange(R), (len(li), 1)), axis=1)[..., None]
+                                   .repeat(2, -1), axis=1)
+            y = geo.sample_polygons(h.verts[lj], u)
+            d = y - x
+            ok = (np.einsum("mrk,mk->mr", d, h.normal[li]) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[lj]) < 0)
+            o = x + self.offset * h.normal[li][:, None, :]
+            t = y + self.offset * h.normal[lj][:, None, :]
+            occ = np.ones(ok.shape, dtype=bool)
+            occ[ok] = self.vis.occluded(o[ok], t[ok])
+            nok = ok.sum(axis=1)
+            vis[live] = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+        self.evaluated += len(i)
+        return dict(i=i, j=j, fij=fij, fji=fji, vis=vis)
+
+    # -- oracle ---------------------------------------------------------------------------------
+    def decide(self, lk):
+        """Which pairs to accept, and which element of the others to split.
+
+        ``lk`` holds the arrays of :class:`Links` (a dict or a Links).
+
+        Returns
+        -------
+        split : (m,) int
+            ``-1`` to accept the link, else the element to subdivide.
+        """
+        g = lk if isinstance(lk, dict) else {k: getattr(lk, k) for k in Links.FIELDS}
+        i, j, vis = g["i"], g["j"], g["vis"]
+        h = self.h
+        self.extend_B()
+        bmax = self.B.max(axis=1)
+        bf = np.maximum(bmax[j] * g["fij"] * h.area[i], bmax[i] * g["fji"] * h.area[j]) * vis
+        partial = (vis > 0) & (vis < 1)
+        thresh = np.where(partial, self.bf_abs * self.opt.partial_eps, self.bf_abs)
+        want = (bf > thresh) | (np.maximum(g["fij"], g["fji"]) * vis > self.opt.f_eps)
+        can_i = h.refinable[i] & (h.area[i] > self.a_min)
+        can_j = h.refinable[j] & (h.area[j] > self.a_min)
+        if h.n >= self.opt.max_elements:
+            can_i = can_i & (h.n_children[i] > 0)
+            can_j = can_j & (h.n_children[j] > 0)
+        pick_i = np.where(h.area[i] >= h.area[j], can_i, can_i & ~can_j)
+        pick_j = ~pick_i & can_j
+        return np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
+
+    def extend_B(self):
+        """Give nodes created since the last solve their parent's radiosity."""
+        h, old = self.h, len(self.B)
+        if old == h.n:
+            return
+        B = np.zeros((h.n, 3))
+        B[:old] = self.B
+        new = np.arange(old, h.n)
+        for lvl in np.unique(h.level[new]):
+            sel = new[h.level[new] == lvl]
+            B[sel] = B[h.parent[sel]]
+        self.B = B
+
+    def split_pairs(self, i, j, split):
+        """Children pairs of the links to refine."""
+        h = self.h
+        other = np.where(split == i, j, i)
+        h.subdivide(split)
+        # children of a pre-built tree need the same treatment: they already exist
+        rep, kids = h.children(split)
+        oth = other[rep]
+        m = facing(h, kids, oth)
+        return kids[m], oth[m]
+
+    def refine(self, i, j, label):
+        """Refine candidate pairs until every one is accepted as a link."""
+        depth = 0
+        with Progress(f"refine r{self.round}", enabled=None if self.progress else False) as bar:
+            while len(i):
+                lk = self.evaluate(i, j)
+                split = self.decide(lk)
+                acc = split < 0
+                self.links.extend(**{k: v[acc] for k, v in lk.items()})
+                i, j = self.split_pairs(i[~acc], j[~acc], split[~acc])
+                depth += 1
+                bar.update(depth, f"{label}: {len(self.links)} links, {int((self.h.n_children[:self.h.n] == 0).sum())} "
+                                  f"elements, {len(i)} candidates", force=True)
+
+    def multigrid_check(self):
+        """Re-test accepted links with the current radiosities; refine those that now fail."""
+        L = self.links
+        split = self.decide(L)
+        bad = split >= 0
+        if not bad.any():
+            return 0
+        i, j, s = L.i[bad], L.j[bad], split[bad]
+        L.keep(~bad)
+        ci, cj = self.split_pairs(i, j, s)
+        self.refine(ci, cj, f"{int(bad.sum())} links re-refined")
+        return int(bad.sum())
+
+    # -- solve ----------------------------------------------------------------------------------
+    def operators(self):
+        h = self.h
+        N = h.n
+        leaves = h.leaves
+        rows, anc = h.ancestors(leaves)
+        L = len(leaves)
+        anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
+        avg = sp.csr_matrix((h.area[leaves][rows] / h.area[anc], (anc, rows)), shape=(N, L))
+        lk = self.links
+        g = sp.csr_matrix((np.concatenate([lk.fij * lk.vis, lk.fji * lk.vis]),
+                           (np.concatenate([lk.i, lk.j]), np.concatenate([lk.j, lk.i]))), shape=(N, N))
+        return leaves, anc_m, avg, g
+
+    def solve(self, B_leaf=None):
+        h = self.h
+        leaves, anc_m, avg, g = self.operators()
+        rho = self.rho_s[h.surface[leaves]]
+        E = self.E_s[h.surface[leaves]]
+        B = E.copy() if B_leaf is None else B_leaf
+        res = math.inf
+        it = 0
+        with Progress(f"solve r{self.round}", enabled=None if self.progress else False) as bar:
+            while it < self.opt.max_iterations:
+                H = anc_m @ (g @ (avg @ B))
+                Bn = E + rho * H
+                res = float(np.abs(Bn - B).max() / max(np.abs(Bn).max(), 1e-300))
+                B = Bn
+                it += 1
+                bar.update(it, f"residual {res:.2e}")
+                if res < self.opt.residual:
+                    break
+        H = anc_m @ (g @ (avg @ B))
+        Bn = np.zeros((h.n, 3))
+        Bn[:] = avg @ B
+        self.B = Bn
+        self.H_leaf = H
+        self.leaves = leaves
+        self.B_leaf = B
+        return it, res
+
+
+def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=True) -> Solution:
+    """Solve ``scene`` with hierarchical radiosity.
+
+    Parameters
+    ----------
+    scene : Scene
+    mesher : str
+        Registry name of the initial mesh (see :mod:`radiosity.meshing`).
+    mesher_options : dict, optional
+    options : SolveOptions, optional
+    """
+    opt = options or SolveOptions()
+    t0 = time.perf_counter()
+    mesh = build_mesh(scene, mesher, **(mesher_options or {}))
+    t_mesh = time.perf_counter() - t0
+
+    s = _Solver(scene, mesh, opt, progress)
+    t1 = time.perf_counter()
+    i, j = initial_pairs(s.h)
+    initial_links = len(i)
+    s.refine(i, j, "initial")
+    t_refine = time.perf_counter() - t1
+    t_solve = 0.0
+    rounds = []
+    iterations = 0
+    B_leaf = None
+    while True:
+        t2 = time.perf_counter()
+        it, res = s.solve(B_leaf)
+        t_solve += time.perf_counter() - t2
+        iterations += it
+        rounds.append({"elements": int(len(s.leaves)), "links": 2 * len(s.links), "iterations": it,
+                       "residual": res})
+        if s.round + 1 >= opt.max_rounds:
+            break
+        s.round += 1
+        t3 = time.perf_counter()
+        changed = s.multigrid_check()
+        t_refine += time.perf_counter() - t3
+        rounds[-1]["links_refined_after"] = changed
+        if changed == 0:
+            break
+        # warm start: new leaves inherit their parent's radiosity
+        s.extend_B()
+        B_leaf = s.B[s.h.leaves]
+    h = s.h
+    leaves = s.leaves
+    area = h.area[leaves]
+    rho = s.rho_s[h.surface[leaves]]
+    E = s.E_s[h.surface[leaves]]
+    emitted = (E * area[:, None]).sum(0)
+    absorbed = ((1 - rho) * s.H_leaf * area[:, None]).sum(0)
+    surfaces = {}
+    for k, surf in enumerate(scene.surfaces):
+        m = h.surface[leaves] == k
+        a = area[m].sum()
+        surfaces[surf.name] = {"area": float(a), "elements": int(m.sum()),
+                               "radiosity": ((s.B_leaf[m] * area[m, None]).sum(0) / max(a, 1e-300)).tolist()}
+    stats = {
+        "scene": scene.name,
+        "scene_hash": scene.digest,
+        "mesher": mesher,
+        "mesher_options": mesh.stats.get("options", {}),
+        "options": asdict(opt),
+        "elements": int(len(leaves)),
+        "nodes": int(h.n),
+        "links": 2 * len(s.links),
+        "initial_links": 2 * initial_links,
+        "rays": int(s.vis.rays),
+        "iterations": int(iterations),
+        "residual": float(rounds[-1]["residual"]),
+        "rounds": rounds,
+        "energy": {
+            "emitted": emitted.tolist(),
+            "absorbed": absorbed.tolist(),
+            "escaped_fraction": ((emitted - absorbed) / np.maximum(emitted, 1e-300)).tolist(),
+        },
+        "visibility": {"rays": int(s.vis.rays), "seconds": s.vis.seconds,
+                       "rays_per_s": s.vis.rays / max(s.vis.seconds, 1e-9)},
+        "time_s": {"mesh": t_mesh, "refine": t_refine, "solve": t_solve},
+        "surfaces": surfaces,
+    }
+    H = np.zeros((h.n, 3))
+    H[leaves] = s.H_leaf
+    return Solution(scene, h, s.links, s.B, H, stats, opt, mesh.stats)
+
+
+def peak_rss_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

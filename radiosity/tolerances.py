@@ -1,0 +1,43 @@
+"""Geometric tolerances, in one place.
+
+Every comparison against a small number in the geometry code goes through the
+object :data:`tol` defined here, so that the tolerances can be read, documented
+and changed together (after trimesh's ``constants.tol``).
+
+Lengths are relative to the size of the object being tested (a polygon's
+diameter, a scene's bounding-box diagonal) unless the name says ``abs``.
+
+``tol.strict`` switches on expensive invariant checks (children covering their
+parent, umbra inside penumbra, triangulations covering their polygon). The test
+suite turns it on; it can also be turned on with the environment variable
+``RADIOSITY_STRICT=1``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+
+@dataclass
+class Tolerances:
+    #: A polygon is planar when every vertex lies within this fraction of the
+    #: polygon's diameter from its Newell plane.
+    planarity: float = 1e-5
+    #: A polygon whose area is below this fraction of its squared diameter is
+    #: degenerate (zero or near-zero area).
+    area: float = 1e-8
+    #: Two vertices closer than this fraction of a polygon's diameter are one.
+    merge: float = 1e-9
+    #: Distance, as a fraction of the scene diagonal, by which shadow rays start
+    #: and end off their surfaces (FACTS: 1e-6 .. 1e-4 of the scene scale works).
+    ray_offset: float = 2e-5
+    #: Relative tolerance on areas when checking that children cover a parent.
+    area_sum: float = 1e-7
+    #: Cosine below which two planes are considered not to face each other.
+    facing: float = 1e-9
+    #: Expensive invariant checks.
+    strict: bool = os.environ.get("RADIOSITY_STRICT", "") not in ("", "0")
+
+
+tol = Tolerances()

@@ -1,0 +1,1 @@
+"""Mitsuba 3 path-traced references of the built-in scenes (see ``render.py``)."""

@@ -1,0 +1,155 @@
+"""Mitsuba 3 path-traced references of the built-in scenes.
+
+A reference is rendered in independent passes (different seeds) so that the
+per-pixel variance of the mean comes from the spread of the passes. It is
+stored as
+
+* ``store/<scene>.exr``: linear RGB float32 mean, plus the layer
+  ``variance.RGB`` (float16): the variance of that mean, per pixel;
+* ``store/<scene>.json``: the metadata (scene hash, spp, seed, versions, timing,
+  standard errors);
+* ``store/<scene>.png``: a tone-mapped preview.
+
+Regenerate one with ``radiosity reference SCENE`` (the defaults below are the
+committed settings).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from radiosity import backend
+from radiosity.io import read_exr, tonemap, write_exr, write_json, write_png
+from radiosity.mitsuba_scene import path_scene, render
+from radiosity.progress import Progress
+
+STORE = Path(__file__).resolve().parent / "store"
+DEFAULT_SPP = 2048
+DEFAULT_PASSES = 16
+DEFAULT_SEED = 0
+
+
+class ReferenceError(RuntimeError):
+    """A committed reference is missing or does not match its scene."""
+
+
+@dataclass
+class Reference:
+    image: np.ndarray  #: (h, w, 3) float32, linear RGB
+    variance: np.ndarray  #: (h, w, 3) float32, variance of the mean per pixel
+    meta: dict
+    path: Path
+
+
+def regenerate_command(scene_name, spp=DEFAULT_SPP, seed=DEFAULT_SEED):
+    return f"radiosity reference {scene_name} --spp {spp} --seed {seed}"
+
+
+def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resolution=None, variant=None,
+                  progress=True):
+    """Path trace ``scene`` in ``passes`` independent passes.
+
+    Returns
+    -------
+    mean : (h, w, 3) float32
+    variance : (h, w, 3) float32
+        Variance of ``mean`` (the spread of the passes divided by their count).
+    seconds : float
+    """
+    if passes < 2 or spp % passes:
+        raise ValueError(f"spp ({spp}) must be a multiple of passes ({passes}), with at least 2 passes")
+    mi = backend.mitsuba(variant)
+    per = spp // passes
+    mscene = path_scene(mi, scene, per, resolution=resolution)
+    s1 = s2 = None
+    t0 = time.perf_counter()
+    with Progress(f"reference {scene.name}", passes, enabled=None if progress else False) as bar:
+        for k in range(passes):
+            img = render(mi, mscene, seed=seed * passes + k, spp=per).astype(np.float64)
+            s1 = img if s1 is None else s1 + img
+            s2 = img * img if s2 is None else s2 + img * img
+            bar.update(k + 1, f"{per} spp/pass")
+    seconds = time.perf_counter() - t0
+    mean = s1 / passes
+    var = np.maximum(s2 / passes - mean * mean, 0.0) * passes / (passes - 1) / passes
+    return mean.astype(np.float32), var.astype(np.float32), seconds
+
+
+def standard_errors(mean, variance):
+    """Relative standard errors of the image mean and of the lit region.
+
+    The lit region is the set of pixels whose luminance exceeds 10% of the
+    image's 99th-percentile luminance.
+    """
+    lum = mean @ np.array([0.2126, 0.7152, 0.0722])
+    vlum = variance @ np.array([0.2126, 0.7152, 0.0722]) ** 2
+    n = lum.size
+    out = {"image_mean": float(np.sqrt(vlum.sum()) / n / max(lum.mean(), 1e-30))}
+    lit = lum > 0.1 * np.percentile(lum, 99)
+    out["lit_mean"] = float(np.sqrt(vlum[lit].sum()) / lit.sum() / max(lum[lit].mean(), 1e-30))
+    rel = np.sqrt(vlum[lit]) / lum[lit]
+    out["lit_pixel_median"] = float(np.median(rel))
+    out["lit_pixel_p95"] = float(np.percentile(rel, 95))
+    out["lit_fraction"] = float(lit.mean())
+    return out
+
+
+def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES, seed=DEFAULT_SEED,
+                    resolution=None, variant=None, progress=True):
+    """Render and store a reference (EXR with variance, JSON sidecar, PNG preview).
+
+    Nothing is written until the render has finished.
+    """
+    path = Path(path) if path else STORE / f"{scene.name}.exr"
+    mi = backend.mitsuba(variant)
+    mean, var, seconds = render_passes(scene, spp=spp, passes=passes, seed=seed, resolution=resolution,
+                                       variant=variant, progress=progress)
+    h, w = mean.shape[:2]
+    meta = {
+        "scene": scene.name,
+        "scene_hash": scene.digest,
+        "spp": spp,
+        "passes": passes,
+        "seed": seed,
+        "resolution": [w, h],
+        "integrator": "path (max_depth -1, Russian roulette from depth 5)",
+        "pixel_filter": "box",
+        "variant": mi.variant(),
+        **{k: v for k, v in backend.versions().items() if k != "libllvm"},
+        "render_time_s": round(seconds, 2),
+        "rel_stderr": standard_errors(mean, var),
+        "regenerate": regenerate_command(scene.name, spp, seed),
+    }
+    write_exr(path, mean, variance=var, header={"scene": scene.name, "scene_hash": scene.digest, "spp": spp})
+    write_png(path.with_suffix(".png"), tonemap(mean))
+    write_json(path.with_suffix(".json"), meta)
+    return path, meta
+
+
+def load_reference(scene, path=None, *, check_hash=True) -> Reference:
+    """Load the committed reference of ``scene``.
+
+    Raises
+    ------
+    ReferenceError
+        When it is missing or stale (its scene hash differs from the scene's),
+        with the command that regenerates it.
+    """
+    import json
+
+    path = Path(path) if path else STORE / f"{scene.name}.exr"
+    side = path.with_suffix(".json")
+    if not path.exists() or not side.exists():
+        raise ReferenceError(f"no reference for scene {scene.name!r} at {path}; "
+                             f"render it with: {regenerate_command(scene.name)}")
+    meta = json.loads(side.read_text())
+    if check_hash and meta.get("scene_hash") != scene.digest:
+        raise ReferenceError(
+            f"reference {path} is stale: it was rendered from scene hash {meta.get('scene_hash')}, "
+            f"the scene file {scene.path} now hashes to {scene.digest}; "
+            f"regenerate it with: {meta.get('regenerate') or regenerate_command(scene.name)}")
+    return Reference(read_exr(path), read_exr(path, "variance.RGB"), meta, path)
