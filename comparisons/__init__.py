@@ -1,0 +1,1 @@
+"""Scoring radiosity solutions against path-traced references."""

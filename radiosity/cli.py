@@ -85,6 +85,44 @@ def cmd_preview(args):
     return 0
 
 
+def cmd_solve(args):
+    from .meshing import MESHERS
+    from .pipeline import run, summary, write
+    from .scene import load_scene
+    from .solver import SolveOptions
+
+    s = load_scene(args.scene)
+    opts = SolveOptions(bf_eps=args.bf_eps, a_eps=args.a_eps, rays_per_link=args.rays_per_link, seed=args.seed,
+                        max_rounds=args.max_rounds, variant=args.variant, f_eps=args.f_eps)
+    mopts = _mesher_options(args, MESHERS)
+    res = run(s, mesher=args.mesher, mesher_options=mopts, options=opts, display=args.display, spp=args.spp)
+    out = args.out or Path("out") / f"{s.name}-{args.mesher}"
+    write(res, out)
+    print(summary(res.stats))
+    print(f"wrote {out}/image.exr, image.png, mesh.ply, stats.json")
+    return 0
+
+
+def _mesher_options(args, meshers):
+    """``--mesher-option KEY=VALUE`` pairs, typed after the mesher's defaults."""
+    m = meshers.get(args.mesher)
+    if m is None:
+        raise SystemExit(f"radiosity: error: unknown mesher {args.mesher!r} (available: {', '.join(sorted(meshers))})")
+    out = {}
+    for kv in args.mesher_option or []:
+        if "=" not in kv:
+            raise SystemExit(f"radiosity: error: --mesher-option expects KEY=VALUE, got {kv!r}")
+        k, v = kv.split("=", 1)
+        k = k.replace("-", "_")
+        if k not in m.options:
+            raise SystemExit(f"radiosity: error: mesher {m.name!r} has no option {k!r} "
+                             f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
+        default = m.options[k][0]
+        out[k] = type(default)(v) if default is not None and not isinstance(default, bool) else \
+            (v.lower() in ("1", "true", "yes") if isinstance(default, bool) else v)
+    return out
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="radiosity", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -112,6 +150,28 @@ def build_parser():
     sp.add_argument("--mitsuba-xml", type=Path, required=True, metavar="PATH")
     sp.add_argument("--spp", type=int, default=256)
     sp.set_defaults(func=cmd_export)
+
+    from .meshing import mesher_names
+    from .solver import SolveOptions
+
+    d = SolveOptions()
+    sp = sub.add_parser("solve", help="solve a scene with hierarchical radiosity and render it")
+    sp.add_argument("scene")
+    sp.add_argument("--mesher", default="uniform", help=f"initial mesh ({', '.join(mesher_names())})")
+    sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
+    sp.add_argument("--bf-eps", type=float, default=d.bf_eps,
+                    help=f"link refinement threshold, fraction of the emitted power (default {d.bf_eps:g})")
+    sp.add_argument("--a-eps", type=float, default=d.a_eps,
+                    help=f"smallest subdivided area, fraction of the scene area (default {d.a_eps:g})")
+    sp.add_argument("--f-eps", type=float, default=d.f_eps, help="also refine links with a larger form factor")
+    sp.add_argument("--rays-per-link", type=int, default=d.rays_per_link)
+    sp.add_argument("--max-rounds", type=int, default=d.max_rounds, help="solve/refine rounds at most")
+    sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
+    sp.add_argument("--spp", type=int, default=16, help="samples per pixel of the display render (antialiasing)")
+    sp.add_argument("--seed", type=int, default=d.seed)
+    sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")
+    sp.add_argument("--out", type=Path, default=None, help="output folder (default out/SCENE-MESHER)")
+    sp.set_defaults(func=cmd_solve)
 
     sp = sub.add_parser("preview", help="show where a scene's committed reference preview is")
     sp.add_argument("scene")

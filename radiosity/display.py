@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from . import backend
 from . import geometry as geo
 from .mitsuba_scene import emissive_scene, render
+from .tolerances import tol
 
 DISPLAYS = ("constant", "gouraud")
 
@@ -53,26 +54,25 @@ def constant_mesh(h, leaves, values):
     return verts, faces, np.asarray(values)[rows]
 
 
-def gouraud_mesh(scene, h, leaves, values, *, sharp=None):
+def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
     """Vertex-interpolated reconstruction without cracks at T-vertices.
 
     Parameters
     ----------
     values : (len(leaves), c) float
         Per-leaf values.
-    sharp : callable, optional
-        ``sharp(surface_index, points2d (n, 2)) -> (n,) int`` side labels:
-        vertices are averaged only with leaves of the same label (a value
-        discontinuity, e.g. where an occluder touches the surface).
+    return_surface : bool
+        Also return the input surface of every vertex.
 
     Returns
     -------
     vertices : (n, 3) float
     faces : (m, 3) int
     vertex_values : (n, c) float
+    surface : (n,) int, with ``return_surface``
     """
     values = np.asarray(values, dtype=float)
-    out_v, out_f, out_c = [], [], []
+    out_v, out_f, out_c, out_s = [], [], [], []
     base = 0
     surf_of = h.surface[leaves]
     for s in np.unique(surf_of):
@@ -81,8 +81,10 @@ def gouraud_mesh(scene, h, leaves, values, *, sharp=None):
         out_v.append(v)
         out_f.append(f + base)
         out_c.append(c)
+        out_s.append(np.full(len(v), s))
         base += len(v)
-    return np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c)
+    res = np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c)
+    return res + (np.concatenate(out_s),) if return_surface else res
 
 
 def _gouraud_surface(surface, h, leaves, values):
@@ -179,12 +181,17 @@ def display_mesh(solution, display="gouraud"):
     h = solution.hierarchy
     leaves = h.leaves
     B = solution.B[leaves]
+    # lift every surface off its plane along its front normal by the ray offset, so that
+    # back-to-back polygons (an occluder seen from both sides) never fight for a pixel
+    off = tol.ray_offset * solution.scene.diagonal
     if display == "constant":
         v, f, c = constant_mesh(h, leaves, B)
+        v = v + off * np.repeat(h.normal[leaves], h.verts.shape[1], axis=0)
         return v, f, c, False
     if display == "gouraud":
-        v, f, c = gouraud_mesh(solution.scene, h, leaves, B)
-        return v, f, c, True
+        v, f, c, surf = gouraud_mesh(solution.scene, h, leaves, B, return_surface=True)
+        normals = np.array([s.normal for s in solution.scene.surfaces])
+        return v + off * normals[surf], f, c, True
     raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
 
 

@@ -12,8 +12,7 @@ so ``P`` is clipped to it first; a point behind ``P``'s plane sees its back
 and receives nothing (one-sided polygons).
 
 Element-to-element form factors average ``F(x -> P_j)`` over quadrature
-points ``x`` on the receiver ``i``: the centroids of ``i``'s midpoint
-subdivision children, weighted by their areas.
+points ``x`` on the receiver ``i`` (see :func:`quadrature`).
 """
 
 from __future__ import annotations
@@ -78,11 +77,18 @@ def point_to_polygons(points, normals, polys):
     return out
 
 
+GAUSS2 = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])
+#: degree-2 triangle rule: barycentric (1/6, 1/6, 2/3) and permutations, equal weights
+TRI3 = np.array([[2 / 3, 1 / 6, 1 / 6], [1 / 6, 2 / 3, 1 / 6], [1 / 6, 1 / 6, 2 / 3]])
+
+
 def quadrature(verts):
     """Quadrature points and weights of padded convex polygons.
 
-    The points are the centroids of the polygon's midpoint-subdivision
-    children and the weights their area fractions.
+    Quadrilaterals: the 2 x 2 Gauss-Legendre rule through their bilinear map
+    (weights from its Jacobian). Triangles: the degree-2 three-point rule.
+    Other polygons: the centroids of their midpoint-subdivision children,
+    weighted by area.
 
     Parameters
     ----------
@@ -93,12 +99,41 @@ def quadrature(verts):
     points : (m, C, 3) float
     weights : (m, C) float, rows summing to 1
     """
-    kids, _ = subdivide_midpoint(verts)  # (m, C, V, 3)
-    m, C, V, _ = kids.shape
-    flat = kids.reshape(m * C, V, 3)
-    pts = geo.polygon_centroids(flat).reshape(m, C, 3)
-    a = np.linalg.norm(geo.polygon_area_vectors(flat), axis=-1).reshape(m, C)
-    w = a / np.where(a.sum(1, keepdims=True) > 0, a.sum(1, keepdims=True), 1.0)
+    m, V, _ = verts.shape
+    nv = polygon_vertex_counts(verts)
+    C = max(4, V)
+    pts = np.zeros((m, C, 3))
+    w = np.zeros((m, C))
+    tri = nv == 3
+    if tri.any():
+        t = verts[tri][:, :3]
+        pts[tri, :3] = np.einsum("qk,mkd->mqd", TRI3, t)
+        pts[tri, 3:] = pts[tri, 2:3]
+        w[tri, :3] = 1.0 / 3.0
+    quad = nv == 4
+    if quad.any():
+        q = verts[quad][:, :4]
+        u, v = np.meshgrid(GAUSS2, GAUSS2, indexing="ij")
+        u, v = u.ravel(), v.ravel()
+        b = np.stack([(1 - u) * (1 - v), u * (1 - v), u * v, (1 - u) * v], axis=1)  # (4, 4)
+        p = np.einsum("qk,mkd->mqd", b, q)
+        du = ((1 - v)[None, :, None] * (q[:, 1:2] - q[:, 0:1]) + v[None, :, None] * (q[:, 2:3] - q[:, 3:4]))
+        dv = ((1 - u)[None, :, None] * (q[:, 3:4] - q[:, 0:1]) + u[None, :, None] * (q[:, 2:3] - q[:, 1:2]))
+        jac = np.linalg.norm(np.cross(du, dv), axis=-1)  # (mq, 4)
+        pts[quad, :4] = p
+        pts[quad, 4:] = p[:, -1:]
+        w[quad, :4] = jac / np.maximum(jac.sum(axis=1, keepdims=True), 1e-300)
+    other = ~(tri | quad)
+    if other.any():
+        kids, _ = subdivide_midpoint(verts[other])  # (k, C, V, 3)
+        k = kids.shape[0]
+        flat = kids.reshape(k * C, V, 3)
+        pts[other] = geo.polygon_centroids(flat).reshape(k, C, 3)
+        a = np.linalg.norm(geo.polygon_area_vectors(flat), axis=-1).reshape(k, C)
+        # padded children repeat the last one: count each distinct child once
+        cnt = nv[other]
+        a = np.where(np.arange(C)[None, :] < cnt[:, None], a, 0.0)
+        w[other] = a / np.maximum(a.sum(1, keepdims=True), 1e-300)
     return pts, w
 
 

@@ -44,8 +44,9 @@ from .visibility import Visibility
 
 @dataclass
 class SolveOptions:
-    #: refinement threshold on a link's transported power, as a fraction of the total emitted power
-    bf_eps: float = 2e-4
+    #: refinement threshold on a link's transported power, as a fraction of the emitted power that
+    #: reaches the scene's surfaces (light leaving through openings does not count)
+    bf_eps: float = 1e-4
     #: smallest area the solver subdivides, as a fraction of the scene's total area
     a_eps: float = 2e-5
     #: the threshold of partly visible links is bf_eps * partial_eps
@@ -137,7 +138,7 @@ class _Solver:
         self.E_s = np.array([math.pi * m.radiance for m in mats])  # (S, 3)
         self.total_area = scene.total_area
         self.power = float((self.E_s * np.array([s.area for s in scene.surfaces])[:, None]).sum(0).max())
-        self.bf_abs = options.bf_eps * self.power
+        self.bf_abs = options.bf_eps * self.power  # until captured_power() is known
         self.a_min = options.a_eps * self.total_area
         self.offset = self.vis.offset
         self.links = Links()
@@ -233,6 +234,19 @@ class _Solver:
         m = facing(h, kids, oth)
         return kids[m], oth[m]
 
+    def set_captured_power(self, i, j):
+        """Set the refinement threshold from the emitted power that the initial links carry."""
+        h = self.h
+        emit = self.E_s.max(axis=1)[h.surface[: h.n]]
+        m = (emit[i] > 0) | (emit[j] > 0)
+        if not m.any():
+            return
+        lk = self.evaluate(i[m], j[m])
+        p = (emit[lk["j"]] * h.area[lk["i"]] * lk["fij"] + emit[lk["i"]] * h.area[lk["j"]] * lk["fji"]) * lk["vis"]
+        self.captured = float(p.sum())
+        if self.captured > 0:
+            self.bf_abs = self.opt.bf_eps * self.captured
+
     def refine(self, i, j, label):
         """Refine candidate pairs until every one is accepted as a link."""
         depth = 0
@@ -322,6 +336,7 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
     t1 = time.perf_counter()
     i, j = initial_pairs(s.h)
     initial_links = len(i)
+    s.set_captured_power(i, j)
     s.refine(i, j, "initial")
     t_refine = time.perf_counter() - t1
     t_solve = 0.0
@@ -376,6 +391,7 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
         "rounds": rounds,
         "energy": {
             "emitted": emitted.tolist(),
+            "captured_by_initial_links": getattr(s, "captured", None),
             "absorbed": absorbed.tolist(),
             "escaped_fraction": ((emitted - absorbed) / np.maximum(emitted, 1e-300)).tolist(),
         },

@@ -106,6 +106,7 @@ WIN_Z = (170.0, 390.0)
 WIN_Y = (200.0, 420.0)
 MULLION = 16.0
 LAMP_Y = 508.8
+LAMP_THICKNESS = 0.5
 BLUE = dict(reflectance=[0.0, 0.0, 0.0], radiance=[50.0, 100.0, 300.0])
 BLUE_SIZE = 100.0
 BLUE_TARGET = np.array([380.0, 0.0, 280.0])  # floor point the window centre is aimed at
@@ -137,8 +138,10 @@ def vega_room(blue=True):
             [X, yc - h, z0], [X, yc - h, zc - h]]),
         dict(name="lamp", material="lamp",
              vertices=[[p[0], LAMP_Y, p[2]] for p in LIGHT]),
+        # the lamp's back, 0.5 mm above it (a thin panel): coplanar back-to-back polygons
+        # would make shadow rays and camera rays pick either one at random
         dict(name="lamp_back", material="white",
-             vertices=[[p[0], LAMP_Y, p[2]] for p in LIGHT[::-1]]),
+             vertices=[[p[0], LAMP_Y + LAMP_THICKNESS, p[2]] for p in LIGHT[::-1]]),
     ]
     if blue:
         w = np.array([X, yc, zc])
