@@ -228,8 +228,8 @@ def convex_pieces_2d(outer, holes=()):
     b = np.concatenate([np.roll(c, -1, axis=0) for c in contours])
     scale = diameter(outer)
     eps = tol.merge * scale
-    xs = np.unique(np.round(a[:, 0] / max(eps, 1e-300)) * max(eps, 1e-300)) if eps > 0 else np.unique(a[:, 0])
-    # merge x positions closer than eps
+    xs = np.unique(a[:, 0])
+    # merge x positions closer than eps (cuts stay exactly through vertices)
     keep = np.concatenate([[True], np.diff(xs) > eps])
     xs = xs[keep]
     lo = np.minimum(a[:, 0], b[:, 0])

@@ -50,8 +50,11 @@ def regenerate_command(scene_name, spp=DEFAULT_SPP, seed=DEFAULT_SEED):
 
 
 def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resolution=None, variant=None,
-                  progress=True):
+                  progress=True, mscene=None):
     """Path trace ``scene`` in ``passes`` independent passes.
+
+    ``mscene`` renders an already loaded Mitsuba scene instead (e.g. one read
+    from an exported XML file); its sampler's spp is replaced by ``spp / passes``.
 
     Returns
     -------
@@ -64,7 +67,8 @@ def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resol
         raise ValueError(f"spp ({spp}) must be a multiple of passes ({passes}), with at least 2 passes")
     mi = backend.mitsuba(variant)
     per = spp // passes
-    mscene = path_scene(mi, scene, per, resolution=resolution)
+    if mscene is None:
+        mscene = path_scene(mi, scene, per, resolution=resolution)
     s1 = s2 = None
     t0 = time.perf_counter()
     with Progress(f"reference {scene.name}", passes, enabled=None if progress else False) as bar:

@@ -1,0 +1,66 @@
+"""Statistical comparison of a render against a reference with a variance image.
+
+After Mitsuba 3's own render tests: every pixel block is a Welch t-test of the
+two means, and the whole image passes when no block's p-value falls below the
+Sidak-corrected significance level ``1 - (1 - alpha)^(1 / n_blocks)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+
+HALF_TINY = 2.0 ** -24  # smallest positive half-precision number
+
+
+@dataclass
+class TestResult:
+    passed: bool
+    min_p: float
+    threshold: float
+    worst_block: tuple  #: (row, col, channel) of the smallest p-value
+    blocks: int
+
+
+def welch_test(ref, ref_var, ref_dof, test, test_var, test_dof, *, block=8, alpha=0.01):
+    """Per-block Welch t-test of ``test`` against ``ref`` with Sidak correction.
+
+    Parameters
+    ----------
+    ref, test : (h, w, 3) float
+        Mean images.
+    ref_var, test_var : (h, w, 3) float
+        Variances of those means, per pixel.
+    ref_dof, test_dof : int
+        Degrees of freedom of the variance estimates (passes - 1).
+    block : int
+        Pixels are averaged over ``block x block`` blocks first (their means
+        are independent, so block variances are the pixel variances' mean
+        divided by ``block^2``).
+    """
+    if ref.shape != test.shape or ref_var.shape != ref.shape or test_var.shape != ref.shape:
+        raise ValueError(f"shapes differ: {ref.shape}, {ref_var.shape}, {test.shape}, {test_var.shape}")
+    h, w, c = ref.shape
+    hb, wb = h // block, w // block
+
+    def pool(x):
+        x = np.asarray(x, dtype=np.float64)[: hb * block, : wb * block]
+        return x.reshape(hb, block, wb, block, c).mean(axis=(1, 3))
+
+    n = block * block
+    m1, m2 = pool(ref), pool(test)
+    # the stored variance layer is half precision: below its smallest step (6e-8) a variance
+    # reads as zero, so no pixel's variance is taken as smaller than that
+    v1 = pool(np.maximum(ref_var, HALF_TINY)) / n
+    v2 = pool(np.maximum(test_var, HALF_TINY)) / n
+    var = v1 + v2
+    t = (m1 - m2) / np.sqrt(var)
+    dof = var ** 2 / (v1 ** 2 / max(ref_dof * n, 1) + v2 ** 2 / max(test_dof * n, 1) + 1e-300)
+    p = 2.0 * stats.t.sf(np.abs(t), np.maximum(dof, 1.0))
+    blocks = p.size
+    threshold = 1.0 - (1.0 - alpha) ** (1.0 / blocks)
+    k = int(np.argmin(p))
+    return TestResult(bool(p.min() >= threshold), float(p.min()), float(threshold), np.unravel_index(k, p.shape), blocks)

@@ -1,0 +1,109 @@
+"""The committed path-traced references: current, statistically consistent, reproducible."""
+
+import json
+import tomllib
+
+import numpy as np
+import pytest
+
+from radiosity import backend
+from radiosity.mitsuba_scene import export_xml, path_scene, render
+from radiosity.scene import builtin_scenes, load_scene, parse_scene
+from references.render import STORE, ReferenceError, load_reference, render_passes
+from references.stats import welch_test
+
+FAST = ["cornell-box", "vega-room"]
+
+
+@pytest.mark.parametrize("name", builtin_scenes())
+def test_committed_reference_is_current(name):
+    """Each built-in scene has a reference whose scene hash matches the scene file."""
+    scene = load_scene(name)
+    ref = load_reference(scene)  # raises ReferenceError with the regeneration command if stale
+    w, h = scene.camera.resolution
+    assert ref.image.shape == (h, w, 3)
+    assert ref.variance.shape == (h, w, 3)
+    assert np.all(np.isfinite(ref.image)) and np.all(ref.image >= 0)
+    assert np.all(ref.variance >= 0)
+    meta = ref.meta
+    for key in ("scene", "scene_hash", "spp", "seed", "resolution", "mitsuba", "drjit", "variant",
+                "render_time_s", "rel_stderr", "regenerate"):
+        assert key in meta
+    # the noise reached: lit-region mean to better than 0.1 %, median lit pixel to better than 3 %
+    assert meta["rel_stderr"]["lit_mean"] < 1e-3
+    assert meta["rel_stderr"]["lit_pixel_median"] < 0.03
+    assert (STORE / f"{name}.png").exists()
+
+
+def test_stale_reference_names_the_regeneration_command(tmp_path):
+    """A scene that no longer matches its reference is refused, with the command to fix it."""
+    doc = tomllib.loads((load_scene("cornell-box").path).read_text())
+    doc["materials"]["white"]["reflectance"] = [0.5, 0.5, 0.5]
+    scene = parse_scene(doc, tmp_path / "cornell-box.toml", name="cornell-box")
+    with pytest.raises(ReferenceError, match=r"stale.*radiosity reference cornell-box --spp \d+ --seed \d+"):
+        load_reference(scene)
+
+
+def _fresh(scene, spp=64, passes=16, seed=1234):
+    mean, var, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
+    return mean, var, passes - 1
+
+
+@pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
+                                          if n not in FAST])
+def test_fresh_render_agrees_with_reference(name):
+    """A fresh 64 spp render passes a per-block (8 x 8) Welch t-test against the reference (alpha 0.01, Sidak)."""
+    scene = load_scene(name)
+    ref = load_reference(scene)
+    mean, var, dof = _fresh(scene)
+    res = welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof)
+    assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
+
+
+def test_statistical_test_detects_a_2_percent_change(tmp_path):
+    """The same test rejects a render of the scene with the white reflectance lowered by 2 %."""
+    scene = load_scene("cornell-box")
+    ref = load_reference(scene)
+    doc = tomllib.loads(scene.path.read_text())
+    doc["materials"]["white"]["reflectance"] = [0.98 * x for x in doc["materials"]["white"]["reflectance"]]
+    darker = parse_scene(doc, tmp_path / "darker.toml")
+    mean, var, dof = _fresh(darker)
+    assert not welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof).passed
+
+
+def test_same_seed_is_bit_identical():
+    """Two renders with the same seed are bit-identical; another seed differs."""
+    scene = load_scene("triangle-occluder")
+    a, va, _ = render_passes(scene, spp=8, passes=2, seed=7, resolution=(64, 64), progress=False)
+    b, vb, _ = render_passes(scene, spp=8, passes=2, seed=7, resolution=(64, 64), progress=False)
+    c, _, _ = render_passes(scene, spp=8, passes=2, seed=8, resolution=(64, 64), progress=False)
+    assert np.array_equal(a, b) and np.array_equal(va, vb)
+    assert not np.array_equal(a, c)
+
+
+def test_exported_xml_renders_the_same_image(tmp_path):
+    """`radiosity export --mitsuba-xml` gives a file that plain Mitsuba renders to the same image.
+
+    (Not bit-identical: the PLY files and in-memory meshes order shapes differently, so the
+    sampler's random numbers go elsewhere; the two renders must agree statistically.)
+    """
+    scene = load_scene("vega-room")
+    xml = export_xml(scene, tmp_path / "vega.xml", spp=16)
+    mi = backend.mitsuba()
+    from_xml = mi.load_file(str(xml))
+    a, va, _ = render_passes(scene, spp=64, passes=8, seed=11, progress=False, mscene=from_xml)
+    b, vb, _ = render_passes(scene, spp=64, passes=8, seed=12, progress=False)
+    res = welch_test(b, vb, 7, a, va, 7, block=8)
+    assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
+    assert abs(a.mean() / b.mean() - 1) < 0.01
+
+
+def test_sidecar_matches_exr_header():
+    """The JSON sidecar and the EXR header name the same scene version."""
+    import OpenEXR
+
+    for name in builtin_scenes():
+        meta = json.loads((STORE / f"{name}.json").read_text())
+        hdr = OpenEXR.File(str(STORE / f"{name}.exr")).header()
+        assert hdr["scene_hash"] == meta["scene_hash"]
+        assert int(hdr["spp"]) == meta["spp"]
