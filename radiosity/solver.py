@@ -395,8 +395,9 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
             "absorbed": absorbed.tolist(),
             "escaped_fraction": ((emitted - absorbed) / np.maximum(emitted, 1e-300)).tolist(),
         },
-        "visibility": {"rays": int(s.vis.rays), "seconds": s.vis.seconds,
-                       "rays_per_s": s.vis.rays / max(s.vis.seconds, 1e-9)},
+        "visibility": {"rays": int(s.vis.rays), "seconds": s.vis.seconds, "batches": s.vis.batches,
+                       "rays_per_s": s.vis.rays / max(s.vis.seconds, 1e-9),
+                       "kernel_compile_s": s.vis.compile_seconds},
         "time_s": {"mesh": t_mesh, "refine": t_refine, "solve": t_solve},
         "surfaces": surfaces,
     }

@@ -15,7 +15,7 @@ from . import backend
 from .mitsuba_scene import geometry_scene
 from .tolerances import tol
 
-BATCH = 1 << 22
+BATCH = 1 << 17
 
 
 class Visibility:
@@ -27,6 +27,10 @@ class Visibility:
         Rays traced so far.
     seconds : float
         Time spent in :meth:`occluded` (conversion and tracing).
+    batches : int
+        Calls of :meth:`occluded`.
+    compile_seconds : float
+        The one-time kernel compilation of the first ``ray_test``.
     """
 
     def __init__(self, scene, variant=None):
@@ -37,6 +41,13 @@ class Visibility:
         self.mscene = geometry_scene(self.mi, scene)
         self.offset = tol.ray_offset * scene.diagonal
         self.rays = 0
+        self.seconds = 0.0
+        self.batches = 0
+        # the first ray_test compiles its kernel: do it here, timed apart from the tracing
+        t0 = time.perf_counter()
+        self.occluded(np.zeros((1, 3)), np.ones((1, 3)))
+        self.compile_seconds = time.perf_counter() - t0
+        self.rays = self.batches = 0
         self.seconds = 0.0
 
     def occluded(self, origins, targets):
@@ -58,36 +69,40 @@ class Visibility:
         n = len(origins)
         out = np.empty(n, dtype=bool)
         for s in range(0, n, BATCH):
-            o = np.ascontiguousarray(origins[s:s + BATCH], dtype=np.float64)
-            d = np.asarray(targets[s:s + BATCH], dtype=np.float64) - o
-            dist = np.linalg.norm(d, axis=1)
-            d = d / np.where(dist > 0, dist, 1.0)[:, None]
-            ray = mi.Ray3f(mi.Point3f(o.T.astype(np.float32)), mi.Vector3f(d.T.astype(np.float32)))
-            ray.maxt = mi.Float(dist.astype(np.float32))
-            hit = self.mscene.ray_test(ray)
-            out[s:s + BATCH] = np.array(hit, dtype=bool)
-            dr.sync_thread()
+            k = min(BATCH, n - s)
+            # Dr.Jit compiles the ray_test kernel once per array size: pad every batch to one
+            # size (with zero-length rays, which hit nothing and cost little)
+            size = BATCH
+            buf = np.zeros((2, 3, size), dtype=np.float32)
+            buf[0, :, :k] = origins[s:s + k].T
+            buf[1, :, :k] = targets[s:s + k].T
+            o = mi.Point3f(buf[0])
+            t = mi.Point3f(buf[1])
+            d = t - o
+            dist = dr.norm(d)
+            ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
+            ray.maxt = dist
+            out[s:s + k] = np.asarray(self.mscene.ray_test(ray).numpy(), dtype=bool)[:k]
         self.rays += n
+        self.batches += 1
         self.seconds += time.perf_counter() - t0
         return out
 
-    def raw_throughput(self, n, seed=0):
-        """Rays per second of ``ray_test`` alone on ``n`` random rays inside the scene's box (one batch)."""
-        import drjit as dr
+    def raw_throughput(self, scene, n, seed=0):
+        """Rays per second of :meth:`occluded` given all ``n`` rays at once (full batches), on rays
+        between random points of the scene's surfaces (area-weighted), the kind the solver traces."""
+        from . import geometry as geo
 
-        mi = self.mi
-        bb = self.mscene.bbox()
-        lo = np.array([bb.min.x, bb.min.y, bb.min.z], dtype=np.float32)
-        hi = np.array([bb.max.x, bb.max.y, bb.max.z], dtype=np.float32)
         rng = np.random.default_rng(seed)
-        o = rng.uniform(lo, hi, (n, 3)).astype(np.float32)
-        t = rng.uniform(lo, hi, (n, 3)).astype(np.float32)
-        d = t - o
-        dist = np.linalg.norm(d, axis=1)
-        d /= dist[:, None]
+        tris = np.concatenate([v[f] for v, f in (s.triangles() for s in scene.surfaces)])  # (t, 3, 3)
+        area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
+        pick = rng.choice(len(tris), size=(2, n), p=area / area.sum())
+        pts = [geo.sample_polygons(np.concatenate([tris[p], tris[p][:, -1:]], 1), rng.random((n, 1, 2)))[:, 0]
+               for p in pick]
+        o, t = pts[0] + 1e-4 * (pts[1] - pts[0]), pts[1] + 1e-4 * (pts[0] - pts[1])
+        rays, secs, batches = self.rays, self.seconds, self.batches
         t0 = time.perf_counter()
-        ray = mi.Ray3f(mi.Point3f(o.T), mi.Vector3f(d.T))
-        ray.maxt = mi.Float(dist)
-        hit = np.array(self.mscene.ray_test(ray), dtype=bool)
-        dr.sync_thread()
-        return n / (time.perf_counter() - t0), float(hit.mean())
+        hit = self.occluded(o, t)
+        dt = time.perf_counter() - t0
+        self.rays, self.seconds, self.batches = rays, secs, batches
+        return n / dt, float(hit.mean())

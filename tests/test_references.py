@@ -52,11 +52,11 @@ def _fresh(scene, spp=64, passes=16, seed=1234):
 @pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
                                           if n not in FAST])
 def test_fresh_render_agrees_with_reference(name):
-    """A fresh 64 spp render passes a per-block (8 x 8) Welch t-test against the reference (alpha 0.01, Sidak)."""
+    """A fresh 64 spp render passes a per-block (16 x 16) Welch t-test against the reference (alpha 0.01, Sidak)."""
     scene = load_scene(name)
     ref = load_reference(scene)
     mean, var, dof = _fresh(scene)
-    res = welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof)
+    res = welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof, block=16)
     assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
 
 
@@ -68,7 +68,7 @@ def test_statistical_test_detects_a_2_percent_change(tmp_path):
     doc["materials"]["white"]["reflectance"] = [0.98 * x for x in doc["materials"]["white"]["reflectance"]]
     darker = parse_scene(doc, tmp_path / "darker.toml")
     mean, var, dof = _fresh(darker)
-    assert not welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof).passed
+    assert not welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof, block=16).passed
 
 
 def test_same_seed_is_bit_identical():

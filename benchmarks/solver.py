@@ -1,0 +1,89 @@
+"""Solver benchmark: figures per built-in scene, ray throughput, and link growth on the Vega room.
+
+    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--sweep] [--json PATH]
+
+Prints, for each scene at default settings: time per phase, elements, links, rays,
+the solver's shadow-ray throughput beside raw ``ray_test`` throughput on the same
+number of rays in the same process, and peak memory. With ``--sweep``, the Vega
+room's links and time as ``--bf-eps`` goes down, and the growth exponent of links
+against elements (the slope of log links over log elements).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+os.environ.setdefault("RADIOSITY_PROGRESS", "0")
+
+from radiosity.pipeline import run  # noqa: E402
+from radiosity.scene import builtin_scenes, load_scene  # noqa: E402
+from radiosity.solver import SolveOptions, peak_rss_mb  # noqa: E402
+from radiosity.visibility import Visibility  # noqa: E402
+
+
+def scene_row(name, options=None):
+    scene = load_scene(name)
+    res = run(scene, options=options or SolveOptions(), progress=False)
+    st = res.stats
+    vis = Visibility(scene)
+    raw, _ = vis.raw_throughput(scene, max(st["rays"], 1))
+    t = st["time_s"]
+    return {
+        "scene": name, "elements": st["elements"], "links": st["links"], "rays": st["rays"],
+        "mesh_s": t["mesh"], "refine_s": t["refine"], "solve_s": t["solve"], "render_s": t["render"],
+        "total_s": t["total"], "solver_rays_per_s": st["visibility"]["rays_per_s"], "raw_rays_per_s": raw,
+        "ray_batches": st["visibility"]["batches"], "peak_rss_mb": st["peak_rss_mb"],
+    }
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", default=",".join(builtin_scenes()))
+    ap.add_argument("--sweep", action="store_true", help="bf-eps sweep on the Vega room")
+    ap.add_argument("--json", default=None, help="also write the figures as JSON")
+    args = ap.parse_args(argv)
+
+    rows = [scene_row(n) for n in args.scenes.split(",") if n]
+    head = (f"{'scene':26s} {'elements':>8s} {'links':>8s} {'rays':>9s} {'mesh':>6s} {'refine':>7s} {'solve':>6s} "
+            f"{'render':>7s} {'total':>7s} {'solver Mray/s':>13s} {'raw Mray/s':>10s} {'ratio':>6s} {'MB':>6s}")
+    print(head)
+    for r in rows:
+        print(f"{r['scene']:26s} {r['elements']:8d} {r['links']:8d} {r['rays']:9d} {r['mesh_s']:6.2f} "
+              f"{r['refine_s']:7.2f} {r['solve_s']:6.2f} {r['render_s']:7.2f} {r['total_s']:7.2f} "
+              f"{r['solver_rays_per_s'] / 1e6:13.2f} {r['raw_rays_per_s'] / 1e6:10.2f} "
+              f"{r['solver_rays_per_s'] / r['raw_rays_per_s']:6.2f} {r['peak_rss_mb']:6.0f}")
+    out = {"scenes": rows}
+
+    if args.sweep:
+        print("\nvega-room, uniform mesher: links against elements as bf-eps goes down")
+        print(f"{'bf_eps':>8s} {'elements':>8s} {'links':>9s} {'total s':>8s}")
+        sweep = []
+        for eps in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5):
+            t0 = time.perf_counter()
+            r = run(load_scene("vega-room"), options=SolveOptions(bf_eps=eps), progress=False)
+            sweep.append({"bf_eps": eps, "elements": r.stats["elements"], "links": r.stats["links"],
+                          "total_s": time.perf_counter() - t0})
+            print(f"{eps:8.0e} {sweep[-1]['elements']:8d} {sweep[-1]['links']:9d} {sweep[-1]['total_s']:8.2f}")
+        x = np.log([s["elements"] for s in sweep])
+        y = np.log([s["links"] for s in sweep])
+        slope = float(np.polyfit(x, y, 1)[0])
+        print(f"growth exponent of links against elements: {slope:.2f} (1 = linear, 2 = all pairs)")
+        out["sweep"] = sweep
+        out["links_growth_exponent"] = slope
+    out["peak_rss_mb"] = peak_rss_mb()
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

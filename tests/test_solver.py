@@ -1,0 +1,171 @@
+"""Hierarchical radiosity: closed forms, energy balance, reciprocity, the Cornell box reference, determinism."""
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+
+from comparisons.metrics import surface_means
+from radiosity.display import surface_labels
+from radiosity.formfactor import element_form_factors
+from radiosity.pipeline import run
+from radiosity.scene import box_faces, load_scene, parse_scene
+from radiosity.solver import SolveOptions, solve
+from references.render import load_reference
+
+CAMERA = dict(origin=[0.0, 0.0, -0.45], target=[0.0, 0.0, 0.0], up=[0.0, 1.0, 0.0], fov=90.0, resolution=[32, 32])
+
+
+def closed_box(rho=0.5, radiance=1.0):
+    """A unit cube, every face facing inward, uniform reflectance and emission."""
+    faces = box_faces([0, 0, 0], [1, 1, 1])
+    polys = [dict(name=k, material="m", vertices=v[::-1].tolist()) for k, v in faces.items()]
+    doc = {"camera": CAMERA, "materials": {"m": dict(reflectance=[rho] * 3, radiance=[radiance] * 3)},
+           "polygon": polys}
+    return parse_scene(doc, "closed-box.toml")
+
+
+@pytest.fixture(scope="module")
+def box_solution():
+    return solve(closed_box(), options=SolveOptions(bf_eps=5e-5), progress=False)
+
+
+def test_closed_box_uniform_emission(box_solution):
+    """Closed box, uniform rho and E: B = E / (1 - rho) on every surface within 0.5 %.
+
+    Per element the hierarchical push of coarse links spreads the values (measured
+    0.93 .. 1.34 of the exact value at these settings, the extremes at the cube's corners).
+    """
+    exact = math.pi * 1.0 / (1 - 0.5)
+    for name, s in box_solution.stats["surfaces"].items():
+        assert np.allclose(s["radiosity"], exact, rtol=5e-3), name
+    h = box_solution.hierarchy
+    b = box_solution.B[h.leaves, 0] / exact
+    assert 0.85 < b.min() and b.max() < 1.45
+
+
+def test_closed_box_energy_balance(box_solution):
+    """In a closed enclosure nothing escapes: emitted = absorbed within 1 %."""
+    assert np.all(np.abs(box_solution.stats["energy"]["escaped_fraction"]) < 0.01)
+
+
+def test_closed_box_leaf_row_sums(box_solution):
+    """Leaf form-factor row sums (own and ancestors' links) average to 1 over the enclosure within 1 %."""
+    h, L = box_solution.hierarchy, box_solution.links
+    recv = np.concatenate([L.i, L.j])
+    f = np.concatenate([L.fij * L.vis, L.fji * L.vis])
+    node_sum = np.bincount(recv, weights=f, minlength=h.n)
+    leaves = h.leaves
+    rows, anc = h.ancestors(leaves)
+    leaf_sum = np.bincount(rows, weights=node_sum[anc], minlength=len(leaves))
+    a = h.area[leaves]
+    assert (leaf_sum * a).sum() / a.sum() == pytest.approx(1.0, abs=0.01)
+
+
+def test_link_reciprocity_and_independent_estimates():
+    """Stored links satisfy A_i F_ij = A_j F_ji; independent one-sided estimates agree within 2 %
+    for links whose elements are farther apart than twice their size."""
+    sol = solve(load_scene("cornell-box"), options=SolveOptions(bf_eps=1e-3), progress=False)
+    h, L = sol.hierarchy, sol.links
+    assert np.allclose(h.area[L.i] * L.fij, h.area[L.j] * L.fji, rtol=1e-9, atol=0)
+    size = np.sqrt(np.maximum(h.area[L.i], h.area[L.j]))
+    far = np.linalg.norm(h.centroid[L.i] - h.centroid[L.j], axis=1) > 2 * size
+    i, j = L.i[far][:5000], L.j[far][:5000]
+    gij = h.area[i] * element_form_factors(h.verts[i], h.normal[i], h.verts[j])
+    gji = h.area[j] * element_form_factors(h.verts[j], h.normal[j], h.verts[i])
+    ok = gij > 0
+    assert np.percentile(np.abs(gij[ok] / gji[ok] - 1), 99) < 0.02
+
+
+def test_obstructed_parallel_squares():
+    """Unit squares one apart with a black 0.5 x 0.5 square halfway between, centred.
+
+    Derivation: from a receiver point x the occluder at height 1/2 projects onto the
+    source plane as the unit square centred at (2c - x), c = (0.5, 0.5); what x sees of the
+    source is the source minus that square, whose overlap with the source is a rectangle.
+    So F_vis(x) = F(x -> source) - F(x -> source n P(x)), both by Lambert's formula, and the
+    area form factor is its mean over the receiver (a 200 x 200 midpoint grid: converged to 1e-5).
+    The solver, with the source emitting E and the receiver of reflectance rho, must give
+    B = rho E F within 2 %.
+    """
+    from radiosity.formfactor import point_polygon
+
+    g = (np.arange(200) + 0.5) / 200
+    xs = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
+    up = np.array([[0.0, 0.0, 1.0]])
+    src = np.array([[0, 0, 1], [0, 1, 1], [1, 1, 1], [1, 0, 1]], float)
+    full = point_polygon(np.c_[xs, np.zeros(len(xs))][:, None, :], np.repeat(up, len(xs), 0),
+                         np.repeat(src[None], len(xs), 0))[:, 0]
+    lo = np.clip(0.5 - xs, 0, 1)  # the projected square spans [2c - x - 1/2, 2c - x + 1/2]
+    hi = np.clip(1.5 - xs, 0, 1)
+    rect = np.stack([np.c_[lo[:, 0], lo[:, 1]], np.c_[lo[:, 0], hi[:, 1]], np.c_[hi[:, 0], hi[:, 1]],
+                     np.c_[hi[:, 0], lo[:, 1]]], 1)
+    rect = np.concatenate([rect, np.ones((len(xs), 4, 1))], -1)
+    hidden = point_polygon(np.c_[xs, np.zeros(len(xs))][:, None, :], np.repeat(up, len(xs), 0), rect)[:, 0]
+    f_exact = float((full - hidden).mean())
+    assert 0.05 < f_exact < 0.15
+
+    doc = {"camera": CAMERA,
+           "materials": {"e": dict(reflectance=[0.0] * 3, radiance=[1.0] * 3), "r": dict(reflectance=[0.5] * 3),
+                         "black": dict(reflectance=[0.0] * 3)},
+           "polygon": [dict(name="recv", material="r", vertices=[[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]),
+                       dict(name="src", material="e", vertices=src.tolist()),
+                       dict(name="occ", material="black",
+                            vertices=[[0.25, 0.25, 0.5], [0.75, 0.25, 0.5], [0.75, 0.75, 0.5], [0.25, 0.75, 0.5]])]}
+    sol = solve(parse_scene(doc, "obstructed.toml"), options=SolveOptions(bf_eps=1e-4, rays_per_link=64),
+                progress=False)
+    b = sol.stats["surfaces"]["recv"]["radiosity"][0]
+    assert b / (0.5 * math.pi) == pytest.approx(f_exact, rel=0.02)
+
+
+@pytest.fixture(scope="module")
+def cornell():
+    scene = load_scene("cornell-box")
+    return scene, run(scene, progress=False), load_reference(scene), surface_labels(scene)
+
+
+def test_cornell_box_matches_reference(cornell):
+    """Default settings, Gouraud display: each surface's interior-pixel mean (RGB sum) agrees with
+    the path-traced reference within 5 % on the room's walls, floor and ceiling and within 10 % on
+    every other surface seen by at least 1000 pixels (measured: -3.6 % floor and ceiling,
+    -1.6 .. -2.6 % walls, -7.7 % on the tall block's dark side)."""
+    scene, res, ref, labels = cornell
+    r = surface_means(ref.image, labels)
+    t = surface_means(res.image, labels)
+    room = {"floor", "ceiling", "back_wall", "green_wall", "red_wall", "light"}
+    for k, (rm, n) in r.items():
+        if n < 1000:
+            continue
+        err = t[k][0].sum() / rm.sum() - 1
+        name = scene.surfaces[k].name
+        assert abs(err) < (0.05 if name in room else 0.10), f"{name}: {err:+.3f}"
+
+
+def test_same_seed_same_output(cornell):
+    """The same seed gives bit-identical statistics and image; another seed changes the rays."""
+    scene, res, _, _ = cornell
+    again = run(scene, progress=False)
+    assert np.array_equal(res.image, again.image)
+    def strip(st):
+        out = {k: v for k, v in st.items() if k not in ("time_s", "peak_rss_mb", "visibility")}
+        out["mesh"] = {k: v for k, v in st["mesh"].items() if k != "time_s"}
+        return out
+
+    assert strip(res.stats) == strip(again.stats)
+    other = run(scene, options=SolveOptions(seed=1), progress=False)
+    assert other.stats["surfaces"]["floor"]["radiosity"] != res.stats["surfaces"]["floor"]["radiosity"]
+
+
+def test_stats_contents(cornell):
+    """stats.json carries what the comparison harness reads."""
+    _, res, _, _ = cornell
+    st = res.stats
+    for k in ("scene", "mesher", "elements", "links", "rays", "iterations", "residual", "time_s", "peak_rss_mb",
+              "surfaces", "energy"):
+        assert k in st
+    assert set(st["time_s"]) >= {"mesh", "refine", "solve", "render", "total"}
+    assert st["residual"] < 1e-6
+    assert sum(s["elements"] for s in st["surfaces"].values()) == st["elements"]
+    total = sum(s["area"] for s in st["surfaces"].values())
+    assert total == pytest.approx(load_scene("cornell-box").total_area, rel=1e-9)
