@@ -168,6 +168,21 @@ def points_in_contour(points, contour):
     return (np.count_nonzero(crosses & (x < xint), axis=1) % 2) == 1
 
 
+def polygon_angles_2d(contour):
+    """Interior angles (degrees) of a counter-clockwise 2D contour, ``(n, 2) -> (n,)``."""
+    p = np.asarray(contour, dtype=float)
+    a = np.roll(p, 1, axis=0) - p
+    b = np.roll(p, -1, axis=0) - p
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    ang = np.degrees(np.arctan2(np.abs(cross), (a * b).sum(axis=1)))
+    return np.where(cross <= 0, ang, 360.0 - ang)
+
+
+def min_angle_2d(contour):
+    """Smallest interior angle (degrees) of a counter-clockwise 2D contour."""
+    return float(polygon_angles_2d(contour).min())
+
+
 def is_convex_2d(contour):
     """Whether a counter-clockwise 2D contour is convex (collinear vertices allowed)."""
     p = np.asarray(contour, dtype=float)
@@ -297,6 +312,20 @@ def hole_point_2d(contour):
 # ----------------------------------------------------------------------------
 # Batches of padded convex polygons
 # ----------------------------------------------------------------------------
+
+def remove_duplicate_points(contour):
+    """Drop vertices equal (within ``tol.merge`` of the contour's size) to their predecessor,
+    ``(n, d) -> (k, d)`` (e.g. the padding of a clipped polygon)."""
+    p = np.asarray(contour, dtype=float)
+    if len(p) == 0:
+        return p
+    scale = max(float(np.abs(p - p.mean(0)).max()), 1e-300)
+    d = np.linalg.norm(p - np.roll(p, 1, axis=0), axis=1)
+    keep = d > tol.merge * scale
+    if not keep.any():
+        return p[:1]
+    return p[keep]
+
 
 def pad_polygons(polys, width=None):
     """Stack convex polygons of varying vertex count into a padded array.

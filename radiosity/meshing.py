@@ -9,6 +9,7 @@ NAME`` and the comparison harness select meshers by name.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -16,6 +17,7 @@ import numpy as np
 
 from . import geometry as geo
 from .hierarchy import Hierarchy
+from .tolerances import tol
 
 
 @dataclass
@@ -92,3 +94,493 @@ def roots_from_surfaces(scene, polygons_per_surface):
 def uniform(scene):
     h = roots_from_surfaces(scene, [s.convex_pieces() for s in scene.surfaces])
     return MeshResult(h, {"roots": int(h.n)})
+
+
+# ----------------------------------------------------------------------------
+# Building hierarchies from 2D trees
+# ----------------------------------------------------------------------------
+
+@dataclass
+class _Tree:
+    """Convex 2D polygons of one surface, as a forest: ``parent[k]`` is -1 for roots."""
+
+    surface: int
+    polys: list = field(default_factory=list)  # (k, 2) float, counter-clockwise
+    parent: list = field(default_factory=list)
+    region: list = field(default_factory=list)
+    alive: list = field(default_factory=list)  # False once split
+
+    def add(self, poly, parent=-1, region=-1):
+        self.polys.append(np.asarray(poly, dtype=float))
+        self.parent.append(parent)
+        self.region.append(region)
+        self.alive.append(True)
+        return len(self.polys) - 1
+
+    def leaves(self):
+        return [k for k, a in enumerate(self.alive) if a]
+
+
+def hierarchy_from_trees(scene, trees, flat=False):
+    """Turn per-surface 2D forests into one :class:`Hierarchy`.
+
+    ``flat``: only the leaves, each a root (every mesh element linked with every other).
+    """
+    items = []  # (surface, node key, parent key, poly3d, region)
+    for t in trees:
+        frame = scene.surfaces[t.surface].frame
+        for k, p in enumerate(t.polys):
+            if flat and not t.alive[k]:
+                continue
+            par = -1 if flat else t.parent[k]
+            items.append((t.surface, (t.surface, k), (t.surface, par) if par >= 0 else None,
+                          geo.to_3d(p, frame), t.region[k]))
+    width = max(4, max(len(it[3]) for it in items))
+    h = Hierarchy(width=width, capacity=max(1024, 4 * len(items)))
+    index = {}
+    # roots first, then children grouped by parent, level by level
+    level = [it for it in items if it[2] is None]
+    while level:
+        level.sort(key=lambda it: index.get(it[2], -1))
+        verts, _ = geo.pad_polygons([it[3] for it in level], width)
+        parents = None if level[0][2] is None else np.array([index[it[2]] for it in level])
+        ids = h.add(verts, np.array([it[0] for it in level]), parent=parents,
+                    region=np.array([it[4] for it in level]))
+        for it, i in zip(level, ids):
+            index[it[1]] = int(i)
+        keys = {it[1] for it in level}
+        level = [it for it in items if it[2] in keys]
+    return h
+
+
+def split_convex(poly, a, b):
+    """Split a convex 2D polygon by the line through ``a`` and ``b``.
+
+    Returns
+    -------
+    (left, right) or None
+        None when the line does not cross the polygon's interior (or a part would be
+        negligible).
+    """
+    d = np.asarray(b, dtype=float) - a
+    s = (poly[:, 0] - a[0]) * d[1] - (poly[:, 1] - a[1]) * d[0]  # > 0: right of the line
+    scale = max(geo.diameter(poly), 1e-300)
+    eps = tol.merge * scale * np.linalg.norm(d)
+    if s.max() <= eps or s.min() >= -eps:
+        return None
+    sides = []
+    for sign in (-1.0, 1.0):
+        out = []
+        n = len(poly)
+        for i in range(n):
+            p, q = poly[i], poly[(i + 1) % n]
+            sp, sq = sign * s[i], sign * s[(i + 1) % n]
+            if sp >= 0:
+                out.append(p)
+            if (sp > 0 and sq < 0) or (sp < 0 and sq > 0):
+                t = sp / (sp - sq)
+                out.append(p + t * (q - p))
+        out = geo.remove_collinear_2d(geo.remove_duplicate_points(np.array(out)))
+        if len(out) < 3 or abs(geo.signed_area_2d(out)) <= tol.area * scale * scale:
+            return None
+        sides.append(out)
+    return sides[0], sides[1]
+
+
+def segment_crosses(poly, a, b):
+    """Whether segment ``a-b`` passes through the interior of convex polygon ``poly`` (2D)."""
+    d = np.asarray(b, dtype=float) - a
+    t0, t1 = 0.0, 1.0
+    n = len(poly)
+    for i in range(n):
+        p, q = poly[i], poly[(i + 1) % n]
+        e = q - p
+        nrm = np.array([-e[1], e[0]])  # inward for counter-clockwise polygons
+        num = float(np.dot(a - p, nrm))
+        den = float(np.dot(d, nrm))
+        if abs(den) < 1e-300:
+            if num <= 0:
+                return False
+            continue
+        t = -num / den
+        if den > 0:
+            t0 = max(t0, t)
+        else:
+            t1 = min(t1, t)
+        if t0 >= t1:
+            return False
+    if t1 - t0 <= 1e-9:
+        return False
+    # the clipped part must not run along the boundary
+    mid = a + 0.5 * (t0 + t1) * d
+    return bool(geo.points_in_contour(mid[None], poly)[0]) and split_convex(poly, a, b) is not None
+
+
+def pregrid(tree, piece_ids, size):
+    """Split the given pieces by a grid of lines ``size`` apart (in the surface frame)."""
+    polys = [tree.polys[k] for k in piece_ids]
+    pts = np.concatenate(polys)
+    lo, hi = pts.min(0), pts.max(0)
+    lines = [((x, 0.0), (x, 1.0)) for x in np.arange(math.floor(lo[0] / size) + 1, math.ceil(hi[0] / size)) * size]
+    lines += [((0.0, y), (1.0, y)) for y in np.arange(math.floor(lo[1] / size) + 1, math.ceil(hi[1] / size)) * size]
+    for a, b in lines:
+        a, b = np.array(a), np.array(b)
+        for k in [k for k in tree.leaves() if k in _descendants(tree, piece_ids)]:
+            res = split_convex(tree.polys[k], a, b)
+            if res is not None:
+                tree.alive[k] = False
+                tree.add(res[0], k)
+                tree.add(res[1], k)
+
+
+def _descendants(tree, ids):
+    ids = set(ids)
+    changed = True
+    while changed:
+        changed = False
+        for k, p in enumerate(tree.parent):
+            if p in ids and k not in ids:
+                ids.add(k)
+                changed = True
+    return ids
+
+
+# ----------------------------------------------------------------------------
+# The report's splitting meshers
+# ----------------------------------------------------------------------------
+
+def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="tree", seed=0):
+    from .shadows import shadow
+
+    if split_order not in ("given", "random"):
+        raise ValueError(f"split_order must be 'given' or 'random', not {split_order!r}")
+    if hierarchy not in ("flat", "tree"):
+        raise ValueError(f"hierarchy must be 'flat' or 'tree', not {hierarchy!r}")
+    rng = np.random.default_rng(seed)
+    trees = []
+    for k, s in enumerate(scene.surfaces):
+        t = _Tree(k)
+        for p in s.convex_pieces():
+            t.add(geo.to_2d(p, s.frame))
+        if pregrid_size > 0:
+            pregrid(t, list(range(len(t.polys))), pregrid_size)
+        trees.append(t)
+    counts = [sum(len(t.leaves()) for t in trees)]
+    for em in scene.emitters:
+        for occ in range(len(scene.surfaces)):
+            if occ == em:
+                continue
+            for r, t in enumerate(trees):
+                if r in (em, occ) or not _can_shadow(scene, em, occ, r):
+                    continue
+                sh = shadow(scene, r, [em], occluders=[occ])
+                segs = []
+                for w in which:
+                    for c in sh.contours(w, "2d"):
+                        segs.extend((c[i], c[(i + 1) % len(c)]) for i in range(len(c)))
+                if not segs:
+                    continue
+                if split_order == "random":
+                    segs = [segs[i] for i in rng.permutation(len(segs))]
+                for a, b in segs:
+                    for k in t.leaves():
+                        if segment_crosses(t.polys[k], a, b):
+                            left, right = split_convex(t.polys[k], a, b)
+                            t.alive[k] = False
+                            t.add(left, k)
+                            t.add(right, k)
+        counts.append(sum(len(t.leaves()) for t in trees))
+    h = hierarchy_from_trees(scene, trees, flat=(hierarchy == "flat"))
+    return MeshResult(h, {"roots": int(len(h.roots)), "elements_after_each_emitter": counts,
+                          "hierarchy": hierarchy})
+
+
+_SPLIT_OPTIONS = {
+    "split_order": ("given", "order of the splitting segments: given or random"),
+    "pregrid_size": (0.0, "first cut every surface by a grid of this spacing (0: none)"),
+    "hierarchy": ("flat", "flat: every piece a root (the report); tree: the splits form a BSP under each surface"),
+    "seed": (0, "seed of the random split order"),
+}
+
+
+@register("seed-split", "the report's method: split surfaces along each occluder's penumbra and umbra segments",
+          _SPLIT_OPTIONS)
+def seed_split(scene, **kw):
+    return _seed_split(scene, ("penumbra", "umbra"), **kw)
+
+
+@register("seed-split-umbra", "the report's last implementation: split along umbra segments only", _SPLIT_OPTIONS)
+def seed_split_umbra(scene, **kw):
+    return _seed_split(scene, ("umbra",), **kw)
+
+
+@register("seed-split-penumbra", "split along penumbra segments only", _SPLIT_OPTIONS)
+def seed_split_penumbra(scene, **kw):
+    return _seed_split(scene, ("penumbra",), **kw)
+
+
+def _can_shadow(scene, em, occ, r):
+    """Cheap test: some of the occluder lies in front of both the emitter and the receiver."""
+    E, O, R = scene.surfaces[em], scene.surfaces[occ], scene.surfaces[r]
+    if abs(abs(float(np.dot(O.normal, R.normal))) - 1) < 1e-12 and \
+            abs(float(np.dot(O.outer[0] - R.outer[0], R.normal))) < tol.merge * scene.diagonal:
+        return False  # coplanar with the receiver
+    hr = (O.outer - R.outer[0]) @ R.normal
+    he = (O.outer - E.outer[0]) @ E.normal
+    er = (E.outer - R.outer[0]) @ R.normal
+    return bool(hr.max() > 0 and he.max() > 0 and er.max() > 0)
+
+
+# ----------------------------------------------------------------------------
+# Approximate discontinuity meshing: union, simplify, triangulate
+# ----------------------------------------------------------------------------
+
+def _split_segments(segs, eps):
+    """Split 2D segments at their mutual intersections and at vertices lying on them.
+
+    Parameters
+    ----------
+    segs : (m, 2, 2) float
+
+    Returns
+    -------
+    vertices : (n, 2) float, merged within ``eps``
+    edges : (k, 2) int
+    """
+    a, b = segs[:, 0], segs[:, 1]
+    d = b - a
+    m = len(segs)
+    cuts = [[0.0, 1.0] for _ in range(m)]
+    # pairwise proper intersections
+    i, j = np.triu_indices(m, k=1)
+    den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
+    ok = np.abs(den) > 1e-300
+    w = a[j] - a[i]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
+        u = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
+    hit = ok & (t > -1e-12) & (t < 1 + 1e-12) & (u > -1e-12) & (u < 1 + 1e-12)
+    for ii, jj, tt, uu in zip(i[hit], j[hit], t[hit], u[hit]):
+        cuts[ii].append(float(np.clip(tt, 0, 1)))
+        cuts[jj].append(float(np.clip(uu, 0, 1)))
+    # endpoints lying on other segments (T-junctions, collinear overlaps)
+    pts = np.concatenate([a, b])
+    for k in range(m):
+        ll = float(d[k] @ d[k])
+        if ll <= 0:
+            continue
+        tt = ((pts - a[k]) @ d[k]) / ll
+        perp = np.abs((pts[:, 0] - a[k, 0]) * d[k, 1] - (pts[:, 1] - a[k, 1]) * d[k, 0]) / math.sqrt(ll)
+        on = (perp < eps) & (tt > 0) & (tt < 1)
+        cuts[k].extend(tt[on].tolist())
+    verts, edges = [], []
+    for k in range(m):
+        ts = np.unique(np.round(np.array(cuts[k]), 12))
+        p = a[k] + ts[:, None] * d[k]
+        base = len(verts)
+        verts.extend(p)
+        edges.extend((base + q, base + q + 1) for q in range(len(p) - 1))
+    verts = np.array(verts)
+    # merge coincident vertices
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(verts)
+    pairs = tree.query_pairs(eps, output_type="ndarray")
+    label = np.arange(len(verts))
+    for x, y in sorted(map(tuple, pairs)):
+        rx, ry = label[x], label[y]
+        while label[rx] != rx:
+            rx = label[rx]
+        while label[ry] != ry:
+            ry = label[ry]
+        if rx != ry:
+            label[max(rx, ry)] = min(rx, ry)
+    for k in range(len(label)):
+        r = k
+        while label[r] != r:
+            r = label[r]
+        label[k] = r
+    uniq, inv = np.unique(label, return_inverse=True)
+    edges = inv[np.array(edges)]
+    edges = edges[edges[:, 0] != edges[:, 1]]
+    edges = np.unique(np.sort(edges, axis=1), axis=0)
+    return verts[uniq], edges
+
+
+def _ccw(v, f):
+    """Triangles ``(t, 3)`` reordered counter-clockwise."""
+    a = v[f[:, 1]] - v[f[:, 0]]
+    b = v[f[:, 2]] - v[f[:, 0]]
+    cw = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] < 0
+    f = f.copy()
+    f[cw] = f[cw][:, ::-1]
+    return f
+
+
+def convex_groups(v, f, max_vertices=8):
+    """Group a triangulation into convex polygons (Hertel-Mehlhorn style greedy merging).
+
+    Adjacent groups are merged across their longest shared edges first while the union
+    stays convex and has at most ``max_vertices`` vertices.
+
+    Parameters
+    ----------
+    v : (n, 2) float
+    f : (t, 3) int, counter-clockwise
+
+    Returns
+    -------
+    list of dict with ``polygon`` ((k, 2) float, counter-clockwise) and ``triangles`` (indices)
+    """
+    loops = {k: list(map(int, tri)) for k, tri in enumerate(f)}
+    members = {k: [k] for k in range(len(f))}
+    owner = list(range(len(f)))
+    edge_tri = {}
+    for k, tri in enumerate(f):
+        for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
+            edge_tri[(int(a), int(b))] = k
+    shared = [(a, b) for (a, b) in edge_tri if (b, a) in edge_tri and a < b]
+    shared.sort(key=lambda e: -float(np.linalg.norm(v[e[0]] - v[e[1]])))
+
+    def find(k):
+        while owner[k] != k:
+            owner[k] = owner[owner[k]]
+            k = owner[k]
+        return k
+
+    for a, b in shared:
+        g1, g2 = find(edge_tri[(a, b)]), find(edge_tri[(b, a)])
+        if g1 == g2:
+            continue
+        l1, l2 = loops[g1], loops[g2]
+        if (a, b) not in zip(l1, l1[1:] + l1[:1]) or (b, a) not in zip(l2, l2[1:] + l2[:1]):
+            continue
+        i1 = l1.index(a)
+        r1 = l1[i1 + 1:] + l1[:i1 + 1]  # starts after a, ends with a  -> b ... a
+        i2 = l2.index(b)
+        r2 = l2[i2 + 1:] + l2[:i2 + 1]  # b's successor ... b: a ... b
+        merged = r1 + r2[1:-1]
+        poly = v[merged]
+        if len(merged) > max_vertices + 2 or not geo.is_convex_2d(poly):
+            continue
+        simple = geo.remove_collinear_2d(poly)
+        if len(simple) > max_vertices:
+            continue
+        # keep the vertex loop (collinear points included) so later merges find shared edges
+        loops[g1] = merged
+        members[g1] += members.pop(g2)
+        del loops[g2]
+        owner[g2] = g1
+    out = []
+    for g, loop in loops.items():
+        out.append({"polygon": geo.remove_collinear_2d(v[loop]), "triangles": members[g]})
+    return out
+
+
+def _inside(points, contours):
+    """Even-odd containment in a set of contours (outer and holes), ``(n, 2) -> (n,) bool``."""
+    inside = np.zeros(len(points), dtype=bool)
+    for c in contours:
+        inside ^= geo.points_in_contour(points, c)
+    return inside
+
+
+PSLG_SNAP = 1e-5
+STEINER_LIMIT = 20000
+
+
+def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, angle_deg=10.0,
+               hierarchy="tree", simplify_shadows=True):
+    import triangle
+
+    from .shadows import check_shadow, cluster_emitters, shadow, simplify
+
+    if hierarchy not in ("flat", "tree"):
+        raise ValueError(f"hierarchy must be 'flat' or 'tree', not {hierarchy!r}")
+    clusters = cluster_emitters(scene)
+    labels = {}
+    trees = []
+    for r, s in enumerate(scene.surfaces):
+        frame = s.frame
+        shadows = []
+        for cl in clusters:
+            if r in cl:
+                continue
+            sh = shadow(scene, r, list(cl))
+            if simplify_shadows:
+                sh = simplify(sh, merge=merge, angle_deg=angle_deg, surface=s)
+            if tol.strict:
+                check_shadow(sh, s)
+            shadows.append((cl, sh))
+        contours = [s.outer_2d()] + s.holes_2d()
+        for _, sh in shadows:
+            contours += sh.contours("penumbra", "2d") + sh.contours("umbra", "2d")
+        segs = np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours])
+        scale = geo.diameter(s.outer_2d())
+        # snap: vertices closer than 1e-5 of the surface's size are one (near-duplicates would
+        # make quality refinement insert points without end)
+        verts, edges = _split_segments(segs, PSLG_SNAP * scale)
+        pslg = {"vertices": verts, "segments": edges}
+        if s.holes:
+            pslg["holes"] = np.array([geo.hole_point_2d(h) for h in s.holes_2d()])
+        opts = "p"
+        if quality:
+            opts += f"q{min_angle:g}S{STEINER_LIMIT}"
+            if max_area > 0:
+                opts += f"a{max_area * s.area:.10g}"
+        out = triangle.triangulate(pslg, opts)
+        tv, tf = out["vertices"], out["triangles"]
+        tris = tv[tf]  # (t, 3, 2)
+        keep = np.array([geo.signed_area_2d(t) for t in tris])
+        tris = np.where((keep < 0)[:, None, None], tris[:, ::-1], tris)
+        cen = tris.mean(axis=1)
+        # region of each triangle: for every emitter cluster lit, penumbra or umbra
+        codes = [[] for _ in range(len(tris))]
+        for cl, sh in shadows:
+            u = _inside(cen, sh.contours("umbra", "2d"))
+            p = _inside(cen, sh.contours("penumbra", "2d"))
+            state = np.where(u, "umbra", np.where(p, "penumbra", "lit"))
+            name = "+".join(scene.surfaces[e].name for e in cl)
+            for k in range(len(tris)):
+                codes[k].append(f"{name}:{state[k]}")
+        t = _Tree(r)
+        region = [labels.setdefault("|".join(c) or "none", len(labels)) for c in codes]
+        if hierarchy == "tree":
+            for group in convex_groups(tv, _ccw(tv, tf)):
+                root = t.add(group["polygon"])
+                t.alive[root] = False
+                for k in group["triangles"]:
+                    t.add(tris[k], root, region[k])
+        else:
+            for k in range(len(tris)):
+                t.add(tris[k], -1, region[k])
+        trees.append(t)
+    h = hierarchy_from_trees(scene, trees, flat=(hierarchy == "flat"))
+    names = {v: k for k, v in labels.items()}
+    leaves = h.leaves
+    per_region = {}
+    for code in h.region[leaves]:
+        per_region[names.get(int(code), "none")] = per_region.get(names.get(int(code), "none"), 0) + 1
+    return MeshResult(h, {"roots": int(len(h.roots)), "hierarchy": hierarchy, "region_names": names,
+                          "elements_per_region": per_region,
+                          "clusters": [[scene.surfaces[e].name for e in cl] for cl in clusters]})
+
+
+_DM_OPTIONS = {
+    "merge": (0.01, "simplification: merge shadow points closer than this fraction of the receiver size"),
+    "angle_deg": (10.0, "simplification: drop shadow vertices turning by less than this (degrees)"),
+    "hierarchy": ("tree", "tree: surfaces' convex pieces are roots over their triangles; flat: every triangle a root"),
+}
+
+
+@register("approx-dm", "the report's original algorithm: union, simplify, constrained Delaunay triangulation",
+          _DM_OPTIONS)
+def approx_dm(scene, **kw):
+    return _approx_dm(scene, quality=False, **kw)
+
+
+@register("approx-dm-quality", "approx-dm with Triangle's quality refinement (minimum angle, optional maximum area)",
+          dict(_DM_OPTIONS, min_angle=(25.0, "minimum triangle angle, degrees"),
+               max_area=(0.0, "maximum triangle area, as a fraction of its surface's area (0: none)")))
+def approx_dm_quality(scene, **kw):
+    return _approx_dm(scene, quality=True, **kw)

@@ -102,7 +102,8 @@ class Surface:
         counter-clockwise seen from the front.
 
         The slab direction of the decomposition is chosen among the directions
-        of the polygon's edges as the one giving the fewest pieces.
+        of the polygon's edges as the one giving the fewest pieces, and among
+        those the largest smallest angle.
         """
         if self._pieces is None:
             best = None
@@ -112,13 +113,14 @@ class Surface:
                     frame = geo.plane_frame(self.normal, self.outer[0], e)
                     pieces = geo.convex_pieces_2d(geo.to_2d(self.outer, frame),
                                                   [geo.to_2d(h, frame) for h in self.holes])
-                    if best is None or len(pieces) < len(best[1]):
-                        best = (frame, pieces)
+                    score = (len(pieces), -min(geo.min_angle_2d(p) for p in pieces))
+                    if best is None or score < best[0]:
+                        best = (score, frame, pieces)
                     if len(pieces) == 1:
                         break
-                if len(best[1]) == 1:
+                if best[0][0] == 1:
                     break
-            frame, pieces = best
+            _, frame, pieces = best
             self._pieces = [geo.to_3d(p, frame) for p in pieces]
         return self._pieces
 

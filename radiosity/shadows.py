@@ -1,0 +1,374 @@
+"""Umbra and penumbra polygons of planar occluders, per emitter and receiver.
+
+For a convex emitter ``E``, a convex occluder ``O`` and a receiver plane ``P``:
+project ``O`` from every vertex of ``E`` onto ``P``; the penumbra (points from
+which some of ``E`` is hidden) is the convex hull of the projections, the
+umbra (all of ``E`` hidden) their intersection. Only the part of ``O``
+strictly between the emitter vertex and ``P`` (in front of both ``E`` and
+the receiver) casts a shadow, so ``O`` is clipped to it first, per emitter
+vertex. Non-convex polygons are cut into convex pieces: the penumbra of an
+occluder is the union of its pieces' penumbras and its umbra the union of its
+pieces' umbras (which can be smaller than the true umbra of the whole); for a
+non-convex emitter the penumbra is the union and the umbra the intersection
+over the emitter's pieces.
+
+Per emitter and receiver, the occluders' penumbras are united and so are their
+umbras (union, not intersection), then clipped to the receiver polygon (holes
+included). Polygon algebra is manifold3d's ``CrossSection`` in each
+receiver's 2D frame normalised to the unit square (it snaps to a ~2e-9 grid).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import geometry as geo
+from .tolerances import tol
+
+
+def _cs(contours):
+    import manifold3d
+
+    cs = [np.asarray(c, dtype=float) for c in contours if len(c) >= 3]
+    if not cs:
+        return manifold3d.CrossSection()
+    return manifold3d.CrossSection(cs, manifold3d.FillRule.Positive)
+
+
+def _empty():
+    import manifold3d
+
+    return manifold3d.CrossSection()
+
+
+@dataclass
+class ReceiverFrame:
+    """A receiver's plane frame and the normalisation of its 2D coordinates to the unit square."""
+
+    frame: tuple  #: (origin, u, v, n)
+    lo: np.ndarray  #: (2,) lower corner of the receiver's 2D bounding box
+    scale: float  #: its larger side
+
+    @classmethod
+    def of(cls, surface):
+        p2 = surface.outer_2d()
+        lo = p2.min(axis=0)
+        return cls(surface.frame, lo, float(np.ptp(p2, axis=0).max()))
+
+    def to_unit(self, p2):
+        return (np.asarray(p2, dtype=float) - self.lo) / self.scale
+
+    def from_unit(self, q):
+        return np.asarray(q, dtype=float) * self.scale + self.lo
+
+    def to_3d(self, q):
+        return geo.to_3d(self.from_unit(q), self.frame)
+
+
+def receiver_region(surface, rf):
+    """The receiver polygon (holes included) as a CrossSection in its unit frame."""
+    outer = rf.to_unit(surface.outer_2d())
+    holes = [rf.to_unit(h) for h in surface.holes_2d()]  # clockwise: holes under the Positive rule
+    return _cs([outer] + holes)
+
+
+def project_from_point(e, poly, plane_point, plane_normal):
+    """Central projection of a polygon from point ``e`` onto a plane.
+
+    The polygon is first clipped to the slab strictly between ``e``'s height
+    above the plane and the plane itself.
+
+    Parameters
+    ----------
+    e : (3,) float
+    poly : (k, 3) float, convex
+    plane_point, plane_normal : (3,) float
+
+    Returns
+    -------
+    (j, 3) float or None
+        The projected polygon, or None if nothing of it lies between.
+    """
+    n = plane_normal
+    h_e = float(np.dot(e - plane_point, n))
+    if h_e <= 0:
+        return None
+    eps = tol.ray_offset * max(h_e, 1e-300)
+    P = poly[None]
+    # keep h(x) > eps (in front of the receiver) and h(x) < h_e - eps (below the emitter point)
+    c1, e1 = geo.clip_polygons(P, (plane_point + eps * n)[None], n[None])
+    if e1[0]:
+        return None
+    c2, e2 = geo.clip_polygons(c1, (plane_point + (h_e - eps) * n)[None], -n[None])
+    if e2[0]:
+        return None
+    q = geo.remove_duplicate_points(c2[0])
+    if len(q) < 3:
+        return None
+    t = (h_e / np.maximum(((e - q) @ n), 1e-300))[:, None]  # (e - q).n > 0 since q is below e
+    return e + (q - e) * t
+
+
+def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitter_point=None):
+    """Penumbra and umbra of one convex occluder piece, in a receiver's unit frame.
+
+    Parameters
+    ----------
+    emitter_pieces : list of (k, 3) float
+        Convex pieces of the emitter.
+    occluder_poly : (m, 3) float
+        A convex occluder piece.
+    rf : ReceiverFrame
+
+    Returns
+    -------
+    penumbra, umbra : CrossSection
+    """
+    import manifold3d
+
+    o, u, v, n = rf.frame
+    occ = occluder_poly
+    if emitter_normal is not None:
+        # only the part in front of the emitter can hide it
+        c, empty = geo.clip_polygons(occ[None], emitter_point[None],
+                                     emitter_normal[None])
+        if empty[0]:
+            return _empty(), _empty()
+        occ = geo.remove_duplicate_points(c[0])
+        if len(occ) < 3:
+            return _empty(), _empty()
+    pen_parts, umb = [], None
+    for piece in emitter_pieces:
+        projs = []
+        blocked_all = True
+        for e in piece:
+            p = project_from_point(e, occ, o, n)
+            if p is None:
+                blocked_all = False
+                continue
+            q = rf.to_unit(geo.to_2d(p, rf.frame))
+            if geo.signed_area_2d(q) < 0:
+                q = q[::-1]
+            projs.append(q)
+        if not projs:
+            umb = _empty()
+            continue
+        hull = manifold3d.CrossSection.hull_points(np.concatenate(projs))
+        pen_parts.append(hull)
+        if blocked_all:
+            inter = _cs([projs[0]])
+            for q in projs[1:]:
+                inter = inter ^ _cs([q])
+        else:
+            inter = _empty()
+        umb = inter if umb is None else (umb ^ inter)
+    pen = _empty()
+    for p in pen_parts:
+        pen = pen + p
+    return pen, (umb if umb is not None else _empty())
+
+
+@dataclass
+class Shadow:
+    """Umbra and penumbra of all occluders of one emitter (or emitter cluster) on one receiver."""
+
+    receiver: int
+    emitters: tuple  #: surface indices of the emitter (cluster)
+    rf: ReceiverFrame
+    penumbra: object  #: CrossSection, unit frame, clipped to the receiver
+    umbra: object  #: CrossSection, unit frame, clipped to the receiver, inside the penumbra
+
+    def contours(self, which, space="2d"):
+        """Contours of ``penumbra`` or ``umbra`` (outer counter-clockwise, holes clockwise).
+
+        ``space``: ``"unit"``, ``"2d"`` (receiver frame) or ``"3d"``.
+        """
+        cs = getattr(self, which)
+        out = []
+        for c in cs.to_polygons():
+            c = np.asarray(c, dtype=float)
+            if space == "unit":
+                out.append(c)
+            elif space == "2d":
+                out.append(self.rf.from_unit(c))
+            else:
+                out.append(self.rf.to_3d(c))
+        return out
+
+    def area(self, which):
+        """Area of ``penumbra`` or ``umbra`` in scene units."""
+        return getattr(self, which).area() * self.rf.scale ** 2
+
+
+def occluder_pieces(scene, receiver, emitters):
+    """Convex pieces of every surface that can occlude ``emitters`` from ``receiver``."""
+    skip = {receiver, *emitters}
+    out = []
+    for k, s in enumerate(scene.surfaces):
+        if k in skip:
+            continue
+        out.append((k, s.convex_pieces()))
+    return out
+
+
+def shadow(scene, receiver, emitters, *, occluders=None):
+    """Union of the penumbras and of the umbras of all occluders on ``receiver``.
+
+    Parameters
+    ----------
+    receiver : int
+        Surface index.
+    emitters : sequence of int
+        Surface indices of one emitter or one emitter cluster: the penumbra is the
+        union over the cluster, the umbra the intersection.
+    occluders : sequence of int, optional
+        Limit the occluders to these surfaces.
+
+    Returns
+    -------
+    Shadow
+    """
+    surf = scene.surfaces[receiver]
+    rf = ReceiverFrame.of(surf)
+    region = receiver_region(surf, rf)
+    pen_all, umb_all = _empty(), None
+    for em in emitters:
+        esurf = scene.surfaces[em]
+        epieces = [p for p in esurf.convex_pieces()
+                   if np.max((p - surf.outer[0]) @ surf.normal) > 0]  # emitter parts in front of the receiver
+        pen, umb = _empty(), _empty()
+        for k, pieces in occluder_pieces(scene, receiver, [em]):
+            if occluders is not None and k not in occluders:
+                continue
+            for piece in pieces:
+                p, u = convex_shadow(epieces, piece, rf, esurf.normal, esurf.outer[0])
+                pen = pen + p
+                umb = umb + u
+        pen_all = pen_all + pen
+        umb_all = umb if umb_all is None else (umb_all ^ umb)
+    pen_all = pen_all ^ region
+    umb_all = (umb_all if umb_all is not None else _empty()) ^ pen_all
+    return Shadow(receiver, tuple(emitters), rf, pen_all, umb_all)
+
+
+def simplify(sh, *, merge=0.01, angle_deg=10.0, surface=None):
+    """The report's two heuristics on a shadow's contours: merge close points and drop
+    nearly straight vertices; the simplified umbra is clipped to the simplified penumbra.
+
+    Before that, parts of the regions thinner than ``merge`` are removed (a morphological
+    opening of the shadow and, with ``surface``, of the lit rest), so that no sliver of shadow,
+    thin lit gap or wedge against the receiver's edge survives to force tiny triangles.
+
+    Parameters
+    ----------
+    merge : float
+        Points closer than this fraction of the receiver's size are merged.
+    angle_deg : float
+        Vertices where the contour turns by less than this are dropped.
+    surface : Surface, optional
+        The receiver; when given, the results are clipped to it again.
+    """
+    import manifold3d
+
+    region = receiver_region(surface, sh.rf) if surface is not None else None
+    miter = manifold3d.JoinType.Miter
+
+    def opening(cs):
+        return cs.offset(-0.5 * merge, miter, 2.0).offset(0.5 * merge, miter, 2.0)
+
+    def simp(cs):
+        if merge > 0 and not cs.is_empty():
+            cs = opening(cs)
+            if region is not None:
+                cs = cs ^ region
+                cs = region - opening(region - cs)  # thin lit gaps, e.g. along the receiver's edge
+        out = []
+        for c in cs.to_polygons():
+            c = simplify_contour(np.asarray(c, dtype=float), merge, math.radians(angle_deg))
+            if c is not None:
+                out.append(c)
+        res = _cs(out)
+        return res ^ region if region is not None else res
+
+    pen = simp(sh.penumbra)
+    umb = simp(sh.umbra) ^ pen
+    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb)
+
+
+def simplify_contour(c, merge, angle):
+    """Merge vertices closer than ``merge`` and drop those turning by less than ``angle``.
+
+    Parameters
+    ----------
+    c : (n, 2) float
+    merge : float
+    angle : float, radians
+
+    Returns
+    -------
+    (k, 2) float or None when fewer than 3 vertices remain
+    """
+    c = np.asarray(c, dtype=float)
+    changed = True
+    while changed and len(c) > 3:
+        changed = False
+        d = np.linalg.norm(np.roll(c, -1, axis=0) - c, axis=1)
+        k = int(np.argmin(d))
+        if d[k] < merge:
+            nxt = (k + 1) % len(c)
+            mid = 0.5 * (c[k] + c[nxt])
+            c = np.delete(c, nxt, axis=0)
+            c[k if k < nxt else k - 1] = mid
+            changed = True
+            continue
+        a = c - np.roll(c, 1, axis=0)
+        b = np.roll(c, -1, axis=0) - c
+        turn = np.abs(np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(1)))
+        k = int(np.argmin(turn))
+        if turn[k] < angle:
+            c = np.delete(c, k, axis=0)
+            changed = True
+    if len(c) < 3 or abs(geo.signed_area_2d(c)) < 1e-12:
+        return None
+    return c
+
+
+def cluster_emitters(scene, *, color_tol=0.15, distance=0.5):
+    """Group emitters of similar colour that lie close together (for meshing).
+
+    Two emitters join a cluster when their radiance chromaticities differ by
+    less than ``color_tol`` and their centroids are closer than ``distance``
+    times the scene diagonal.
+
+    Returns
+    -------
+    list of tuple of int
+    """
+    ems = scene.emitters
+    chroma = {k: scene.material_of(scene.surfaces[k]).radiance / scene.material_of(scene.surfaces[k]).radiance.sum()
+              for k in ems}
+    cent = {k: scene.surfaces[k].outer.mean(axis=0) for k in ems}
+    clusters = []
+    for k in ems:
+        for cl in clusters:
+            j = cl[0]
+            if np.abs(chroma[k] - chroma[j]).max() < color_tol and \
+                    np.linalg.norm(cent[k] - cent[j]) < distance * scene.diagonal:
+                cl.append(k)
+                break
+        else:
+            clusters.append([k])
+    return [tuple(c) for c in clusters]
+
+
+def check_shadow(sh, surface):
+    """Strict-mode invariants: umbra inside penumbra, penumbra inside the receiver."""
+    rel = 1e-7
+    if (sh.umbra - sh.penumbra).area() > rel * max(sh.penumbra.area(), 1e-30) + 1e-14:
+        raise AssertionError(f"umbra outside penumbra on {surface.name}")
+    region = receiver_region(surface, sh.rf)
+    if (sh.penumbra - region).area() > rel * region.area() + 1e-14:
+        raise AssertionError(f"penumbra outside the receiver {surface.name}")
