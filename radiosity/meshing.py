@@ -68,6 +68,7 @@ def build_mesh(scene, name="uniform", **options) -> MeshResult:
     res.stats.setdefault("time_s", time.perf_counter() - t0)
     res.stats.setdefault("mesher", name)
     res.stats.setdefault("options", opts)
+    res.stats["quality"] = mesh_quality(res.hierarchy)
     return res
 
 
@@ -407,6 +408,16 @@ def _split_segments(segs, eps):
     return verts[uniq], edges
 
 
+def _cs_unit(p2, rf):
+    """A 2D polygon of a receiver frame as a CrossSection in the receiver's unit frame."""
+    import manifold3d
+
+    q = rf.to_unit(p2)
+    if geo.signed_area_2d(q) < 0:
+        q = q[::-1]
+    return manifold3d.CrossSection([q], manifold3d.FillRule.Positive)
+
+
 def _ccw(v, f):
     """Triangles ``(t, 3)`` reordered counter-clockwise."""
     a = v[f[:, 1]] - v[f[:, 0]]
@@ -512,48 +523,57 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
             if tol.strict:
                 check_shadow(sh, s)
             shadows.append((cl, sh))
-        contours = [s.outer_2d()] + s.holes_2d()
-        for _, sh in shadows:
-            contours += sh.contours("penumbra", "2d") + sh.contours("umbra", "2d")
-        segs = np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours])
         scale = geo.diameter(s.outer_2d())
-        # snap: vertices closer than 1e-5 of the surface's size are one (near-duplicates would
-        # make quality refinement insert points without end)
-        verts, edges = _split_segments(segs, PSLG_SNAP * scale)
-        pslg = {"vertices": verts, "segments": edges}
-        if s.holes:
-            pslg["holes"] = np.array([geo.hole_point_2d(h) for h in s.holes_2d()])
-        opts = "p"
-        if quality:
-            opts += f"q{min_angle:g}S{STEINER_LIMIT}"
-            if max_area > 0:
-                opts += f"a{max_area * s.area:.10g}"
-        out = triangle.triangulate(pslg, opts)
-        tv, tf = out["vertices"], out["triangles"]
-        tris = tv[tf]  # (t, 3, 2)
-        keep = np.array([geo.signed_area_2d(t) for t in tris])
-        tris = np.where((keep < 0)[:, None, None], tris[:, ::-1], tris)
-        cen = tris.mean(axis=1)
-        # region of each triangle: for every emitter cluster lit, penumbra or umbra
-        codes = [[] for _ in range(len(tris))]
-        for cl, sh in shadows:
-            u = _inside(cen, sh.contours("umbra", "2d"))
-            p = _inside(cen, sh.contours("penumbra", "2d"))
-            state = np.where(u, "umbra", np.where(p, "penumbra", "lit"))
-            name = "+".join(scene.surfaces[e].name for e in cl)
-            for k in range(len(tris)):
-                codes[k].append(f"{name}:{state[k]}")
         t = _Tree(r)
-        region = [labels.setdefault("|".join(c) or "none", len(labels)) for c in codes]
-        if hierarchy == "tree":
-            for group in convex_groups(tv, _ccw(tv, tf)):
-                root = t.add(group["polygon"])
+        # Triangulate each convex piece of the surface on its own (its outline and the shadow
+        # contours inside it as constraints): the pieces are the roots of the tree, convex
+        # groups of their triangles the next level, the triangles the leaves.
+        for piece in s.convex_pieces():
+            p2 = geo.to_2d(piece, frame)
+            pcs = _cs_unit(p2, shadows[0][1].rf) if shadows else None
+            contours = [p2]
+            for _, sh in shadows:
+                for w in ("penumbra", "umbra"):
+                    part = getattr(sh, w) ^ pcs
+                    contours += [sh.rf.from_unit(np.asarray(c)) for c in part.to_polygons()]
+            segs = np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours])
+            # snap: vertices closer than 1e-5 of the surface's size are one (near-duplicates
+            # would make quality refinement insert points without end)
+            verts, edges = _split_segments(segs, PSLG_SNAP * scale)
+            opts = "p"
+            if quality:
+                opts += f"q{min_angle:g}S{STEINER_LIMIT}"
+                if max_area > 0:
+                    opts += f"a{max_area * s.area:.10g}"
+            out = triangle.triangulate({"vertices": verts, "segments": edges}, opts)
+            tv, tf = out["vertices"], _ccw(out["vertices"], out["triangles"])
+            tris = tv[tf]  # (t, 3, 2)
+            cen = tris.mean(axis=1)
+            # region of each triangle: for every emitter cluster lit, penumbra or umbra
+            codes = [[] for _ in range(len(tris))]
+            for cl, sh in shadows:
+                u = _inside(cen, sh.contours("umbra", "2d"))
+                pin = _inside(cen, sh.contours("penumbra", "2d"))
+                state = np.where(u, "umbra", np.where(pin, "penumbra", "lit"))
+                name = "+".join(scene.surfaces[e].name for e in cl)
+                for k in range(len(tris)):
+                    codes[k].append(f"{name}:{state[k]}")
+            region = [labels.setdefault("|".join(c) or "none", len(labels)) for c in codes]
+            if hierarchy == "tree":
+                root = t.add(p2)
                 t.alive[root] = False
-                for k in group["triangles"]:
-                    t.add(tris[k], root, region[k])
-        else:
-            for k in range(len(tris)):
-                t.add(tris[k], -1, region[k])
+                for group in convex_groups(tv, tf):
+                    if len(group["triangles"]) == 1:
+                        k = group["triangles"][0]
+                        t.add(tris[k], root, region[k])
+                        continue
+                    g = t.add(group["polygon"], root)
+                    t.alive[g] = False
+                    for k in group["triangles"]:
+                        t.add(tris[k], g, region[k])
+            else:
+                for k in range(len(tris)):
+                    t.add(tris[k], -1, region[k])
         trees.append(t)
     h = hierarchy_from_trees(scene, trees, flat=(hierarchy == "flat"))
     names = {v: k for k, v in labels.items()}
@@ -584,3 +604,73 @@ def approx_dm(scene, **kw):
                max_area=(0.0, "maximum triangle area, as a fraction of its surface's area (0: none)")))
 def approx_dm_quality(scene, **kw):
     return _approx_dm(scene, quality=True, **kw)
+
+
+# ----------------------------------------------------------------------------
+# Mesh quality
+# ----------------------------------------------------------------------------
+
+def element_angles(h, ids):
+    """Interior angles (degrees) of elements, ``-> (m, V)`` with NaN for padding."""
+    verts = h.verts[ids]
+    nv = h.nverts[ids]
+    m, V, _ = verts.shape
+    out = np.full((m, V), np.nan)
+    for k in np.unique(nv):
+        sel = nv == k
+        p = verts[sel][:, :k]
+        a = np.roll(p, 1, axis=1) - p
+        b = np.roll(p, -1, axis=1) - p
+        cos = (a * b).sum(-1) / np.maximum(np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1), 1e-300)
+        out[np.nonzero(sel)[0][:, None], np.arange(k)[None, :]] = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    return out
+
+
+def radius_ratios(h, ids):
+    """``2 r_in / R_circ`` of triangular elements (1 for equilateral); NaN for other polygons."""
+    verts = h.verts[ids]
+    tri = h.nverts[ids] == 3
+    out = np.full(len(ids), np.nan)
+    p = verts[tri][:, :3]
+    la = np.linalg.norm(p[:, 1] - p[:, 2], axis=1)
+    lb = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
+    lc = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
+    area = h.area[ids][tri]
+    s = 0.5 * (la + lb + lc)
+    r_in = area / np.maximum(s, 1e-300)
+    r_circ = la * lb * lc / np.maximum(4 * area, 1e-300)
+    out[tri] = 2 * r_in / np.maximum(r_circ, 1e-300)
+    return out
+
+
+def mesh_quality(h, ids=None):
+    """Sliver statistics of elements (default: the leaves).
+
+    Returns
+    -------
+    dict
+        ``elements``, ``min_angle``, ``max_angle``, ``slivers`` ({``min_angle_lt_10``,
+        ``min_angle_lt_20``, ``max_angle_gt_150``: {``count``, ``area_fraction``}}),
+        ``median_radius_ratio`` (triangles), ``min_angle_histogram`` (counts per 5 degrees).
+    """
+    ids = h.leaves if ids is None else np.asarray(ids)
+    ang = element_angles(h, ids)
+    amin = np.nanmin(ang, axis=1)
+    amax = np.nanmax(ang, axis=1)
+    area = h.area[ids]
+    total = max(float(area.sum()), 1e-300)
+
+    def frac(mask):
+        return {"count": int(mask.sum()), "area_fraction": float(area[mask].sum() / total)}
+
+    rr = radius_ratios(h, ids)
+    hist, _ = np.histogram(amin, bins=np.arange(0, 95, 5))
+    return {
+        "elements": int(len(ids)),
+        "min_angle": float(amin.min()) if len(ids) else None,
+        "max_angle": float(amax.max()) if len(ids) else None,
+        "slivers": {"min_angle_lt_10": frac(amin < 10), "min_angle_lt_20": frac(amin < 20),
+                    "max_angle_gt_150": frac(amax > 150)},
+        "median_radius_ratio": float(np.nanmedian(rr)) if np.isfinite(rr).any() else None,
+        "min_angle_histogram": {"bin_deg": 5, "counts": hist.tolist()},
+    }
