@@ -44,10 +44,42 @@ def scene_row(name, options=None):
     }
 
 
+def mesher_table(scenes):
+    """Per scene and mesher: mesh time, mesh elements, slivers, solved elements, links, total time."""
+    from radiosity.meshing import mesher_names
+
+    variants = [(m, {}) for m in mesher_names()]
+    variants += [("seed-split-umbra", {"hierarchy": "tree"}), ("approx-dm", {"hierarchy": "flat"}),
+                 ("approx-dm-quality", {"hierarchy": "flat"})]
+    print(f"\n{'scene':26s} {'mesher':34s} {'mesh s':>6s} {'mesh el':>7s} {'<10deg':>6s} {'<20deg':>6s} "
+          f"{'min deg':>7s} {'elements':>8s} {'links':>9s} {'total s':>7s}")
+    rows = []
+    for name in scenes:
+        for m, opts in variants:
+            label = m + "".join(f" {k}={v}" for k, v in opts.items())
+            if not name.startswith("triangle-occluder") and m == "approx-dm-quality" and opts.get("hierarchy") == "flat":
+                print(f"{name:26s} {label:34s} skipped: {'every one of several thousand triangles linked with every other'}")
+                continue
+            r = run(load_scene(name), mesher=m, mesher_options=opts, progress=False)
+            st, q = r.stats, r.stats["mesh"]["quality"]
+            row = {"scene": name, "mesher": label, "mesh_s": st["time_s"]["mesh"], "mesh_elements": q["elements"],
+                   "lt10": q["slivers"]["min_angle_lt_10"]["count"], "lt20": q["slivers"]["min_angle_lt_20"]["count"],
+                   "min_angle": q["min_angle"], "elements": st["elements"], "links": st["links"],
+                   "total_s": st["time_s"]["total"],
+                   "after_each_emitter": st["mesh"].get("elements_after_each_emitter")}
+            rows.append(row)
+            print(f"{name:26s} {label:34s} {row['mesh_s']:6.2f} {row['mesh_elements']:7d} {row['lt10']:6d} "
+                  f"{row['lt20']:6d} {row['min_angle']:7.2f} {row['elements']:8d} {row['links']:9d} "
+                  f"{row['total_s']:7.2f}" + (f"  pieces after each emitter {row['after_each_emitter']}"
+                                              if row["after_each_emitter"] else ""))
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default=",".join(builtin_scenes()))
     ap.add_argument("--sweep", action="store_true", help="bf-eps sweep on the Vega room")
+    ap.add_argument("--meshers", action="store_true", help="every mesher on every scene, and flat against tree")
     ap.add_argument("--json", default=None, help="also write the figures as JSON")
     args = ap.parse_args(argv)
 
@@ -78,6 +110,8 @@ def main(argv=None):
         print(f"growth exponent of links against elements: {slope:.2f} (1 = linear, 2 = all pairs)")
         out["sweep"] = sweep
         out["links_growth_exponent"] = slope
+    if args.meshers:
+        out["meshers"] = mesher_table(args.scenes.split(","))
     out["peak_rss_mb"] = peak_rss_mb()
     if args.json:
         with open(args.json, "w") as f:

@@ -103,6 +103,44 @@ def cmd_solve(args):
     return 0
 
 
+def cmd_mesh(args):
+    """Draw each surface's initial mesh (the mesher's leaves) with its shadows, as SVG and PNG."""
+    from . import drawing
+    from .meshing import MESHERS, build_mesh
+    from .scene import load_scene
+    from .shadows import cluster_emitters
+
+    s = load_scene(args.scene)
+    mopts = _mesher_options(args, MESHERS)
+    names = [x.name for x in s.surfaces]
+    if args.surface is not None and args.surface not in names:
+        raise SystemExit(f"radiosity: error: scene {s.name!r} has no surface {args.surface!r} "
+                         f"(surfaces: {', '.join(names)})")
+    if args.size < 16:
+        raise SystemExit(f"radiosity: error: --size must be at least 16 pixels, got {args.size}")
+    res = build_mesh(s, args.mesher, **mopts)
+    clusters = cluster_emitters(s)
+    todo = [names.index(args.surface)] if args.surface is not None else range(len(s.surfaces))
+    out = Path(args.out)
+    entries, taken = [], set()
+    for r in todo:
+        d = drawing.surface_drawing(s, res, r, clusters=clusters)
+        if args.surface is None and not drawing.worth_drawing(d):
+            continue
+        stem = drawing.file_stem(d["surface"], taken)
+        taken.add(stem)
+        drawing.write_svg(d, out / f"{stem}.svg", args.size)
+        drawing.to_png(d, out / f"{stem}.png", args.size)
+        angle = "-" if d["min_angle"] is None else f"{d['min_angle']:.1f} deg"
+        print(f"wrote {out / stem}.png (+ .svg): {d['surface']}, {d['n_elements']} elements, "
+              f"smallest angle {angle}")
+        entries.append((f"{stem}.png", " \u2014 ".join(d["title"])))
+    if args.surface is None:
+        page = drawing.write_index(out / "index.html", entries, title=f"{s.name}: {args.mesher} meshes")
+        print(f"wrote {page} ({len(entries)} surfaces)")
+    return 0
+
+
 def _mesher_options(args, meshers):
     """``--mesher-option KEY=VALUE`` pairs, typed after the mesher's defaults."""
     m = meshers.get(args.mesher)
@@ -172,6 +210,16 @@ def build_parser():
     sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/SCENE-MESHER)")
     sp.set_defaults(func=cmd_solve)
+
+    sp = sub.add_parser("mesh", help="draw each surface's initial mesh and its shadows (SVG, PNG, index.html)")
+    sp.add_argument("scene")
+    sp.add_argument("--mesher", default="uniform", help=f"initial mesh ({', '.join(mesher_names())})")
+    sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
+    sp.add_argument("--surface", default=None, metavar="NAME",
+                    help="draw only this surface (default: every surface with a penumbra or several elements)")
+    sp.add_argument("--size", type=int, default=800, metavar="PX", help="larger side of the plot (default 800)")
+    sp.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    sp.set_defaults(func=cmd_mesh)
 
     sp = sub.add_parser("preview", help="show where a scene's committed reference preview is")
     sp.add_argument("scene")

@@ -5,7 +5,9 @@
 surface around each vertex, interpolated linearly. T-vertices (a vertex of a
 finer leaf lying on the edge of a coarser neighbour) are inserted into the
 coarser leaf, which is then triangulated around its centroid, so the
-interpolated surface has no cracks and no bands.
+interpolated surface has no cracks and no bands. Where an occluder touches the
+surface (a D0 discontinuity, e.g. a table leg on the floor), vertices on the
+contact line are kept apart per side, so the step in radiosity stays sharp.
 
 Mitsuba renders the result: the triangles become an emissive mesh whose
 radiance is ``B / pi`` per vertex or per face, seen by the same sensor and
@@ -77,7 +79,7 @@ def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
     surf_of = h.surface[leaves]
     for s in np.unique(surf_of):
         sel = np.nonzero(surf_of == s)[0]
-        v, f, c = _gouraud_surface(scene.surfaces[s], h, leaves[sel], values[sel])
+        v, f, c = _gouraud_surface(scene.surfaces[s], h, leaves[sel], values[sel], contact_segments(scene, s))
         out_v.append(v)
         out_f.append(f + base)
         out_c.append(c)
@@ -87,7 +89,7 @@ def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
     return res + (np.concatenate(out_s),) if return_surface else res
 
 
-def _gouraud_surface(surface, h, leaves, values):
+def _gouraud_surface(surface, h, leaves, values, sharp=()):
     frame = surface.frame
     nv = h.nverts[leaves]
     polys = h.verts[leaves]  # (L, V, 3)
@@ -142,6 +144,40 @@ def _gouraud_surface(surface, h, leaves, values):
             loop.append(int(corner_id[c]))
             loop.extend(int(x) for x in extra[c])
         loops.append(loop)
+
+    # D0 discontinuities (an occluder touching the surface): a vertex on one is split into
+    # one copy per side, so that values are averaged only with leaves on the same side
+    if len(sharp):
+        seg = geo.to_2d(np.asarray(sharp, dtype=float).reshape(-1, 3), frame).reshape(-1, 2, 2)
+        d = seg[:, 1] - seg[:, 0]
+        ll = np.maximum((d * d).sum(1), 1e-300)
+        t = ((uniq2[:, None, :] - seg[None, :, 0]) * d[None]).sum(-1) / ll
+        perp = np.abs((uniq2[:, None, 0] - seg[None, :, 0, 0]) * d[None, :, 1]
+                      - (uniq2[:, None, 1] - seg[None, :, 0, 1]) * d[None, :, 0]) / np.sqrt(ll)
+        on = (perp < 10 * r) & (t > -1e-9) & (t < 1 + 1e-9)  # (U, S)
+        if on.any():
+            cent2 = geo.to_2d(h.centroid[leaves], frame)
+            key, first_side = {}, {}
+            new_pos = list(uniq2)
+            new3 = list(uniq3)
+            for k, lp in enumerate(loops):
+                for i, vid in enumerate(lp):
+                    segs = np.nonzero(on[vid])[0]
+                    if len(segs) == 0:
+                        continue
+                    c = cent2[k] - seg[segs, 0]
+                    side = tuple(np.sign(d[segs, 0] * c[:, 1] - d[segs, 1] * c[:, 0]).astype(int))
+                    kk = (vid, side)
+                    if kk not in key:
+                        if vid not in first_side:  # the first side keeps the original vertex
+                            first_side[vid] = side
+                            key[kk] = vid
+                        else:
+                            key[kk] = len(new_pos)
+                            new_pos.append(uniq2[vid])
+                            new3.append(uniq3[vid])
+                    lp[i] = key[kk]
+            uniq2, uniq3 = np.array(new_pos), np.array(new3)
     rows = np.concatenate([np.full(len(lp), k) for k, lp in enumerate(loops)])
     cols = np.concatenate([np.asarray(lp) for lp in loops])
     w = h.area[leaves][rows]
@@ -169,6 +205,32 @@ def _gouraud_surface(surface, h, leaves, values):
         verts3.append(np.array(cents))
         vals.append(np.array(cvals))
     return np.concatenate(verts3), np.array(faces, dtype=np.int64).reshape(-1, 3), np.concatenate(vals)
+
+
+def contact_segments(scene, k):
+    """Edges of other surfaces lying on surface ``k`` (an occluder touching it: D0 discontinuities).
+
+    Returns
+    -------
+    (m, 2, 3) float
+    """
+    s = scene.surfaces[k]
+    eps = 1e-6 * scene.diagonal
+    out = []
+    o2 = s.outer_2d()
+    holes = s.holes_2d()
+    for j, t in enumerate(scene.surfaces):
+        if j == k or abs(abs(float(t.normal @ s.normal)) - 1) < 1e-9:
+            continue  # parallel surfaces touch along no edge of theirs on this one
+        for c in [t.outer] + list(t.holes):
+            a, b = c, np.roll(c, -1, axis=0)
+            da, db = (a - s.outer[0]) @ s.normal, (b - s.outer[0]) @ s.normal
+            for i in np.nonzero((np.abs(da) < eps) & (np.abs(db) < eps))[0]:
+                mid = geo.to_2d(0.5 * (a[i] + b[i])[None], s.frame)
+                inside = geo.points_in_contour(mid, o2)[0] and not any(geo.points_in_contour(mid, hh)[0] for hh in holes)
+                if inside:
+                    out.append((a[i], b[i]))
+    return np.array(out).reshape(-1, 2, 3)
 
 
 def display_mesh(solution, display="gouraud"):
@@ -201,7 +263,14 @@ def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=N
     v, f, c, per_vertex = display_mesh(solution, display)
     kw = {"vertex_radiance": c / math.pi} if per_vertex else {"face_radiance": c / math.pi}
     ms = emissive_scene(mi, solution.scene.camera, v, f, spp=spp, resolution=resolution, **kw)
-    return render(mi, ms, seed=seed, spp=spp)
+    img = render(mi, ms, seed=seed, spp=spp)
+    bad = ~np.isfinite(img).all(axis=-1)
+    if bad.any():
+        # Mitsuba occasionally returns NaN for a sample of an interpolated mesh attribute
+        # (seen on a few pixels of a Gouraud mesh); such pixels are counted and shown black
+        img[bad] = 0.0
+    render_solution.nonfinite_pixels = int(bad.sum())
+    return img
 
 
 def surface_labels(scene, *, spp=16, variant=None):

@@ -327,6 +327,36 @@ def remove_duplicate_points(contour):
     return p[keep]
 
 
+def clip_convex(poly, origin, normal, offset=0.0):
+    """Clip one convex polygon to ``normal . (x - origin) >= offset`` (Sutherland-Hodgman).
+
+    Parameters
+    ----------
+    poly : (k, d) float
+    origin, normal : (d,) float
+
+    Returns
+    -------
+    (j, d) float, possibly with fewer than 3 vertices when (nearly) nothing is left
+    """
+    p = np.asarray(poly, dtype=float)
+    dist = (p - origin) @ normal - offset
+    if dist.min() >= 0:
+        return p
+    if dist.max() <= 0:
+        return p[:0]
+    out = []
+    k = len(p)
+    for i in range(k):
+        j = (i + 1) % k
+        di, dj = dist[i], dist[j]
+        if di >= 0:
+            out.append(p[i])
+        if (di >= 0) != (dj >= 0):
+            out.append(p[i] + (di / (di - dj)) * (p[j] - p[i]))
+    return np.array(out)
+
+
 def pad_polygons(polys, width=None):
     """Stack convex polygons of varying vertex count into a padded array.
 

@@ -121,6 +121,10 @@ class _Tree:
     def leaves(self):
         return [k for k, a in enumerate(self.alive) if a]
 
+    def bbox(self, k):
+        p = self.polys[k]
+        return p.min(axis=0), p.max(axis=0)
+
 
 def hierarchy_from_trees(scene, trees, flat=False):
     """Turn per-surface 2D forests into one :class:`Hierarchy`.
@@ -284,7 +288,11 @@ def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="
                 if split_order == "random":
                     segs = [segs[i] for i in rng.permutation(len(segs))]
                 for a, b in segs:
+                    lo, hi = np.minimum(a, b), np.maximum(a, b)
                     for k in t.leaves():
+                        bb0, bb1 = t.bbox(k)
+                        if (bb0 > hi).any() or (bb1 < lo).any():
+                            continue
                         if segment_crosses(t.polys[k], a, b):
                             left, right = split_convex(t.polys[k], a, b)
                             t.alive[k] = False

@@ -38,6 +38,7 @@ def run(scene, *, mesher="uniform", mesher_options=None, options=None, display="
     st = sol.stats
     st["display"] = display
     st["render_spp"] = spp
+    st["render_nonfinite_pixels"] = getattr(render_solution, "nonfinite_pixels", 0)
     st["time_s"]["render"] = t_render
     st["time_s"]["total"] = time.perf_counter() - t0
     st["peak_rss_mb"] = peak_rss_mb()

@@ -97,15 +97,13 @@ def project_from_point(e, poly, plane_point, plane_normal):
     if h_e <= 0:
         return None
     eps = tol.ray_offset * max(h_e, 1e-300)
-    P = poly[None]
     # keep h(x) > eps (in front of the receiver) and h(x) < h_e - eps (below the emitter point)
-    c1, e1 = geo.clip_polygons(P, (plane_point + eps * n)[None], n[None])
-    if e1[0]:
+    q = geo.clip_convex(poly, plane_point, n, eps)
+    if len(q) >= 3:
+        q = geo.clip_convex(q, plane_point, -n, eps - h_e)
+    if len(q) < 3:
         return None
-    c2, e2 = geo.clip_polygons(c1, (plane_point + (h_e - eps) * n)[None], -n[None])
-    if e2[0]:
-        return None
-    q = geo.remove_duplicate_points(c2[0])
+    q = geo.remove_duplicate_points(q)
     if len(q) < 3:
         return None
     t = (h_e / np.maximum(((e - q) @ n), 1e-300))[:, None]  # (e - q).n > 0 since q is below e
@@ -133,11 +131,10 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
     occ = occluder_poly
     if emitter_normal is not None:
         # only the part in front of the emitter can hide it
-        c, empty = geo.clip_polygons(occ[None], emitter_point[None],
-                                     emitter_normal[None])
-        if empty[0]:
+        occ = geo.clip_convex(occ, emitter_point, emitter_normal)
+        if len(occ) < 3:
             return _empty(), _empty()
-        occ = geo.remove_duplicate_points(c[0])
+        occ = geo.remove_duplicate_points(occ)
         if len(occ) < 3:
             return _empty(), _empty()
     pen_parts, umb = [], None
