@@ -257,8 +257,10 @@ def display_mesh(solution, display="gouraud"):
     raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
 
 
-def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None):
-    """Render a solution through its scene's camera, ``-> (h, w, 3) float32`` linear radiance."""
+def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None,
+                    return_nonfinite=False):
+    """Render a solution through its scene's camera, ``-> (h, w, 3) float32`` linear radiance
+    (and, with ``return_nonfinite``, the number of pixels that came back NaN and were zeroed)."""
     mi = backend.mitsuba(variant)
     v, f, c, per_vertex = display_mesh(solution, display)
     kw = {"vertex_radiance": c / math.pi} if per_vertex else {"face_radiance": c / math.pi}
@@ -269,8 +271,7 @@ def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=N
         # Mitsuba occasionally returns NaN for a sample of an interpolated mesh attribute
         # (seen on a few pixels of a Gouraud mesh); such pixels are counted and shown black
         img[bad] = 0.0
-    render_solution.nonfinite_pixels = int(bad.sum())
-    return img
+    return (img, int(bad.sum())) if return_nonfinite else img
 
 
 def surface_labels(scene, *, spp=16, variant=None):

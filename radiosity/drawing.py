@@ -156,7 +156,7 @@ def layout(drawing, size_px=DEFAULT_SIZE):
     fs = _font_scale(size_px)
     lines = [_ascii(t) for t in drawing.get("title", [])]
     title_w = max((len(t) for t in lines), default=0) * 6 * fs + 2 * margin
-    title_h = (len(lines) * 9 * fs + margin) if lines else 0
+    title_h = (len(lines) * 9 * fs + margin // 2) if lines else 0
     width = max(plot_w, title_w)
     x0 = (width - plot_w) // 2 + margin
     return {"width": width, "height": plot_h + title_h, "scale": scale, "lo": lo, "hi": hi,

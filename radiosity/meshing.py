@@ -158,6 +158,9 @@ def hierarchy_from_trees(scene, trees, flat=False):
     return h
 
 
+SPLIT_SNAP = 1e-6
+
+
 def split_convex(poly, a, b):
     """Split a convex 2D polygon by the line through ``a`` and ``b``.
 
@@ -171,6 +174,8 @@ def split_convex(poly, a, b):
     s = (poly[:, 0] - a[0]) * d[1] - (poly[:, 1] - a[1]) * d[0]  # > 0: right of the line
     scale = max(geo.diameter(poly), 1e-300)
     eps = tol.merge * scale * np.linalg.norm(d)
+    # vertices within SPLIT_SNAP of the line are on it: no cut next to a vertex
+    s = np.where(np.abs(s) <= SPLIT_SNAP * scale * np.linalg.norm(d), 0.0, s)
     if s.max() <= eps or s.min() >= -eps:
         return None
     sides = []

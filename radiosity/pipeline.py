@@ -33,12 +33,13 @@ def run(scene, *, mesher="uniform", mesher_options=None, options=None, display="
     t0 = time.perf_counter()
     sol = solve(scene, mesher, mesher_options, options or SolveOptions(), progress=progress)
     t1 = time.perf_counter()
-    img = render_solution(sol, display, spp=spp, seed=sol.options.seed, variant=sol.options.variant)
+    img, nonfinite = render_solution(sol, display, spp=spp, seed=sol.options.seed, variant=sol.options.variant,
+                                     return_nonfinite=True)
     t_render = time.perf_counter() - t1
     st = sol.stats
     st["display"] = display
     st["render_spp"] = spp
-    st["render_nonfinite_pixels"] = getattr(render_solution, "nonfinite_pixels", 0)
+    st["render_nonfinite_pixels"] = nonfinite
     st["time_s"]["render"] = t_render
     st["time_s"]["total"] = time.perf_counter() - t0
     st["peak_rss_mb"] = peak_rss_mb()
