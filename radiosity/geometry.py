@@ -36,6 +36,7 @@ def area_vector(contour):
         Normal direction times the enclosed area (zero for a degenerate contour).
     """
     p = np.asarray(contour, dtype=float)
+    p = p - p[0]  # centred: no cancellation far from the origin
     q = np.roll(p, -1, axis=0)
     return 0.5 * np.cross(p, q).sum(axis=0)
 
@@ -384,7 +385,8 @@ def pad_polygons(polys, width=None):
 
 def polygon_area_vectors(verts):
     """Area vectors of padded 3D polygons, ``(m, V, 3) -> (m, 3)``."""
-    return 0.5 * np.cross(verts, np.roll(verts, -1, axis=1)).sum(axis=1)
+    v = verts - verts[:, :1]  # centred: no cancellation far from the origin
+    return 0.5 * np.cross(v, np.roll(v, -1, axis=1)).sum(axis=1)
 
 
 def polygon_centroids(verts):

@@ -188,7 +188,7 @@ class Hierarchy:
         """Strict-mode invariant: children areas sum to their parent's area."""
         rep, kids = self.children(ids)
         sums = np.bincount(rep, weights=self.area[kids], minlength=len(ids))
-        bad = np.abs(sums - self.area[ids]) > tol.area_sum * np.maximum(self.area[ids], 1e-300) + 1e-12
+        bad = np.abs(sums - self.area[ids]) > tol.area_sum * np.maximum(self.area[ids], 1e-300)
         if bad.any():
             i = np.asarray(ids)[bad][0]
             raise AssertionError(f"children of node {i} cover {sums[bad][0]!r}, not its area {self.area[i]!r}")

@@ -110,6 +110,7 @@ class _Tree:
     parent: list = field(default_factory=list)
     region: list = field(default_factory=list)
     alive: list = field(default_factory=list)  # False once split
+    scale: float = None  # the surface's size, for split tolerances
 
     def add(self, poly, parent=-1, region=-1):
         self.polys.append(np.asarray(poly, dtype=float))
@@ -161,8 +162,11 @@ def hierarchy_from_trees(scene, trees, flat=False):
 SPLIT_SNAP = 1e-6
 
 
-def split_convex(poly, a, b):
+def split_convex(poly, a, b, scale=None):
     """Split a convex 2D polygon by the line through ``a`` and ``b``.
+
+    ``scale`` is the size of the surface the polygon belongs to (default: the polygon's):
+    tolerances are relative to it, so that no split leaves a part negligible on that surface.
 
     Returns
     -------
@@ -172,7 +176,7 @@ def split_convex(poly, a, b):
     """
     d = np.asarray(b, dtype=float) - a
     s = (poly[:, 0] - a[0]) * d[1] - (poly[:, 1] - a[1]) * d[0]  # > 0: right of the line
-    scale = max(geo.diameter(poly), 1e-300)
+    scale = max(scale or geo.diameter(poly), 1e-300)
     eps = tol.merge * scale * np.linalg.norm(d)
     # vertices within SPLIT_SNAP of the line are on it: no cut next to a vertex
     s = np.where(np.abs(s) <= SPLIT_SNAP * scale * np.linalg.norm(d), 0.0, s)
@@ -197,7 +201,7 @@ def split_convex(poly, a, b):
     return sides[0], sides[1]
 
 
-def segment_crosses(poly, a, b):
+def segment_crosses(poly, a, b, scale=None):
     """Whether segment ``a-b`` passes through the interior of convex polygon ``poly`` (2D)."""
     d = np.asarray(b, dtype=float) - a
     t0, t1 = 0.0, 1.0
@@ -223,7 +227,7 @@ def segment_crosses(poly, a, b):
         return False
     # the clipped part must not run along the boundary
     mid = a + 0.5 * (t0 + t1) * d
-    return bool(geo.points_in_contour(mid[None], poly)[0]) and split_convex(poly, a, b) is not None
+    return bool(geo.points_in_contour(mid[None], poly)[0]) and split_convex(poly, a, b, scale) is not None
 
 
 def pregrid(tree, piece_ids, size):
@@ -236,7 +240,7 @@ def pregrid(tree, piece_ids, size):
     for a, b in lines:
         a, b = np.array(a), np.array(b)
         for k in [k for k in tree.leaves() if k in _descendants(tree, piece_ids)]:
-            res = split_convex(tree.polys[k], a, b)
+            res = split_convex(tree.polys[k], a, b, tree.scale)
             if res is not None:
                 tree.alive[k] = False
                 tree.add(res[0], k)
@@ -269,7 +273,7 @@ def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="
     rng = np.random.default_rng(seed)
     trees = []
     for k, s in enumerate(scene.surfaces):
-        t = _Tree(k)
+        t = _Tree(k, scale=geo.diameter(s.outer_2d()))
         for p in s.convex_pieces():
             t.add(geo.to_2d(p, s.frame))
         if pregrid_size > 0:
@@ -298,8 +302,8 @@ def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="
                         bb0, bb1 = t.bbox(k)
                         if (bb0 > hi).any() or (bb1 < lo).any():
                             continue
-                        if segment_crosses(t.polys[k], a, b):
-                            left, right = split_convex(t.polys[k], a, b)
+                        if segment_crosses(t.polys[k], a, b, t.scale):
+                            left, right = split_convex(t.polys[k], a, b, t.scale)
                             t.alive[k] = False
                             t.add(left, k)
                             t.add(right, k)
@@ -387,14 +391,16 @@ def _split_segments(segs, eps):
         perp = np.abs((pts[:, 0] - a[k, 0]) * d[k, 1] - (pts[:, 1] - a[k, 1]) * d[k, 0]) / math.sqrt(ll)
         on = (perp < eps) & (tt > 0) & (tt < 1)
         cuts[k].extend(tt[on].tolist())
-    verts, edges = [], []
+    verts, edges, original = [], [], []
     for k in range(m):
         ts = np.unique(np.round(np.array(cuts[k]), 12))
         p = a[k] + ts[:, None] * d[k]
         base = len(verts)
         verts.extend(p)
+        original.extend((ts == 0.0) | (ts == 1.0))
         edges.extend((base + q, base + q + 1) for q in range(len(p) - 1))
     verts = np.array(verts)
+    original = np.array(original)
     # merge coincident vertices
     from scipy.spatial import cKDTree
 
@@ -415,10 +421,16 @@ def _split_segments(segs, eps):
             r = label[r]
         label[k] = r
     uniq, inv = np.unique(label, return_inverse=True)
+    # each merged vertex sits where its first contour vertex is (the segments' own end points
+    # win over cut points, and earlier contours, the outline first, over later ones)
+    rep = np.full(len(uniq), -1)
+    for k in np.argsort(~original, kind="stable"):
+        if rep[inv[k]] < 0:
+            rep[inv[k]] = k
     edges = inv[np.array(edges)]
     edges = edges[edges[:, 0] != edges[:, 1]]
     edges = np.unique(np.sort(edges, axis=1), axis=0)
-    return verts[uniq], edges
+    return verts[rep], edges
 
 
 def _cs_unit(p2, rf):
@@ -537,7 +549,7 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
                 check_shadow(sh, s)
             shadows.append((cl, sh))
         scale = geo.diameter(s.outer_2d())
-        t = _Tree(r)
+        t = _Tree(r, scale=scale)
         # Triangulate each convex piece of the surface on its own (its outline and the shadow
         # contours inside it as constraints): the pieces are the roots of the tree, convex
         # groups of their triangles the next level, the triangles the leaves.

@@ -32,8 +32,10 @@ class Tolerances:
     #: Distance, as a fraction of the scene diagonal, by which shadow rays start
     #: and end off their surfaces (FACTS: 1e-6 .. 1e-4 of the scene scale works).
     ray_offset: float = 2e-5
-    #: Relative tolerance on areas when checking that children cover a parent.
-    area_sum: float = 1e-7
+    #: Relative tolerance on areas when checking that children cover a parent (polygon
+    #: algebra snaps to a grid of ~2e-9 of the receiver's size, so meshes built from shadow
+    #: polygons match their surfaces to about 1e-7).
+    area_sum: float = 1e-6
     #: Cosine below which two planes are considered not to face each other.
     facing: float = 1e-9
     #: Expensive invariant checks.
