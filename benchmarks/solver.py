@@ -3,8 +3,9 @@
     .venv/bin/python benchmarks/solver.py [--scenes a,b] [--sweep] [--json PATH]
 
 Prints, for each scene at default settings: time per phase, elements, links, rays,
-the solver's shadow-ray throughput beside raw ``ray_test`` throughput on the same
-number of rays in the same process, and peak memory. With ``--sweep``, the Vega
+the solver's shadow-ray throughput beside raw ``ray_test`` throughput (the best of
+three full-batch calls on as many rays, between random points of the scene's
+surfaces) in the same process, and peak memory. With ``--sweep``, the Vega
 room's links and time as ``--bf-eps`` goes down, and the growth exponent of links
 against elements (the slope of log links over log elements).
 """
@@ -34,7 +35,8 @@ def scene_row(name, options=None):
     res = run(scene, options=options or SolveOptions(), progress=False)
     st = res.stats
     vis = Visibility(scene)
-    raw, _ = vis.raw_throughput(scene, max(st["rays"], 1))
+    # the best of three single calls on as many rays as the solver traced
+    raw = max(vis.raw_throughput(scene, max(st["rays"], 1), seed=k)[0] for k in range(3))
     t = st["time_s"]
     return {
         "scene": name, "elements": st["elements"], "links": st["links"], "rays": st["rays"],

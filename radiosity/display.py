@@ -96,7 +96,6 @@ def _gouraud_surface(surface, h, leaves, values, sharp=()):
     L, V, _ = polys.shape
     corner_mask = np.arange(V)[None, :] < nv[:, None]
     pts3 = polys[corner_mask]  # (P, 3) corners, leaf-major
-    owner = np.repeat(np.arange(L), nv)
     p2 = geo.to_2d(pts3, frame)
     scale = max(float(np.ptp(p2, axis=0).max()), 1e-300)
     r = 1e-7 * scale

@@ -230,33 +230,20 @@ def segment_crosses(poly, a, b, scale=None):
     return bool(geo.points_in_contour(mid[None], poly)[0]) and split_convex(poly, a, b, scale) is not None
 
 
-def pregrid(tree, piece_ids, size):
-    """Split the given pieces by a grid of lines ``size`` apart (in the surface frame)."""
-    polys = [tree.polys[k] for k in piece_ids]
-    pts = np.concatenate(polys)
+def pregrid(tree, size):
+    """Split every current piece of a tree by a grid of lines ``size`` apart (in the surface frame)."""
+    pts = np.concatenate([tree.polys[k] for k in tree.leaves()])
     lo, hi = pts.min(0), pts.max(0)
     lines = [((x, 0.0), (x, 1.0)) for x in np.arange(math.floor(lo[0] / size) + 1, math.ceil(hi[0] / size)) * size]
     lines += [((0.0, y), (1.0, y)) for y in np.arange(math.floor(lo[1] / size) + 1, math.ceil(hi[1] / size)) * size]
     for a, b in lines:
         a, b = np.array(a), np.array(b)
-        for k in [k for k in tree.leaves() if k in _descendants(tree, piece_ids)]:
+        for k in tree.leaves():
             res = split_convex(tree.polys[k], a, b, tree.scale)
             if res is not None:
                 tree.alive[k] = False
                 tree.add(res[0], k)
                 tree.add(res[1], k)
-
-
-def _descendants(tree, ids):
-    ids = set(ids)
-    changed = True
-    while changed:
-        changed = False
-        for k, p in enumerate(tree.parent):
-            if p in ids and k not in ids:
-                ids.add(k)
-                changed = True
-    return ids
 
 
 # ----------------------------------------------------------------------------
@@ -277,7 +264,7 @@ def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="
         for p in s.convex_pieces():
             t.add(geo.to_2d(p, s.frame))
         if pregrid_size > 0:
-            pregrid(t, list(range(len(t.polys))), pregrid_size)
+            pregrid(t, pregrid_size)
         trees.append(t)
     counts = [sum(len(t.leaves()) for t in trees)]
     for em in scene.emitters:

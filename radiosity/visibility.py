@@ -16,6 +16,7 @@ from .mitsuba_scene import geometry_scene
 from .tolerances import tol
 
 BATCH = 1 << 17
+SIZES = (1 << 13, 1 << 15, BATCH)
 
 
 class Visibility:
@@ -43,9 +44,10 @@ class Visibility:
         self.rays = 0
         self.seconds = 0.0
         self.batches = 0
-        # the first ray_test compiles its kernel: do it here, timed apart from the tracing
+        # the first ray_test of each batch size compiles its kernel: do it here, timed apart
         t0 = time.perf_counter()
-        self.occluded(np.zeros((1, 3)), np.ones((1, 3)))
+        for size in SIZES:
+            self.occluded(np.zeros((size, 3)), np.ones((size, 3)))
         self.compile_seconds = time.perf_counter() - t0
         self.rays = self.batches = 0
         self.seconds = 0.0
@@ -71,8 +73,8 @@ class Visibility:
         for s in range(0, n, BATCH):
             k = min(BATCH, n - s)
             # Dr.Jit compiles the ray_test kernel once per array size: pad every batch to one
-            # size (with zero-length rays, which hit nothing and cost little)
-            size = BATCH
+            # of a few sizes (with zero-length rays, which hit nothing), all compiled up front
+            size = next(c for c in SIZES if c >= k)
             buf = np.zeros((2, 3, size), dtype=np.float32)
             buf[0, :, :k] = origins[s:s + k].T
             buf[1, :, :k] = targets[s:s + k].T
