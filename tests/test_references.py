@@ -107,3 +107,37 @@ def test_sidecar_matches_exr_header():
         hdr = OpenEXR.File(str(STORE / f"{name}.exr")).header()
         assert hdr["scene_hash"] == meta["scene_hash"]
         assert int(hdr["spp"]) == meta["spp"]
+
+
+def test_interrupted_reference_leaves_no_file(tmp_path, monkeypatch):
+    """Ctrl-C during a reference render leaves nothing behind (outputs are written only at the end)."""
+    import references.render as rr
+
+    calls = {"n": 0}
+    real = rr.render
+
+    def interrupt_second_pass(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(rr, "render", interrupt_second_pass)
+    out = tmp_path / "ref.exr"
+    with pytest.raises(KeyboardInterrupt):
+        rr.write_reference(load_scene("triangle-occluder"), out, spp=4, passes=2, resolution=(32, 32),
+                           progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_written_reference_round_trips(tmp_path):
+    """write_reference stores EXR (mean and variance), JSON and PNG that load_reference reads back."""
+    from references.render import write_reference
+
+    scene = load_scene("triangle-occluder")
+    path, meta = write_reference(scene, tmp_path / "t.exr", spp=8, passes=4, seed=5, resolution=(48, 32),
+                                 progress=False)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.exr", "t.json", "t.png"]
+    ref = load_reference(scene, path)
+    assert ref.image.shape == (32, 48, 3) and ref.meta["spp"] == 8 and ref.meta["scene_hash"] == scene.digest
+    assert np.all(ref.variance >= 0) and ref.variance.max() > 0
