@@ -106,25 +106,42 @@ class _Tree:
     """Convex 2D polygons of one surface, as a forest: ``parent[k]`` is -1 for roots."""
 
     surface: int
+    scale: float = None  # the surface's size, for split tolerances
     polys: list = field(default_factory=list)  # (k, 2) float, counter-clockwise
     parent: list = field(default_factory=list)
     region: list = field(default_factory=list)
-    alive: list = field(default_factory=list)  # False once split
-    scale: float = None  # the surface's size, for split tolerances
+
+    def __post_init__(self):
+        self._lo = np.zeros((16, 2))
+        self._hi = np.zeros((16, 2))
+        self._alive = np.zeros(16, dtype=bool)
+
+    @property
+    def alive(self):
+        return self._alive[: len(self.polys)]
 
     def add(self, poly, parent=-1, region=-1):
-        self.polys.append(np.asarray(poly, dtype=float))
+        k = len(self.polys)
+        if k == len(self._alive):
+            self._lo = np.concatenate([self._lo, np.zeros_like(self._lo)])
+            self._hi = np.concatenate([self._hi, np.zeros_like(self._hi)])
+            self._alive = np.concatenate([self._alive, np.zeros_like(self._alive)])
+        p = np.asarray(poly, dtype=float)
+        self.polys.append(p)
         self.parent.append(parent)
         self.region.append(region)
-        self.alive.append(True)
-        return len(self.polys) - 1
+        self._lo[k], self._hi[k] = p.min(axis=0), p.max(axis=0)
+        self._alive[k] = True
+        return k
 
     def leaves(self):
-        return [k for k, a in enumerate(self.alive) if a]
+        return np.nonzero(self.alive)[0].tolist()
 
-    def bbox(self, k):
-        p = self.polys[k]
-        return p.min(axis=0), p.max(axis=0)
+    def leaves_near(self, lo, hi):
+        """Live pieces whose bounding boxes meet the box ``[lo, hi]``."""
+        n = len(self.polys)
+        m = self._alive[:n] & np.all(self._lo[:n] <= hi, axis=1) & np.all(self._hi[:n] >= lo, axis=1)
+        return np.nonzero(m)[0].tolist()
 
 
 def hierarchy_from_trees(scene, trees, flat=False):
@@ -284,11 +301,7 @@ def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="
                 if split_order == "random":
                     segs = [segs[i] for i in rng.permutation(len(segs))]
                 for a, b in segs:
-                    lo, hi = np.minimum(a, b), np.maximum(a, b)
-                    for k in t.leaves():
-                        bb0, bb1 = t.bbox(k)
-                        if (bb0 > hi).any() or (bb1 < lo).any():
-                            continue
+                    for k in t.leaves_near(np.minimum(a, b), np.maximum(a, b)):
                         if segment_crosses(t.polys[k], a, b, t.scale):
                             left, right = split_convex(t.polys[k], a, b, t.scale)
                             t.alive[k] = False
