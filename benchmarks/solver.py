@@ -3,9 +3,9 @@
     .venv/bin/python benchmarks/solver.py [--scenes a,b] [--sweep] [--json PATH]
 
 Prints, for each scene at default settings: time per phase, elements, links, rays,
-the solver's shadow-ray throughput beside raw ``ray_test`` throughput (the best of
-three full-batch calls on as many rays, between random points of the scene's
-surfaces) in the same process, and peak memory. With ``--sweep``, the Vega
+the solver's shadow-ray throughput (its visibility calls, conversion included)
+beside raw ``ray_test`` throughput on the very same rays given all at once in
+full batches (the best of three, in the same process), and peak memory. With ``--sweep``, the Vega
 room's links and time as ``--bf-eps`` goes down, and the growth exponent of links
 against elements (the slope of log links over log elements).
 """
@@ -31,17 +31,34 @@ from radiosity.visibility import Visibility  # noqa: E402
 
 
 def scene_row(name, options=None):
+    """Default solve of one scene; its shadow rays are recorded and traced again in full batches."""
     scene = load_scene(name)
-    res = run(scene, options=options or SolveOptions(), progress=False)
+    recorded = []
+    original = Visibility.occluded
+
+    def recording(self, origins, targets):
+        recorded.append((np.array(origins), np.array(targets)))
+        return original(self, origins, targets)
+
+    Visibility.occluded = recording
+    try:
+        res = run(scene, options=options or SolveOptions(), progress=False)
+    finally:
+        Visibility.occluded = original
     st = res.stats
+    o = np.concatenate([r[0] for r in recorded])
+    t = np.concatenate([r[1] for r in recorded])
     vis = Visibility(scene)
-    # the best of three single calls on as many rays as the solver traced
-    raw = max(vis.raw_throughput(scene, max(st["rays"], 1), seed=k)[0] for k in range(3))
-    t = st["time_s"]
+    best = 0.0
+    for _ in range(3):  # the same rays, given all at once (full 131072-ray batches)
+        t0 = time.perf_counter()
+        vis.occluded(o, t)
+        best = max(best, len(o) / (time.perf_counter() - t0))
+    tm = st["time_s"]
     return {
         "scene": name, "elements": st["elements"], "links": st["links"], "rays": st["rays"],
-        "mesh_s": t["mesh"], "refine_s": t["refine"], "solve_s": t["solve"], "render_s": t["render"],
-        "total_s": t["total"], "solver_rays_per_s": st["visibility"]["rays_per_s"], "raw_rays_per_s": raw,
+        "mesh_s": tm["mesh"], "refine_s": tm["refine"], "solve_s": tm["solve"], "render_s": tm["render"],
+        "total_s": tm["total"], "solver_rays_per_s": st["visibility"]["rays_per_s"], "raw_rays_per_s": best,
         "ray_batches": st["visibility"]["batches"], "peak_rss_mb": st["peak_rss_mb"],
     }
 

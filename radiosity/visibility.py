@@ -16,7 +16,7 @@ from .mitsuba_scene import geometry_scene
 from .tolerances import tol
 
 BATCH = 1 << 17
-SIZES = (1 << 13, 1 << 15, BATCH)
+SIZES = (1 << 12, 1 << 14, 1 << 16, BATCH)
 
 
 class Visibility:
@@ -70,11 +70,18 @@ class Visibility:
         t0 = time.perf_counter()
         n = len(origins)
         out = np.empty(n, dtype=bool)
-        for s in range(0, n, BATCH):
-            k = min(BATCH, n - s)
-            # Dr.Jit compiles the ray_test kernel once per array size: pad every batch to one
-            # of a few sizes (with zero-length rays, which hit nothing), all compiled up front
-            size = next(c for c in SIZES if c >= k)
+        s = 0
+        while s < n:
+            # Dr.Jit compiles the ray_test kernel once per array size, so batches come in a few
+            # sizes, all compiled up front: whole batches of a size, and a last one padded with
+            # zero-length rays (which hit nothing) to at most twice its length
+            r = n - s
+            fit = [c for c in SIZES if c >= r]
+            if fit and (fit[0] <= 2 * r or r < SIZES[0]):
+                size, k = fit[0], r
+            else:
+                size = max(c for c in SIZES if c <= r)
+                k = size
             buf = np.zeros((2, 3, size), dtype=np.float32)
             buf[0, :, :k] = origins[s:s + k].T
             buf[1, :, :k] = targets[s:s + k].T
@@ -85,6 +92,7 @@ class Visibility:
             ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
             ray.maxt = dist
             out[s:s + k] = np.asarray(self.mscene.ray_test(ray).numpy(), dtype=bool)[:k]
+            s += k
         self.rays += n
         self.batches += 1
         self.seconds += time.perf_counter() - t0
