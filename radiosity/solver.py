@@ -138,14 +138,14 @@ class _Solver:
         self.E_s = np.array([math.pi * m.radiance for m in mats])  # (S, 3)
         self.total_area = scene.total_area
         self.power = float((self.E_s * np.array([s.area for s in scene.surfaces])[:, None]).sum(0).max())
-        self.bf_abs = options.bf_eps * self.power  # until captured_power() is known
+        self.bf_abs = options.bf_eps * self.power  # until set_captured_power()
+        self.captured = None
         self.a_min = options.a_eps * self.total_area
         self.offset = self.vis.offset
         self.links = Links()
         self.round = 0
         self.B = self.E_s[self.h.surface[: self.h.n]].copy()
         self.evaluated = 0
-        self.t_vis = 0.0
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
@@ -234,25 +234,25 @@ class _Solver:
         m = facing(h, kids, oth)
         return kids[m], oth[m]
 
-    def set_captured_power(self, i, j):
-        """Set the refinement threshold from the emitted power that the initial links carry."""
+    def set_captured_power(self, lk):
+        """Set the refinement threshold from the emitted power that the evaluated initial links carry."""
         h = self.h
         emit = self.E_s.max(axis=1)[h.surface[: h.n]]
-        m = (emit[i] > 0) | (emit[j] > 0)
-        if not m.any():
-            return
-        lk = self.evaluate(i[m], j[m])
         p = (emit[lk["j"]] * h.area[lk["i"]] * lk["fij"] + emit[lk["i"]] * h.area[lk["j"]] * lk["fji"]) * lk["vis"]
         self.captured = float(p.sum())
         if self.captured > 0:
             self.bf_abs = self.opt.bf_eps * self.captured
 
-    def refine(self, i, j, label):
-        """Refine candidate pairs until every one is accepted as a link."""
+    def refine(self, i, j, label, evaluated=None):
+        """Refine candidate pairs until every one is accepted as a link.
+
+        ``evaluated``: the candidates' :meth:`evaluate` result, when already known.
+        """
         depth = 0
         with Progress(f"refine r{self.round}", enabled=None if self.progress else False) as bar:
             while len(i):
-                lk = self.evaluate(i, j)
+                lk = evaluated if evaluated is not None else self.evaluate(i, j)
+                evaluated = None
                 split = self.decide(lk)
                 acc = split < 0
                 self.links.extend(**{k: v[acc] for k, v in lk.items()})
@@ -336,8 +336,9 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
     t1 = time.perf_counter()
     i, j = initial_pairs(s.h)
     initial_links = len(i)
-    s.set_captured_power(i, j)
-    s.refine(i, j, "initial")
+    first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
+    s.set_captured_power(first)
+    s.refine(i, j, "initial", evaluated=first)
     t_refine = time.perf_counter() - t1
     t_solve = 0.0
     rounds = []
@@ -391,7 +392,7 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
         "rounds": rounds,
         "energy": {
             "emitted": emitted.tolist(),
-            "captured_by_initial_links": getattr(s, "captured", None),
+            "captured_by_initial_links": s.captured,
             "absorbed": absorbed.tolist(),
             "escaped_fraction": ((emitted - absorbed) / np.maximum(emitted, 1e-300)).tolist(),
         },

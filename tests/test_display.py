@@ -9,7 +9,7 @@ import pytest
 from radiosity import geometry as geo
 from radiosity.display import constant_mesh, display_mesh, gouraud_mesh, surface_labels
 from radiosity.scene import load_scene
-from radiosity.solver import SolveOptions, solve
+from radiosity.solver import solve
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from radiosity import backend
-from radiosity.mitsuba_scene import export_xml, path_scene, render
+from radiosity.mitsuba_scene import export_xml
 from radiosity.scene import builtin_scenes, load_scene, parse_scene
 from references.render import STORE, ReferenceError, load_reference, render_passes
 from references.stats import welch_test

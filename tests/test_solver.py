@@ -1,7 +1,6 @@
 """Hierarchical radiosity: closed forms, energy balance, reciprocity, the Cornell box reference, determinism."""
 
 import math
-import tomllib
 
 import numpy as np
 import pytest
