@@ -199,39 +199,68 @@ def split_convex(poly, a, b, scale=None):
     s = np.where(np.abs(s) <= SPLIT_SNAP * scale * np.linalg.norm(d), 0.0, s)
     if s.max() <= eps or s.min() >= -eps:
         return None
+    # both sides in plain floats (the meshers split thousands of small polygons)
+    pts, sl = poly.tolist(), s.tolist()
+    n = len(pts)
     sides = []
     for sign in (-1.0, 1.0):
         out = []
-        n = len(poly)
         for i in range(n):
-            p, q = poly[i], poly[(i + 1) % n]
-            sp, sq = sign * s[i], sign * s[(i + 1) % n]
+            p, q = pts[i], pts[(i + 1) % n]
+            sp, sq = sign * sl[i], sign * sl[(i + 1) % n]
             if sp >= 0:
                 out.append(p)
             if (sp > 0 and sq < 0) or (sp < 0 and sq > 0):
                 t = sp / (sp - sq)
-                out.append(p + t * (q - p))
-        out = geo.remove_collinear_2d(geo.remove_duplicate_points(np.array(out)))
-        if len(out) < 3 or abs(geo.signed_area_2d(out)) <= tol.area * scale * scale:
+                out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+        out = _remove_collinear_pts(_remove_duplicate_pts(out))
+        if len(out) < 3 or abs(_signed_area_pts(out)) <= tol.area * scale * scale:
             return None
-        sides.append(out)
+        sides.append(np.array(out))
     return sides[0], sides[1]
+
+
+def _remove_duplicate_pts(p):
+    """:func:`geometry.remove_duplicate_points` on a list of 2D points."""
+    if not p:
+        return p
+    n = len(p)
+    mx = sum(x for x, _ in p) / n
+    my = sum(y for _, y in p) / n
+    scale = max(max(max(abs(x - mx), abs(y - my)) for x, y in p), 1e-300)
+    lim = tol.merge * scale
+    keep = [q for k, q in enumerate(p)
+            if math.sqrt((q[0] - p[k - 1][0]) ** 2 + (q[1] - p[k - 1][1]) ** 2) > lim]
+    return keep or p[:1]
+
+
+def _signed_area_pts(p):
+    """:func:`geometry.signed_area_2d` on a list of 2D points."""
+    n = len(p)
+    return 0.5 * sum(p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1] for i in range(n))
 
 
 def segment_crosses(poly, a, b, scale=None):
     """Whether segment ``a-b`` passes through the interior of convex polygon ``poly`` (2D)."""
-    d = np.asarray(b, dtype=float) - a
+    return _segment_split(poly, a, b, scale) is not None
+
+
+def _segment_split(poly, a, b, scale=None):
+    """``split_convex(poly, a, b, scale)`` when segment ``a-b`` passes through the interior of
+    convex polygon ``poly`` (2D), else None."""
+    ax, ay = float(a[0]), float(a[1])
+    dx, dy = float(b[0]) - ax, float(b[1]) - ay
     t0, t1 = 0.0, 1.0
-    n = len(poly)
+    pts = poly.tolist()
+    n = len(pts)
     for i in range(n):
-        p, q = poly[i], poly[(i + 1) % n]
-        e = q - p
-        nrm = np.array([-e[1], e[0]])  # inward for counter-clockwise polygons
-        num = float(np.dot(a - p, nrm))
-        den = float(np.dot(d, nrm))
+        (px, py), (qx, qy) = pts[i], pts[(i + 1) % n]
+        nx, ny = py - qy, qx - px  # inward normal for counter-clockwise polygons
+        num = (ax - px) * nx + (ay - py) * ny
+        den = dx * nx + dy * ny
         if abs(den) < 1e-300:
             if num <= 0:
-                return False
+                return None
             continue
         t = -num / den
         if den > 0:
@@ -239,12 +268,15 @@ def segment_crosses(poly, a, b, scale=None):
         else:
             t1 = min(t1, t)
         if t0 >= t1:
-            return False
+            return None
     if t1 - t0 <= 1e-9:
-        return False
+        return None
     # the clipped part must not run along the boundary
-    mid = a + 0.5 * (t0 + t1) * d
-    return bool(geo.points_in_contour(mid[None], poly)[0]) and split_convex(poly, a, b, scale) is not None
+    tm = 0.5 * (t0 + t1)
+    mid = np.array([ax + tm * dx, ay + tm * dy])
+    if not geo.points_in_contour(mid[None], poly)[0]:
+        return None
+    return split_convex(poly, a, b, scale)
 
 
 def pregrid(tree, size):
@@ -302,8 +334,9 @@ def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="
                     segs = [segs[i] for i in rng.permutation(len(segs))]
                 for a, b in segs:
                     for k in t.leaves_near(np.minimum(a, b), np.maximum(a, b)):
-                        if segment_crosses(t.polys[k], a, b, t.scale):
-                            left, right = split_convex(t.polys[k], a, b, t.scale)
+                        res = _segment_split(t.polys[k], a, b, t.scale)
+                        if res is not None:
+                            left, right = res
                             t.alive[k] = False
                             t.add(left, k)
                             t.add(right, k)
@@ -453,6 +486,38 @@ def _ccw(v, f):
     return f
 
 
+def _is_convex_pts(p):
+    """:func:`geometry.is_convex_2d` on a list of ``(x, y)`` tuples (same arithmetic, no numpy:
+    the greedy merging below calls it thousands of times on polygons of a few vertices)."""
+    n = len(p)
+    e = [(p[(i + 1) % n][0] - p[i][0], p[(i + 1) % n][1] - p[i][1]) for i in range(n)]
+    m = max(max(abs(x), abs(y)) for x, y in e)
+    lim = -tol.merge * float(m ** 2)
+    for i in range(n):
+        (x0, y0), (x1, y1) = e[i], e[(i + 1) % n]
+        if x0 * y1 - y0 * x1 < lim:
+            return False
+    return True
+
+
+def _remove_collinear_pts(p):
+    """:func:`geometry.remove_collinear_2d` on a list of ``(x, y)`` tuples (same arithmetic)."""
+    p = list(p)
+    d2 = max((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) for a in p for b in p)
+    scale = max(math.sqrt(d2), 1e-300)
+    lim = tol.merge * scale * scale
+    while len(p) > 3:
+        n = len(p)
+        for i in range(n):
+            (px, py), (qx, qy), (rx, ry) = p[i - 1], p[i], p[(i + 1) % n]
+            if abs((qx - px) * (ry - py) - (qy - py) * (rx - px)) <= lim:
+                del p[i]
+                break
+        else:
+            break
+    return p
+
+
 def convex_groups(v, f, max_vertices=8):
     """Group a triangulation into convex polygons (Hertel-Mehlhorn style greedy merging).
 
@@ -468,6 +533,7 @@ def convex_groups(v, f, max_vertices=8):
     -------
     list of dict with ``polygon`` ((k, 2) float, counter-clockwise) and ``triangles`` (indices)
     """
+    vl = [tuple(x) for x in np.asarray(v, dtype=float).tolist()]
     loops = {k: list(map(int, tri)) for k, tri in enumerate(f)}
     members = {k: [k] for k in range(len(f))}
     owner = list(range(len(f)))
@@ -496,11 +562,10 @@ def convex_groups(v, f, max_vertices=8):
         i2 = l2.index(b)
         r2 = l2[i2 + 1:] + l2[:i2 + 1]  # b's successor ... b: a ... b
         merged = r1 + r2[1:-1]
-        poly = v[merged]
-        if len(merged) > max_vertices + 2 or not geo.is_convex_2d(poly):
+        if len(merged) > max_vertices + 2:
             continue
-        simple = geo.remove_collinear_2d(poly)
-        if len(simple) > max_vertices:
+        poly = [vl[k] for k in merged]
+        if not _is_convex_pts(poly) or len(_remove_collinear_pts(poly)) > max_vertices:
             continue
         # keep the vertex loop (collinear points included) so later merges find shared edges
         loops[g1] = merged
@@ -509,7 +574,7 @@ def convex_groups(v, f, max_vertices=8):
         owner[g2] = g1
     out = []
     for g, loop in loops.items():
-        out.append({"polygon": geo.remove_collinear_2d(v[loop]), "triangles": members[g]})
+        out.append({"polygon": np.array(_remove_collinear_pts([vl[k] for k in loop])), "triangles": members[g]})
     return out
 
 
