@@ -590,10 +590,65 @@ PSLG_SNAP = 1e-5
 STEINER_LIMIT = 20000
 
 
-def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, angle_deg=10.0,
-               hierarchy="tree", simplify_shadows=True):
+def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_area=0.0, hierarchy="tree",
+              regions=None):
+    """Constrained Delaunay triangulation of one convex piece of a surface, added to its tree.
+
+    Parameters
+    ----------
+    t : _Tree
+        The surface's tree; the piece becomes a root (``tree``: over convex groups of its
+        triangles, over the triangles) or each triangle a root (``flat``).
+    p2 : (k, 2) float
+        The piece, counter-clockwise, in the surface frame.
+    segs : (m, 2, 2) float
+        Constraint segments inside the piece, its outline included.
+    scale : float
+        The surface's size: vertices closer than ``PSLG_SNAP * scale`` are one.
+    area : float
+        The surface's area (``max_area`` is a fraction of it).
+    regions : callable, optional
+        ``regions((t, 2) centroids) -> list of int``: the region label of each triangle.
+
+    Returns
+    -------
+    (t, 3, 2) float
+        The triangles.
+    """
     import triangle
 
+    # snap: vertices closer than 1e-5 of the surface's size are one (near-duplicates
+    # would make quality refinement insert points without end)
+    verts, edges = _split_segments(segs, PSLG_SNAP * scale)
+    opts = "p"
+    if quality:
+        opts += f"q{min_angle:g}S{STEINER_LIMIT}"
+        if max_area > 0:
+            opts += f"a{max_area * area:.10g}"
+    out = triangle.triangulate({"vertices": verts, "segments": edges}, opts)
+    tv, tf = out["vertices"], _ccw(out["vertices"], out["triangles"])
+    tris = tv[tf]  # (t, 3, 2)
+    region = regions(tris.mean(axis=1)) if regions is not None else [-1] * len(tris)
+    if hierarchy == "tree":
+        root = t.add(p2)
+        t.alive[root] = False
+        for group in convex_groups(tv, tf):
+            if len(group["triangles"]) == 1:
+                k = group["triangles"][0]
+                t.add(tris[k], root, region[k])
+                continue
+            g = t.add(group["polygon"], root)
+            t.alive[g] = False
+            for k in group["triangles"]:
+                t.add(tris[k], g, region[k])
+    else:
+        for k in range(len(tris)):
+            t.add(tris[k], -1, region[k])
+    return tris
+
+
+def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, angle_deg=10.0,
+               hierarchy="tree", simplify_shadows=True):
     from .shadows import check_shadow, cluster_emitters, shadow, simplify
 
     if hierarchy not in ("flat", "tree"):
@@ -627,43 +682,20 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
                     part = getattr(sh, w) ^ pcs
                     contours += [sh.rf.from_unit(np.asarray(c)) for c in part.to_polygons()]
             segs = np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours])
-            # snap: vertices closer than 1e-5 of the surface's size are one (near-duplicates
-            # would make quality refinement insert points without end)
-            verts, edges = _split_segments(segs, PSLG_SNAP * scale)
-            opts = "p"
-            if quality:
-                opts += f"q{min_angle:g}S{STEINER_LIMIT}"
-                if max_area > 0:
-                    opts += f"a{max_area * s.area:.10g}"
-            out = triangle.triangulate({"vertices": verts, "segments": edges}, opts)
-            tv, tf = out["vertices"], _ccw(out["vertices"], out["triangles"])
-            tris = tv[tf]  # (t, 3, 2)
-            cen = tris.mean(axis=1)
-            # region of each triangle: for every emitter cluster lit, penumbra or umbra
-            codes = [[] for _ in range(len(tris))]
-            for cl, sh in shadows:
-                u = _inside(cen, sh.contours("umbra", "2d"))
-                pin = _inside(cen, sh.contours("penumbra", "2d"))
-                state = np.where(u, "umbra", np.where(pin, "penumbra", "lit"))
-                name = "+".join(scene.surfaces[e].name for e in cl)
-                for k in range(len(tris)):
-                    codes[k].append(f"{name}:{state[k]}")
-            region = [labels.setdefault("|".join(c) or "none", len(labels)) for c in codes]
-            if hierarchy == "tree":
-                root = t.add(p2)
-                t.alive[root] = False
-                for group in convex_groups(tv, tf):
-                    if len(group["triangles"]) == 1:
-                        k = group["triangles"][0]
-                        t.add(tris[k], root, region[k])
-                        continue
-                    g = t.add(group["polygon"], root)
-                    t.alive[g] = False
-                    for k in group["triangles"]:
-                        t.add(tris[k], g, region[k])
-            else:
-                for k in range(len(tris)):
-                    t.add(tris[k], -1, region[k])
+            def regions(cen):
+                # region of each triangle: for every emitter cluster lit, penumbra or umbra
+                codes = [[] for _ in range(len(cen))]
+                for cl, sh in shadows:
+                    u = _inside(cen, sh.contours("umbra", "2d"))
+                    pin = _inside(cen, sh.contours("penumbra", "2d"))
+                    state = np.where(u, "umbra", np.where(pin, "penumbra", "lit"))
+                    name = "+".join(scene.surfaces[e].name for e in cl)
+                    for k in range(len(cen)):
+                        codes[k].append(f"{name}:{state[k]}")
+                return [labels.setdefault("|".join(c) or "none", len(labels)) for c in codes]
+
+            cdt_piece(t, p2, segs, scale=scale, area=s.area, quality=quality, min_angle=min_angle,
+                      max_area=max_area, hierarchy=hierarchy, regions=regions)
         trees.append(t)
     h = hierarchy_from_trees(scene, trees, flat=(hierarchy == "flat"))
     names = {v: k for k, v in labels.items()}
