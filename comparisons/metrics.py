@@ -1,37 +1,268 @@
-"""Image metrics with the signature ``(reference, test, *, options)``; shapes are checked first."""
+"""Image metrics with the signature ``(reference, test, *, options)``; shapes are checked first.
+
+Every image is ``(h, w, 3)`` linear RGB radiance; a ``mask`` is ``(h, w)`` bool
+and restricts a metric to its pixels.
+
+Formulas (also written into every report)
+-----------------------------------------
+- RMSE: ``sqrt(mean((x - r)^2))`` over pixels and channels.
+- relMSE: per pixel ``mean_c((x - r)^2 / (r^2 + 0.01))``; the top 0.1 % of pixel
+  values are dropped (fireflies), then the mean is taken.
+- MAPE: ``mean(|x - r| / (|r| + 0.01))`` over pixels and channels.
+- bias-corrected MSE: ``mean((x - r)^2 - var(r))`` where ``var(r)`` is the
+  reference's variance of its mean (the reference's own noise, which a perfect
+  test image would still show as error).
+- HDR-FLIP (``flip-evaluator``): mean of the FLIP error map; the exposure range
+  is computed from the reference once (:func:`flip_parameters`) and shared by
+  every test image scored against it.
+- SSIM: on tone-mapped sRGB images in [0, 1] (``data_range=1``), per channel,
+  from scikit-image; SSIM of raw HDR scores noisy images near 1.
+"""
 
 from __future__ import annotations
 
 import numpy as np
-from scipy.ndimage import binary_erosion
+from scipy.ndimage import binary_dilation, binary_erosion, distance_transform_edt
+
+#: formulas, for reports
+FORMULAS = {
+    "rmse": "sqrt(mean((x - r)^2)) over pixels and channels",
+    "relmse": "mean over pixels of mean_c((x - r)^2 / (r^2 + 0.01)), the top 0.1% of pixel values trimmed",
+    "mape": "mean(|x - r| / (|r| + 0.01)) over pixels and channels",
+    "mse_unbiased": "mean((x - r)^2 - var(r)), var(r) the reference's variance of its mean",
+    "flip": "mean HDR-FLIP error (flip-evaluator), exposure range from the reference, shared by all variants",
+    "ssim": "SSIM (scikit-image) of the tone-mapped sRGB images, data_range = 1",
+    "chamfer_px": "mean distance (pixels) from each shadow-boundary pixel to the nearest one of the other image, "
+                  "both ways",
+    "hd95_px": "95th percentile of those distances (pixels)",
+}
 
 
-def _check(reference, test):
+def _check(reference, test, mask=None):
     r = np.asarray(reference, dtype=np.float64)
     t = np.asarray(test, dtype=np.float64)
     if r.shape != t.shape:
         raise ValueError(f"reference and test shapes differ: {r.shape} vs {t.shape}")
-    return r, t
+    if r.ndim != 3 or r.shape[2] != 3:
+        raise ValueError(f"expected (h, w, 3) images, got shape {r.shape}")
+    if mask is not None:
+        mask = np.asarray(mask, dtype=bool)
+        if mask.shape != r.shape[:2]:
+            raise ValueError(f"mask shape {mask.shape} does not match the image's {r.shape[:2]}")
+    return r, t, mask
+
+
+def _select(per_pixel, mask):
+    """``(h, w, ...) -> (n, ...)``: the masked pixels (all when ``mask`` is None)."""
+    return per_pixel.reshape(-1, *per_pixel.shape[2:]) if mask is None else per_pixel[mask]
+
+
+def _empty(x):
+    return x.size == 0
 
 
 def rmse(reference, test, *, mask=None):
-    """Root-mean-square error over all channels (of the masked pixels)."""
-    r, t = _check(reference, test)
-    d = (t - r) ** 2
-    if mask is not None:
-        d = d[mask]
-    return float(np.sqrt(d.mean()))
+    """Root-mean-square error over all channels (of the masked pixels); NaN for an empty mask."""
+    r, t, mask = _check(reference, test, mask)
+    d = _select((t - r) ** 2, mask)
+    return float("nan") if _empty(d) else float(np.sqrt(d.mean()))
 
 
 def relmse(reference, test, *, mask=None, trim=0.001, eps=0.01):
     """Relative MSE ``mean((x - r)^2 / (r^2 + eps))``, the top ``trim`` fraction of pixel errors dropped."""
-    r, t = _check(reference, test)
-    e = ((t - r) ** 2 / (r * r + eps)).mean(axis=-1)
-    if mask is not None:
-        e = e[mask]
+    r, t, mask = _check(reference, test, mask)
+    e = _select(((t - r) ** 2 / (r * r + eps)).mean(axis=-1), mask)
+    if _empty(e):
+        return float("nan")
     e = np.sort(e.ravel())
     keep = len(e) - int(np.floor(trim * len(e)))
     return float(e[:keep].mean())
+
+
+def mape(reference, test, *, mask=None, eps=0.01):
+    """Mean absolute percentage error ``mean(|x - r| / (|r| + eps))``."""
+    r, t, mask = _check(reference, test, mask)
+    e = _select(np.abs(t - r) / (np.abs(r) + eps), mask)
+    return float("nan") if _empty(e) else float(e.mean())
+
+
+def mse_unbiased(reference, test, *, variance, mask=None):
+    """MSE minus the reference's own variance of the mean, ``variance``: ``(h, w, 3)``."""
+    r, t, mask = _check(reference, test, mask)
+    v = np.asarray(variance, dtype=np.float64)
+    if v.shape != r.shape:
+        raise ValueError(f"variance shape {v.shape} does not match the image's {r.shape}")
+    d = _select((t - r) ** 2 - v, mask)
+    return float("nan") if _empty(d) else float(d.mean())
+
+
+def flip_parameters(reference):
+    """HDR-FLIP's exposure range for ``reference``, to share with every image scored against it."""
+    import flip_evaluator as flip
+
+    r = np.ascontiguousarray(np.asarray(reference, dtype=np.float32))
+    _, _, params = flip.evaluate(r, r, "HDR")
+    return {k: params[k] for k in ("startExposure", "stopExposure", "numExposures") if k in params}
+
+
+def flip_map(reference, test, *, parameters=None):
+    """HDR-FLIP error map ``(h, w)`` in [0, 1] and its magma false-colour image ``(h, w, 3)`` uint8."""
+    import flip_evaluator as flip
+
+    r, t, _ = _check(reference, test)
+    params = dict(parameters) if parameters is not None else flip_parameters(r)
+    r32 = np.ascontiguousarray(np.maximum(r, 0), dtype=np.float32)
+    t32 = np.ascontiguousarray(np.maximum(np.nan_to_num(t), 0), dtype=np.float32)
+    emap, _, _ = flip.evaluate(r32, t32, "HDR", applyMagma=False, parameters=params)
+    emap = np.asarray(emap, dtype=np.float64)
+    if emap.ndim == 3:
+        emap = emap[..., 0]
+    return emap, magma(emap)
+
+
+def magma(values):
+    """``(h, w)`` values in [0, 1] -> ``(h, w, 3)`` uint8 magma colours (FLIP's error map colours)."""
+    from matplotlib import colormaps
+
+    return (colormaps["magma"](np.clip(values, 0, 1))[..., :3] * 255 + 0.5).astype(np.uint8)
+
+
+def flip(reference, test, *, parameters=None, mask=None):
+    """Mean HDR-FLIP error (of the masked pixels)."""
+    _, _, mask = _check(reference, test, mask)
+    emap, _ = flip_map(reference, test, parameters=parameters)
+    e = _select(emap, mask)
+    return float("nan") if _empty(e) else float(e.mean())
+
+
+def ssim_map(reference, test):
+    """SSIM map ``(h, w)`` of the tone-mapped images (channels averaged), ``data_range=1``."""
+    from skimage.metrics import structural_similarity
+
+    from radiosity.io import tonemap
+
+    r, t, _ = _check(reference, test)
+    a = tonemap(r).astype(np.float64) / 255.0
+    b = tonemap(np.nan_to_num(t)).astype(np.float64) / 255.0
+    _, smap = structural_similarity(a, b, data_range=1.0, channel_axis=-1, full=True)
+    return smap.mean(axis=-1)
+
+
+def ssim(reference, test, *, mask=None):
+    """Mean SSIM of the tone-mapped images (of the masked pixels)."""
+    _, _, mask = _check(reference, test, mask)
+    s = _select(ssim_map(reference, test), mask)
+    return float("nan") if _empty(s) else float(s.mean())
+
+
+def luminance(image):
+    """``(h, w, 3) -> (h, w)`` Rec. 709 luminance."""
+    img = np.asarray(image, dtype=np.float64)
+    return img @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def shadow_edges(image, region, *, exclude=None, sigma=2.0, low=0.02, high=0.05):
+    """Shadow-boundary pixels: Canny edges of log-luminance inside ``region``.
+
+    Parameters
+    ----------
+    image : (h, w, 3) float
+    region : (h, w) bool
+        Where boundaries are looked for (the penumbra and umbra masks, dilated).
+    exclude : (h, w) bool, optional
+        Pixels never counted (geometric edges between surfaces).
+    sigma, low, high : float
+        Canny's Gaussian width (pixels) and hysteresis thresholds on the gradient of
+        natural-log luminance per pixel (a shadow edge that halves the light over 10
+        pixels has a gradient of 0.07).
+
+    Returns
+    -------
+    (h, w) bool
+    """
+    from skimage.feature import canny
+
+    lum = luminance(np.nan_to_num(image))
+    floor = max(float(np.percentile(lum[lum > 0], 1)) if (lum > 0).any() else 1e-6, 1e-6) * 0.1
+    loglum = np.log(np.maximum(lum, floor))
+    e = canny(loglum, sigma=sigma, low_threshold=low, high_threshold=high)
+    e &= np.asarray(region, dtype=bool)
+    if exclude is not None:
+        e &= ~np.asarray(exclude, dtype=bool)
+    return e
+
+
+def boundary_distances(reference_edges, test_edges):
+    """Symmetric nearest distances (pixels) between two edge sets.
+
+    Returns
+    -------
+    dict
+        ``chamfer_px`` (mean), ``hd95_px`` (95th percentile), ``hausdorff_px`` (max),
+        ``reference_pixels``, ``test_pixels``; the distances are NaN when either set is empty.
+    """
+    a = np.asarray(reference_edges, dtype=bool)
+    b = np.asarray(test_edges, dtype=bool)
+    if a.shape != b.shape:
+        raise ValueError(f"edge map shapes differ: {a.shape} vs {b.shape}")
+    out = {"reference_pixels": int(a.sum()), "test_pixels": int(b.sum())}
+    if not a.any() or not b.any():
+        out.update(chamfer_px=float("nan"), hd95_px=float("nan"), hausdorff_px=float("nan"))
+        return out
+    d_to_b = distance_transform_edt(~b)[a]
+    d_to_a = distance_transform_edt(~a)[b]
+    d = np.concatenate([d_to_b, d_to_a])
+    out.update(chamfer_px=float(d.mean()), hd95_px=float(np.percentile(d, 95)), hausdorff_px=float(d.max()))
+    return out
+
+
+def boundary_metrics(reference, test, region, *, exclude=None, **canny):
+    """Shadow-boundary localisation of ``test`` against ``reference`` inside ``region``."""
+    r, t, region = _check(reference, test, region)
+    return boundary_distances(shadow_edges(r, region, exclude=exclude, **canny),
+                              shadow_edges(t, region, exclude=exclude, **canny))
+
+
+def geometric_edges(labels, width=3):
+    """Pixels within ``width`` of a change of surface label (or of an unlabelled pixel), ``(h, w) bool``."""
+    lab = np.asarray(labels)
+    edge = np.zeros(lab.shape, dtype=bool)
+    edge[:, 1:] |= lab[:, 1:] != lab[:, :-1]
+    edge[1:, :] |= lab[1:, :] != lab[:-1, :]
+    edge |= lab < 0
+    return binary_dilation(edge, iterations=width)
+
+
+def image_metrics(reference, test, *, mask=None, variance=None, flip_params=None, flip_error=None, ssim_values=None):
+    """Every whole-image metric of ``test`` against ``reference`` (of the masked pixels).
+
+    ``flip_error`` and ``ssim_values`` are precomputed ``(h, w)`` maps (to score several
+    masks from one evaluation).
+
+    Returns
+    -------
+    dict
+        ``rmse``, ``relmse``, ``mape``, ``flip``, ``ssim``, ``mse_unbiased`` (when
+        ``variance`` is given), ``pixels``.
+    """
+    r, t, mask = _check(reference, test, mask)
+    if flip_error is None:
+        flip_error, _ = flip_map(r, t, parameters=flip_params)
+    if ssim_values is None:
+        ssim_values = ssim_map(r, t)
+    fe = _select(flip_error, mask)
+    sv = _select(ssim_values, mask)
+    out = {
+        "pixels": int(r.shape[0] * r.shape[1] if mask is None else mask.sum()),
+        "rmse": rmse(r, t, mask=mask),
+        "relmse": relmse(r, t, mask=mask),
+        "mape": mape(r, t, mask=mask),
+        "flip": float("nan") if _empty(fe) else float(fe.mean()),
+        "ssim": float("nan") if _empty(sv) else float(sv.mean()),
+    }
+    if variance is not None:
+        out["mse_unbiased"] = mse_unbiased(r, t, variance=variance, mask=mask)
+    return out
 
 
 def surface_means(image, labels, *, erode=2, min_pixels=200):

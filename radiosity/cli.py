@@ -141,6 +141,67 @@ def cmd_mesh(args):
     return 0
 
 
+def cmd_compare(args):
+    """Solve a scene with every variant, score each against the reference, write the report."""
+    from comparisons.harness import DEFAULT_PT_SPP, DEFAULT_SWEEP, compare
+    from comparisons.variants import DEFAULT_FILE, load_variants, select
+
+    from .scene import load_scene
+
+    s = load_scene(args.scene)
+    vfile = args.variants or DEFAULT_FILE
+    variants, _ = load_variants(vfile)
+    if args.meshers:
+        variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
+    pt = DEFAULT_PT_SPP if args.pt_spp is None else tuple(int(x) for x in args.pt_spp.split(",") if x.strip())
+    sweep = DEFAULT_SWEEP if args.sweep is None else tuple(float(x) for x in args.sweep.split(",") if x.strip())
+    out = args.out or Path("out") / f"compare-{s.name}"
+    data = compare(s, variants, out, pt_spp=pt, sweep=sweep, seed=args.seed, mitsuba_variant=args.variant,
+                   display=args.display, variants_file=vfile)
+    from comparisons.report import markdown
+
+    print(markdown(data))
+    failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
+    print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
+          f"{data['time_s']['total']:.1f} s)" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+    return 1 if failed else 0
+
+
+DIFF_METRICS = ("rmse", "relmse", "mape", "flip", "ssim")
+
+
+def cmd_diff(args):
+    """Compare two images (like pbrt-v4's ``imgtool diff``)."""
+    from comparisons import metrics as M
+
+    from .io import read_exr, write_png
+
+    try:
+        ref = read_exr(args.reference)
+        test = read_exr(args.test)
+    except KeyError as e:
+        raise SystemExit(f"radiosity: error: {e.args[0]}") from None
+    if ref.shape != test.shape:
+        raise SystemExit(f"radiosity: error: {args.reference} is {ref.shape[1]}x{ref.shape[0]} but {args.test} is "
+                         f"{test.shape[1]}x{test.shape[0]}")
+    names = args.metric or list(DIFF_METRICS)
+    params = M.flip_parameters(ref) if ("flip" in names or args.heatmap) else None
+    out = {}
+    for n in names:
+        out[n] = M.flip(ref, test, parameters=params) if n == "flip" else getattr(M, n)(ref, test)
+    if args.heatmap:
+        _, col = M.flip_map(ref, test, parameters=params)
+        write_png(args.heatmap, col)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for n, v in out.items():
+            print(f"{n:8s} {v:.6g}")
+        if args.heatmap:
+            print(f"wrote {args.heatmap} (HDR-FLIP error map)")
+    return 0
+
+
 def _mesher_options(args, meshers):
     """``--mesher-option KEY=VALUE`` pairs, typed after the mesher's defaults."""
     m = meshers.get(args.mesher)
@@ -221,6 +282,31 @@ def build_parser():
     sp.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
     sp.set_defaults(func=cmd_mesh)
 
+    sp = sub.add_parser("compare", help="score meshing variants against the path-traced reference; write a report")
+    sp.add_argument("scene")
+    sp.add_argument("--meshers", default=None, metavar="A,B,...",
+                    help="variants (or meshers) to run, in order (default: every variant of the file)")
+    sp.add_argument("--variants", type=Path, default=None, metavar="FILE",
+                    help="variants file (default comparisons/variants.toml)")
+    sp.add_argument("--pt-spp", default=None, metavar="N,N,...",
+                    help="path-tracing sample counts of the equal-time curve (default 1,2,...,256; '' to skip)")
+    sp.add_argument("--sweep", default=None, metavar="F,F,...",
+                    help="bf_eps factors of each variant's error curve (default 10,3; '' for none)")
+    sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
+    sp.add_argument("--seed", type=int, default=0)
+    sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")
+    sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
+    sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("diff", help="compare two EXR images")
+    sp.add_argument("reference", type=Path)
+    sp.add_argument("test", type=Path)
+    sp.add_argument("--metric", action="append", choices=DIFF_METRICS,
+                    help="a metric to print (repeatable; default all)")
+    sp.add_argument("--heatmap", type=Path, default=None, metavar="PATH", help="write the HDR-FLIP error map (PNG)")
+    sp.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    sp.set_defaults(func=cmd_diff)
+
     sp = sub.add_parser("preview", help="show where a scene's committed reference preview is")
     sp.add_argument("scene")
     sp.set_defaults(func=cmd_preview)
@@ -228,13 +314,15 @@ def build_parser():
 
 
 def main(argv=None):
+    from comparisons.variants import VariantError
+
     from .backend import BackendError
     from .scene import SceneError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, BackendError) as e:
+    except (SceneError, BackendError, VariantError, FileNotFoundError) as e:
         print(f"radiosity: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

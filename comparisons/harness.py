@@ -1,0 +1,390 @@
+"""Solve a scene with every variant, score each against the committed reference, write a report.
+
+One :class:`Context` holds what every variant is scored against (the reference,
+its surface labels, the shadow masks, HDR-FLIP's exposure range, the reference's
+shadow boundaries); :func:`score` turns one image into the metrics of the
+report; :func:`compare` runs everything and writes ``report.html``,
+``report.json`` and ``report.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.ndimage import binary_dilation
+
+from . import metrics as M
+from .masks import shadow_masks
+from .variants import Variant
+
+#: bf_eps factors of each variant's error curve (the default point is the variant's own bf_eps)
+DEFAULT_SWEEP = (10.0, 3.0)
+#: path-tracing sample counts of the equal-time curve
+DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
+
+
+# ----------------------------------------------------------------------------
+# Peak memory per variant
+# ----------------------------------------------------------------------------
+
+def reset_peak_rss():
+    """Reset the kernel's peak resident set size of this process (Linux; a no-op elsewhere)."""
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def peak_rss_mb():
+    """Peak resident set size (MB) since the last :func:`reset_peak_rss` (or since start)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# ----------------------------------------------------------------------------
+# What every variant is scored against
+# ----------------------------------------------------------------------------
+
+@dataclass
+class Context:
+    scene: object
+    reference: object  #: references.render.Reference
+    labels: np.ndarray  #: (h, w) int surface per pixel
+    masks: object  #: ShadowMasks
+    flip_params: dict
+    exclude: np.ndarray  #: (h, w) bool geometric edges, never a shadow boundary
+    boundary_region: np.ndarray  #: (h, w) bool where shadow boundaries are looked for
+    reference_edges: np.ndarray  #: (h, w) bool
+    draw_surface: int  #: surface whose mesh the report draws
+    seconds: float
+
+    @property
+    def image(self):
+        return self.reference.image
+
+
+def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Context:
+    """Load the reference (a clear error when missing or stale) and build the masks."""
+    from radiosity.display import surface_labels
+    from references.render import load_reference
+
+    t0 = time.perf_counter()
+    ref = reference if reference is not None else load_reference(scene)
+    h, w = ref.image.shape[:2]
+    if tuple(scene.camera.resolution) != (w, h):
+        raise ValueError(f"reference {ref.path} is {w}x{h} but scene {scene.name!r} renders at "
+                         f"{scene.camera.resolution[0]}x{scene.camera.resolution[1]}")
+    labels = surface_labels(scene, variant=variant)
+    masks = shadow_masks(scene, variant=variant)
+    shadowed = np.logical_or.reduce(masks.penumbra + masks.umbra) if masks.penumbra else np.zeros((h, w), bool)
+    region = binary_dilation(shadowed, iterations=4) if shadowed.any() else shadowed
+    exclude = M.geometric_edges(labels)
+    ref_edges = M.shadow_edges(ref.image, region, exclude=exclude)
+    if draw_surface is None:
+        pen = masks.any_penumbra
+        counts = np.bincount(labels[(pen if pen is not None else shadowed) & (labels >= 0)],
+                             minlength=len(scene.surfaces))
+        draw_surface = int(np.argmax(counts)) if counts.any() else 0
+    return Context(scene, ref, labels, masks, M.flip_parameters(ref.image), exclude, region, ref_edges,
+                   int(draw_surface), time.perf_counter() - t0)
+
+
+def score(ctx: Context, image, *, full=True):
+    """Metrics of ``image`` against the reference.
+
+    Returns
+    -------
+    metrics : dict
+        ``image``, ``penumbra``, ``umbra`` (each :func:`comparisons.metrics.image_metrics`),
+        ``boundary`` (:func:`comparisons.metrics.boundary_distances`) and ``per_emitter``
+        (penumbra and umbra relMSE and FLIP of each emitter cluster). With ``full=False``
+        only the relMSE of the image and of the penumbra (for error curves).
+    flip_image : (h, w, 3) uint8 or None
+        FLIP's false-colour error map.
+    """
+    ref = ctx.image
+    pen, umb = ctx.masks.any_penumbra, ctx.masks.any_umbra
+    if not full:
+        return {"image": {"relmse": M.relmse(ref, image)},
+                "penumbra": {"relmse": M.relmse(ref, image, mask=pen) if pen is not None else float("nan")}}, None
+    emap, ecol = M.flip_map(ref, image, parameters=ctx.flip_params)
+    smap = M.ssim_map(ref, image)
+    var = ctx.reference.variance
+    kw = dict(variance=var, flip_error=emap, ssim_values=smap)
+    out = {"image": M.image_metrics(ref, image, **kw)}
+    for key, mask in (("penumbra", pen), ("umbra", umb)):
+        out[key] = M.image_metrics(ref, image, mask=mask, **kw) if mask is not None else None
+    test_edges = M.shadow_edges(image, ctx.boundary_region, exclude=ctx.exclude)
+    out["boundary"] = M.boundary_distances(ctx.reference_edges, test_edges)
+    out["per_emitter"] = []
+    for names, u, p in zip(ctx.masks.clusters, ctx.masks.umbra, ctx.masks.penumbra):
+        p = p & ~u
+        out["per_emitter"].append({
+            "emitters": list(names),
+            "penumbra_relmse": M.relmse(ref, image, mask=p), "penumbra_flip": _masked_mean(emap, p),
+            "umbra_relmse": M.relmse(ref, image, mask=u), "umbra_flip": _masked_mean(emap, u)})
+    return out, ecol
+
+
+def _masked_mean(values, mask):
+    return float(values[mask].mean()) if mask.any() else float("nan")
+
+
+# ----------------------------------------------------------------------------
+# Variants
+# ----------------------------------------------------------------------------
+
+def solver_options(variant: Variant, *, seed=0, mitsuba_variant=None, **override):
+    from radiosity.solver import SolveOptions
+
+    kw = dict(variant.solver)
+    kw.update(override)
+    return SolveOptions(seed=seed, variant=mitsuba_variant, **kw)
+
+
+def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=DEFAULT_SWEEP, seed=0, mitsuba_variant=None,
+                display="gouraud", progress=False):
+    """Solve, render and score one variant; a failure is recorded, not raised.
+
+    Returns
+    -------
+    dict
+        ``name``, ``mesher``, ``options``, ``solver``, ``description``, ``status``
+        (``"ok"`` or ``"failed"``), ``error`` (when failed), ``metrics``, ``mesh``,
+        ``time_s``, ``peak_rss_mb``, ``sweep`` (the error curve over bf_eps), ``files``.
+    """
+    from radiosity.io import write_json, write_png
+    from radiosity.pipeline import run
+
+    rec = {"name": variant.name, "mesher": variant.mesher, "options": dict(variant.options),
+           "solver": dict(variant.solver), "description": variant.description, "status": "ok"}
+    try:
+        reset_peak_rss()
+        opts = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant)
+        res = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=opts, display=display,
+                  progress=progress)
+        st = res.stats
+        rec["peak_rss_mb"] = peak_rss_mb()
+        t_score = time.perf_counter()
+        metrics, flip_img = score(ctx, res.image)
+        rec["metrics"] = metrics
+        q = st["mesh"].get("quality", {})
+        rec["mesh"] = {
+            "initial_elements": st["mesh"].get("elements"),
+            "elements": st["elements"], "links": st["links"], "rays": st["rays"],
+            "slivers": q.get("slivers"), "min_angle": q.get("min_angle"), "max_angle": q.get("max_angle"),
+            "median_radius_ratio": q.get("median_radius_ratio"),
+            "min_angle_histogram": q.get("min_angle_histogram"),
+            "render_nonfinite_pixels": st.get("render_nonfinite_pixels", 0),
+        }
+        rec["time_s"] = dict(st["time_s"])
+        rec["energy"] = st.get("energy")
+        rec["bf_eps"] = opts.bf_eps
+        files = {}
+        if out_dir is not None:
+            d = Path(out_dir) / "variants" / variant.name
+            write_png(d / "image.png", res.image)
+            write_png(d / "flip.png", flip_img)
+            write_json(d / "stats.json", st)
+            files = {"image": f"variants/{variant.name}/image.png", "flip": f"variants/{variant.name}/flip.png",
+                     "stats": f"variants/{variant.name}/stats.json"}
+            mesh_png = _draw_mesh(ctx, variant, d / "mesh.png")
+            if mesh_png:
+                files["mesh"] = f"variants/{variant.name}/mesh.png"
+        rec["files"] = files
+        rec["time_s"]["score"] = time.perf_counter() - t_score
+        rec["sweep"] = [{"bf_eps": opts.bf_eps, "elements": st["elements"], "links": st["links"],
+                         "time_s": st["time_s"]["total"], "relmse": metrics["image"]["relmse"],
+                         "penumbra_relmse": (metrics["penumbra"] or {}).get("relmse", float("nan"))}]
+        for factor in sweep:
+            o = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant, bf_eps=opts.bf_eps * factor)
+            r2 = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=o, display=display,
+                     progress=False)
+            m2, _ = score(ctx, r2.image, full=False)
+            rec["sweep"].append({"bf_eps": o.bf_eps, "elements": r2.stats["elements"], "links": r2.stats["links"],
+                                 "time_s": r2.stats["time_s"]["total"], "relmse": m2["image"]["relmse"],
+                                 "penumbra_relmse": m2["penumbra"]["relmse"]})
+        rec["sweep"].sort(key=lambda p: p["elements"])
+    except Exception as e:  # a failing variant is reported; the others still run
+        rec["status"] = "failed"
+        rec["error"] = f"{type(e).__name__}: {e}"
+        rec["traceback"] = traceback.format_exc(limit=8)
+    return rec
+
+
+def _draw_mesh(ctx, variant, path):
+    """The mesher's initial mesh of the report's surface, with its shadows, as a PNG."""
+    from radiosity import drawing
+    from radiosity.meshing import build_mesh
+
+    mesh = build_mesh(ctx.scene, variant.mesher, **variant.options)
+    d = drawing.surface_drawing(ctx.scene, mesh, ctx.draw_surface)
+    drawing.to_png(d, path, 520)
+    return path
+
+
+# ----------------------------------------------------------------------------
+# Equal-time path tracing
+# ----------------------------------------------------------------------------
+
+def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False):
+    """Time Mitsuba path tracing of the scene at each sample count and score it.
+
+    Seeds differ from the reference's, so the errors are those of independent
+    images. A 1-spp render first compiles the kernels; its time is reported apart.
+
+    Returns
+    -------
+    dict
+        ``points``: list of {``spp``, ``seconds``, ``relmse``, ``penumbra_relmse``,
+        ``flip``}; ``fit``: log-log slopes and intercepts of relMSE against seconds
+        (``slope``, ``intercept``, and the same for the penumbra); ``compile_s``.
+    """
+    from radiosity import backend
+    from radiosity.mitsuba_scene import path_scene, render
+    from radiosity.progress import Progress
+
+    mi = backend.mitsuba(mitsuba_variant)
+    ms = path_scene(mi, ctx.scene, 1)
+    t0 = time.perf_counter()
+    render(mi, ms, seed=seed - 1, spp=1)
+    compile_s = time.perf_counter() - t0
+    pts = []
+    pen = ctx.masks.any_penumbra
+    with Progress("path tracing", len(spp_list), enabled=None if progress else False) as bar:
+        for k, spp in enumerate(spp_list):
+            t0 = time.perf_counter()
+            img = render(mi, ms, seed=seed + k, spp=int(spp))
+            sec = time.perf_counter() - t0
+            pts.append({"spp": int(spp), "seconds": sec, "relmse": M.relmse(ctx.image, img),
+                        "penumbra_relmse": M.relmse(ctx.image, img, mask=pen) if pen is not None else float("nan"),
+                        "flip": M.flip(ctx.image, img, parameters=ctx.flip_params)})
+            bar.update(k + 1, f"{spp} spp")
+    return {"points": pts, "compile_s": compile_s, "fit": _fit(pts)}
+
+
+def _fit(points):
+    out = {}
+    t = np.log([p["seconds"] for p in points])
+    for key in ("relmse", "penumbra_relmse"):
+        e = np.array([p[key] for p in points], dtype=float)
+        ok = np.isfinite(e) & (e > 0)
+        if ok.sum() >= 2:
+            slope, icpt = np.polyfit(t[ok], np.log(e[ok]), 1)
+            out[key] = {"slope": float(slope), "intercept": float(icpt)}
+    return out
+
+
+def equal_time(curve, key, value):
+    """Seconds of path tracing for ``key`` (``relmse`` or ``penumbra_relmse``) to reach ``value``.
+
+    Read off the log-log fit of the curve; ``extrapolated`` says whether the value
+    lies outside the measured errors.
+    """
+    fit = curve["fit"].get(key)
+    if fit is None or not (value > 0) or fit["slope"] >= 0:
+        return {"seconds": float("nan"), "extrapolated": True}
+    sec = math.exp((math.log(value) - fit["intercept"]) / fit["slope"])
+    errs = [p[key] for p in curve["points"]]
+    return {"seconds": sec, "extrapolated": not (min(errs) <= value <= max(errs))}
+
+
+# ----------------------------------------------------------------------------
+# The whole comparison
+# ----------------------------------------------------------------------------
+
+def versions():
+    import importlib.metadata as md
+
+    out = {"python": sys.version.split()[0], "platform": platform.platform()}
+    for pkg in ("radiosity", "mitsuba", "drjit", "numpy", "scipy", "manifold3d", "triangle", "scikit-image",
+                "flip-evaluator", "matplotlib"):
+        try:
+            out[pkg] = md.version(pkg)
+        except md.PackageNotFoundError:
+            out[pkg] = None
+    return out
+
+
+def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=DEFAULT_SWEEP, seed=0, mitsuba_variant=None,
+            display="gouraud", progress=True, variants_file=None, log=print):
+    """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
+
+    Returns
+    -------
+    dict
+        The content of ``report.json``.
+    """
+    from radiosity import backend
+
+    from . import report
+
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    log(f"[compare] {scene.name}: loading the reference and rendering shadow masks")
+    ctx = prepare(scene, variant=mitsuba_variant)
+    records = []
+    for n, v in enumerate(variants):
+        log(f"[compare] variant {n + 1}/{len(variants)}: {v.name} ({v.label()})")
+        t0 = time.perf_counter()
+        rec = run_variant(ctx, v, out_dir=out_dir, sweep=sweep, seed=seed, mitsuba_variant=mitsuba_variant,
+                          display=display, progress=progress)
+        if rec["status"] == "ok":
+            m = rec["metrics"]
+            log(f"[compare]   {rec['mesh']['elements']} elements, {rec['mesh']['links']} links, "
+                f"relMSE {m['image']['relmse']:.3g}, penumbra relMSE {(m['penumbra'] or {}).get('relmse', math.nan):.3g}, "
+                f"FLIP {m['image']['flip']:.3g}, {time.perf_counter() - t0:.1f} s")
+        else:
+            log(f"[compare]   failed: {rec['error']}")
+        records.append(rec)
+    curve = None
+    if pt_spp:
+        log(f"[compare] timing path tracing at {', '.join(map(str, pt_spp))} spp")
+        curve = path_tracing_curve(ctx, pt_spp, mitsuba_variant=mitsuba_variant, progress=progress)
+        for rec in records:
+            if rec["status"] != "ok":
+                continue
+            rec["equal_time"] = {
+                key: equal_time(curve, key, (rec["metrics"][where] or {}).get("relmse", math.nan))
+                for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra"))}
+    ref = ctx.reference
+    data = {
+        "scene": scene.name,
+        "scene_hash": scene.digest,
+        "reference": {"path": str(ref.path), "spp": ref.meta.get("spp"), "resolution": ref.meta.get("resolution"),
+                      "rel_stderr": ref.meta.get("rel_stderr"), "render_time_s": ref.meta.get("render_time_s")},
+        "settings": {"seed": seed, "display": display, "sweep_factors": list(sweep), "pt_spp": list(pt_spp or []),
+                     "mitsuba_variant": mitsuba_variant or backend.DEFAULT_VARIANT,
+                     "variants_file": str(variants_file) if variants_file else None,
+                     "flip_parameters": ctx.flip_params},
+        "formulas": M.FORMULAS,
+        "masks": {"emitters": ctx.masks.summary(),
+                  "penumbra_pixels": int(ctx.masks.any_penumbra.sum()) if ctx.masks.penumbra else 0,
+                  "umbra_pixels": int(ctx.masks.any_umbra.sum()) if ctx.masks.umbra else 0,
+                  "reference_boundary_pixels": int(ctx.reference_edges.sum()),
+                  "drawn_surface": scene.surfaces[ctx.draw_surface].name},
+        "versions": versions(),
+        "variants": records,
+        "path_tracing": curve,
+        "time_s": {"prepare": ctx.seconds, "total": time.perf_counter() - t_start},
+    }
+    report.write_report(data, ctx, out_dir)
+    data["time_s"]["total"] = time.perf_counter() - t_start
+    return data

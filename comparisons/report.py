@@ -1,0 +1,372 @@
+"""``report.json``, ``report.md`` and ``report.html`` (with its images and plots) of a comparison.
+
+The HTML page needs no server and no network: every image is a file beside it,
+styles and the image/reference toggle are inline.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from radiosity.io import atomic_path, tonemap, write_json, write_png
+
+#: the metric table: (key, header, getter path, better ("min" | "max" | None), format)
+COLUMNS = [
+    ("initial", "initial elements", ("mesh", "initial_elements"), None, "d"),
+    ("elements", "elements", ("mesh", "elements"), None, "d"),
+    ("links", "links", ("mesh", "links"), None, "d"),
+    ("slivers10", "min angle <10\u00b0", ("mesh", "slivers", "min_angle_lt_10", "count"), "min", "d"),
+    ("slivers20", "<20\u00b0", ("mesh", "slivers", "min_angle_lt_20", "count"), "min", "d"),
+    ("obtuse150", "max angle >150\u00b0", ("mesh", "slivers", "max_angle_gt_150", "count"), "min", "d"),
+    ("radius_ratio", "median radius ratio", ("mesh", "median_radius_ratio"), "max", ".3f"),
+    ("relmse", "relMSE", ("metrics", "image", "relmse"), "min", ".3g"),
+    ("mape", "MAPE", ("metrics", "image", "mape"), "min", ".3g"),
+    ("flip", "HDR-FLIP", ("metrics", "image", "flip"), "min", ".4f"),
+    ("ssim", "SSIM", ("metrics", "image", "ssim"), "max", ".4f"),
+    ("mse_unbiased", "MSE \u2212 var(ref)", ("metrics", "image", "mse_unbiased"), "min", ".3g"),
+    ("pen_relmse", "penumbra relMSE", ("metrics", "penumbra", "relmse"), "min", ".3g"),
+    ("pen_flip", "penumbra FLIP", ("metrics", "penumbra", "flip"), "min", ".4f"),
+    ("umb_relmse", "umbra relMSE", ("metrics", "umbra", "relmse"), "min", ".3g"),
+    ("chamfer", "boundary Chamfer px", ("metrics", "boundary", "chamfer_px"), "min", ".2f"),
+    ("hd95", "boundary HD95 px", ("metrics", "boundary", "hd95_px"), "min", ".2f"),
+    ("time_mesh", "mesh s", ("time_s", "mesh"), "min", ".2f"),
+    ("time_total", "total s", ("time_s", "total"), "min", ".2f"),
+    ("pt_equal", "PT s to same penumbra relMSE", ("equal_time", "penumbra_relmse", "seconds"), "max", ".3g"),
+    ("peak_mb", "peak MB", ("peak_rss_mb",), "min", ".0f"),
+]
+
+
+def get(rec, path):
+    x = rec
+    for k in path:
+        if not isinstance(x, dict) or k not in x or x[k] is None:
+            return None
+        x = x[k]
+    return x
+
+
+def _finite(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def best_per_column(records):
+    """Column key -> value of the best variant (only columns with a direction)."""
+    out = {}
+    ok = [r for r in records if r["status"] == "ok"]
+    for key, _, path, better, _ in COLUMNS:
+        vals = [get(r, path) for r in ok]
+        vals = [v for v in vals if _finite(v)]
+        if better and vals:
+            out[key] = min(vals) if better == "min" else max(vals)
+    return out
+
+
+def _fmt(v, f):
+    if v is None:
+        return "\u2013"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "n/a"
+    if f == "d":
+        return f"{int(v)}"
+    return format(v, f)
+
+
+def table_rows(records):
+    """``(header list, rows)``; each row is a list of ``(text, is_best)``, failures one text cell."""
+    best = best_per_column(records)
+    header = ["variant"] + [c[1] for c in COLUMNS]
+    rows = []
+    for r in records:
+        if r["status"] != "ok":
+            rows.append((r["name"], None, r.get("error", "failed")))
+            continue
+        cells = []
+        for key, _, path, better, f in COLUMNS:
+            v = get(r, path)
+            cells.append((_fmt(v, f), better is not None and _finite(v) and key in best and v == best[key]))
+        rows.append((r["name"], cells, None))
+    return header, rows
+
+
+def markdown(data):
+    """The metric table (and the equal-time finding) as Markdown."""
+    header, rows = table_rows(data["variants"])
+    lines = [f"# {data['scene']}: meshing variants against the path-traced reference", "",
+             f"Reference: {data['reference']['spp']} spp, {data['reference']['resolution']}; "
+             f"scene hash {data['scene_hash']}. Best value per column in **bold**.", "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for name, cells, err in rows:
+        if cells is None:
+            lines.append(f"| {name} | failed: {err} |" + " |" * (len(header) - 2))
+        else:
+            lines.append("| " + " | ".join([name] + [f"**{t}**" if b else t for t, b in cells]) + " |")
+    lines += ["", "Formulas:", ""]
+    lines += [f"- {k}: {v}" for k, v in data["formulas"].items()]
+    pt = data.get("path_tracing")
+    if pt:
+        lines += ["", "Path tracing (Mitsuba, same camera), error against time:", "",
+                  "| spp | seconds | relMSE | penumbra relMSE | HDR-FLIP |", "|---|---|---|---|---|"]
+        for p in pt["points"]:
+            lines.append(f"| {p['spp']} | {p['seconds']:.3g} | {p['relmse']:.3g} | {p['penumbra_relmse']:.3g} | "
+                         f"{p['flip']:.4f} |")
+        fit = pt["fit"]
+        if "relmse" in fit:
+            lines += ["", f"log-log slope of relMSE against time: {fit['relmse']['slope']:.2f} (image), "
+                          f"{fit.get('penumbra_relmse', {}).get('slope', float('nan')):.2f} (penumbra) "
+                          f"(MSE ~ 1/time gives -1; RMSE ~ time^-1/2)."]
+        lines += ["", "Equal time: path tracing needs this long to reach each variant's penumbra relMSE:", ""]
+        for r in data["variants"]:
+            if r["status"] == "ok" and "equal_time" in r:
+                et = r["equal_time"]["penumbra_relmse"]
+                lines.append(f"- {r['name']}: {_fmt(et['seconds'], '.3g')} s of path tracing"
+                             f"{' (extrapolated)' if et['extrapolated'] else ''} vs {r['time_s']['total']:.2f} s "
+                             f"for the variant")
+    return "\n".join(lines) + "\n"
+
+
+# ----------------------------------------------------------------------------
+# Plots
+# ----------------------------------------------------------------------------
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path):
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
+    _plt().close(fig)
+
+
+def plot_error_vs_elements(data, path):
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for ax, key, title in ((axes[0], "relmse", "whole image"), (axes[1], "penumbra_relmse", "penumbra")):
+        for r in data["variants"]:
+            if r["status"] != "ok":
+                continue
+            pts = [(p["elements"], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0]
+            if pts:
+                x, y = zip(*pts)
+                ax.plot(x, y, "o-", label=r["name"], ms=4)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("elements (leaves)")
+        ax.set_ylabel("relMSE")
+        ax.set_title(f"relMSE against elements: {title}")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=7, loc="best")
+    _save(fig, path)
+
+
+def plot_error_vs_time(data, path):
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    pt = data.get("path_tracing")
+    for ax, key, title in ((axes[0], "relmse", "whole image"), (axes[1], "penumbra_relmse", "penumbra")):
+        if pt:
+            x = [p["seconds"] for p in pt["points"]]
+            y = [p[key] for p in pt["points"]]
+            fit = pt["fit"].get(key)
+            lab = "path tracing" + (f" (slope {fit['slope']:.2f})" if fit else "")
+            ax.plot(x, y, "k^--", label=lab, ms=5)
+            for p in pt["points"]:
+                ax.annotate(f"{p['spp']}", (p["seconds"], p[key]), fontsize=6, xytext=(3, 3),
+                            textcoords="offset points")
+        for r in data["variants"]:
+            if r["status"] != "ok":
+                continue
+            pts = [(p["time_s"], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0]
+            if pts:
+                xs, ys = zip(*sorted(pts))
+                ax.plot(xs, ys, "o-", label=r["name"], ms=4)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("seconds (solve + render; path tracing: render)")
+        ax.set_ylabel("relMSE")
+        ax.set_title(f"error against time: {title}")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[1].legend(fontsize=7, loc="best")
+    _save(fig, path)
+
+
+def plot_slivers(data, path):
+    plt = _plt()
+    ok = [r for r in data["variants"] if r["status"] == "ok" and get(r, ("mesh", "min_angle_histogram"))]
+    fig, ax = plt.subplots(figsize=(11, 3.8))
+    if ok:
+        width = 5.0 / (len(ok) + 1)
+        for n, r in enumerate(ok):
+            h = r["mesh"]["min_angle_histogram"]
+            counts = np.asarray(h["counts"], dtype=float)
+            edges = np.arange(len(counts)) * h["bin_deg"]
+            ax.bar(edges + n * width, counts, width=width, align="edge", label=r["name"])
+        ax.set_yscale("symlog", linthresh=1)
+    ax.axvline(10, color="r", lw=0.8, ls=":")
+    ax.axvline(20, color="orange", lw=0.8, ls=":")
+    ax.set_xlabel("smallest angle of an initial-mesh element (degrees)")
+    ax.set_ylabel("elements")
+    ax.set_title("sliver histogram of each mesher's initial mesh")
+    ax.legend(fontsize=7, ncol=2)
+    _save(fig, path)
+
+
+# ----------------------------------------------------------------------------
+# HTML
+# ----------------------------------------------------------------------------
+
+_CSS = """
+body { font-family: system-ui, sans-serif; margin: 1.5em; color: #222; background: #fafafa; }
+h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.6em; }
+table { border-collapse: collapse; font-size: 0.82em; background: white; }
+th, td { border: 1px solid #ccc; padding: 3px 6px; text-align: right; white-space: nowrap; }
+th { background: #eee; position: sticky; top: 0; } td:first-child, th:first-child { text-align: left; }
+td.best { background: #d6f5d6; font-weight: bold; } tr.failed td { color: #a00; text-align: left; }
+.cards { display: flex; flex-wrap: wrap; gap: 14px; }
+.card { background: white; border: 1px solid #ccc; padding: 8px; width: 1090px; }
+.card h3 { margin: 0 0 4px 0; font-size: 1em; } .card p { margin: 2px 0 6px 0; font-size: 0.85em; color: #555; }
+.row { display: flex; gap: 8px; align-items: flex-start; }
+.swap { position: relative; width: 350px; height: 350px; cursor: pointer; }
+.swap img { position: absolute; left: 0; top: 0; width: 350px; height: 350px; image-rendering: pixelated; }
+.swap .ref { opacity: 0; } .swap:hover .ref, .swap.showref .ref { opacity: 1; }
+.swap.showref:hover .ref { opacity: 0; }
+.swap .tag { position: absolute; left: 4px; bottom: 4px; background: rgba(0,0,0,.6); color: #fff;
+             font-size: 11px; padding: 1px 4px; z-index: 2; }
+.fig img { width: 350px; } .plots img { max-width: 100%; } .small { font-size: 0.8em; color: #555; }
+code { background: #eee; padding: 0 3px; }
+"""
+
+_JS_HEAD = """
+window.__reportErrors = [];
+window.addEventListener('error', function (e) {
+  var what = e.target && e.target.src ? ('failed to load ' + e.target.src) : (e.message || 'error');
+  window.__reportErrors.push(what);
+  document.documentElement.setAttribute('data-report-errors', window.__reportErrors.length);
+}, true);
+"""
+
+_JS_BODY = """
+document.querySelectorAll('.swap').forEach(function (el) {
+  el.addEventListener('click', function () {
+    el.classList.toggle('showref');
+    var tag = el.querySelector('.tag');
+    if (tag) tag.textContent = el.classList.contains('showref') ? tag.dataset.ref : tag.dataset.test;
+  });
+});
+document.documentElement.setAttribute('data-report-ready', '1');
+"""
+
+
+def _e(x):
+    return html.escape(str(x))
+
+
+def html_page(data):
+    header, rows = table_rows(data["variants"])
+    pt = data.get("path_tracing")
+    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+             f"<title>{_e(data['scene'])}: meshing comparison</title>",
+             f"<script>{_JS_HEAD}</script><style>{_CSS}</style></head><body>",
+             f"<h1>{_e(data['scene'])}: meshing variants against the path-traced reference</h1>",
+             f"<p class='small'>Reference <code>{_e(Path(data['reference']['path']).name)}</code>: "
+             f"{_e(data['reference']['spp'])} spp, {_e(data['reference']['resolution'])}, scene hash "
+             f"<code>{_e(data['scene_hash'])}</code>. Shadow masks: {data['masks']['penumbra_pixels']} penumbra and "
+             f"{data['masks']['umbra_pixels']} umbra pixels; the mesh drawings show surface "
+             f"<code>{_e(data['masks']['drawn_surface'])}</code>. Best value per column in green.</p>",
+             "<h2>Metrics</h2><div style='overflow-x:auto'><table id='metrics'><thead><tr>"]
+    parts += [f"<th>{_e(h)}</th>" for h in header]
+    parts.append("</tr></thead><tbody>")
+    for name, cells, err in rows:
+        if cells is None:
+            parts.append(f"<tr class='failed'><td>{_e(name)}</td><td colspan='{len(header) - 1}'>failed: "
+                         f"{_e(err)}</td></tr>")
+            continue
+        parts.append(f"<tr><td><a href='#v-{_e(name)}'>{_e(name)}</a></td>")
+        parts += [f"<td class='best'>{_e(t)}</td>" if b else f"<td>{_e(t)}</td>" for t, b in cells]
+        parts.append("</tr>")
+    parts.append("</tbody></table></div>")
+    parts.append("<h2>Plots</h2><div class='plots'>"
+                 "<p><img src='plots/error_vs_time.png' alt='error against time'></p>"
+                 "<p><img src='plots/error_vs_elements.png' alt='error against elements'></p>"
+                 "<p><img src='plots/slivers.png' alt='sliver histograms'></p></div>")
+    if pt:
+        parts.append("<h2>Equal time</h2><ul>")
+        for r in data["variants"]:
+            if r["status"] == "ok" and "equal_time" in r:
+                et = r["equal_time"]["penumbra_relmse"]
+                parts.append(f"<li><b>{_e(r['name'])}</b>: path tracing needs {_e(_fmt(et['seconds'], '.3g'))} s"
+                             f"{' (extrapolated)' if et['extrapolated'] else ''} to reach its penumbra relMSE "
+                             f"{_e(_fmt(get(r, ('metrics', 'penumbra', 'relmse')), '.3g'))}; the variant took "
+                             f"{r['time_s']['total']:.2f} s.</li>")
+        fit = pt["fit"].get("relmse")
+        parts.append(f"</ul><p class='small'>Path-tracing kernels compile once in {pt['compile_s']:.2f} s (not "
+                     f"counted). Log-log slope of relMSE against time: "
+                     f"{_e(_fmt(fit['slope'] if fit else None, '.2f'))}.</p>")
+    parts.append("<h2>Variants</h2><p class='small'>Hover over (or click) an image to see the reference.</p>"
+                 "<div class='cards'>")
+    for r in data["variants"]:
+        parts.append(f"<div class='card' id='v-{_e(r['name'])}'><h3>{_e(r['name'])}</h3>"
+                     f"<p>{_e(r['mesher'])} {_e(json.dumps(r['options']) if r['options'] else '')} "
+                     f"{_e(json.dumps(r['solver']) if r['solver'] else '')} \u2014 {_e(r['description'])}</p>")
+        if r["status"] != "ok":
+            parts.append(f"<pre>{_e(r.get('error'))}</pre></div>")
+            continue
+        f = r["files"]
+        m = r["metrics"]
+        parts.append("<div class='row'>"
+                     f"<div class='swap'><img class='test' src='{_e(f['image'])}' alt='{_e(r['name'])}'>"
+                     "<img class='ref' src='reference.png' alt='reference'>"
+                     f"<span class='tag' data-test='{_e(r['name'])}' data-ref='reference'>{_e(r['name'])}</span></div>"
+                     f"<div class='fig'><img src='{_e(f['flip'])}' alt='FLIP error map'><br>"
+                     f"<span class='small'>HDR-FLIP error map (mean {m['image']['flip']:.4f})</span></div>")
+        if "mesh" in f:
+            parts.append(f"<div class='fig'><img src='{_e(f['mesh'])}' alt='mesh'><br><span class='small'>initial "
+                         f"mesh of {_e(data['masks']['drawn_surface'])} (penumbra blue, umbra red)</span></div>")
+        parts.append("</div></div>")
+    parts.append("</div>")
+    parts.append("<h2>Formulas</h2><ul class='small'>")
+    parts += [f"<li><b>{_e(k)}</b>: {_e(v)}</li>" for k, v in data["formulas"].items()]
+    parts.append("</ul><h2>Settings and versions</h2><pre class='small'>")
+    parts.append(_e(json.dumps({"settings": data["settings"], "versions": data["versions"],
+                                "reference": data["reference"], "masks": data["masks"]}, indent=1)))
+    parts.append(f"</pre><script>{_JS_BODY}</script></body></html>")
+    return "\n".join(parts)
+
+
+def _clean(o):
+    """NaN and infinities become None, so report.json is strict JSON."""
+    if isinstance(o, dict):
+        return {k: _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    if isinstance(o, (float, np.floating)):
+        return float(o) if math.isfinite(o) else None
+    if isinstance(o, np.integer):
+        return int(o)
+    return o
+
+
+def write_report(data, ctx, out_dir):
+    """Write ``report.json``, ``report.md``, ``report.html``, ``reference.png`` and ``plots/`` into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    write_png(out / "reference.png", tonemap(ctx.image))
+    plot_error_vs_time(data, out / "plots" / "error_vs_time.png")
+    plot_error_vs_elements(data, out / "plots" / "error_vs_elements.png")
+    plot_slivers(data, out / "plots" / "slivers.png")
+    write_json(out / "report.json", _clean({k: v for k, v in data.items()}))
+    with atomic_path(out / "report.md") as tmp:
+        Path(tmp).write_text(markdown(data))
+    with atomic_path(out / "report.html") as tmp:
+        Path(tmp).write_text(html_page(data))
+    return out

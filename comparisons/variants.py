@@ -1,0 +1,132 @@
+"""Variants: named meshers with their options, read from a strict TOML file.
+
+The default set is ``comparisons/variants.toml``; its header documents the format.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+DEFAULT_FILE = Path(__file__).resolve().parent / "variants.toml"
+
+
+class VariantError(ValueError):
+    """A variants file is invalid; the message names the file, the variant and the problem."""
+
+    def __init__(self, path, obj, problem):
+        where = f"{path}: {obj}: " if obj else f"{path}: "
+        super().__init__(where + problem)
+
+
+@dataclass
+class Variant:
+    name: str
+    mesher: str
+    options: dict = field(default_factory=dict)  #: mesher options
+    solver: dict = field(default_factory=dict)  #: SolveOptions fields
+    description: str = ""
+
+    def label(self):
+        opts = ", ".join(f"{k}={v}" for k, v in self.options.items())
+        return f"{self.mesher}({opts})" if opts else self.mesher
+
+
+_TOP = {"default", "variant"}
+_KEYS = {"name", "mesher", "options", "solver", "description"}
+
+
+def parse_variants(data, path="<variants>"):
+    """Validate a parsed variants document, ``-> (list of Variant, default name)``."""
+    from radiosity.meshing import MESHERS
+    from radiosity.solver import SolveOptions
+
+    unknown = set(data) - _TOP
+    if unknown:
+        raise VariantError(path, None, f"unknown key(s) {', '.join(sorted(unknown))} (allowed: default, variant)")
+    items = data.get("variant")
+    if not isinstance(items, list) or not items:
+        raise VariantError(path, None, "no [[variant]] tables")
+    solver_fields = {f.name: f for f in dataclasses.fields(SolveOptions)}
+    out, seen = [], set()
+    for n, item in enumerate(items):
+        where = f"variant {n + 1}"
+        if not isinstance(item, dict):
+            raise VariantError(path, where, "is not a table")
+        if "name" in item:
+            where = f"variant {item['name']!r}"
+        bad = set(item) - _KEYS
+        if bad:
+            raise VariantError(path, where, f"unknown key(s) {', '.join(sorted(bad))} "
+                                            f"(allowed: {', '.join(sorted(_KEYS))})")
+        for key in ("name", "mesher"):
+            if not isinstance(item.get(key), str) or not item[key]:
+                raise VariantError(path, where, f"needs a string {key!r}")
+        name = item["name"]
+        if name in seen:
+            raise VariantError(path, where, "name used twice")
+        if any(c in name for c in "/\\ ") or name.startswith("."):
+            raise VariantError(path, where, "name must be usable as a folder name (no spaces or slashes)")
+        seen.add(name)
+        m = MESHERS.get(item["mesher"])
+        if m is None:
+            raise VariantError(path, where, f"unknown mesher {item['mesher']!r} "
+                                            f"(available: {', '.join(sorted(MESHERS))})")
+        options = item.get("options", {})
+        if not isinstance(options, dict):
+            raise VariantError(path, where, "'options' must be a table")
+        for k, v in options.items():
+            if k not in m.options:
+                raise VariantError(path, where, f"mesher {m.name!r} has no option {k!r} "
+                                                f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
+            default = m.options[k][0]
+            if default is not None and not isinstance(v, type(default)) and \
+                    not (isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool)):
+                raise VariantError(path, where, f"option {k!r} must be of type {type(default).__name__}, "
+                                                f"got {v!r}")
+        solver = item.get("solver", {})
+        if not isinstance(solver, dict):
+            raise VariantError(path, where, "'solver' must be a table")
+        for k, v in solver.items():
+            if k not in solver_fields or k == "variant":
+                raise VariantError(path, where, f"unknown solver setting {k!r} "
+                                                f"(allowed: {', '.join(sorted(set(solver_fields) - {'variant'}))})")
+        desc = item.get("description", "")
+        if not isinstance(desc, str):
+            raise VariantError(path, where, "'description' must be a string")
+        out.append(Variant(name, item["mesher"], dict(options), dict(solver), desc))
+    default = data.get("default", out[0].name)
+    if default not in seen:
+        raise VariantError(path, "default", f"names no variant: {default!r}")
+    return out, default
+
+
+def load_variants(path=None):
+    """Read a variants file (default: ``comparisons/variants.toml``), ``-> (list of Variant, default name)``."""
+    path = Path(path) if path else DEFAULT_FILE
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise VariantError(path, None, "no such file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise VariantError(path, None, f"not valid TOML: {e}") from None
+    return parse_variants(data, path)
+
+
+def select(variants, names, path="<variants>"):
+    """The variants named in ``names`` (in that order); a name that is a mesher gives its default variant."""
+    from radiosity.meshing import MESHERS
+
+    by_name = {v.name: v for v in variants}
+    out = []
+    for n in names:
+        if n in by_name:
+            out.append(by_name[n])
+        elif n in MESHERS:
+            out.append(Variant(n, n))
+        else:
+            raise VariantError(path, f"--meshers {n!r}", "is neither a variant nor a mesher "
+                                                          f"(variants: {', '.join(by_name)})")
+    return out
