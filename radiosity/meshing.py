@@ -503,6 +503,17 @@ def _is_convex_pts(p):
 def _remove_collinear_pts(p):
     """:func:`geometry.remove_collinear_2d` on a list of ``(x, y)`` tuples (same arithmetic)."""
     p = list(p)
+    if len(p) <= 3:
+        return p
+    # the diameter (O(n^2)) only when a vertex is near its neighbours' line by the bounding
+    # box's diagonal, which is at least the diameter
+    n = len(p)
+    xs, ys = [q[0] for q in p], [q[1] for q in p]
+    box = (max(xs) - min(xs)) ** 2 + (max(ys) - min(ys)) ** 2
+    if min(abs((p[i][0] - p[i - 1][0]) * (p[(i + 1) % n][1] - p[i - 1][1])
+               - (p[i][1] - p[i - 1][1]) * (p[(i + 1) % n][0] - p[i - 1][0])) for i in range(n)) \
+            > 2 * tol.merge * box:
+        return p
     d2 = max((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) for a in p for b in p)
     scale = max(math.sqrt(d2), 1e-300)
     lim = tol.merge * scale * scale

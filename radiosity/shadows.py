@@ -241,6 +241,8 @@ def shadow(scene, receiver, emitters, *, occluders=None):
             if occluders is not None and k not in occluders:
                 continue
             for piece in pieces:
+                if float(((piece - surf.outer[0]) @ surf.normal).max()) <= 0:
+                    continue  # wholly behind the receiver's plane: no shadow (and none computed)
                 p, u = convex_shadow(epieces, piece, rf, esurf.normal, esurf.outer[0])
                 pen = pen + p
                 umb = umb + u
