@@ -63,14 +63,15 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
     -------
     dict
         ``surface`` (name), ``surface_index``, ``mesher``, ``n_elements``, ``min_angle``
-        (degrees, smallest interior angle of the surface's elements, None without elements),
+        (degrees, smallest angle of the surface's elements, each measured by its best
+        triangulation as in :func:`radiosity.meshing.mesh_quality`; None without elements),
         ``title`` (list of lines), ``bounds`` ((2,) lo, (2,) hi of the surface outline),
         and closed polylines (lists of ``(k, 2)`` float arrays): ``elements`` (one per
         element), ``outline`` (the outer contour), ``holes``, ``penumbra`` and ``umbra``
         (every contour of every emitter cluster's shadow, outer and inner).
         ``clusters`` names the emitter clusters whose shadows were drawn.
     """
-    from .meshing import element_angles
+    from .meshing import element_quality
     from .shadows import cluster_emitters, shadow
 
     r = int(surface_index)
@@ -80,7 +81,7 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
     leaves = h.leaves
     ids = leaves[h.surface[leaves] == r]
     elements = [geo.to_2d(h.verts[i, : h.nverts[i]], frame) for i in ids]
-    min_angle = float(np.nanmin(element_angles(h, ids))) if len(ids) else None
+    min_angle = float(element_quality(h, ids)[0].min()) if len(ids) else None
 
     if clusters is None:
         clusters = cluster_emitters(scene)

@@ -759,44 +759,101 @@ def element_angles(h, ids):
     return out
 
 
-def radius_ratios(h, ids):
-    """``2 r_in / R_circ`` of triangular elements (1 for equilateral); NaN for other polygons."""
-    verts = h.verts[ids]
-    tri = h.nverts[ids] == 3
-    out = np.full(len(ids), np.nan)
-    p = verts[tri][:, :3]
-    la = np.linalg.norm(p[:, 1] - p[:, 2], axis=1)
-    lb = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
-    lc = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
-    area = h.area[ids][tri]
+def _triangle_measures(a, b, c):
+    """Smallest angle, largest angle (degrees) and radius ratio ``2 r_in / R_circ`` of
+    triangles ``a b c`` (each ``(m, 3)`` float); a degenerate triangle has angles 0 and 180
+    and ratio 0."""
+    def angle(p, q, r):  # at p
+        u, v = q - p, r - p
+        return np.degrees(np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), (u * v).sum(-1)))
+
+    ang = np.stack([angle(a, b, c), angle(b, c, a), angle(c, a, b)], axis=-1)
+    la = np.linalg.norm(b - c, axis=-1)
+    lb = np.linalg.norm(c - a, axis=-1)
+    lc = np.linalg.norm(a - b, axis=-1)
+    area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=-1)
     s = 0.5 * (la + lb + lc)
-    r_in = area / np.maximum(s, 1e-300)
-    r_circ = la * lb * lc / np.maximum(4 * area, 1e-300)
-    out[tri] = 2 * r_in / np.maximum(r_circ, 1e-300)
-    return out
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rr = 8 * area * area / (s * la * lb * lc)
+    rr = np.where(np.isfinite(rr), rr, 0.0)
+    return ang.min(-1), ang.max(-1), rr
+
+
+def element_quality(h, ids):
+    """Angles and radius ratio of elements, each measured by its best triangulation.
+
+    A convex polygon is judged by the triangulation of its own vertices that maximises the
+    smallest angle (for vertices in convex position: their Delaunay triangulation), found
+    by dynamic programming over the polygon's chords. ``min_angle`` is that triangulation's
+    smallest angle, ``max_angle`` its largest, ``radius_ratio`` the smallest ``2 r_in /
+    R_circ`` of its triangles (1 for equilateral). For a triangle these are its own angles
+    and ratio; a long thin rectangle (right-angled corners) gets the small angle of its
+    diagonal, as the triangles that a solver or a renderer would cut from it.
+
+    Returns
+    -------
+    min_angle, max_angle, radius_ratio : (m,) float each
+    """
+    ids = np.asarray(ids, dtype=int)
+    m = len(ids)
+    amin, amax, rr = np.zeros(m), np.zeros(m), np.zeros(m)
+    nv = h.nverts[ids]
+    for k in np.unique(nv):
+        sel = np.nonzero(nv == k)[0]
+        p = h.verts[ids[sel]][:, :k]
+        # best[(i, j)]: the best triangulation of the chain i..j closed by the chord i-j
+        best = {}
+        for i in range(k - 1):
+            best[(i, i + 1)] = (np.full(len(sel), np.inf), np.full(len(sel), -np.inf), np.full(len(sel), np.inf))
+        for span in range(2, k):
+            for i in range(k - span):
+                j = i + span
+                cand = None
+                for l in range(i + 1, j):
+                    t_min, t_max, t_rr = _triangle_measures(p[:, i], p[:, l], p[:, j])
+                    (x1, y1, z1), (x2, y2, z2) = best[(i, l)], best[(l, j)]
+                    c = (np.minimum(np.minimum(x1, x2), t_min), np.maximum(np.maximum(y1, y2), t_max),
+                         np.minimum(np.minimum(z1, z2), t_rr))
+                    if cand is None:
+                        cand = c
+                    else:
+                        better = c[0] > cand[0]
+                        cand = tuple(np.where(better, new, old) for new, old in zip(c, cand))
+                best[(i, j)] = cand
+        amin[sel], amax[sel], rr[sel] = best[(0, k - 1)]
+    return amin, amax, rr
+
+
+def radius_ratios(h, ids):
+    """``2 r_in / R_circ`` of elements (1 for equilateral), each the smallest over the
+    triangles of its best triangulation (:func:`element_quality`)."""
+    return element_quality(h, ids)[2]
 
 
 def mesh_quality(h, ids=None):
     """Sliver statistics of elements (default: the leaves).
+
+    Every element, triangle or convex polygon, is measured by its best triangulation
+    (:func:`element_quality`: the triangulation of its vertices that maximises the smallest
+    angle), so that a long thin quadrilateral strip counts as the sliver it is although its
+    corners are right angles.
 
     Returns
     -------
     dict
         ``elements``, ``min_angle``, ``max_angle``, ``slivers`` ({``min_angle_lt_10``,
         ``min_angle_lt_20``, ``max_angle_gt_150``: {``count``, ``area_fraction``}}),
-        ``median_radius_ratio`` (triangles), ``min_angle_histogram`` (counts per 5 degrees).
+        ``median_radius_ratio`` (over elements, each its worst triangle's),
+        ``min_angle_histogram`` (counts per 5 degrees).
     """
     ids = h.leaves if ids is None else np.asarray(ids)
-    ang = element_angles(h, ids)
-    amin = np.nanmin(ang, axis=1)
-    amax = np.nanmax(ang, axis=1)
+    amin, amax, rr = element_quality(h, ids)
     area = h.area[ids]
     total = max(float(area.sum()), 1e-300)
 
     def frac(mask):
         return {"count": int(mask.sum()), "area_fraction": float(area[mask].sum() / total)}
 
-    rr = radius_ratios(h, ids)
     hist, _ = np.histogram(amin, bins=np.arange(0, 95, 5))
     return {
         "elements": int(len(ids)),
