@@ -161,7 +161,7 @@ def luminance(image):
     return img @ np.array([0.2126, 0.7152, 0.0722])
 
 
-def shadow_edges(image, region, *, exclude=None, sigma=2.0, low=0.02, high=0.05):
+def shadow_edges(image, region, *, exclude=None, sigma=2.0, low=0.01, high=0.025):
     """Shadow-boundary pixels: Canny edges of log-luminance inside ``region``.
 
     Parameters
@@ -173,8 +173,9 @@ def shadow_edges(image, region, *, exclude=None, sigma=2.0, low=0.02, high=0.05)
         Pixels never counted (geometric edges between surfaces).
     sigma, low, high : float
         Canny's Gaussian width (pixels) and hysteresis thresholds on the gradient of
-        natural-log luminance per pixel (a shadow edge that halves the light over 10
-        pixels has a gradient of 0.07).
+        natural-log luminance per pixel (a shadow edge that halves the light over 20
+        pixels has a gradient of 0.035; 2 % pixel noise gives gradients under 0.005
+        after the Gaussian, a room's smooth fall-off about 0.005).
 
     Returns
     -------
@@ -185,7 +186,8 @@ def shadow_edges(image, region, *, exclude=None, sigma=2.0, low=0.02, high=0.05)
     lum = luminance(np.nan_to_num(image))
     floor = max(float(np.percentile(lum[lum > 0], 1)) if (lum > 0).any() else 1e-6, 1e-6) * 0.1
     loglum = np.log(np.maximum(lum, floor))
-    e = canny(loglum, sigma=sigma, low_threshold=low, high_threshold=high)
+    # skimage's Sobel magnitude is 8 times the gradient per pixel
+    e = canny(loglum, sigma=sigma, low_threshold=8 * low, high_threshold=8 * high)
     e &= np.asarray(region, dtype=bool)
     if exclude is not None:
         e &= ~np.asarray(exclude, dtype=bool)

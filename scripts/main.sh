@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
-# The main job: set up, solve the Vega room with hierarchical radiosity, and show where the
-# solution and its committed path-traced reference are.
+# The main job: set up, then compare every meshing variant on the Vega room against its committed
+# path-traced reference; the report is out/compare-vega-room/report.html (also .md and .json).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
-.venv/bin/radiosity preview vega-room
-.venv/bin/radiosity solve vega-room --out out/vega-room
+.venv/bin/radiosity compare vega-room --out out/compare-vega-room "$@"

@@ -1,0 +1,215 @@
+"""The comparison harness: variants files, shadow masks, the compare and diff commands, the report
+and how a browser shows it."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from comparisons.harness import compare, equal_time
+from comparisons.masks import shadow_masks
+from comparisons.metrics import luminance
+from comparisons.variants import VariantError, load_variants, parse_variants
+from radiosity.cli import main
+from radiosity.io import write_exr
+from radiosity.scene import load_scene
+from references.render import load_reference
+
+# ----------------------------------------------------------------------------
+# Variants files
+# ----------------------------------------------------------------------------
+
+
+def test_default_variants_cover_the_meshers_of_the_report():
+    variants, default = load_variants()
+    meshers = {v.mesher for v in variants}
+    assert {"uniform", "seed-split", "seed-split-umbra", "approx-dm", "approx-dm-quality"} <= meshers
+    hier = {(v.mesher, v.options.get("hierarchy")) for v in variants}
+    assert ("approx-dm-quality", "flat") in hier and ("approx-dm-quality", "tree") in hier
+    assert default in {v.name for v in variants}
+
+
+@pytest.mark.parametrize("doc, message", [
+    ({"variant": [{"name": "a", "mesher": "uniform", "colour": 1}]}, "variant 'a': unknown key"),
+    ({"variant": [{"name": "a", "mesher": "nope"}]}, "variant 'a': unknown mesher 'nope'"),
+    ({"variant": [{"name": "a", "mesher": "seed-split", "options": {"grid": 2}}]}, "has no option 'grid'"),
+    ({"variant": [{"name": "a", "mesher": "approx-dm-quality", "options": {"min_angle": "big"}}]},
+     "option 'min_angle' must be of type float"),
+    ({"variant": [{"name": "a", "mesher": "uniform", "solver": {"bf": 1}}]}, "unknown solver setting 'bf'"),
+    ({"variant": [{"name": "a", "mesher": "uniform"}, {"name": "a", "mesher": "uniform"}]}, "name used twice"),
+    ({"variant": [{"mesher": "uniform"}]}, "variant 1: needs a string 'name'"),
+    ({"variant": [{"name": "a/b", "mesher": "uniform"}]}, "folder name"),
+    ({"default": "b", "variant": [{"name": "a", "mesher": "uniform"}]}, "default: names no variant"),
+    ({"variants": []}, "unknown key"),
+])
+def test_bad_variants_files_name_the_file_the_variant_and_the_problem(doc, message):
+    with pytest.raises(VariantError, match=message) as e:
+        parse_variants(doc, "my-variants.toml")
+    assert str(e.value).startswith("my-variants.toml: ")
+
+
+def test_variants_file_errors_reach_the_command_line(tmp_path, capsys):
+    f = tmp_path / "v.toml"
+    f.write_text('[[variant]]\nname = "x"\nmesher = "uniform"\nextra = 1\n')
+    assert main(["compare", "triangle-occluder", "--variants", str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert str(f) in err and "variant 'x'" in err and "unknown key" in err
+    assert not (tmp_path / "o").exists()
+
+
+# ----------------------------------------------------------------------------
+# Shadow masks
+# ----------------------------------------------------------------------------
+
+
+def test_shadow_masks_of_the_triangle_occluder_sit_on_the_floor_and_are_darker():
+    """The masks come from the shadow polygons alone; in the path-traced reference the umbra
+    pixels must be darker than the penumbra pixels, and those darker than the lit floor (which
+    is mostly its far half, so the margin is small). Measured mean luminances: umbra 0.042,
+    penumbra 0.127, lit floor 0.140."""
+    from radiosity.display import surface_labels
+
+    s = load_scene("triangle-occluder")
+    m = shadow_masks(s)
+    assert [list(c) for c in m.clusters] == [["light"]]
+    umb, pen = m.umbra[0], m.penumbra[0] & ~m.umbra[0]
+    labels = surface_labels(s)
+    floor = [x.name for x in s.surfaces].index("floor")
+    assert umb.sum() > 100 and pen.sum() > 5000
+    on_floor = (labels == floor) | (labels < 0)
+    assert on_floor[umb].all() and on_floor[pen].mean() > 0.99
+    lum = luminance(load_reference(s).image)
+    lit = (labels == floor) & ~m.penumbra[0]
+    lu, lp, ll = lum[umb].mean(), lum[pen].mean(), lum[lit].mean()
+    assert lu < 0.4 * lp and lp < ll, (lu, lp, ll)
+    # the umbra sees none of the light: only indirect light, a third of the lit floor at most
+    assert lu < 0.35 * ll
+
+
+def test_equal_time_reads_the_fit():
+    """relMSE = 0.1 / t exactly: reaching 1e-3 takes 100 s; 0.05 lies inside the measured range."""
+    pts = [{"seconds": t, "relmse": 0.1 / t} for t in (1.0, 2.0, 4.0)]
+    curve = {"points": pts, "fit": {"relmse": {"slope": -1.0, "intercept": float(np.log(0.1))}}}
+    assert equal_time(curve, "relmse", 1e-3)["seconds"] == pytest.approx(100.0)
+    assert equal_time(curve, "relmse", 1e-3)["extrapolated"]
+    assert equal_time(curve, "relmse", 0.05) == {"seconds": pytest.approx(2.0), "extrapolated": False}
+
+
+# ----------------------------------------------------------------------------
+# A whole comparison (small: two variants, a failing one, a short path-tracing curve)
+# ----------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    from comparisons.variants import Variant
+
+    out = tmp_path_factory.mktemp("compare")
+    s = load_scene("triangle-occluder")
+    variants = [Variant("uniform", "uniform"),
+                Variant("broken", "seed-split", {"split_order": "sideways"}, description="fails on purpose"),
+                Variant("approx-dm-quality", "approx-dm-quality")]
+    data = compare(s, variants, out, pt_spp=(1, 4), sweep=(4.0,), log=lambda *a: None)
+    return out, data
+
+
+def test_report_files_and_numbers(report):
+    out, data = report
+    for f in ("report.html", "report.json", "report.md", "reference.png", "plots/error_vs_time.png",
+              "plots/error_vs_elements.png", "plots/slivers.png"):
+        assert (out / f).stat().st_size > 0, f
+    j = json.loads((out / "report.json").read_text())
+    names = [v["name"] for v in j["variants"]]
+    assert names == ["uniform", "broken", "approx-dm-quality"]
+    ok = [v for v in j["variants"] if v["status"] == "ok"]
+    assert len(ok) == 2
+    for v in ok:
+        m = v["metrics"]
+        for where in ("image", "penumbra", "umbra"):
+            assert 0 < m[where]["relmse"] < 0.05 and 0 < m[where]["flip"] < 0.5 and 0.5 < m[where]["ssim"] <= 1
+        assert m["boundary"]["reference_pixels"] > 0 and m["boundary"]["hd95_px"] < 40
+        assert v["mesh"]["elements"] > 100 and v["mesh"]["links"] > v["mesh"]["elements"]
+        assert len(v["sweep"]) == 2 and v["sweep"][0]["elements"] < v["sweep"][1]["elements"]
+        assert v["equal_time"]["penumbra_relmse"]["seconds"] > 0
+        for f in v["files"].values():
+            assert (out / f).exists()
+    # path tracing: relMSE falls about as 1/spp (slope -1 against time, RMSE as t^-1/2)
+    pts = j["path_tracing"]["points"]
+    assert [p["spp"] for p in pts] == [1, 4]
+    assert 2.5 < pts[0]["relmse"] / pts[1]["relmse"] < 5.5
+    assert j["masks"]["drawn_surface"] == "floor"
+    md = (out / "report.md").read_text()
+    assert "| uniform |" in md and "broken | failed:" in md and "relMSE" in md
+
+
+def test_a_failing_variant_is_reported_and_the_others_still_run(report):
+    _, data = report
+    broken = data["variants"][1]
+    assert broken["status"] == "failed" and "split_order" in broken["error"]
+    assert data["variants"][2]["status"] == "ok"
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        p = shutil.which(name)
+        if p:
+            return p
+    return None
+
+
+@pytest.mark.skipif(_chromium() is None, reason="Chromium is not installed (scripts/test.sh installs it)")
+def test_report_opens_in_headless_chromium_without_errors(report, tmp_path):
+    """The page loads from its folder with no server: no script error, no missing image (the
+    page records both in an attribute), no console error, and its screenshot is not blank."""
+    out, _ = report
+    url = (out / "report.html").resolve().as_uri()
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0",
+             "--virtual-time-budget=3000"]
+    env = dict(os.environ, DBUS_SESSION_BUS_ADDRESS="disabled:")
+    dom = subprocess.run([_chromium(), *flags, "--dump-dom", url], capture_output=True, text=True, timeout=120,
+                         env=env)
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    html_tag = re.search(r"<html[^>]*>", dom.stdout).group(0)
+    assert 'data-report-ready="1"' in html_tag
+    assert "data-report-errors" not in html_tag, html_tag
+    console = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln and ("Uncaught" in ln or "rror" in ln)]
+    assert not console, console
+    assert "<table id=\"metrics\">" in dom.stdout and "approx-dm-quality" in dom.stdout
+    shot = tmp_path / "shot.png"
+    r = subprocess.run([_chromium(), *flags, "--window-size=1200,1600", f"--screenshot={shot}", url],
+                       capture_output=True, text=True, timeout=120, env=env)
+    assert r.returncode == 0 and shot.exists(), r.stderr[-2000:]
+    import imageio.v3 as iio
+
+    img = iio.imread(shot)[..., :3].astype(float)
+    assert img.shape[0] >= 1000 and img.shape[1] >= 1000
+    assert img.std() > 20  # text, tables and images, not a blank page
+    assert len(np.unique(img.reshape(-1, 3)[::7], axis=0)) > 500
+
+
+# ----------------------------------------------------------------------------
+# diff
+# ----------------------------------------------------------------------------
+
+
+def test_diff_of_two_images(tmp_path, capsys):
+    r = np.full((32, 48, 3), 0.5, np.float32)
+    write_exr(tmp_path / "r.exr", r)
+    write_exr(tmp_path / "t.exr", r + 0.1)
+    assert main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "t.exr"), "--metric", "rmse", "--metric",
+                 "relmse", "--json", "--heatmap", str(tmp_path / "h.png")]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["rmse"] == pytest.approx(0.1, rel=1e-5)
+    assert out["relmse"] == pytest.approx(0.01 / 0.26, rel=1e-4)
+    assert (tmp_path / "h.png").stat().st_size > 0
+    write_exr(tmp_path / "small.exr", r[:16])
+    with pytest.raises(SystemExit, match="48x32 but .* is 48x16"):
+        main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "small.exr")])
+    assert main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "missing.exr")]) == 2
+    assert "missing.exr: no such image" in capsys.readouterr().err
