@@ -864,3 +864,6 @@ def mesh_quality(h, ids=None):
         "median_radius_ratio": float(np.nanmedian(rr)) if np.isfinite(rr).any() else None,
         "min_angle_histogram": {"bin_deg": 5, "counts": hist.tolist()},
     }
+
+
+from . import exact_dm  # noqa: E402,F401  registers "exact-dm"

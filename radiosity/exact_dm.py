@@ -1,0 +1,1021 @@
+"""Full discontinuity meshing (Heckbert 1992; Lischinski, Tampieri and Greenberg 1992) and exact
+direct illumination.
+
+Critical surfaces
+-----------------
+For an emitter ``E`` and the other surfaces (occluders; all planar polygons), the direct
+illumination of a receiver plane changes its form where, seen from the receiver point, a
+feature of an occluder crosses a feature of the emitter:
+
+* VE (vertex-edge): an emitter vertex ``v`` and an occluder edge ``ab``. The critical surface
+  is the planar wedge of lines from ``v`` through the edge; on the receiver it is the edge
+  projected from ``v`` (``ab`` clipped first to the part strictly between ``v``'s height above
+  the receiver and the receiver, and in front of the emitter).
+* EV (edge-vertex): an emitter edge ``q0 q1`` and an occluder vertex ``w``: the wedge of lines
+  from the edge through ``w``; on the receiver, ``w`` projected from every point of the edge
+  (the edge clipped to the part higher above the receiver than ``w``).
+
+Features are those of the surfaces' contours (outer and holes, collinear vertices dropped):
+the cuts between the convex pieces of one surface are no edges of it. Edges and vertices
+shared by several surfaces (the faces of a box, back-to-back polygons) are taken once.
+Edge-edge-edge (EEE) events, whose critical surfaces are quadrics (three mutually skew edges,
+e.g. an emitter edge and two occluder edges), are left out; with one convex emitter and
+occluders that do not overlap as seen from it they do not arise.
+
+Visibility of a wedge
+---------------------
+A point ``x`` of a segment is an event only if the line of sight from ``x`` to the emitter
+feature (``v`` for VE, the point ``q`` of the emitter edge behind ``w`` for EV) is free: every
+other polygon that crosses the wedge's plane strictly (its part in the plane is a chord, minus
+``eps`` at both ends so that grazing contact along shared edges and at shared vertices does not
+count) hides the rays through it, an interval of the segment's parameter (the chord seen from
+the wedge's apex, inside the wedge's triangles ``(apex, x0, x1)`` and, for EV, ``(w, q0, q1)``).
+What is left of the segment is kept.
+
+Degree
+------
+``0`` where an occluder touches the receiver (its edges lying on the receiver, the contact
+lines of :func:`radiosity.display.contact_segments`), ``1`` where the wedge's plane holds an
+emitter edge and an occluder edge (parallel edges: the illumination's derivative jumps), ``2``
+otherwise (the second derivative jumps).
+
+Mesher ``exact-dm``
+-------------------
+Per surface and per convex piece of it, a constrained Delaunay triangulation (Triangle, through
+:func:`radiosity.meshing.cdt_piece`, with or without quality refinement) whose constraints are
+the piece's outline and the segments of all emitters, collinear overlaps merged.
+
+Exact direct illumination
+-------------------------
+:func:`direct_irradiance`: at a point ``x`` with normal ``n``, the visible part of each emitter
+is the emitter less the projections, from ``x`` onto the emitter's plane, of every polygon
+between (backprojection; polygon algebra with manifold3d's ``CrossSection`` in the emitter's
+unit frame as in :mod:`radiosity.shadows`), cut by ``x``'s tangent plane; Lambert's contour
+formula (:mod:`radiosity.formfactor`) over its contours (holes negative) gives the exact
+point-to-area form factor. The solver's ``exact_direct`` option displays that direct part with
+the hierarchical solution's indirect part.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import geometry as geo
+from .meshing import MeshResult, _Tree, cdt_piece, hierarchy_from_trees, register
+from .tolerances import tol
+
+#: Tolerances of this module, as fractions of the scene diagonal (from :data:`tol`):
+#: heights and lengths below ``EPS * diagonal`` are zero (chords are shortened by it at both ends).
+EPS = 10 * tol.merge
+#: Kept parts of a segment shorter than this fraction of the scene diagonal are dropped (the
+#: gaps between the chords of a solid's faces leave such crumbs).
+MIN_LENGTH = 1e-6
+#: Direct illumination at a vertex is evaluated this fraction of the scene diagonal into the
+#: elements around it (the two sides of a contact line see different things).
+INSET = 1e-6
+CHUNK = 4096
+
+
+# ----------------------------------------------------------------------------
+# Segments
+# ----------------------------------------------------------------------------
+
+@dataclass
+class Segments:
+    """Discontinuity segments in 3D.
+
+    Attributes
+    ----------
+    receiver : (n,) int
+    a, b : (n, 3) float
+        End points, on the receiver's plane.
+    degree : (n,) int
+        0, 1 or 2.
+    kind : (n,) str
+        ``"VE"``, ``"EV"`` or ``"D0"`` (a contact line).
+    emitter : (n,) int
+        Emitter surface (``-1`` for contact lines).
+    """
+
+    receiver: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    a: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    b: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    degree: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    kind: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype="<U2"))
+    emitter: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+
+    FIELDS = ("receiver", "a", "b", "degree", "kind", "emitter")
+
+    def __len__(self):
+        return len(self.receiver)
+
+    def select(self, mask):
+        return Segments(**{k: getattr(self, k)[mask] for k in self.FIELDS})
+
+    @staticmethod
+    def concat(parts):
+        parts = [p for p in parts if len(p)]
+        if not parts:
+            return Segments()
+        return Segments(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in Segments.FIELDS})
+
+    def on(self, r):
+        """The segments on surface ``r``."""
+        return self.select(self.receiver == r)
+
+    def length(self):
+        return np.linalg.norm(self.b - self.a, axis=1)
+
+
+def _contours(s):
+    """Contours of a surface (outer and holes) without collinear vertices."""
+    return [geo.to_3d(geo.remove_collinear_2d(geo.to_2d(c, s.frame)), s.frame) for c in [s.outer] + list(s.holes)]
+
+
+@dataclass
+class _Features:
+    """Edges and vertices of the contours of a set of surfaces, each once, with the faces at them."""
+
+    edges: np.ndarray  #: (m, 2, 3) float
+    #: per edge: (j, 3) unit vectors in each face holding it, perpendicular to it, into the face
+    edge_inward: list
+    verts: np.ndarray  #: (k, 3) float
+    #: per vertex: (j, 3, 3) float, per face holding it: its normal, the directions of its next
+    #: and of its previous contour edge
+    vert_faces: list
+
+    def vert_dirs(self, k):
+        """Unit directions of the edges at vertex ``k``, ``(2 j, 3)``."""
+        f = self.vert_faces[k]
+        return f[:, 1:].reshape(-1, 3)
+
+
+def _features(scene, skip):
+    """:class:`_Features` of the contours of all surfaces but ``skip``."""
+    q = EPS * scene.diagonal
+
+    def key(p):
+        return tuple(np.round(p / q).astype(np.int64))
+
+    ekeys, edges, inward = {}, [], []
+    vkeys, verts, vfaces = {}, [], []
+    for k, s in enumerate(scene.surfaces):
+        if k in skip:
+            continue
+        for c in _contours(s):
+            n = len(c)
+            for i in range(n):
+                a, b = c[i], c[(i + 1) % n]
+                ka, kb = key(a), key(b)
+                ek = (min(ka, kb), max(ka, kb))
+                if ek not in ekeys:
+                    ekeys[ek] = len(edges)
+                    edges.append((a, b))
+                    inward.append([])
+                d = b - a
+                into = np.cross(s.normal, d)  # the face lies left of its counter-clockwise edges
+                inward[ekeys[ek]].append(into / np.linalg.norm(into))
+                if ka not in vkeys:
+                    vkeys[ka] = len(verts)
+                    verts.append(a)
+                    vfaces.append([])
+                dn, dp = b - a, c[i - 1] - a
+                vfaces[vkeys[ka]].append((s.normal, dn / np.linalg.norm(dn), dp / np.linalg.norm(dp)))
+    return _Features(np.array(edges).reshape(-1, 2, 3), [np.array(x).reshape(-1, 3) for x in inward],
+                     np.array(verts).reshape(-1, 3), [np.array(x).reshape(-1, 3, 3) for x in vfaces])
+
+
+def _parallel(d, dirs):
+    """Whether direction ``d`` is parallel to one of ``dirs`` ``(j, 3)``."""
+    if len(dirs) == 0:
+        return False
+    d = d / np.linalg.norm(d)
+    return bool((np.linalg.norm(np.cross(dirs, d), axis=1) < 1e-9).any())
+
+
+def _clip_params(f0, f1, lo, hi):
+    """Narrow ``[lo, hi]`` to where ``f0 + s (f1 - f0) > 0`` (arrays)."""
+    df = f1 - f0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = -f0 / df
+    up = df > 0  # f grows: s > root
+    dn = df < 0
+    lo = np.where(up, np.maximum(lo, s), lo)
+    hi = np.where(dn, np.minimum(hi, s), hi)
+    dead = (df == 0) & (f0 <= 0)
+    hi = np.where(dead, -np.inf, hi)
+    return lo, hi
+
+
+def _wedges(scene, e, eps):
+    """Unresolved VE and EV wedges of emitter ``e`` on every receiver.
+
+    Returns a dict of arrays: ``receiver``, ``x0``, ``x1`` (segment on the receiver plane),
+    ``apex``, ``q0``, ``q1`` (the emitter side: ``q0 = q1 = apex`` for VE), ``degree``, ``kind``.
+    """
+    es = scene.surfaces[e]
+    ne, oe = es.normal, es.outer[0]
+    econt = _contours(es)
+    ev = np.concatenate(econt)
+    e_edges = np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in econt])
+    e_dirs = []  # unit directions of the emitter's edges at each of its vertices
+    for c in econt:
+        for i in range(len(c)):
+            d1, d2 = c[(i + 1) % len(c)] - c[i], c[i - 1] - c[i]
+            e_dirs.append(np.array([d1 / np.linalg.norm(d1), d2 / np.linalg.norm(d2)]))
+    feat = _features(scene, {e})
+    o_edges, o_verts = feat.edges, feat.verts
+    # D1: the wedge's plane holds an emitter edge and an occluder edge (they are parallel)
+    par_ve = np.array([[_parallel(b - a, d) for a, b in o_edges] for d in e_dirs]).reshape(len(ev), len(o_edges))
+    par_ev = np.array([[_parallel(q1 - q0, feat.vert_dirs(k)) for k in range(len(o_verts))]
+                       for q0, q1 in e_edges]).reshape(len(e_edges), len(o_verts))
+    out = []
+    for r, rs in enumerate(scene.surfaces):
+        if r == e:
+            continue
+        nr, orr = rs.normal, rs.outer[0]
+        # -- VE: emitter vertex x occluder edge
+        hv = (ev - orr) @ nr  # (V,)
+        if len(o_edges) and (hv > eps).any():
+            iv, ie = np.nonzero((hv[:, None] > eps) & np.ones((1, len(o_edges)), bool))
+            v = ev[iv]
+            a, b = o_edges[ie, 0], o_edges[ie, 1]
+            ha, hb = (a - orr) @ nr, (b - orr) @ nr
+            lo, hi = np.zeros(len(iv)), np.ones(len(iv))
+            lo, hi = _clip_params(ha - eps, hb - eps, lo, hi)  # above the receiver
+            lo, hi = _clip_params(hv[iv] - eps - ha, hv[iv] - eps - hb, lo, hi)  # below v
+            lo, hi = _clip_params((a - oe) @ ne - eps, (b - oe) @ ne - eps, lo, hi)  # in front of E
+            ok = hi - lo > 1e-12
+            if ok.any():
+                v, a, b, lo, hi, iv_, ie_ = v[ok], a[ok], b[ok], lo[ok], hi[ok], iv[ok], ie[ok]
+                pa = a + lo[:, None] * (b - a)
+                pb = a + hi[:, None] * (b - a)
+                hvv = ((v - orr) @ nr)[:, None]
+                x0 = v + (pa - v) * hvv / (hvv - ((pa - orr) @ nr)[:, None])
+                x1 = v + (pb - v) * hvv / (hvv - ((pb - orr) @ nr)[:, None])
+                deg = np.where(par_ve[iv_, ie_], 1, 2)
+                out.append(dict(receiver=np.full(len(v), r), x0=x0, x1=x1, apex=v, q0=v, q1=v, degree=deg,
+                                kind=np.full(len(v), "VE"), feature=ie_))
+        # -- EV: emitter edge x occluder vertex
+        if len(o_verts):
+            hw = (o_verts - orr) @ nr
+            fw = (o_verts - oe) @ ne
+            okw = (hw > eps) & (fw > eps)
+            if okw.any():
+                ie, iw = np.nonzero(np.ones((len(e_edges), 1), bool) & okw[None, :])
+                q0, q1 = e_edges[ie, 0], e_edges[ie, 1]
+                w = o_verts[iw]
+                hq0, hq1 = (q0 - orr) @ nr, (q1 - orr) @ nr
+                lo, hi = _clip_params(hq0 - hw[iw] - eps, hq1 - hw[iw] - eps, np.zeros(len(ie)), np.ones(len(ie)))
+                ok = hi - lo > 1e-12
+                if ok.any():
+                    q0, q1, w, lo, hi, iw_, ie_ = q0[ok], q1[ok], w[ok], lo[ok], hi[ok], iw[ok], ie[ok]
+                    qa = q0 + lo[:, None] * (q1 - q0)
+                    qb = q0 + hi[:, None] * (q1 - q0)
+                    hwv = ((w - orr) @ nr)[:, None]
+                    ha_, hb_ = ((qa - orr) @ nr)[:, None], ((qb - orr) @ nr)[:, None]
+                    x0 = qa + (w - qa) * ha_ / (ha_ - hwv)
+                    x1 = qb + (w - qb) * hb_ / (hb_ - hwv)
+                    deg = np.where(par_ev[ie_, iw_], 1, 2)
+                    out.append(dict(receiver=np.full(len(w), r), x0=x0, x1=x1, apex=w, q0=qa, q1=qb, degree=deg,
+                                    kind=np.full(len(w), "EV"), feature=iw_))
+    if not out:
+        return None, feat
+    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}, feat
+
+
+# ----------------------------------------------------------------------------
+# 2D helpers
+# ----------------------------------------------------------------------------
+
+def _clip_to_convex(a, b, poly):
+    """Parameter range of segments ``a + t (b - a)`` inside a convex counter-clockwise polygon
+    (its boundary included, within ``1e-9`` of its size).
+
+    Parameters
+    ----------
+    a, b : (n, 2) float
+    poly : (k, 2) float
+
+    Returns
+    -------
+    lo, hi : (n,) float (empty where ``hi <= lo``)
+    """
+    lo, hi = np.zeros(len(a)), np.ones(len(a))
+    slack = 1e-9 * float(np.ptp(poly, axis=0).max())
+    for i in range(len(poly)):
+        p, q = poly[i], poly[(i + 1) % len(poly)]
+        e = q - p
+        nin = np.array([-e[1], e[0]]) / max(float(np.linalg.norm(e)), 1e-300)  # inward unit normal
+        lo, hi = _clip_params((a - p) @ nin + slack, (b - p) @ nin + slack, lo, hi)
+    return lo, hi
+
+
+def _restrict(wd, keep, t0, t1):
+    """Wedges ``keep`` with their receiver segment narrowed to ``[t0, t1]`` (and the emitter side with it)."""
+    out = {k: v[keep] for k, v in wd.items()}
+    x0, x1 = out["x0"], out["x1"]
+    d = x1 - x0
+    nx0 = x0 + t0[:, None] * d
+    nx1 = x0 + t1[:, None] * d
+    ev = out["kind"] == "EV"
+    if ev.any():
+        w = out["apex"][ev]
+        q0, q1 = out["q0"][ev], out["q1"][ev]
+        qd = q1 - q0
+        for name, x in (("q0", nx0[ev]), ("q1", nx1[ev])):
+            m = w - x
+            cm = np.cross(qd, m)
+            sig = -np.einsum("ij,ij->i", np.cross(q0 - w, m), cm) / np.maximum(np.einsum("ij,ij->i", cm, cm), 1e-300)
+            out[name] = out[name].copy()
+            out[name][ev] = q0 + sig[:, None] * qd
+    out["x0"], out["x1"] = nx0, nx1
+    return out
+
+
+# ----------------------------------------------------------------------------
+# Visibility of wedges
+# ----------------------------------------------------------------------------
+
+def _pieces(scene):
+    """All convex pieces of all surfaces, padded: verts (M, V, 3), owner (M,), normal (M, 3)."""
+    polys, owner = [], []
+    for k, s in enumerate(scene.surfaces):
+        for p in s.convex_pieces():
+            polys.append(p)
+            owner.append(k)
+    verts, nv = geo.pad_polygons(polys)
+    av = geo.polygon_area_vectors(verts)
+    return verts, nv, np.array(owner), av / np.linalg.norm(av, axis=1, keepdims=True)
+
+
+def _blocked_intervals(wd, e, pieces, eps):
+    """Parameter intervals of each wedge's receiver segment whose lines of sight another polygon hides.
+
+    Returns
+    -------
+    wedge : (k,) int, t0 : (k,) float, t1 : (k,) float
+    """
+    P, nv, owner, pn = pieces
+    M, V, _ = P.shape
+    A = wd["apex"]
+    x0, x1, q0, q1 = wd["x0"], wd["x1"], wd["q0"], wd["q1"]
+    W = len(A)
+    N = np.cross(x0 - A, x1 - A)
+    nn = np.linalg.norm(N, axis=1)
+    N = N / np.maximum(nn, 1e-300)[:, None]
+    pts = np.stack([A, x0, x1, q0, q1], axis=1)
+    wlo, whi = pts.min(axis=1) - eps, pts.max(axis=1) + eps
+    plo, phi = P.min(axis=1), P.max(axis=1)
+    out_w, out_t0, out_t1 = [], [], []
+    for s0 in range(0, W, CHUNK):
+        sl = slice(s0, min(W, s0 + CHUNK))
+        cand = np.all(wlo[sl, None] <= phi[None], axis=2) & np.all(whi[sl, None] >= plo[None], axis=2)
+        cand &= (owner[None, :] != wd["receiver"][sl, None]) & (owner[None, :] != e)
+        wi, pi = np.nonzero(cand)
+        wi = wi + s0
+        if len(wi) == 0:
+            continue
+        # signed distances of the piece's vertices to the wedge plane
+        d = np.einsum("mvk,mk->mv", P[pi] - A[wi][:, None, :], N[wi])
+        cross = (d.max(axis=1) > eps) & (d.min(axis=1) < -eps)
+        wi, pi, d = wi[cross], pi[cross], d[cross]
+        if len(wi) == 0:
+            continue
+        # the chord: crossings of edges with a strict sign change, and vertices on the plane
+        verts = P[pi]
+        dn = np.roll(d, -1, axis=1)
+        vn = np.roll(verts, -1, axis=1)
+        strict = ((d > eps) & (dn < -eps)) | ((d < -eps) & (dn > eps))
+        tt = np.where(strict, d / np.where(strict, d - dn, 1.0), 0.0)
+        cp = verts + tt[..., None] * (vn - verts)
+        onp = np.abs(d) <= eps
+        cand_pts = np.concatenate([cp, verts], axis=1)
+        cand_ok = np.concatenate([strict, onp], axis=1)
+        L = np.cross(N[wi], pn[pi])
+        L = L / np.maximum(np.linalg.norm(L, axis=1), 1e-300)[:, None]
+        proj = np.einsum("mvk,mk->mv", cand_pts - A[wi][:, None, :], L)
+        pmin = np.where(cand_ok, proj, np.inf).min(axis=1)
+        pmax = np.where(cand_ok, proj, -np.inf).max(axis=1)
+        okc = pmax - pmin > 2 * eps
+        wi, pi, pmin, pmax, L = wi[okc], pi[okc], pmin[okc], pmax[okc], L[okc]
+        if len(wi) == 0:
+            continue
+        # chord points in the wedge's 2D frame (origin at the apex): shortened by eps at both ends
+        base = cand_pts[okc]  # any point of the chord line: the one of the smallest projection
+        pr = proj[okc]
+        ref = np.take_along_axis(base, np.argmin(np.where(cand_ok[okc], pr, np.inf), axis=1)[:, None, None]
+                                 .repeat(3, -1), axis=1)[:, 0]
+        refp = np.einsum("mk,mk->m", ref - A[wi], L)
+        c0 = ref + ((pmin + eps) - refp)[:, None] * L
+        c1 = ref + ((pmax - eps) - refp)[:, None] * L
+        u = x0[wi] - A[wi]
+        u = u / np.maximum(np.linalg.norm(u, axis=1), 1e-300)[:, None]
+        vax = np.cross(N[wi], u)
+
+        def to2(p):
+            r = p - A[wi]
+            return np.stack([np.einsum("mk,mk->m", r, u), np.einsum("mk,mk->m", r, vax)], axis=1)
+
+        C0, C1 = to2(c0), to2(c1)
+        X0, X1 = to2(x0[wi]), to2(x1[wi])
+        Dx = X1 - X0
+        tris = [(X0, X1)]
+        ev = wd["kind"][wi] == "EV"
+        if ev.any():
+            tris.append((to2(q0[wi]), to2(q1[wi])))
+        for k, (T1, T2) in enumerate(tris):
+            # clip the chord to the triangle (origin, T1, T2)
+            lo, hi = np.zeros(len(wi)), np.ones(len(wi))
+            orient = np.sign(T1[:, 0] * T2[:, 1] - T1[:, 1] * T2[:, 0])
+            for pa, pb in ((np.zeros_like(T1), T1), (T1, T2), (T2, np.zeros_like(T1))):
+                ed = pb - pa
+                nin = np.stack([-ed[:, 1], ed[:, 0]], axis=1) * orient[:, None]
+                f0 = np.einsum("mk,mk->m", C0 - pa, nin)
+                f1 = np.einsum("mk,mk->m", C1 - pa, nin)
+                lo, hi = _clip_params(f0, f1, lo, hi)
+            ok = (hi > lo) & (orient != 0)
+            if k == 1:
+                ok &= ev
+            if not ok.any():
+                continue
+            D = C1 - C0
+            lo, hi = np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
+            ta_pts = C0 + lo[:, None] * D
+            tb_pts = C0 + hi[:, None] * D
+
+            def tpar(c):
+                num = -(c[:, 0] * X0[:, 1] - c[:, 1] * X0[:, 0])
+                den = c[:, 0] * Dx[:, 1] - c[:, 1] * Dx[:, 0]
+                return num / np.where(np.abs(den) > 1e-300, den, 1e-300)
+
+            ta, tb = tpar(ta_pts), tpar(tb_pts)
+            lo_t, hi_t = np.clip(np.minimum(ta, tb), 0, 1), np.clip(np.maximum(ta, tb), 0, 1)
+            ok &= hi_t > lo_t
+            out_w.append(wi[ok])
+            out_t0.append(lo_t[ok])
+            out_t1.append(hi_t[ok])
+    if not out_w:
+        return np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+    return np.concatenate(out_w), np.concatenate(out_t0), np.concatenate(out_t1)
+
+
+def _wedge_t(wd, idx, dirs):
+    """Receiver-segment parameters of the lines through the apex along ``dirs`` ``(m, 3)`` (wedge ``idx``)."""
+    A, x0, x1 = wd["apex"][idx], wd["x0"][idx], wd["x1"][idx]
+    # x0 + t (x1 - x0) - A parallel to dirs: cross(x0 - A + t D, dirs) = 0
+    D = x1 - x0
+    c0 = np.cross(x0 - A, dirs)
+    cd = np.cross(D, dirs)
+    return -np.einsum("ij,ij->i", c0, cd) / np.maximum(np.einsum("ij,ij->i", cd, cd), 1e-300)
+
+
+def _crossing_intervals(wd, feat, eps):
+    """Parameter intervals where a wedge's lines of sight pass through a surface at its own apex
+    feature (between two faces meeting there, as at the corner edges of a room).
+
+    VE: the faces holding the occluder edge lie on both sides of the wedge's plane (a silhouette
+    edge has them on one side): the whole wedge is hidden. EV: the faces at the occluder vertex
+    meet the wedge's plane in rays from it; a line of sight with such rays on both sides crosses
+    the surface there.
+    """
+    A, x0, x1 = wd["apex"], wd["x0"], wd["x1"]
+    N = np.cross(x0 - A, x1 - A)
+    N = N / np.maximum(np.linalg.norm(N, axis=1), 1e-300)[:, None]
+    ow, o0, o1 = [], [], []
+    for w in range(len(A)):
+        k = wd["feature"][w]
+        if wd["kind"][w] == "VE":
+            inw = feat.edge_inward[k]
+            if len(inw) < 2:
+                continue
+            side = inw @ N[w]
+            if (side > 1e-9).any() and (side < -1e-9).any():
+                ow.append(w), o0.append(0.0), o1.append(1.0)
+            continue
+        faces = feat.vert_faces[k]
+        if len(faces) < 2:
+            continue
+        rays = []
+        for nf, dn, dp in faces:
+            ell = np.cross(N[w], nf)
+            ln = np.linalg.norm(ell)
+            if ln < 1e-9:
+                continue  # the face lies in the wedge's plane
+            ell = ell / ln
+            span = math.atan2(float(nf @ np.cross(dn, dp)), float(dn @ dp)) % (2 * math.pi)
+            for r in (ell, -ell):
+                ang = math.atan2(float(nf @ np.cross(dn, r)), float(dn @ r)) % (2 * math.pi)
+                if 1e-9 < ang < span - 1e-9:
+                    rays.append(r)
+        if len(rays) < 2:
+            continue
+        rays = np.array(rays)
+        tr = _wedge_t(wd, np.full(len(rays), w), rays)
+        cuts = np.unique(np.clip(np.concatenate([[0.0, 1.0], tr[np.isfinite(tr)]]), 0, 1))
+        for ta, tb in zip(cuts[:-1], cuts[1:]):
+            if tb - ta <= 1e-12:
+                continue
+            m = x0[w] + 0.5 * (ta + tb) * (x1[w] - x0[w]) - A[w]
+            side = np.cross(m, rays) @ N[w]
+            if (side > 1e-12).any() and (side < -1e-12).any():
+                ow.append(w), o0.append(ta), o1.append(tb)
+    return np.array(ow, dtype=np.int64), np.array(o0, dtype=float), np.array(o1, dtype=float)
+
+
+def _visible_parts(W, wedge, t0, t1):
+    """``[0, 1]`` minus the union of the intervals of each wedge, ``-> (wedge, ta, tb)`` arrays."""
+    order = np.lexsort((t0, wedge))
+    wedge, t0, t1 = wedge[order], t0[order], t1[order]
+    starts = np.searchsorted(wedge, np.arange(W))
+    ends = np.searchsorted(wedge, np.arange(W), side="right")
+    ow, oa, ob = [], [], []
+    free = ends == starts
+    fw = np.nonzero(free)[0]
+    ow.append(fw)
+    oa.append(np.zeros(len(fw)))
+    ob.append(np.ones(len(fw)))
+    for w in np.nonzero(~free)[0]:
+        cur = 0.0
+        for a, b in zip(t0[starts[w]:ends[w]], t1[starts[w]:ends[w]]):
+            if a > cur:
+                ow.append([w])
+                oa.append([cur])
+                ob.append([a])
+            cur = max(cur, b)
+        if cur < 1.0:
+            ow.append([w])
+            oa.append([cur])
+            ob.append([1.0])
+    return (np.concatenate([np.asarray(x, dtype=np.int64) for x in ow]),
+            np.concatenate([np.asarray(x, dtype=float) for x in oa]),
+            np.concatenate([np.asarray(x, dtype=float) for x in ob]))
+
+
+# ----------------------------------------------------------------------------
+# All segments of a scene
+# ----------------------------------------------------------------------------
+
+def _on_outline(surface, segs3, eps):
+    """Which 3D segments ``(m, 2, 3)`` run along an edge of the surface's contours, ``-> (m,) bool``."""
+    c2 = [geo.to_2d(c, surface.frame) for c in [surface.outer] + list(surface.holes)]
+    a = np.concatenate(c2)
+    b = np.concatenate([np.roll(c, -1, axis=0) for c in c2])
+    p = geo.to_2d(segs3.reshape(-1, 3), surface.frame).reshape(-1, 2, 2)
+    out = np.ones((len(p), len(a)), bool)
+    d = b - a
+    ll = np.maximum((d * d).sum(1), 1e-300)
+    for end in (p[:, 0], p[:, 1], p.mean(axis=1)):
+        t = ((end[:, None] - a[None]) * d[None]).sum(-1) / ll[None]
+        q = a[None] + np.clip(t, 0, 1)[..., None] * d[None]
+        out &= np.linalg.norm(end[:, None] - q, axis=-1) < 100 * eps  # (m, edges): all three on one edge
+    return out.any(axis=1)
+
+
+def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
+    """Discontinuity segments of the emitters' VE and EV wedges on every surface, plus the
+    contact lines (D0).
+
+    Parameters
+    ----------
+    emitters : sequence of int, optional
+        Emitter surfaces (default: all).
+    resolve : bool
+        Clip segments where the wedge's lines of sight are hidden (default on; off gives the
+        segments of each occluder alone).
+    stats : dict, optional
+        Filled with ``wedges`` (on some receiver), ``hidden_length_fraction``.
+
+    Returns
+    -------
+    Segments
+        Raw segments (collinear overlaps not merged), each inside its receiver.
+    """
+    from .display import contact_segments
+
+    diag = scene.diagonal
+    eps = EPS * diag
+    emitters = list(scene.emitters if emitters is None else emitters)
+    pieces = _pieces(scene)
+    frames = [s.frame for s in scene.surfaces]
+    cpieces = [[geo.to_2d(p, s.frame) for p in s.convex_pieces()] for s in scene.surfaces]
+    parts = []
+    n_wedges, len_before, len_after = 0, 0.0, 0.0
+    for e in emitters:
+        wd, feat = _wedges(scene, e, eps)
+        if wd is None:
+            continue
+        # keep the part of each segment over its receiver (the hull of its parts over the pieces)
+        t0 = np.full(len(wd["receiver"]), np.inf)
+        t1 = np.full(len(wd["receiver"]), -np.inf)
+        for r in np.unique(wd["receiver"]):
+            m = np.nonzero(wd["receiver"] == r)[0]
+            a2, b2 = geo.to_2d(wd["x0"][m], frames[r]), geo.to_2d(wd["x1"][m], frames[r])
+            for p2 in cpieces[r]:
+                lo, hi = _clip_to_convex(a2, b2, p2)
+                ok = hi > lo
+                t0[m[ok]] = np.minimum(t0[m[ok]], lo[ok])
+                t1[m[ok]] = np.maximum(t1[m[ok]], hi[ok])
+        keep = t1 - t0 > 1e-12
+        long_enough = np.linalg.norm(wd["x1"] - wd["x0"], axis=1) * np.where(keep, t1 - t0, 0) > MIN_LENGTH * diag
+        keep &= long_enough
+        if not keep.any():
+            continue
+        wd = _restrict(wd, keep, t0[keep], t1[keep])
+        W = len(wd["receiver"])
+        n_wedges += W
+        if resolve:
+            bw, b0, b1 = _blocked_intervals(wd, e, pieces, eps)
+            iw, i0, i1 = _crossing_intervals(wd, feat, eps)
+            bw, b0, b1 = np.concatenate([bw, iw]), np.concatenate([b0, i0]), np.concatenate([b1, i1])
+            vw, va, vb = _visible_parts(W, bw, b0, b1)
+        else:
+            vw, va, vb = np.arange(W), np.zeros(W), np.ones(W)
+        d = wd["x1"] - wd["x0"]
+        a3 = wd["x0"][vw] + va[:, None] * d[vw]
+        b3 = wd["x0"][vw] + vb[:, None] * d[vw]
+        ln = np.linalg.norm(b3 - a3, axis=1)
+        len_before += float(np.linalg.norm(d, axis=1).sum())
+        ok = ln > MIN_LENGTH * diag
+        len_after += float(ln[ok].sum())
+        vw = vw[ok]
+        parts.append(Segments(receiver=wd["receiver"][vw], a=a3[ok], b=b3[ok], degree=wd["degree"][vw],
+                              kind=wd["kind"][vw], emitter=np.full(len(vw), e)))
+    # contact lines (those along the receiver's own outline are no discontinuity inside it)
+    for r in range(len(scene.surfaces)):
+        cs = contact_segments(scene, r)
+        if len(cs):
+            cs = cs[~_on_outline(scene.surfaces[r], cs, eps)]
+        if len(cs):
+            parts.append(Segments(receiver=np.full(len(cs), r), a=cs[:, 0], b=cs[:, 1],
+                                  degree=np.zeros(len(cs), np.int64), kind=np.full(len(cs), "D0"),
+                                  emitter=np.full(len(cs), -1)))
+    segs = Segments.concat(parts)
+    if stats is not None:
+        stats["wedges"] = int(n_wedges)
+        stats["hidden_length_fraction"] = float(1 - len_after / len_before) if len_before > 0 else 0.0
+    if tol.strict and len(segs):
+        normals = np.array([s.normal for s in scene.surfaces])
+        origins = np.array([s.outer[0] for s in scene.surfaces])
+        for p in (segs.a, segs.b):
+            h = np.einsum("ij,ij->i", p - origins[segs.receiver], normals[segs.receiver])
+            if np.abs(h).max() > 1e-6 * diag:
+                raise AssertionError(f"a discontinuity segment leaves its receiver's plane by {np.abs(h).max()!r}")
+    return segs
+
+
+def merge_collinear(a, b, eps):
+    """Merge overlapping or touching collinear 2D segments into maximal ones.
+
+    Parameters
+    ----------
+    a, b : (n, 2) float
+    eps : float
+        Distance below which points are on a line.
+
+    Returns
+    -------
+    a, b : (k, 2) float
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = len(a)
+    if n == 0:
+        return a, b
+    d = b - a
+    ln = np.linalg.norm(d, axis=1)
+    u = d / np.maximum(ln, 1e-300)[:, None]
+    # j's end points on i's line
+    da = (a[None, :, 0] - a[:, None, 0]) * u[:, None, 1] - (a[None, :, 1] - a[:, None, 1]) * u[:, None, 0]
+    db = (b[None, :, 0] - a[:, None, 0]) * u[:, None, 1] - (b[None, :, 1] - a[:, None, 1]) * u[:, None, 0]
+    same = (np.abs(da) < eps) & (np.abs(db) < eps)
+    same = same & same.T
+    i, j = np.nonzero(same)
+    _, label = connected_components(coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)
+    oa, ob = [], []
+    for g in np.unique(label):
+        m = np.nonzero(label == g)[0]
+        k = m[np.argmax(ln[m])]
+        o, dirn = a[k], u[k]
+        s0 = (a[m] - o) @ dirn
+        s1 = (b[m] - o) @ dirn
+        lo, hi = np.minimum(s0, s1), np.maximum(s0, s1)
+        order = np.argsort(lo)
+        cur_lo, cur_hi = lo[order[0]], hi[order[0]]
+        for q in order[1:]:
+            if lo[q] <= cur_hi + eps:
+                cur_hi = max(cur_hi, hi[q])
+            else:
+                oa.append(o + cur_lo * dirn)
+                ob.append(o + cur_hi * dirn)
+                cur_lo, cur_hi = lo[q], hi[q]
+        oa.append(o + cur_lo * dirn)
+        ob.append(o + cur_hi * dirn)
+    return np.array(oa), np.array(ob)
+
+
+def surface_segments_2d(scene, segs, r):
+    """The segments on surface ``r`` in its 2D frame, collinear overlaps merged per degree.
+
+    Returns
+    -------
+    a, b : (k, 2) float
+    degree : (k,) int
+    """
+    s = scene.surfaces[r]
+    mine = segs.on(r)
+    oa, ob, od = [], [], []
+    eps = EPS * scene.diagonal
+    for deg in (0, 1, 2):
+        m = mine.degree == deg
+        if not m.any():
+            continue
+        a, b = merge_collinear(geo.to_2d(mine.a[m], s.frame), geo.to_2d(mine.b[m], s.frame), 100 * eps)
+        oa.append(a)
+        ob.append(b)
+        od.append(np.full(len(a), deg))
+    if not oa:
+        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64)
+    return np.concatenate(oa), np.concatenate(ob), np.concatenate(od)
+
+
+# ----------------------------------------------------------------------------
+# The mesher
+# ----------------------------------------------------------------------------
+
+@dataclass
+class ExactMeshResult(MeshResult):
+    #: per surface: ((k, 2) a, (k, 2) b, (k,) degree) in the surface's frame, merged
+    segments: dict = field(default_factory=dict)
+
+
+def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="tree"):
+    """The ``exact-dm`` mesher: see the module docstring."""
+    if hierarchy not in ("flat", "tree"):
+        raise ValueError(f"hierarchy must be 'flat' or 'tree', not {hierarchy!r}")
+    if not 0 <= min_angle <= 34:
+        raise ValueError(f"min_angle must lie in [0, 34] degrees (Triangle's limit), not {min_angle!r}")
+    if max_area < 0:
+        raise ValueError(f"max_area must be >= 0, not {max_area!r}")
+    t0 = time.perf_counter()
+    wst = {}
+    segs = critical_segments(scene, stats=wst)
+    t_segs = time.perf_counter() - t0
+    trees, per_surface = [], {}
+    counts = {0: 0, 1: 0, 2: 0}
+    for r, s in enumerate(scene.surfaces):
+        a, b, deg = surface_segments_2d(scene, segs, r)
+        per_surface[r] = (a, b, deg)
+        for k in counts:
+            counts[k] += int((deg == k).sum())
+        scale = geo.diameter(s.outer_2d())
+        t = _Tree(r, scale=scale)
+        for piece in s.convex_pieces():
+            p2 = geo.to_2d(piece, s.frame)
+            cons = [np.stack([p2, np.roll(p2, -1, axis=0)], axis=1)]
+            if len(a):
+                lo, hi = _clip_to_convex(a, b, p2)
+                ok = (hi - lo) * np.linalg.norm(b - a, axis=1) > PSLG_MIN * scale
+                if ok.any():
+                    d = b[ok] - a[ok]
+                    cons.append(np.stack([a[ok] + lo[ok, None] * d, a[ok] + hi[ok, None] * d], axis=1))
+            cdt_piece(t, p2, np.concatenate(cons), scale=scale, area=s.area, quality=quality,
+                      min_angle=min_angle, max_area=max_area, hierarchy=hierarchy)
+        trees.append(t)
+    h = hierarchy_from_trees(scene, trees, flat=(hierarchy == "flat"))
+    stats = {
+        "roots": int(len(h.roots)), "hierarchy": hierarchy,
+        "segments": {"D0": counts[0], "D1": counts[1], "D2": counts[2], "total": sum(counts.values()),
+                     "raw": int(len(segs)), "wedges": wst.get("wedges", 0),
+                     "hidden_length_fraction": wst.get("hidden_length_fraction", 0.0)},
+        "segments_per_surface": {scene.surfaces[r].name: int(len(v[0])) for r, v in per_surface.items() if len(v[0])},
+        "time_s_segments": t_segs,
+    }
+    return ExactMeshResult(h, stats, segments=per_surface)
+
+
+#: constraint pieces shorter than this fraction of the surface's size are left out (the
+#: triangulation's snapping merges their end points anyway)
+PSLG_MIN = 1e-5
+
+register("exact-dm", "full discontinuity meshing: VE and EV critical surfaces of every emitter, visibility "
+         "resolved, as constraints of a constrained Delaunay triangulation of every surface",
+         {"quality": (True, "Triangle's quality refinement (minimum angle, optional maximum area)"),
+          "min_angle": (20.0, "minimum triangle angle with quality on, degrees"),
+          "max_area": (0.0, "maximum triangle area with quality on, as a fraction of its surface's area (0: none)"),
+          "hierarchy": ("tree", "tree: surfaces' convex pieces are roots over their triangles; flat: every triangle "
+                                "a root")})(exact_dm_mesh)
+
+
+# ----------------------------------------------------------------------------
+# Exact direct illumination
+# ----------------------------------------------------------------------------
+
+def _lambert_contours(x, n, contours):
+    """Lambert's contour formula summed over contours (holes clockwise count negative).
+
+    Parameters
+    ----------
+    x, n : (3,) float
+    contours : list of (k, 3) float, counter-clockwise seen from the front
+    """
+    if not contours:
+        return 0.0
+    p = np.concatenate(contours)
+    q = np.concatenate([np.roll(c, -1, axis=0) for c in contours])
+    r, rn = p - x, q - x
+    c = np.cross(r, rn)
+    cn = np.linalg.norm(c, axis=1)
+    theta = np.arctan2(cn, np.einsum("ij,ij->i", r, rn))
+    ok = cn > 1e-300
+    term = np.where(ok, theta * (c @ n) / np.where(ok, cn, 1.0), 0.0)
+    return max(-float(term.sum()) / (2 * math.pi), 0.0)
+
+
+def visible_part(scene, emitter, x, n, *, receiver=-1):
+    """The part of an emitter visible from point ``x`` (normal ``n``), in 3D.
+
+    Parameters
+    ----------
+    emitter : int
+        Surface index.
+    x, n : (3,) float
+    receiver : int
+        The surface ``x`` lies on (not an occluder of it).
+
+    Returns
+    -------
+    list of (k, 3) float
+        Contours (outer counter-clockwise seen from the emitter's front, holes clockwise); empty
+        when nothing is visible.
+    """
+    vis = _Backprojection(scene, emitter)
+    cs = vis.visible(np.asarray(x, float)[None], np.asarray(n, float)[None], np.array([receiver]))
+    return cs[0]
+
+
+class _Backprojection:
+    """What of one emitter each of a batch of points sees."""
+
+    def __init__(self, scene, e):
+        from .shadows import ReceiverFrame, receiver_region
+
+        self.scene, self.e = scene, e
+        es = scene.surfaces[e]
+        self.es = es
+        self.ne, self.oe = es.normal, es.outer[0]
+        self.rf = ReceiverFrame.of(es)
+        self.region = receiver_region(es, self.rf)
+        self.eps = EPS * scene.diagonal
+        self.verts = np.concatenate([es.outer] + list(es.holes))
+        self.epieces, _ = geo.pad_polygons(es.convex_pieces())
+        uo = self.rf.to_unit(es.outer_2d())
+        self.ulo, self.uhi = uo.min(axis=0), uo.max(axis=0)
+        P, nv, owner, pn = _pieces(scene)
+        hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
+        front = (hp.max(axis=1) > self.eps) & (owner != e)
+        self.P, self.owner, self.pn = P[front], owner[front], pn[front]
+        self.hmin, self.hmax = hp[front].min(axis=1), hp[front].max(axis=1)
+        self.p0 = self.P[:, 0]
+        self.plo, self.phi = self.P.min(axis=1), self.P.max(axis=1)
+
+    def projections(self, X, recv):
+        """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons."""
+        eps = self.eps
+        hx = (X - self.oe) @ self.ne
+        lo = np.minimum(X, self.verts.min(axis=0)[None])
+        hi = np.maximum(X, self.verts.max(axis=0)[None])
+        cand = (self.hmax[None] > eps) & (self.hmin[None] < hx[:, None] - eps) & (hx[:, None] > eps)
+        cand &= self.owner[None] != recv[:, None]
+        cand &= np.all(self.plo[None] <= hi[:, None], axis=2) & np.all(self.phi[None] >= lo[:, None], axis=2)
+        dist = np.einsum("imk,mk->im", X[:, None, :] - self.p0[None], self.pn)
+        cand &= np.abs(dist) > eps
+        ii, kk = np.nonzero(cand)
+        if len(ii) == 0:
+            return ii, kk, np.zeros((0, 3, 2))
+        poly = self.P[kk]
+        ne = np.broadcast_to(self.ne, (len(ii), 3))
+        c1, e1 = geo.clip_polygons(poly, np.broadcast_to(self.oe + eps * self.ne, (len(ii), 3)), ne)
+        c2, e2 = geo.clip_polygons(c1, X[ii] - eps * self.ne, -ne)
+        ok = ~(e1 | e2)
+        ii, kk, c2 = ii[ok], kk[ok], c2[ok]
+        hxx = hx[ii][:, None]
+        hp = np.einsum("mvk,k->mv", c2 - self.oe, self.ne)
+        y = X[ii][:, None, :] + (c2 - X[ii][:, None, :]) * (hxx / np.maximum(hxx - hp, 1e-300))[..., None]
+        u2 = self.rf.to_unit(geo.to_2d(y.reshape(-1, 3), self.rf.frame)).reshape(len(ii), -1, 2)
+        ov = np.all(u2.min(axis=1) <= self.uhi, axis=1) & np.all(u2.max(axis=1) >= self.ulo, axis=1)
+        return ii[ov], kk[ov], u2[ov]
+
+    def visible(self, X, Nx, recv, return_form_factor=False):
+        """Visible contours per point (or, with ``return_form_factor``, the form factors ``(n,)``)."""
+        import manifold3d
+
+        from .formfactor import point_to_polygons
+
+        n = len(X)
+        hx = (X - self.oe) @ self.ne
+        front = hx > self.eps
+        out_f = np.zeros(n)
+        out_c = [[] for _ in range(n)]
+        ii, kk, u2 = self.projections(X, recv)
+        shadowed = np.zeros(n, bool)
+        shadowed[ii] = True
+        plain = front & ~shadowed
+        if return_form_factor and plain.any():
+            idx = np.nonzero(plain)[0]
+            m = len(self.epieces)
+            polys = np.repeat(self.epieces[None], len(idx), axis=0).reshape(-1, *self.epieces.shape[1:])
+            pts = np.repeat(X[idx], m, axis=0)[:, None, :]
+            nrm = np.repeat(Nx[idx], m, axis=0)
+            out_f[idx] = point_to_polygons(pts, nrm, polys)[:, 0].reshape(len(idx), m).sum(axis=1)
+        order = np.argsort(ii, kind="stable")
+        ii, u2 = ii[order], u2[order]
+        starts = np.searchsorted(ii, np.arange(n))
+        ends = np.searchsorted(ii, np.arange(n), side="right")
+        o, uu, vv, nn = self.rf.frame
+        todo = np.nonzero(front & (shadowed | (not return_form_factor)))[0]
+        for i in todo:
+            cs = self.region
+            if ends[i] > starts[i]:
+                polys = []
+                for q in u2[starts[i]:ends[i]]:
+                    q = geo.remove_duplicate_points(q)
+                    if len(q) < 3:
+                        continue
+                    if geo.signed_area_2d(q) < 0:
+                        q = q[::-1]
+                    polys.append(q)
+                if polys:
+                    cs = cs - manifold3d.CrossSection(polys, manifold3d.FillRule.NonZero)
+            # x's tangent plane: keep the side in front of x
+            g3 = Nx[i]
+            ev = (self.verts - X[i]) @ g3
+            if ev.max() <= 0:
+                continue
+            if ev.min() < 0:
+                # (y - x).n >= 0 with y = to_3d(from_unit(q)): linear in the unit coordinates q
+                c0 = float((geo.to_3d(self.rf.from_unit(np.zeros((1, 2))), self.rf.frame)[0] - X[i]) @ g3)
+                gu = float(uu @ g3) * self.rf.scale
+                gv = float(vv @ g3) * self.rf.scale
+                big = np.array([[-4.0, -4.0], [5.0, -4.0], [5.0, 5.0], [-4.0, 5.0]])
+                half = geo.clip_convex(big, np.zeros(2), np.array([gu, gv]), -c0)
+                if len(half) < 3:
+                    continue
+                cs = cs ^ manifold3d.CrossSection([half], manifold3d.FillRule.Positive)
+            contours = [self.rf.to_3d(np.asarray(c, dtype=float)) for c in cs.to_polygons()]
+            if return_form_factor:
+                out_f[i] = _lambert_contours(X[i], Nx[i], contours)
+            else:
+                out_c[i] = contours
+        return out_f if return_form_factor else out_c
+
+
+def direct_irradiance(scene, points, normals, receivers=None, *, toward=None, emitters=None):
+    """Exact direct irradiance (in radiosity units: ``sum_e pi L_e F(x -> visible part of e)``).
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    normals : (n, 3) float
+        Unit normals (the side the points receive light on).
+    receivers : (n,) int, optional
+        The surface each point lies on (it does not occlude the point).
+    toward : (n, 3) float, optional
+        Move each point ``INSET`` x the scene diagonal towards this point first (into the
+        elements around a vertex).
+    emitters : sequence of int, optional
+        Default: all emitters.
+
+    Returns
+    -------
+    (n, 3) float
+    """
+    X = np.asarray(points, dtype=float).reshape(-1, 3)
+    Nx = np.asarray(normals, dtype=float).reshape(-1, 3)
+    if Nx.shape != X.shape:
+        raise ValueError(f"points {X.shape} and normals {Nx.shape} differ in shape")
+    if not np.all(np.isfinite(X)) or not np.all(np.isfinite(Nx)):
+        raise ValueError("points and normals must be finite")
+    nl = np.linalg.norm(Nx, axis=1)
+    if len(nl) and np.abs(nl - 1).max() > 1e-6:
+        raise ValueError("normals must be unit vectors")
+    recv = np.full(len(X), -1, np.int64) if receivers is None else np.asarray(receivers, dtype=np.int64)
+    if toward is not None:
+        d = np.asarray(toward, dtype=float) - X
+        dl = np.linalg.norm(d, axis=1, keepdims=True)
+        X = X + np.where(dl > 0, d / np.maximum(dl, 1e-300), 0.0) * np.minimum(dl, INSET * scene.diagonal)
+    H = np.zeros((len(X), 3))
+    for e in (scene.emitters if emitters is None else emitters):
+        L = scene.material_of(scene.surfaces[e]).radiance
+        bp = _Backprojection(scene, e)
+        f = np.zeros(len(X))
+        for s in range(0, len(X), CHUNK):
+            sl = slice(s, s + CHUNK)
+            f[sl] = bp.visible(X[sl], Nx[sl], recv[sl], return_form_factor=True)
+        H += f[:, None] * (math.pi * np.asarray(L))[None, :]
+    return H
