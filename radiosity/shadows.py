@@ -138,7 +138,13 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
         if len(occ) < 3:
             return _empty(), _empty()
     pen_parts, umb = [], None
+    h_occ = float(((occ - o) @ n).max())
     for piece in emitter_pieces:
+        h_e = (piece - o) @ n
+        # Below every emitter vertex (clipped to none of their slabs), the penumbra is the hull
+        # of the vertex projections; an occluder reaching an emitter vertex's height (or an
+        # emitter behind the receiver plane) needs the general construction.
+        separated = bool(h_e.min() > 0 and h_occ <= float((h_e - tol.ray_offset * h_e).min()))
         projs = []
         blocked_all = True
         for e in piece:
@@ -150,11 +156,15 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
             if geo.signed_area_2d(q) < 0:
                 q = q[::-1]
             projs.append(q)
+        if not separated:
+            part = penumbra_general(piece, occ, rf)
+            if part is not None:
+                pen_parts.append(part)
         if not projs:
             umb = _empty()
             continue
-        hull = manifold3d.CrossSection.hull_points(np.concatenate(projs))
-        pen_parts.append(hull)
+        if separated:
+            pen_parts.append(manifold3d.CrossSection.hull_points(np.concatenate(projs)))
         if blocked_all:
             inter = _cs([projs[0]])
             for q in projs[1:]:
@@ -166,6 +176,103 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
     for p in pen_parts:
         pen = pen + p
     return pen, (umb if umb is not None else _empty())
+
+
+#: Box, in a receiver's unit frame (the receiver lies in [0, 1]^2), to which unbounded
+#: penumbras are cut before the polygon algebra: clipping to it changes nothing on the receiver.
+UNIT_BOX = (-1.0, 2.0)
+
+
+def penumbra_general(emitter_piece, occluder_poly, rf):
+    """Penumbra of a convex occluder from a convex emitter piece on a receiver's plane, for
+    any heights of the two (in the receiver's unit frame, cut to :data:`UNIT_BOX`).
+
+    A receiver point ``x`` (height 0) is partly shadowed when some segment from ``x`` to an
+    emitter point ``e`` meets the occluder, at ``o = (1 - t) x + t e`` with ``0 <= t < 1``.
+    The set of such ``x`` in space is the image of the convex set ``{(o, t e, t)}`` under the
+    projective map ``(o - t e) / (1 - t)``, positive on it, hence convex:
+    ``S = conv(O) + cone{o_i - e_j}`` over the vertices. Its section by the receiver plane is
+    ``conv{o_k + h_k / (-h_ij) d_ij : h_ij < 0} + cone(R)``, with ``d_ij = o_i - e_j``,
+    heights ``h`` above the plane, and ``R`` the horizontal directions of ``cone{d_ij}``
+    (``d_ij`` with ``h_ij = 0`` and ``h_ab d_cd - h_cd d_ab`` for ``h_ab > 0 > h_cd``).
+    When the occluder lies below every emitter vertex this is the hull of the projections of
+    the occluder from the emitter's vertices; when it reaches the height of part of the
+    emitter, emitter points just above it cast shadow arbitrarily far (``R`` is not empty),
+    which the vertex projections miss.
+
+    Only the part of the occluder more than ``tol.ray_offset`` times the emitter's height
+    above the receiver plane counts (as for :func:`project_from_point`).
+
+    Returns
+    -------
+    CrossSection or None (no shadow)
+    """
+    o, u, v, n = rf.frame
+    e = np.asarray(emitter_piece, dtype=float)
+    h_e = (e - o) @ n
+    eps = tol.ray_offset * max(float(h_e.max()), 1e-300)
+    q = geo.clip_convex(occluder_poly, o, n, eps)
+    if len(q) < 3:
+        return None
+    q = geo.remove_duplicate_points(q)
+    if len(q) < 3:
+        return None
+    h_q = (q - o) @ n
+    d = (q[:, None, :] - e[None, :, :]).reshape(-1, 3)  # o_i - e_j
+    h_d = d @ n
+    flat = np.abs(h_d) <= 1e-12 * np.linalg.norm(d, axis=1)
+    down, up = (h_d < 0) & ~flat, (h_d > 0) & ~flat
+    if not down.any():
+        return None  # no segment from the occluder down to the plane
+    # the section's vertices lie on the rays o_k + s d_ij (h_ij < 0) of S
+    pts = (q[:, None, :] + (h_q[:, None] / -h_d[down][None, :])[..., None] * d[down][None]).reshape(-1, 3)
+    p2 = rf.to_unit(geo.to_2d(pts, rf.frame))
+    rays = [d[flat]]
+    if up.any():
+        rays.append((h_d[up][:, None, None] * d[down][None] - h_d[down][None, :, None] * d[up][:, None]).reshape(-1, 3))
+    rays = np.concatenate(rays)
+    if len(rays):
+        r2 = np.stack([rays @ u, rays @ v], axis=1)
+        r2 = r2[np.linalg.norm(r2, axis=1) > 0]
+    if len(rays) and len(r2):
+        # the cone of the directions, sampled at most 45 degrees apart, reached far enough
+        # that the truncation lies outside UNIT_BOX
+        phi = np.sort(np.arctan2(r2[:, 1], r2[:, 0]))
+        gaps = np.diff(np.concatenate([phi, phi[:1] + 2 * math.pi]))
+        g = int(np.argmax(gaps))
+        start, arc = phi[(g + 1) % len(phi)], 2 * math.pi - float(gaps[g])
+        ang = start + np.linspace(0.0, arc, int(math.ceil(arc / (math.pi / 4))) + 1)
+        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        reach = 4.0 * (float(np.abs(p2).max()) + 5.0)
+        p2 = np.concatenate([p2, (p2[:, None, :] + reach * dirs[None]).reshape(-1, 2)])
+    poly = _hull_2d(p2)
+    lo, hi = UNIT_BOX
+    for c, nrm in (((lo, lo), (1.0, 0.0)), ((lo, lo), (0.0, 1.0)), ((hi, hi), (-1.0, 0.0)), ((hi, hi), (0.0, -1.0))):
+        if len(poly) < 3:
+            return None
+        poly = geo.clip_convex(poly, np.array(c), np.array(nrm))
+    if len(poly) < 3 or geo.signed_area_2d(poly) <= 0:
+        return None
+    return _cs([poly])
+
+
+def _hull_2d(points):
+    """Convex hull (Andrew's monotone chain), counter-clockwise, ``(n, 2) -> (k, 2)``."""
+    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).tolist())))
+    if len(pts) < 3:
+        return np.array(pts)
+
+    def half(seq):
+        out = []
+        for p in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1])
 
 
 @dataclass

@@ -8,9 +8,6 @@
 * property-based checks of ``shadow()`` against segment-triangle ray casting, degenerate
   configurations included;
 * emitter clustering.
-
-A test marked ``xfail(strict=True)`` pins a known library limitation (see its reason); it
-turns into a failure once the limitation is fixed, so that the marker gets removed.
 """
 
 import functools
@@ -492,9 +489,11 @@ def _configuration(seed, mode, nverts, tilted):
     triangle or convex quad (on a random ellipse) placed according to ``mode``.
 
     ``tilted``: the emitter is tilted by 5 to 45 degrees and the occluder kept below 0.9 of the
-    emitter's lowest vertex (the case the library's vertex-projection formula covers, see
-    :func:`test_tilted_emitter_occluder_at_emitter_height`); otherwise the emitter is parallel to
-    the receiver at height H and the occluder may reach above it (``cross-emitter``).
+    emitter's lowest vertex (where the penumbra is the hull of the vertex projections), or with
+    ``tilted="reach"`` below a height drawn between the emitter's lowest and highest vertex
+    (where it is not, see :func:`test_tilted_emitter_occluder_at_emitter_height`); otherwise the
+    emitter is parallel to the receiver at height H and the occluder may reach above it
+    (``cross-emitter``).
     """
     rng = np.random.default_rng(seed)
     # receiver
@@ -521,12 +520,20 @@ def _configuration(seed, mode, nverts, tilted):
         emit[:, 1] = H
     emit = _facing(emit, -1)
     h_top = 0.9 * emit[:, 1].min() if tilted else H  # the occluder stays below, except cross-emitter
+    if tilted == "reach":
+        h_top = 1.05 * emit[:, 1].max()
     # occluder: a triangle or a convex quad inscribed in an ellipse of its plane
     gaps = rng.uniform(0.6, 1.4, size=nverts)
     theta = rng.uniform(0, 2 * math.pi) + 2 * math.pi * np.cumsum(gaps) / gaps.sum()
     R = rng.uniform(0.1, 0.8)
     local = np.stack([R * np.cos(theta), R * rng.uniform(0.3, 1.0) * np.sin(theta)], axis=1)
     centre = np.array([rng.uniform(-1, 1), rng.uniform(0.3, 0.7) * h_top, rng.uniform(-1, 1)])
+    if tilted == "reach":
+        # the occluder's centre between the emitter's lowest and highest vertex, on the side
+        # the emitter faces
+        nh = geo.area_vector(emit)[[0, 2]]
+        centre[[0, 2]] = ec[[0, 2]] + _unit(nh) * rng.uniform(0.3, 1.5) * (ep + eq)
+        centre[1] = rng.uniform(emit[:, 1].min(), emit[:, 1].max())
     if mode == "edge-on":
         e = emit[rng.integers(len(emit))]
         u = _unit(e - centre)  # the occluder's plane contains the emitter vertex e
@@ -657,6 +664,17 @@ def test_shadow_matches_rays_tilted_emitter(seed, mode, nverts):
     _check_shadow_against_rays(scene, frame, seed)
 
 
+@PROPERTY_SETTINGS
+@given(seed=st.integers(0, 2**32 - 1), mode=st.sampled_from([m for m in MODES if m != "cross-emitter"]),
+       nverts=st.sampled_from([3, 4]))
+def test_shadow_matches_rays_tilted_emitter_occluder_at_emitter_heights(seed, mode, nverts):
+    """As above with the occluder reaching a height between the emitter's lowest and highest
+    vertex: emitter points just above the occluder cast shadow far away, which the hull of the
+    vertex projections misses (the general construction of ``shadows.penumbra_general``)."""
+    scene, frame = _configuration(seed, mode, nverts, tilted="reach")
+    _check_shadow_against_rays(scene, frame, seed)
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_configurations_cover_the_degenerate_cases(mode):
     """The generator makes what the modes say (checked on a few seeds)."""
@@ -692,16 +710,16 @@ def _tilted_scene():
     return parse_scene({"camera": CAMERA, "materials": MATERIALS, "polygon": polys}, "tilted.toml")
 
 
-@pytest.mark.xfail(strict=True, reason="shadows.convex_shadow projects the occluder from the emitter's "
-                   "vertices only; when the occluder reaches heights (above the receiver) between the "
-                   "emitter's lowest and highest vertex, interior emitter points cast shadow outside "
-                   "the hull of the vertex projections: the penumbra is too small")
 def test_tilted_emitter_occluder_at_emitter_height():
     """Emitter tilted 45 degrees (vertex heights 1 and 2 above the receiver), a small occluder
     triangle at height 1.5 beside it, in front of its plane. From the emitter point
     ``l = (0.737, 1.737, 0)`` the occluder point ``o = (2, 1.5, 0)`` projects to
     ``x = l + (o - l) l_y / (l_y - o_y) = (9.99, 0, 0)``: ``x`` is partly shadowed, so it must
-    lie in the penumbra (the library's penumbra is a small pentagon around x = 5)."""
+    lie in the penumbra. The hull of the projections from the emitter's vertices (the two at
+    height 2 only: the occluder is above the other two) is a small pentagon around x = 5 that
+    misses it: emitter points at heights just above 1.5 cast the occluder's shadow arbitrarily
+    far in +x, so the penumbra runs out to the receiver's edge at x = 20, and its width there
+    is bounded by the occluder's extent in z seen from the emitter's edges."""
     scene = _tilted_scene()
     recv, emit, occ = scene.surfaces
     l = np.array([0.737, 1.737, 0.0])
@@ -713,6 +731,8 @@ def test_tilted_emitter_occluder_at_emitter_height():
     sh = shadow(scene, 0, [1])
     pen = [c[:, [0, 2]] for c in sh.contours("penumbra", "3d")]
     assert _inside_even_odd(x[None, [0, 2]], pen)[0], f"penumbra {pen} misses {x}"
+    assert max(c[:, 0].max() for c in pen) == pytest.approx(20.0, abs=1e-6)  # to the receiver's edge
+    assert sh.area("umbra") == 0.0  # the lower emitter vertices see past the occluder
 
 
 def test_pslg_snapping_keeps_outline_corners():
