@@ -6,7 +6,12 @@ which some of ``E`` is hidden) is the convex hull of the projections, the
 umbra (all of ``E`` hidden) their intersection. Only the part of ``O``
 strictly between the emitter vertex and ``P`` (in front of both ``E`` and
 the receiver) casts a shadow, so ``O`` is clipped to it first, per emitter
-vertex. Non-convex polygons are cut into convex pieces: the penumbra of an
+vertex. The hull is the penumbra only while ``O`` lies below every vertex of
+``E`` (heights above ``P``); where ``O`` reaches the height of part of ``E``
+(a tilted emitter, an occluder beside a lamp), emitter points just above ``O``
+cast its shadow arbitrarily far, and the penumbra is the section of
+``conv(O) + cone{o_i - e_j}`` by ``P`` (:func:`penumbra_general`), unbounded
+and cut to the receiver. Non-convex polygons are cut into convex pieces: the penumbra of an
 occluder is the union of its pieces' penumbras and its umbra the union of its
 pieces' umbras (which can be smaller than the true umbra of the whole); for a
 non-convex emitter the penumbra is the union and the umbra the intersection
