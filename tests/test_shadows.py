@@ -277,7 +277,7 @@ def test_mesh_invariants(scene_name, mesher, opts):
 def test_seed_split_umbra_counts_vega_room():
     """``elements_after_each_emitter`` of seed-split-umbra on vega-room: one count before any
     emitter (the scene's convex pieces) and one after each of its 2 emitters, increasing
-    (measured at commit 26735a5: [36, 95, 359])."""
+    (measured: [36, 93, 325]; the report's Vega room: 25, 184, 434)."""
     s = _scene("vega-room")
     counts = build_mesh(s, "seed-split-umbra").stats["elements_after_each_emitter"]
     print(f"\nseed-split-umbra on vega-room, elements after each emitter: {counts}")
@@ -405,20 +405,16 @@ def test_approx_dm_quality_triangle_occluder():
     assert amin.min() >= MIN_ANGLE - 0.5
 
 
-def test_approx_dm_quality_vega_room(monkeypatch):
+def test_approx_dm_quality_vega_room():
     """approx-dm-quality on vega-room: triangles under 24.5 degrees occur only where Triangle
     cannot help it, their shortest edge joining two input constraint segments that meet at
     less than 25 degrees (simplified shadow edges running nearly parallel to a receiver's edge
     or to each other, e.g. on the table legs, the floor and the back wall).
 
-    Measured: 5835 triangles, 119 (2.0 %) under 25 degrees, 75 under 5 degrees, smallest angle
+    Measured: 5833 triangles, 119 (2.0 %) under 25 degrees, 75 under 5 degrees, smallest angle
     0.195 degrees; all 113 under 24.5 degrees are excused as above. So the simpler criterion
     (at most 1 % under 25 degrees, minimum above 5 degrees) does NOT hold on vega-room.
-
-    Strict mode is turned off for the build: it raises on vega-room because of the PSLG
-    snapping bug pinned by ``test_mesh_invariants[vega-room-approx-dm-quality]``.
     """
-    monkeypatch.setattr(tol, "strict", False)
     s = _scene("vega-room")
     h = build_mesh(s, "approx-dm-quality").hierarchy
     tri, amin = _leaf_triangle_min_angles(h)
