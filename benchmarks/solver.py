@@ -1,13 +1,16 @@
 """Solver benchmark: figures per built-in scene, ray throughput, and link growth on the Vega room.
 
-    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--sweep] [--json PATH]
+    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--sweep] [--meshers [--mesh-repeat N]] [--json PATH]
 
 Prints, for each scene at default settings: time per phase, elements, links, rays,
 the solver's shadow-ray throughput (its visibility calls, conversion included)
 beside raw ``ray_test`` throughput on the very same rays given all at once in
 full batches (the best of three, in the same process), and peak memory. With ``--sweep``, the Vega
 room's links and time as ``--bf-eps`` goes down, and the growth exponent of links
-against elements (the slope of log links over log elements).
+against elements (the slope of log links over log elements). With ``--meshers``, every mesher
+on every scene: mesh time (the best of ``--mesh-repeat`` builds, and the one inside the solve),
+mesh elements, slivers (elements whose best triangulation has an angle under 10 and 20 degrees),
+smallest angle, solved elements, links, total time.
 """
 
 from __future__ import annotations
@@ -62,14 +65,15 @@ def scene_row(name, options=None):
     }
 
 
-def mesher_table(scenes):
-    """Per scene and mesher: mesh time, mesh elements, slivers, solved elements, links, total time."""
-    from radiosity.meshing import mesher_names
+def mesher_table(scenes, repeat=5):
+    """Per scene and mesher: mesh time (the best of ``repeat`` builds, and the build inside the
+    solve), mesh elements, slivers, solved elements, links, total time."""
+    from radiosity.meshing import build_mesh, mesher_names
 
     variants = [(m, {}) for m in mesher_names()]
     variants += [("seed-split-umbra", {"hierarchy": "tree"}), ("approx-dm", {"hierarchy": "flat"}),
                  ("approx-dm-quality", {"hierarchy": "flat"})]
-    print(f"\n{'scene':26s} {'mesher':34s} {'mesh s':>6s} {'mesh el':>7s} {'<10deg':>6s} {'<20deg':>6s} "
+    print(f"\n{'scene':26s} {'mesher':34s} {'best s':>6s} {'mesh s':>6s} {'mesh el':>7s} {'<10deg':>6s} {'<20deg':>6s} "
           f"{'min deg':>7s} {'elements':>8s} {'links':>9s} {'total s':>7s}")
     rows = []
     for name in scenes:
@@ -78,15 +82,22 @@ def mesher_table(scenes):
             if not name.startswith("triangle-occluder") and m == "approx-dm-quality" and opts.get("hierarchy") == "flat":
                 print(f"{name:26s} {label:34s} skipped: {'every one of several thousand triangles linked with every other'}")
                 continue
-            r = run(load_scene(name), mesher=m, mesher_options=opts, progress=False)
+            scene = load_scene(name)
+            best = float("inf")
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                build_mesh(scene, m, **opts)
+                best = min(best, time.perf_counter() - t0)
+            r = run(scene, mesher=m, mesher_options=opts, progress=False)
             st, q = r.stats, r.stats["mesh"]["quality"]
-            row = {"scene": name, "mesher": label, "mesh_s": st["time_s"]["mesh"], "mesh_elements": q["elements"],
+            row = {"scene": name, "mesher": label, "mesh_best_s": best, "mesh_s": st["time_s"]["mesh"],
+                   "mesh_elements": q["elements"],
                    "lt10": q["slivers"]["min_angle_lt_10"]["count"], "lt20": q["slivers"]["min_angle_lt_20"]["count"],
                    "min_angle": q["min_angle"], "elements": st["elements"], "links": st["links"],
                    "total_s": st["time_s"]["total"],
                    "after_each_emitter": st["mesh"].get("elements_after_each_emitter")}
             rows.append(row)
-            print(f"{name:26s} {label:34s} {row['mesh_s']:6.2f} {row['mesh_elements']:7d} {row['lt10']:6d} "
+            print(f"{name:26s} {label:34s} {best:6.3f} {row['mesh_s']:6.2f} {row['mesh_elements']:7d} {row['lt10']:6d} "
                   f"{row['lt20']:6d} {row['min_angle']:7.2f} {row['elements']:8d} {row['links']:9d} "
                   f"{row['total_s']:7.2f}" + (f"  pieces after each emitter {row['after_each_emitter']}"
                                               if row["after_each_emitter"] else ""))
@@ -98,6 +109,7 @@ def main(argv=None):
     ap.add_argument("--scenes", default=",".join(builtin_scenes()))
     ap.add_argument("--sweep", action="store_true", help="bf-eps sweep on the Vega room")
     ap.add_argument("--meshers", action="store_true", help="every mesher on every scene, and flat against tree")
+    ap.add_argument("--mesh-repeat", type=int, default=5, help="with --meshers: builds per mesh, the best time is shown")
     ap.add_argument("--json", default=None, help="also write the figures as JSON")
     args = ap.parse_args(argv)
 
@@ -129,7 +141,7 @@ def main(argv=None):
         out["sweep"] = sweep
         out["links_growth_exponent"] = slope
     if args.meshers:
-        out["meshers"] = mesher_table(args.scenes.split(","))
+        out["meshers"] = mesher_table(args.scenes.split(","), repeat=args.mesh_repeat)
     out["peak_rss_mb"] = peak_rss_mb()
     if args.json:
         with open(args.json, "w") as f:
