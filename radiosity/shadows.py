@@ -183,6 +183,9 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
     return pen, (umb if umb is not None else _empty())
 
 
+#: A penumbra beyond a side of the unit square by less than this (unit frame) is none
+#: (manifold3d snaps to a ~2e-9 grid).
+SEPARATION = 1e-9
 #: Box, in a receiver's unit frame (the receiver lies in [0, 1]^2), to which unbounded
 #: penumbras are cut before the polygon algebra: clipping to it changes nothing on the receiver.
 UNIT_BOX = (-1.0, 2.0)
@@ -213,6 +216,8 @@ def penumbra_general(emitter_piece, occluder_poly, rf):
     CrossSection or None (no shadow)
     """
     o, u, v, n = rf.frame
+    if len(occluder_poly) < 3:
+        return None
     e = np.asarray(emitter_piece, dtype=float)
     h_e = (e - o) @ n
     eps = tol.ray_offset * max(float(h_e.max()), 1e-300)
@@ -236,10 +241,16 @@ def penumbra_general(emitter_piece, occluder_poly, rf):
     if up.any():
         rays.append((h_d[up][:, None, None] * d[down][None] - h_d[down][None, :, None] * d[up][:, None]).reshape(-1, 3))
     rays = np.concatenate(rays)
-    if len(rays):
-        r2 = np.stack([rays @ u, rays @ v], axis=1)
-        r2 = r2[np.linalg.norm(r2, axis=1) > 0]
-    if len(rays) and len(r2):
+    r2 = np.stack([rays @ u, rays @ v], axis=1)  # unit-frame directions (the scale is irrelevant)
+    nr = np.linalg.norm(r2, axis=1)
+    r2 = r2[nr > 0] / nr[nr > 0, None]
+    # nothing to do when a side of the unit square (which holds the receiver) has all of it
+    # beyond, within the polygon algebra's grid
+    for k in (0, 1):
+        if (p2[:, k].max() <= SEPARATION and (r2[:, k] <= SEPARATION).all()) or \
+                (p2[:, k].min() >= 1 - SEPARATION and (r2[:, k] >= -SEPARATION).all()):
+            return None
+    if len(r2):
         # the cone of the directions, sampled at most 45 degrees apart, reached far enough
         # that the truncation lies outside UNIT_BOX
         phi = np.sort(np.arctan2(r2[:, 1], r2[:, 0]))
@@ -249,6 +260,7 @@ def penumbra_general(emitter_piece, occluder_poly, rf):
         ang = start + np.linspace(0.0, arc, int(math.ceil(arc / (math.pi / 4))) + 1)
         dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         reach = 4.0 * (float(np.abs(p2).max()) + 5.0)
+        p2 = _hull_2d(p2)
         p2 = np.concatenate([p2, (p2[:, None, :] + reach * dirs[None]).reshape(-1, 2)])
     poly = _hull_2d(p2)
     lo, hi = UNIT_BOX

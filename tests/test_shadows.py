@@ -21,7 +21,8 @@ from hypothesis import strategies as st
 from radiosity import geometry as geo
 from radiosity.meshing import build_mesh, element_angles
 from radiosity.scene import load_scene, parse_scene
-from radiosity.shadows import cluster_emitters, receiver_region, shadow, simplify
+from radiosity.shadows import (ReceiverFrame, cluster_emitters, convex_shadow, penumbra_general,
+                               receiver_region, shadow, simplify)
 from radiosity.tolerances import tol
 
 
@@ -729,6 +730,30 @@ def test_tilted_emitter_occluder_at_emitter_height():
     assert _inside_even_odd(x[None, [0, 2]], pen)[0], f"penumbra {pen} misses {x}"
     assert max(c[:, 0].max() for c in pen) == pytest.approx(20.0, abs=1e-6)  # to the receiver's edge
     assert sh.area("umbra") == 0.0  # the lower emitter vertices see past the occluder
+
+
+def test_general_penumbra_is_the_hull_when_the_occluder_is_below_the_emitter():
+    """On triangle-occluder (occluder at half the light's height, below all of it) the general
+    construction ``penumbra_general`` and the hull of the vertex projections agree: their
+    symmetric difference is under 1e-9 of the floor's unit square (the polygon algebra's grid)."""
+    s = _scene("triangle-occluder")
+    floor, light = s.surface_index("floor"), s.emitters[0]
+    rf = ReceiverFrame.of(s.surfaces[floor])
+    E = s.surfaces[light]
+    n = 0
+    for k, surf in enumerate(s.surfaces):
+        if k in (floor, light):
+            continue
+        for piece in surf.convex_pieces():
+            for epiece in E.convex_pieces():
+                hull, _ = convex_shadow([epiece], piece, rf, E.normal, E.outer[0])
+                general = penumbra_general(epiece, geo.clip_convex(piece, E.outer[0], E.normal), rf)
+                if general is None:
+                    assert hull.area() <= 1e-9
+                    continue
+                n += 1
+                assert (hull - general).area() + (general - hull).area() <= 1e-9
+    assert n >= 2  # the two triangles, back to back
 
 
 def test_pslg_snapping_keeps_outline_corners():
