@@ -135,7 +135,6 @@ def score(ctx: Context, image, *, full=True):
     out["boundary"] = M.boundary_distances(ctx.reference_edges, test_edges)
     out["per_emitter"] = []
     for names, u, p in zip(ctx.masks.clusters, ctx.masks.umbra, ctx.masks.penumbra):
-        p = p & ~u
         out["per_emitter"].append({
             "emitters": list(names),
             "penumbra_relmse": M.relmse(ref, image, mask=p), "penumbra_flip": _masked_mean(emap, p),
@@ -187,7 +186,7 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=DEFAULT_S
         rec["metrics"] = metrics
         q = st["mesh"].get("quality", {})
         rec["mesh"] = {
-            "initial_elements": st["mesh"].get("elements"),
+            "initial_elements": q.get("elements"),
             "elements": st["elements"], "links": st["links"], "rays": st["rays"],
             "slivers": q.get("slivers"), "min_angle": q.get("min_angle"), "max_angle": q.get("max_angle"),
             "median_radius_ratio": q.get("median_radius_ratio"),
@@ -254,8 +253,9 @@ def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mits
     -------
     dict
         ``points``: list of {``spp``, ``seconds``, ``relmse``, ``penumbra_relmse``,
-        ``flip``}; ``fit``: log-log slopes and intercepts of relMSE against seconds
-        (``slope``, ``intercept``, and the same for the penumbra); ``compile_s``.
+        ``flip``}; ``fit``: log-log slopes and intercepts of relMSE against seconds over
+        the larger half of the sample counts (``slope``, ``intercept``, for ``relmse`` and
+        ``penumbra_relmse``); ``compile_s``.
     """
     from radiosity import backend
     from radiosity.mitsuba_scene import path_scene, render
@@ -281,7 +281,12 @@ def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mits
 
 
 def _fit(points):
+    """Log-log least squares over the larger half of the sample counts (at 1-8 spp a render's
+    fixed cost dominates its time, so the slope would not be that of the noise)."""
     out = {}
+    points = sorted(points, key=lambda p: p["spp"])
+    if len(points) >= 4:
+        points = points[len(points) // 2:]
     t = np.log([p["seconds"] for p in points])
     for key in ("relmse", "penumbra_relmse"):
         e = np.array([p[key] for p in points], dtype=float)

@@ -22,19 +22,22 @@ class ShadowMasks:
     """Per emitter cluster: ``umbra`` and ``penumbra`` (partly lit, umbra excluded) masks, ``(h, w) bool``."""
 
     clusters: list  #: list of tuple of emitter names
-    umbra: list  #: one (h, w) bool per cluster
-    penumbra: list  #: one (h, w) bool per cluster
-
-    @property
-    def any_umbra(self):
-        return np.logical_or.reduce(self.umbra) if self.umbra else None
+    umbra: list  #: one (h, w) bool per cluster: all of the cluster hidden
+    penumbra: list  #: one (h, w) bool per cluster: part of it hidden (its umbra excluded)
 
     @property
     def any_penumbra(self):
-        """Pixels in some cluster's penumbra and in no cluster's umbra."""
+        """Pixels in the penumbra of some cluster (partly lit by it): ``union_c (penumbra_c)``."""
         if not self.penumbra:
             return None
-        return np.logical_or.reduce(self.penumbra) & ~self.any_umbra
+        return np.logical_or.reduce(self.penumbra)
+
+    @property
+    def any_umbra(self):
+        """Pixels in the umbra of some cluster and in no cluster's penumbra."""
+        if not self.umbra:
+            return None
+        return np.logical_or.reduce(self.umbra) & ~self.any_penumbra
 
     def summary(self):
         return [{"emitters": list(c), "umbra_pixels": int(u.sum()), "penumbra_pixels": int(p.sum())}
@@ -106,5 +109,5 @@ def shadow_masks(scene, *, spp=8, variant=None) -> ShadowMasks:
                             face_radiance=np.concatenate(vals), spp=spp)
         img = render(mi, ms, seed=0, spp=spp)
         umbras.append(img[..., 0] > 0.5)
-        penumbras.append(img[..., 1] > 0.5)
+        penumbras.append((img[..., 1] > 0.5) & ~umbras[-1])
     return ShadowMasks(names, umbras, penumbras)

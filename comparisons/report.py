@@ -93,6 +93,22 @@ def table_rows(records):
     return header, rows
 
 
+def per_emitter_rows(records):
+    """``(header, rows)`` of penumbra and umbra relMSE per emitter cluster and variant."""
+    ok = [r for r in records if r["status"] == "ok"]
+    if not ok:
+        return [], []
+    clusters = [" + ".join(p["emitters"]) for p in ok[0]["metrics"]["per_emitter"]]
+    header = ["variant"] + [f"{c} {w}" for c in clusters for w in ("penumbra relMSE", "umbra relMSE")]
+    rows = []
+    for r in ok:
+        cells = []
+        for p in r["metrics"]["per_emitter"]:
+            cells += [_fmt(p["penumbra_relmse"], ".3g"), _fmt(p["umbra_relmse"], ".3g")]
+        rows.append([r["name"]] + cells)
+    return header, rows
+
+
 def markdown(data):
     """The metric table (and the equal-time finding) as Markdown."""
     header, rows = table_rows(data["variants"])
@@ -105,6 +121,11 @@ def markdown(data):
             lines.append(f"| {name} | failed: {err} |" + " |" * (len(header) - 2))
         else:
             lines.append("| " + " | ".join([name] + [f"**{t}**" if b else t for t, b in cells]) + " |")
+    eh, erows = per_emitter_rows(data["variants"])
+    if erows:
+        lines += ["", "Per emitter (each cluster's own penumbra and umbra masks):", "",
+                  "| " + " | ".join(eh) + " |", "|" + "---|" * len(eh)]
+        lines += ["| " + " | ".join(r) + " |" for r in erows]
     lines += ["", "Formulas:", ""]
     lines += [f"- {k}: {v}" for k, v in data["formulas"].items()]
     pt = data.get("path_tracing")
@@ -295,6 +316,12 @@ def html_page(data):
         parts += [f"<td class='best'>{_e(t)}</td>" if b else f"<td>{_e(t)}</td>" for t, b in cells]
         parts.append("</tr>")
     parts.append("</tbody></table></div>")
+    eh, erows = per_emitter_rows(data["variants"])
+    if erows:
+        parts.append("<h3>Per emitter</h3><table><thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in eh) +
+                     "</tr></thead><tbody>")
+        parts += ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in erows]
+        parts.append("</tbody></table>")
     parts.append("<h2>Plots</h2><div class='plots'>"
                  "<p><img src='plots/error_vs_time.png' alt='error against time'></p>"
                  "<p><img src='plots/error_vs_elements.png' alt='error against elements'></p>"

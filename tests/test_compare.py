@@ -29,7 +29,7 @@ def test_default_variants_cover_the_meshers_of_the_report():
     meshers = {v.mesher for v in variants}
     assert {"uniform", "seed-split", "seed-split-umbra", "approx-dm", "approx-dm-quality"} <= meshers
     hier = {(v.mesher, v.options.get("hierarchy")) for v in variants}
-    assert ("approx-dm-quality", "flat") in hier and ("approx-dm-quality", "tree") in hier
+    assert ("seed-split-umbra", "flat") in hier and ("seed-split-umbra", "tree") in hier
     assert default in {v.name for v in variants}
 
 
@@ -76,14 +76,15 @@ def test_shadow_masks_of_the_triangle_occluder_sit_on_the_floor_and_are_darker()
     s = load_scene("triangle-occluder")
     m = shadow_masks(s)
     assert [list(c) for c in m.clusters] == [["light"]]
-    umb, pen = m.umbra[0], m.penumbra[0] & ~m.umbra[0]
+    umb, pen = m.umbra[0], m.penumbra[0]
+    assert not (umb & pen).any()
     labels = surface_labels(s)
     floor = [x.name for x in s.surfaces].index("floor")
     assert umb.sum() > 100 and pen.sum() > 5000
     on_floor = (labels == floor) | (labels < 0)
     assert on_floor[umb].all() and on_floor[pen].mean() > 0.99
     lum = luminance(load_reference(s).image)
-    lit = (labels == floor) & ~m.penumbra[0]
+    lit = (labels == floor) & ~pen & ~umb
     lu, lp, ll = lum[umb].mean(), lum[pen].mean(), lum[lit].mean()
     assert lu < 0.4 * lp and lp < ll, (lu, lp, ll)
     # the umbra sees none of the light: only indirect light, a third of the lit floor at most
