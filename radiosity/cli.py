@@ -93,7 +93,8 @@ def cmd_solve(args):
 
     s = load_scene(args.scene)
     opts = SolveOptions(bf_eps=args.bf_eps, a_eps=args.a_eps, rays_per_link=args.rays_per_link, seed=args.seed,
-                        max_rounds=args.max_rounds, variant=args.variant, f_eps=args.f_eps)
+                        max_rounds=args.max_rounds, variant=args.variant, f_eps=args.f_eps,
+                        exact_direct=args.exact_direct)
     mopts = _mesher_options(args, MESHERS)
     res = run(s, mesher=args.mesher, mesher_options=mopts, options=opts, display=args.display, spp=args.spp)
     out = args.out or Path("out") / f"{s.name}-{args.mesher}"
@@ -266,6 +267,9 @@ def build_parser():
     sp.add_argument("--rays-per-link", type=int, default=d.rays_per_link)
     sp.add_argument("--max-rounds", type=int, default=d.max_rounds, help="solve/refine rounds at most")
     sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
+    sp.add_argument("--exact-direct", action="store_true",
+                    help="display direct lighting evaluated exactly at the display's points (visible emitter "
+                         "parts by backprojection) plus the solution's indirect part")
     sp.add_argument("--spp", type=int, default=16, help="samples per pixel of the display render (antialiasing)")
     sp.add_argument("--seed", type=int, default=d.seed)
     sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")

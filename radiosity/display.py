@@ -56,7 +56,7 @@ def constant_mesh(h, leaves, values):
     return verts, faces, np.asarray(values)[rows]
 
 
-def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
+def gouraud_mesh(scene, h, leaves, values, *, return_surface=False, vertex_add=None):
     """Vertex-interpolated reconstruction without cracks at T-vertices.
 
     Parameters
@@ -65,6 +65,10 @@ def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
         Per-leaf values.
     return_surface : bool
         Also return the input surface of every vertex.
+    vertex_add : callable, optional
+        ``vertex_add(surface, points (n, 3), toward (n, 3)) -> (n, c)``: added to the vertex
+        values of a surface (``toward``: the area-weighted centroid of the leaves around each
+        vertex, on the vertex's side of a contact line).
 
     Returns
     -------
@@ -79,7 +83,9 @@ def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
     surf_of = h.surface[leaves]
     for s in np.unique(surf_of):
         sel = np.nonzero(surf_of == s)[0]
-        v, f, c = _gouraud_surface(scene.surfaces[s], h, leaves[sel], values[sel], contact_segments(scene, s))
+        add = None if vertex_add is None else (lambda p, t, s=s: vertex_add(s, p, t))
+        v, f, c = _gouraud_surface(scene.surfaces[s], h, leaves[sel], values[sel], contact_segments(scene, s),
+                                   vertex_add=add)
         out_v.append(v)
         out_f.append(f + base)
         out_c.append(c)
@@ -89,7 +95,7 @@ def gouraud_mesh(scene, h, leaves, values, *, return_surface=False):
     return res + (np.concatenate(out_s),) if return_surface else res
 
 
-def _gouraud_surface(surface, h, leaves, values, sharp=()):
+def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
     frame = surface.frame
     nv = h.nverts[leaves]
     polys = h.verts[leaves]  # (L, V, 3)
@@ -184,6 +190,10 @@ def _gouraud_surface(surface, h, leaves, values, sharp=()):
     np.add.at(acc, cols, values[rows] * w[:, None])
     wsum = np.bincount(cols, weights=w, minlength=len(uniq2))
     vval = acc / np.maximum(wsum, 1e-300)[:, None]
+    if vertex_add is not None:
+        cacc = np.zeros((len(uniq2), 3))
+        np.add.at(cacc, cols, h.centroid[leaves][rows] * w[:, None])
+        vval = vval + vertex_add(uniq3, cacc / np.maximum(wsum, 1e-300)[:, None])
 
     # Triangulate: plain fans where a leaf has no T-vertex, centroid fans where it has
     verts3 = [uniq3]
@@ -239,9 +249,18 @@ def display_mesh(solution, display="gouraud"):
     -------
     vertices : (n, 3), faces : (m, 3), values : (n, 3) or (m, 3) radiosity, per_vertex : bool
     """
+    if getattr(solution.options, "exact_direct", False):
+        key = ("display", display)
+        if key not in solution.cache:
+            solution.cache[key] = _exact_direct_mesh(solution, display)
+        return solution.cache[key]
+    return _display_mesh(solution, display)
+
+
+def _display_mesh(solution, display, values=None, vertex_add=None):
     h = solution.hierarchy
     leaves = h.leaves
-    B = solution.B[leaves]
+    B = solution.B[leaves] if values is None else values
     # lift every surface off its plane along its front normal by the ray offset, so that
     # back-to-back polygons (an occluder seen from both sides) never fight for a pixel
     off = tol.ray_offset * solution.scene.diagonal
@@ -250,10 +269,58 @@ def display_mesh(solution, display="gouraud"):
         v = v + off * np.repeat(h.normal[leaves], h.verts.shape[1], axis=0)
         return v, f, c, False
     if display == "gouraud":
-        v, f, c, surf = gouraud_mesh(solution.scene, h, leaves, B, return_surface=True)
+        v, f, c, surf = gouraud_mesh(solution.scene, h, leaves, B, return_surface=True, vertex_add=vertex_add)
         normals = np.array([s.normal for s in solution.scene.surfaces])
         return v + off * normals[surf], f, c, True
     raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
+
+
+def _exact_direct_mesh(solution, display):
+    """:func:`display_mesh` with exact direct lighting: ``E + rho (H_exact + H - H_direct)``, the
+    hierarchical indirect part ``H - H_direct`` reconstructed as usual and the exact direct
+    irradiance (:func:`radiosity.exact_dm.direct_irradiance`) evaluated at the display's vertices
+    (``gouraud``) or at each leaf's quadrature points (``constant``).
+
+    Writes ``solution.cache["exact_direct_stats"]``: ``points`` evaluated, ``time_s``, and
+    ``vertex_change``: the sum over displayed values of ``|exact - plain|`` over that of the plain
+    display's values (the effect of exact direct lighting on its own).
+    """
+    import time
+
+    from .exact_dm import direct_irradiance
+    from .formfactor import quadrature
+
+    if display not in DISPLAYS:
+        raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
+    if solution.H_direct is None:
+        raise ValueError("the solution carries no hierarchical direct part: solve with exact_direct=True")
+    scene, h = solution.scene, solution.hierarchy
+    leaves = h.leaves
+    rho_s = np.array([scene.material_of(s).reflectance for s in scene.surfaces])
+    normals = np.array([s.normal for s in scene.surfaces])
+    rho = rho_s[h.surface[leaves]]
+    base = solution.B[leaves] - rho * solution.H_direct[leaves]  # emission and indirect light
+    t0 = time.perf_counter()
+    count = [0]
+    if display == "constant":
+        pts, w = quadrature(h.verts[leaves])
+        m, C, _ = pts.shape
+        surf = np.repeat(h.surface[leaves], C)
+        hx = direct_irradiance(scene, pts.reshape(-1, 3), normals[surf], surf).reshape(m, C, 3)
+        count[0] = m * C
+        res = _display_mesh(solution, display, values=base + rho * (hx * w[..., None]).sum(axis=1))
+    else:
+        def add(s, p, toward):
+            count[0] += len(p)
+            n = np.broadcast_to(normals[s], p.shape)
+            return rho_s[s] * direct_irradiance(scene, p, n, np.full(len(p), s), toward=toward)
+
+        res = _display_mesh(solution, display, values=base, vertex_add=add)
+    t = time.perf_counter() - t0
+    plain = _display_mesh(solution, display)[2]
+    change = float(np.abs(res[2] - plain).sum() / max(float(np.abs(plain).sum()), 1e-300))
+    solution.cache["exact_direct_stats"] = {"points": int(count[0]), "time_s": t, "vertex_change": change}
+    return res
 
 
 def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None,

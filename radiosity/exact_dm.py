@@ -99,6 +99,8 @@ class Segments:
         ``"VE"``, ``"EV"`` or ``"D0"`` (a contact line).
     emitter : (n,) int
         Emitter surface (``-1`` for contact lines).
+    apex : (n, 3) float
+        The wedge's apex: the emitter vertex (VE), the occluder vertex (EV), NaN (D0).
     """
 
     receiver: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -107,8 +109,9 @@ class Segments:
     degree: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     kind: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype="<U2"))
     emitter: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    apex: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
-    FIELDS = ("receiver", "a", "b", "degree", "kind", "emitter")
+    FIELDS = ("receiver", "a", "b", "degree", "kind", "emitter", "apex")
 
     def __len__(self):
         return len(self.receiver)
@@ -644,7 +647,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
         len_after += float(ln[ok].sum())
         vw = vw[ok]
         parts.append(Segments(receiver=wd["receiver"][vw], a=a3[ok], b=b3[ok], degree=wd["degree"][vw],
-                              kind=wd["kind"][vw], emitter=np.full(len(vw), e)))
+                              kind=wd["kind"][vw], emitter=np.full(len(vw), e), apex=wd["apex"][vw]))
     # contact lines (those along the receiver's own outline are no discontinuity inside it)
     for r in range(len(scene.surfaces)):
         cs = contact_segments(scene, r)
@@ -653,7 +656,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
         if len(cs):
             parts.append(Segments(receiver=np.full(len(cs), r), a=cs[:, 0], b=cs[:, 1],
                                   degree=np.zeros(len(cs), np.int64), kind=np.full(len(cs), "D0"),
-                                  emitter=np.full(len(cs), -1)))
+                                  emitter=np.full(len(cs), -1), apex=np.full((len(cs), 3), np.nan)))
     segs = Segments.concat(parts)
     if stats is not None:
         stats["wedges"] = int(n_wedges)
@@ -876,6 +879,9 @@ class _Backprojection:
         self.epieces, _ = geo.pad_polygons(es.convex_pieces())
         uo = self.rf.to_unit(es.outer_2d())
         self.ulo, self.uhi = uo.min(axis=0), uo.max(axis=0)
+        from scipy.spatial import ConvexHull
+
+        self.uhull = uo[ConvexHull(uo).vertices]  # counter-clockwise
         P, nv, owner, pn = _pieces(scene)
         hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
         front = (hp.max(axis=1) > self.eps) & (owner != e)
@@ -909,7 +915,21 @@ class _Backprojection:
         y = X[ii][:, None, :] + (c2 - X[ii][:, None, :]) * (hxx / np.maximum(hxx - hp, 1e-300))[..., None]
         u2 = self.rf.to_unit(geo.to_2d(y.reshape(-1, 3), self.rf.frame)).reshape(len(ii), -1, 2)
         ov = np.all(u2.min(axis=1) <= self.uhi, axis=1) & np.all(u2.max(axis=1) >= self.ulo, axis=1)
-        return ii[ov], kk[ov], u2[ov]
+        ii, kk, u2 = ii[ov], kk[ov], u2[ov]
+        # separating axes: an edge of the (convex) projection with the emitter's hull outside it,
+        # or an edge of the hull with the projection outside it
+        hull = self.uhull
+        sgn = np.sign(0.5 * (u2[..., 0] * np.roll(u2, -1, axis=1)[..., 1]
+                             - np.roll(u2, -1, axis=1)[..., 0] * u2[..., 1]).sum(axis=1))
+        d = np.roll(u2, -1, axis=1) - u2  # (m, W, 2)
+        cr = (d[:, :, None, 0] * (hull[None, None, :, 1] - u2[:, :, None, 1])
+              - d[:, :, None, 1] * (hull[None, None, :, 0] - u2[:, :, None, 0])) * sgn[:, None, None]
+        sep = np.any(np.all(cr < -1e-12, axis=2), axis=1)
+        hd = np.roll(hull, -1, axis=0) - hull  # counter-clockwise hull
+        cr2 = hd[None, None, :, 0] * (u2[:, :, None, 1] - hull[None, None, :, 1]) \
+            - hd[None, None, :, 1] * (u2[:, :, None, 0] - hull[None, None, :, 0])
+        sep |= np.any(np.all(cr2 < -1e-12, axis=1), axis=1)
+        return ii[~sep], kk[~sep], u2[~sep]
 
     def visible(self, X, Nx, recv, return_form_factor=False):
         """Visible contours per point (or, with ``return_form_factor``, the form factors ``(n,)``)."""
@@ -923,6 +943,23 @@ class _Backprojection:
         out_f = np.zeros(n)
         out_c = [[] for _ in range(n)]
         ii, kk, u2 = self.projections(X, recv)
+        # projections counter-clockwise (padding repeats a vertex: zero-length edges)
+        u2n = np.roll(u2, -1, axis=1)
+        area = 0.5 * (u2[..., 0] * u2n[..., 1] - u2n[..., 0] * u2[..., 1]).sum(axis=1)
+        keep = area > 1e-14
+        flip = area < -1e-14
+        u2 = np.where(flip[:, None, None], u2[:, ::-1], u2)
+        keep |= flip
+        ii, u2 = ii[keep], u2[keep]
+        # umbra: one projected convex piece holds the whole emitter
+        ue = self.rf.to_unit(self.es.outer_2d())
+        ea, eb = u2, np.roll(u2, -1, axis=1)
+        d = eb - ea
+        cr = d[:, :, None, 0] * (ue[None, None, :, 1] - ea[:, :, None, 1]) \
+            - d[:, :, None, 1] * (ue[None, None, :, 0] - ea[:, :, None, 0])  # (m, W, emitter vertices)
+        holds = np.all(cr >= -1e-12, axis=(1, 2))
+        umbra = np.zeros(n, bool)
+        umbra[ii[holds]] = True
         shadowed = np.zeros(n, bool)
         shadowed[ii] = True
         plain = front & ~shadowed
@@ -938,20 +975,14 @@ class _Backprojection:
         starts = np.searchsorted(ii, np.arange(n))
         ends = np.searchsorted(ii, np.arange(n), side="right")
         o, uu, vv, nn = self.rf.frame
-        todo = np.nonzero(front & (shadowed | (not return_form_factor)))[0]
+        todo = np.nonzero(front & ~umbra & (shadowed | (not return_form_factor)))[0]
+        o3 = geo.to_3d(self.rf.from_unit(np.zeros((1, 2))), self.rf.frame)[0]
+        big = np.array([[-4.0, -4.0], [5.0, -4.0], [5.0, 5.0], [-4.0, 5.0]])
+        fx, fc = [], []  # point and contour of every visible contour, for the form factors
         for i in todo:
             cs = self.region
             if ends[i] > starts[i]:
-                polys = []
-                for q in u2[starts[i]:ends[i]]:
-                    q = geo.remove_duplicate_points(q)
-                    if len(q) < 3:
-                        continue
-                    if geo.signed_area_2d(q) < 0:
-                        q = q[::-1]
-                    polys.append(q)
-                if polys:
-                    cs = cs - manifold3d.CrossSection(polys, manifold3d.FillRule.NonZero)
+                cs = cs - manifold3d.CrossSection(list(u2[starts[i]:ends[i]]), manifold3d.FillRule.NonZero)
             # x's tangent plane: keep the side in front of x
             g3 = Nx[i]
             ev = (self.verts - X[i]) @ g3
@@ -959,19 +990,36 @@ class _Backprojection:
                 continue
             if ev.min() < 0:
                 # (y - x).n >= 0 with y = to_3d(from_unit(q)): linear in the unit coordinates q
-                c0 = float((geo.to_3d(self.rf.from_unit(np.zeros((1, 2))), self.rf.frame)[0] - X[i]) @ g3)
+                c0 = float((o3 - X[i]) @ g3)
                 gu = float(uu @ g3) * self.rf.scale
                 gv = float(vv @ g3) * self.rf.scale
-                big = np.array([[-4.0, -4.0], [5.0, -4.0], [5.0, 5.0], [-4.0, 5.0]])
                 half = geo.clip_convex(big, np.zeros(2), np.array([gu, gv]), -c0)
                 if len(half) < 3:
                     continue
                 cs = cs ^ manifold3d.CrossSection([half], manifold3d.FillRule.Positive)
-            contours = [self.rf.to_3d(np.asarray(c, dtype=float)) for c in cs.to_polygons()]
+            polys = cs.to_polygons()
             if return_form_factor:
-                out_f[i] = _lambert_contours(X[i], Nx[i], contours)
+                fx.extend([i] * len(polys))
+                fc.extend(polys)
             else:
-                out_c[i] = contours
+                out_c[i] = [self.rf.to_3d(np.asarray(c, dtype=float)) for c in polys]
+        if return_form_factor and fc:
+            # Lambert's contour formula over all visible contours at once (holes count negative)
+            k = np.array([len(c) for c in fc])
+            pid = np.repeat(np.array(fx), k)
+            p = self.rf.to_3d(np.concatenate(fc))
+            start = np.repeat(np.cumsum(k) - k, k)
+            nxt = np.arange(len(p)) + 1
+            nxt = np.where(nxt - start == np.repeat(k, k), start, nxt)
+            r, rn = p - X[pid], p[nxt] - X[pid]
+            c = np.cross(r, rn)
+            cn = np.linalg.norm(c, axis=1)
+            theta = np.arctan2(cn, np.einsum("ij,ij->i", r, rn))
+            ok = cn > 1e-300
+            term = np.where(ok, theta * np.einsum("ij,ij->i", c, Nx[pid]) / np.where(ok, cn, 1.0), 0.0)
+            f = -np.bincount(pid, weights=term, minlength=n) / (2 * math.pi)
+            sel = np.unique(pid)
+            out_f[sel] = np.maximum(f[sel], 0.0)
         return out_f if return_form_factor else out_c
 
 

@@ -41,6 +41,8 @@ def run(scene, *, mesher="uniform", mesher_options=None, options=None, display="
     st["render_spp"] = spp
     st["render_nonfinite_pixels"] = nonfinite
     st["time_s"]["render"] = t_render
+    if sol.options.exact_direct:
+        st["exact_direct"] = sol.cache["exact_direct_stats"]
     st["time_s"]["total"] = time.perf_counter() - t0
     st["peak_rss_mb"] = peak_rss_mb()
     st["mesh"] = {k: v for k, v in sol.mesh_stats.items() if k != "options"}
@@ -80,6 +82,10 @@ def summary(stats) -> str:
         f"render {t['render']:.2f} s, total {t['total']:.2f} s;  peak memory {stats['peak_rss_mb']:.0f} MB",
         "surfaces  (area-weighted radiosity B, R G B)",
     ]
+    if "exact_direct" in stats:
+        x = stats["exact_direct"]
+        lines.insert(-1, f"direct    exact at {x['points']} points in {x['time_s']:.2f} s; displayed values "
+                         f"change by {100 * x['vertex_change']:.2f} % (sum of |change| over sum of values)")
     for name, s in stats["surfaces"].items():
         b = s["radiosity"]
         lines.append(f"  {name:24s} {s['elements']:6d} elements  B = {b[0]:9.4g} {b[1]:9.4g} {b[2]:9.4g}")

@@ -65,6 +65,10 @@ class SolveOptions:
     max_elements: int = 400_000
     seed: int = 0
     variant: str | None = None
+    #: display direct lighting evaluated exactly at the display's vertices (the visible part of
+    #: each emitter by backprojection, :func:`radiosity.exact_dm.direct_irradiance`) plus the
+    #: hierarchical solution's indirect part
+    exact_direct: bool = False
 
 
 @dataclass
@@ -101,6 +105,11 @@ class Solution:
     stats: dict
     options: SolveOptions
     mesh_stats: dict
+    #: (N, 3) the part of ``H`` gathered straight from the emitters' emission (leaves; with
+    #: ``options.exact_direct`` only, else None)
+    H_direct: np.ndarray = None
+    #: results derived from the solution once (display meshes)
+    cache: dict = field(default_factory=dict)
 
 
 def facing(h, i, j):
@@ -404,7 +413,13 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
     }
     H = np.zeros((h.n, 3))
     H[leaves] = s.H_leaf
-    return Solution(scene, h, s.links, s.B, H, stats, opt, mesh.stats)
+    H_direct = None
+    if opt.exact_direct:
+        # gathered from the emission alone: the hierarchical estimate of direct lighting
+        lv, anc_m, avg, g = s.operators()
+        H_direct = np.zeros((h.n, 3))
+        H_direct[lv] = anc_m @ (g @ (avg @ s.E_s[h.surface[lv]]))
+    return Solution(scene, h, s.links, s.B, H, stats, opt, mesh.stats, H_direct=H_direct)
 
 
 def peak_rss_mb():
