@@ -143,7 +143,9 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
         if len(occ) < 3:
             return _empty(), _empty()
     pen_parts, umb = [], None
-    h_occ = float(((occ - o) @ n).max())
+    heights = (occ - o) @ n
+    h_occ = float(heights.max())
+    occ_unclipped = None  # the occluder's projection polygon where no slab clips it
     for piece in emitter_pieces:
         h_e = (piece - o) @ n
         # Below every emitter vertex (clipped to none of their slabs), the penumbra is the hull
@@ -153,7 +155,18 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
         projs = []
         blocked_all = True
         for e in piece:
-            p = project_from_point(e, occ, o, n)
+            # project_from_point, without its clipping where the slab below e holds all of it
+            he = float(np.dot(e - o, n))
+            eps = tol.ray_offset * max(he, 1e-300)
+            if he > 0 and (heights - eps).min() >= 0 and (-heights - (eps - he)).min() >= 0:
+                if occ_unclipped is None:
+                    occ_unclipped = geo.remove_duplicate_points(occ)
+                p = None
+                if len(occ_unclipped) >= 3:
+                    qq = occ_unclipped
+                    p = e + (qq - e) * (he / np.maximum((e - qq) @ n, 1e-300))[:, None]
+            else:
+                p = project_from_point(e, occ, o, n)
             if p is None:
                 blocked_all = False
                 continue
