@@ -374,6 +374,12 @@ def shadow(scene, receiver, emitters, *, occluders=None):
         epieces = [p for p in esurf.convex_pieces()
                    if np.max((p - surf.outer[0]) @ surf.normal) > 0]  # emitter parts in front of the receiver
         pen, umb = _empty(), _empty()
+        if not epieces or float(((surf.outer - esurf.outer[0]) @ esurf.normal).max()) <= 0:
+            # the receiver is wholly behind the emitter's plane (or the emitter behind the
+            # receiver's): the emitter lights none of it, so none of it is in its shadow
+            pen_all = pen_all + pen
+            umb_all = umb if umb_all is None else (umb_all ^ umb)
+            continue
         for k, pieces in occluder_pieces(scene, receiver, [em]):
             if occluders is not None and k not in occluders:
                 continue
