@@ -36,10 +36,11 @@ STYLE = {
     "holes": {"color": (0, 0, 0), "width": 1.6},
     "penumbra": {"color": (0, 70, 255), "width": 2.0},
     "umbra": {"color": (225, 0, 0), "width": 2.0},
+    "discontinuities": {"color": (0, 150, 70), "width": 1.4},
     "title": (0, 0, 0),
 }
 #: Layers drawn as closed polylines, back to front.
-LAYERS = ("elements", "outline", "holes", "penumbra", "umbra")
+LAYERS = ("elements", "outline", "holes", "discontinuities", "penumbra", "umbra")
 DEFAULT_SIZE = 800
 
 
@@ -68,7 +69,9 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         ``title`` (list of lines), ``bounds`` ((2,) lo, (2,) hi of the surface outline),
         and closed polylines (lists of ``(k, 2)`` float arrays): ``elements`` (one per
         element), ``outline`` (the outer contour), ``holes``, ``penumbra`` and ``umbra``
-        (every contour of every emitter cluster's shadow, outer and inner).
+        (every contour of every emitter cluster's shadow, outer and inner),
+        ``discontinuities`` (two-point polylines: the discontinuity segments of a mesher that
+        records them, ``exact-dm``'s ``segments``; empty otherwise).
         ``clusters`` names the emitter clusters whose shadows were drawn.
     """
     from .meshing import element_quality
@@ -97,6 +100,9 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         if pen or umb:
             drawn.append([scene.surfaces[e].name for e in cl])
 
+    segs = getattr(mesh_result, "segments", {}).get(r)  # exact-dm: (a, b, degree) in the frame
+    discontinuities = [] if segs is None else [np.stack([a, b]) for a, b in zip(segs[0], segs[1])]
+
     outline = surf.outer_2d()
     mesher = mesh_result.stats.get("mesher", "?")
     angle = "-" if min_angle is None else f"{min_angle:.1f}\u00b0"
@@ -115,6 +121,7 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         "holes": surf.holes_2d(),
         "penumbra": penumbra,
         "umbra": umbra,
+        "discontinuities": discontinuities,
         "clusters": drawn,
     }
 

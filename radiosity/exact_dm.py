@@ -77,6 +77,9 @@ MIN_LENGTH = 1e-6
 #: Direct illumination at a vertex is evaluated this fraction of the scene diagonal into the
 #: elements around it (the two sides of a contact line see different things).
 INSET = 1e-6
+#: Visible parts of an emitter smaller than this fraction of its area are dropped (slivers left
+#: between the projections of pieces that share an edge, at the polygon algebra's grid size).
+SLIVER_AREA = 1e-7
 CHUNK = 4096
 
 
@@ -857,9 +860,20 @@ def visible_part(scene, emitter, x, n, *, receiver=-1):
         Contours (outer counter-clockwise seen from the emitter's front, holes clockwise); empty
         when nothing is visible.
     """
-    vis = _Backprojection(scene, emitter)
-    cs = vis.visible(np.asarray(x, float)[None], np.asarray(n, float)[None], np.array([receiver]))
-    return cs[0]
+    return visible_parts(scene, emitter, np.asarray(x, float)[None], np.asarray(n, float)[None],
+                         np.array([receiver]))[0]
+
+
+def visible_parts(scene, emitter, points, normals, receivers):
+    """:func:`visible_part` for many points, ``(n, 3), (n, 3), (n,) -> list of lists of contours``."""
+    bp = _Backprojection(scene, emitter)
+    out = []
+    X = np.asarray(points, float).reshape(-1, 3)
+    Nx = np.asarray(normals, float).reshape(-1, 3)
+    recv = np.asarray(receivers, np.int64).reshape(-1)
+    for s in range(0, len(X), CHUNK):
+        out += bp.visible(X[s:s + CHUNK], Nx[s:s + CHUNK], recv[s:s + CHUNK])
+    return out
 
 
 class _Backprojection:
@@ -882,6 +896,8 @@ class _Backprojection:
         from scipy.spatial import ConvexHull
 
         self.uhull = uo[ConvexHull(uo).vertices]  # counter-clockwise
+        #: visible contours below this area (unit frame) are numerical slivers
+        self.min_area = SLIVER_AREA * self.region.area()
         P, nv, owner, pn = _pieces(scene)
         hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
         front = (hp.max(axis=1) > self.eps) & (owner != e)
@@ -997,7 +1013,8 @@ class _Backprojection:
                 if len(half) < 3:
                     continue
                 cs = cs ^ manifold3d.CrossSection([half], manifold3d.FillRule.Positive)
-            polys = cs.to_polygons()
+            # cracks between the projections of pieces sharing an edge leave slivers of no area
+            polys = [c for c in cs.to_polygons() if abs(geo.signed_area_2d(c)) > self.min_area]
             if return_form_factor:
                 fx.extend([i] * len(polys))
                 fc.extend(polys)

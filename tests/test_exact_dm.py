@@ -17,7 +17,8 @@ import pytest
 
 from radiosity import geometry as geo
 from radiosity.display import display_mesh
-from radiosity.exact_dm import critical_segments, direct_irradiance, surface_segments_2d, visible_part
+from radiosity.exact_dm import (critical_segments, direct_irradiance, surface_segments_2d, visible_part,
+                                visible_parts)
 from radiosity.meshing import build_mesh
 from radiosity.scene import builtin_scenes, load_scene, parse_scene
 from radiosity.shadows import shadow
@@ -118,6 +119,50 @@ def test_rotated_triangle_has_only_d2():
     s = _scene("triangle-occluder-rotated")
     a, b, deg = _floor_segments_xz(s)
     assert len(deg) == 24 and np.all(deg == 2)
+
+
+def _crosses(p, q, a, b):
+    """Whether segments ``p-q`` (m, 2) cross or touch any of ``a-b`` (k, 2), ``-> (m,) bool``."""
+    def orient(u, v, w):
+        return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
+    o1, o2 = orient(p[:, None], q[:, None], a[None]), orient(p[:, None], q[:, None], b[None])
+    o3, o4 = orient(a[None], b[None], p[:, None]), orient(a[None], b[None], q[:, None])
+    return ((o1 * o2 <= 1e-9) & (o3 * o4 <= 1e-9)).any(axis=1)
+
+
+@pytest.mark.parametrize("scene_name, emitter", [("triangle-occluder-rotated", "light"), ("cornell-box", "light"),
+                                                 ("vega-room", "lamp")])
+def test_visible_structure_changes_only_across_segments(scene_name, emitter):
+    """Completeness: on a 7.5 mm grid of floor points, wherever the combinatorial structure of the
+    visible part of the emitter (the vertex counts of its contours) differs between two neighbouring
+    points, a segment of that emitter (or a contact line) crosses the grid edge between them.
+
+    (The Vega room's blue light is left out: from floor points, the red wall's pieces reach down to
+    the plane through the point parallel to the tilted light, whose projections from the point land
+    thousands of millimetres away and leave cracks of a few hundredths of a millimetre between the
+    projections of pieces that share an edge; their area is below 1e-4 of the light's.)
+    """
+    s = _scene(scene_name)
+    f = s.surface_index("floor")
+    e = s.surface_index(emitter)
+    g = np.arange(3.75, 549.0, 7.5)
+    xx, zz = np.meshgrid(g, g, indexing="ij")
+    pts = np.stack([xx.ravel(), np.zeros(xx.size), zz.ravel()], axis=1)
+    cs = visible_parts(s, e, pts, np.tile([0.0, 1.0, 0.0], (len(pts), 1)), np.full(len(pts), f))
+    frame = s.surfaces[e].frame
+    sig = np.array([hash(tuple(sorted(len(geo.remove_collinear_2d(geo.to_2d(c, frame))) for c in v)))
+                    for v in cs]).reshape(xx.shape)
+    segs = critical_segments(s).on(f)
+    m = (segs.emitter == e) | (segs.degree == 0)
+    a, b = segs.a[m][:, [0, 2]], segs.b[m][:, [0, 2]]
+    p2 = pts[:, [0, 2]].reshape(xx.shape + (2,))
+    changes = 0
+    for p, q, d in ((p2[:-1], p2[1:], sig[:-1] != sig[1:]), (p2[:, :-1], p2[:, 1:], sig[:, :-1] != sig[:, 1:])):
+        changes += int(d.sum())
+        ok = _crosses(p[d], q[d], a, b)
+        assert ok.all(), (p[d][~ok][:5], q[d][~ok][:5])
+    assert changes > 100
 
 
 # ----------------------------------------------------------------------------
