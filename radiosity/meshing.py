@@ -576,7 +576,8 @@ def convex_groups(v, f, max_vertices=8):
         if len(merged) > max_vertices + 2:
             continue
         poly = [vl[k] for k in merged]
-        if not _is_convex_pts(poly) or len(_remove_collinear_pts(poly)) > max_vertices:
+        if not _is_convex_pts(poly) or \
+                (len(poly) > max_vertices and len(_remove_collinear_pts(poly)) > max_vertices):
             continue
         # keep the vertex loop (collinear points included) so later merges find shared edges
         loops[g1] = merged
