@@ -435,12 +435,8 @@ def _split_segments(segs, eps):
     verts = np.array(verts)
     original = np.array(original)
     # merge coincident vertices
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(verts)
-    pairs = tree.query_pairs(eps, output_type="ndarray")
     label = np.arange(len(verts))
-    for x, y in sorted(map(tuple, pairs)):
+    for x, y in _close_pairs(verts, eps):
         rx, ry = label[x], label[y]
         while label[rx] != rx:
             rx = label[rx]
@@ -464,6 +460,24 @@ def _split_segments(segs, eps):
     edges = edges[edges[:, 0] != edges[:, 1]]
     edges = np.unique(np.sort(edges, axis=1), axis=0)
     return verts[rep], edges
+
+
+def _close_pairs(points, eps):
+    """Index pairs ``(i, j)``, ``i < j``, of 2D points at most ``eps`` apart, sorted.
+
+    The points are swept in order of x; only neighbours within ``eps`` in x are compared.
+    """
+    p = np.asarray(points, dtype=float)
+    order = np.argsort(p[:, 0], kind="stable")
+    xs = p[order, 0]
+    end = np.searchsorted(xs, xs + eps, side="right")
+    pairs = []
+    for a in np.nonzero(end - np.arange(len(p)) > 1)[0].tolist():
+        i = int(order[a])
+        for j in order[a + 1:end[a]].tolist():
+            if math.hypot(p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]) <= eps:
+                pairs.append((min(i, j), max(i, j)))
+    return sorted(pairs)
 
 
 def _cs_unit(p2, rf):
