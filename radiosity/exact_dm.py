@@ -18,9 +18,11 @@ feature of an occluder crosses a feature of the emitter:
 Features are those of the surfaces' contours (outer and holes, collinear vertices dropped):
 the cuts between the convex pieces of one surface are no edges of it. Edges and vertices
 shared by several surfaces (the faces of a box, back-to-back polygons) are taken once.
-Edge-edge-edge (EEE) events, whose critical surfaces are quadrics (three mutually skew edges,
-e.g. an emitter edge and two occluder edges), are left out; with one convex emitter and
-occluders that do not overlap as seen from it they do not arise.
+Edge-edge-edge (EEE) events, whose critical surfaces are quadrics (lines through three mutually
+skew edges: an emitter edge and two occluder edges), are left out. They arise only where, seen
+from the receiver, the shadows of two occluders that are not coplanar overlap (in the Vega room,
+where the table's edges cross the window's blue image); there the mesh lacks those curved
+discontinuities. Edges of one plane (a window's frame and its mullions) give no EEE event.
 
 Visibility of a wedge
 ---------------------

@@ -138,10 +138,11 @@ def test_visible_structure_changes_only_across_segments(scene_name, emitter):
     visible part of the emitter (the vertex counts of its contours) differs between two neighbouring
     points, a segment of that emitter (or a contact line) crosses the grid edge between them.
 
-    (The Vega room's blue light is left out: from floor points, the red wall's pieces reach down to
-    the plane through the point parallel to the tilted light, whose projections from the point land
-    thousands of millimetres away and leave cracks of a few hundredths of a millimetre between the
-    projections of pieces that share an edge; their area is below 1e-4 of the light's.)
+    (The Vega room's blue light is left out: the red wall's convex pieces share edges whose
+    projections onto the tilted light come out collinear only to rounding, and the polygon
+    difference leaves degenerate spikes of next to no area along them, which change the vertex
+    counts though not the form factor: the exact values there agree with 512 x 512 rays to 1e-6 of
+    the unoccluded value.)
     """
     s = _scene(scene_name)
     f = s.surface_index("floor")
