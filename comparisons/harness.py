@@ -93,14 +93,13 @@ def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Contex
                          f"{scene.camera.resolution[0]}x{scene.camera.resolution[1]}")
     labels = surface_labels(scene, variant=variant)
     masks = shadow_masks(scene, variant=variant)
-    shadowed = np.logical_or.reduce(masks.penumbra + masks.umbra) if masks.penumbra else np.zeros((h, w), bool)
-    region = binary_dilation(shadowed, iterations=4) if shadowed.any() else shadowed
+    # shadow boundaries are looked for in the penumbrae, dilated: there the light changes
+    pen = masks.any_penumbra if masks.penumbra else np.zeros((h, w), bool)
+    region = binary_dilation(pen, iterations=4) if pen.any() else pen
     exclude = M.geometric_edges(labels)
     ref_edges = M.shadow_edges(ref.image, region, exclude=exclude)
     if draw_surface is None:
-        pen = masks.any_penumbra
-        counts = np.bincount(labels[(pen if pen is not None else shadowed) & (labels >= 0)],
-                             minlength=len(scene.surfaces))
+        counts = np.bincount(labels[pen & (labels >= 0)], minlength=len(scene.surfaces))
         draw_surface = int(np.argmax(counts)) if counts.any() else 0
     return Context(scene, ref, labels, masks, M.flip_parameters(ref.image), exclude, region, ref_edges,
                    int(draw_surface), time.perf_counter() - t0)
