@@ -361,6 +361,20 @@ def _pieces(scene):
     return verts, nv, np.array(owner), av / np.linalg.norm(av, axis=1, keepdims=True)
 
 
+def _frame2(p, origin, u, v):
+    """Coordinates of points ``(m, 3)`` in per-row plane frames ``(origin, u, v)``, ``-> (m, 2)``."""
+    r = p - origin
+    return np.stack([np.einsum("mk,mk->m", r, u), np.einsum("mk,mk->m", r, v)], axis=1)
+
+
+def _central_t(c, X0, X1):
+    """Parameter ``t`` where the line from the origin through ``c`` meets ``X0 + t (X1 - X0)`` (rows, 2D)."""
+    D = X1 - X0
+    num = -(c[:, 0] * X0[:, 1] - c[:, 1] * X0[:, 0])
+    den = c[:, 0] * D[:, 1] - c[:, 1] * D[:, 0]
+    return num / np.where(np.abs(den) > 1e-300, den, 1e-300)
+
+
 def _blocked_intervals(wd, e, pieces, eps):
     """Parameter intervals of each wedge's receiver segment whose lines of sight another polygon hides.
 
@@ -368,8 +382,7 @@ def _blocked_intervals(wd, e, pieces, eps):
     -------
     wedge : (k,) int, t0 : (k,) float, t1 : (k,) float
     """
-    P, nv, owner, pn = pieces
-    M, V, _ = P.shape
+    P, _, owner, pn = pieces
     A = wd["apex"]
     x0, x1, q0, q1 = wd["x0"], wd["x1"], wd["q0"], wd["q1"]
     W = len(A)
@@ -424,18 +437,13 @@ def _blocked_intervals(wd, e, pieces, eps):
         u = x0[wi] - A[wi]
         u = u / np.maximum(np.linalg.norm(u, axis=1), 1e-300)[:, None]
         vax = np.cross(N[wi], u)
-
-        def to2(p):
-            r = p - A[wi]
-            return np.stack([np.einsum("mk,mk->m", r, u), np.einsum("mk,mk->m", r, vax)], axis=1)
-
-        C0, C1 = to2(c0), to2(c1)
-        X0, X1 = to2(x0[wi]), to2(x1[wi])
-        Dx = X1 - X0
+        Aw = A[wi]
+        C0, C1 = _frame2(c0, Aw, u, vax), _frame2(c1, Aw, u, vax)
+        X0, X1 = _frame2(x0[wi], Aw, u, vax), _frame2(x1[wi], Aw, u, vax)
         tris = [(X0, X1)]
         ev = wd["kind"][wi] == "EV"
         if ev.any():
-            tris.append((to2(q0[wi]), to2(q1[wi])))
+            tris.append((_frame2(q0[wi], Aw, u, vax), _frame2(q1[wi], Aw, u, vax)))
         for k, (T1, T2) in enumerate(tris):
             # clip the chord to the triangle (origin, T1, T2)
             lo, hi = np.zeros(len(wi)), np.ones(len(wi))
@@ -453,15 +461,8 @@ def _blocked_intervals(wd, e, pieces, eps):
                 continue
             D = C1 - C0
             lo, hi = np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
-            ta_pts = C0 + lo[:, None] * D
-            tb_pts = C0 + hi[:, None] * D
-
-            def tpar(c):
-                num = -(c[:, 0] * X0[:, 1] - c[:, 1] * X0[:, 0])
-                den = c[:, 0] * Dx[:, 1] - c[:, 1] * Dx[:, 0]
-                return num / np.where(np.abs(den) > 1e-300, den, 1e-300)
-
-            ta, tb = tpar(ta_pts), tpar(tb_pts)
+            ta = _central_t(C0 + lo[:, None] * D, X0, X1)
+            tb = _central_t(C0 + hi[:, None] * D, X0, X1)
             lo_t, hi_t = np.clip(np.minimum(ta, tb), 0, 1), np.clip(np.maximum(ta, tb), 0, 1)
             ok &= hi_t > lo_t
             out_w.append(wi[ok])
@@ -900,7 +901,7 @@ class _Backprojection:
         self.uhull = uo[ConvexHull(uo).vertices]  # counter-clockwise
         #: visible contours below this area (unit frame) are numerical slivers
         self.min_area = SLIVER_AREA * self.region.area()
-        P, nv, owner, pn = _pieces(scene)
+        P, _, owner, pn = _pieces(scene)
         hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
         front = (hp.max(axis=1) > self.eps) & (owner != e)
         self.P, self.owner, self.pn = P[front], owner[front], pn[front]
@@ -960,7 +961,7 @@ class _Backprojection:
         front = hx > self.eps
         out_f = np.zeros(n)
         out_c = [[] for _ in range(n)]
-        ii, kk, u2 = self.projections(X, recv)
+        ii, _, u2 = self.projections(X, recv)
         # projections counter-clockwise (padding repeats a vertex: zero-length edges)
         u2n = np.roll(u2, -1, axis=1)
         area = 0.5 * (u2[..., 0] * u2n[..., 1] - u2n[..., 0] * u2[..., 1]).sum(axis=1)
@@ -992,7 +993,7 @@ class _Backprojection:
         ii, u2 = ii[order], u2[order]
         starts = np.searchsorted(ii, np.arange(n))
         ends = np.searchsorted(ii, np.arange(n), side="right")
-        o, uu, vv, nn = self.rf.frame
+        _, uu, vv, _ = self.rf.frame
         todo = np.nonzero(front & ~umbra & (shadowed | (not return_form_factor)))[0]
         o3 = geo.to_3d(self.rf.from_unit(np.zeros((1, 2))), self.rf.frame)[0]
         big = np.array([[-4.0, -4.0], [5.0, -4.0], [5.0, 5.0], [-4.0, 5.0]])

@@ -461,3 +461,11 @@ def test_triangle_occluder_solves_with_exact_direct():
 @pytest.mark.parametrize("scene_name", [n for n in builtin_scenes() if n != "triangle-occluder"])
 def test_every_scene_solves_with_exact_direct(scene_name):
     _solve_and_check(scene_name)
+
+
+def test_solve_command_takes_exact_direct():
+    from radiosity.cli import build_parser
+
+    args = build_parser().parse_args(["solve", "triangle-occluder", "--mesher", "exact-dm", "--exact-direct"])
+    assert args.exact_direct and args.mesher == "exact-dm"
+    assert not build_parser().parse_args(["solve", "triangle-occluder"]).exact_direct
