@@ -879,6 +879,26 @@ def visible_parts(scene, emitter, points, normals, receivers):
     return out
 
 
+def _drop_spikes(c, sin_tol=1e-7, merge=1e-8):
+    """Remove the vertices of a 2D contour (unit frame) that repeat their predecessor (closer than
+    ``merge``) or where it runs straight on or folds back on itself (``|sin|`` of the turn below
+    ``sin_tol``), until none is left, ``(n, 2) -> (k, 2)``."""
+    while len(c) >= 3:
+        a = c - np.roll(c, 1, axis=0)
+        la = np.linalg.norm(a, axis=1)
+        dup = la < merge
+        if dup.any():
+            c = c[~dup]
+            continue
+        b = np.roll(c, -1, axis=0) - c
+        lb = np.roll(la, -1)
+        bad = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) <= sin_tol * la * lb
+        if not bad.any():
+            break
+        c = c[~bad]
+    return c
+
+
 class _Backprojection:
     """What of one emitter each of a batch of points sees."""
 
@@ -1016,8 +1036,10 @@ class _Backprojection:
                 if len(half) < 3:
                     continue
                 cs = cs ^ manifold3d.CrossSection([half], manifold3d.FillRule.Positive)
-            # cracks between the projections of pieces sharing an edge leave slivers of no area
-            polys = [c for c in cs.to_polygons() if abs(geo.signed_area_2d(c)) > self.min_area]
+            # pieces sharing an edge project to edges collinear up to rounding: the difference can
+            # leave spikes and slivers of no area along them
+            polys = [c for c in (_drop_spikes(np.asarray(c, dtype=float)) for c in cs.to_polygons())
+                     if len(c) >= 3 and abs(geo.signed_area_2d(c)) > self.min_area]
             if return_form_factor:
                 fx.extend([i] * len(polys))
                 fc.extend(polys)

@@ -131,18 +131,17 @@ def _crosses(p, q, a, b):
     return ((o1 * o2 <= 1e-9) & (o3 * o4 <= 1e-9)).any(axis=1)
 
 
-@pytest.mark.parametrize("scene_name, emitter", [("triangle-occluder-rotated", "light"), ("cornell-box", "light"),
-                                                 ("vega-room", "lamp")])
-def test_visible_structure_changes_only_across_segments(scene_name, emitter):
+@pytest.mark.parametrize("scene_name, emitter, allowed", [
+    ("triangle-occluder-rotated", "light", 0), ("cornell-box", "light", 0), ("vega-room", "lamp", 0),
+    ("vega-room", "blue_light", 0.01)])
+def test_visible_structure_changes_only_across_segments(scene_name, emitter, allowed):
     """Completeness: on a 7.5 mm grid of floor points, wherever the combinatorial structure of the
     visible part of the emitter (the vertex counts of its contours) differs between two neighbouring
     points, a segment of that emitter (or a contact line) crosses the grid edge between them.
 
-    (The Vega room's blue light is left out: the red wall's convex pieces share edges whose
-    projections onto the tilted light come out collinear only to rounding, and the polygon
-    difference leaves degenerate spikes of next to no area along them, which change the vertex
-    counts though not the form factor: the exact values there agree with 512 x 512 rays to 1e-6 of
-    the unoccluded value.)
+    The Vega room's blue light is allowed ``allowed`` (1 %) of unexplained changes: measured, 3 of
+    about 370, one where the table's edge crosses the window's image (edge-edge-edge events, which
+    the mesher leaves out) and two at the image of a mullion's end where it meets the window frame.
     """
     s = _scene(scene_name)
     f = s.surface_index("floor")
@@ -158,12 +157,13 @@ def test_visible_structure_changes_only_across_segments(scene_name, emitter):
     m = (segs.emitter == e) | (segs.degree == 0)
     a, b = segs.a[m][:, [0, 2]], segs.b[m][:, [0, 2]]
     p2 = pts[:, [0, 2]].reshape(xx.shape + (2,))
-    changes = 0
+    changes, unexplained = 0, []
     for p, q, d in ((p2[:-1], p2[1:], sig[:-1] != sig[1:]), (p2[:, :-1], p2[:, 1:], sig[:, :-1] != sig[:, 1:])):
         changes += int(d.sum())
         ok = _crosses(p[d], q[d], a, b)
-        assert ok.all(), (p[d][~ok][:5], q[d][~ok][:5])
+        unexplained += list(zip(p[d][~ok].tolist(), q[d][~ok].tolist()))
     assert changes > 100
+    assert len(unexplained) <= allowed * changes, unexplained[:5]
 
 
 # ----------------------------------------------------------------------------
