@@ -82,6 +82,7 @@ class Surface:
     area: float = field(init=False)
     frame: tuple = field(init=False)
     _pieces: list = field(init=False, default=None, repr=False)
+    _apertures: tuple = field(init=False, default=None, repr=False)
 
     def __post_init__(self):
         av = geo.area_vector(self.outer) + sum((geo.area_vector(h) for h in self.holes), np.zeros(3))

@@ -12,10 +12,13 @@ vertex. The hull is the penumbra only while ``O`` lies below every vertex of
 cast its shadow arbitrarily far, and the penumbra is the section of
 ``conv(O) + cone{o_i - e_j}`` by ``P`` (:func:`penumbra_general`), unbounded
 and cut to the receiver. Non-convex polygons are cut into convex pieces: the penumbra of an
-occluder is the union of its pieces' penumbras and its umbra the union of its
-pieces' umbras (which can be smaller than the true umbra of the whole); for a
-non-convex emitter the penumbra is the union and the umbra the intersection
-over the emitter's pieces.
+occluder is the union of its pieces' penumbras. Its umbra is not the union of
+its pieces' umbras (that misses the points whose view of the emitter is hidden
+partly by one piece and partly by the next: a false penumbra along every seam);
+it is the umbra of its convex hull ``H`` minus the penumbras of the convex pieces
+of ``H`` minus the occluder (its holes and pockets, where light passes), which is
+exact (:func:`occluder_umbra`). For a non-convex emitter the penumbra is the
+union and the umbra the intersection over the emitter's pieces.
 
 Per emitter and receiver, the occluders' penumbras are united and so are their
 umbras (union, not intersection), then clipped to the receiver polygon (holes
@@ -348,6 +351,65 @@ def occluder_pieces(scene, receiver, emitters):
     return out
 
 
+def aperture_pieces(surface):
+    """The convex hull of a surface and the convex pieces of the hull minus the surface.
+
+    Returns
+    -------
+    hull : (k, 3) float
+    pieces : list of (j, 3) float
+        Convex pieces of the surface's holes and of the pockets between its outline and
+        its hull (where light passes through the hull).
+    """
+    cached = getattr(surface, "_apertures", None)
+    if cached is not None:
+        return cached
+    frame = surface.frame
+    outer = surface.outer_2d()
+    lo = outer.min(axis=0)
+    size = float((outer.max(axis=0) - lo).max())
+    hull = _hull_2d((outer - lo) / size)
+    region = _cs([(outer - lo) / size] + [(h - lo) / size for h in surface.holes_2d()])  # holes clockwise
+    gaps = _cs([hull]) - region
+    pieces = []
+    for c in gaps.to_polygons():
+        c = np.asarray(c, dtype=float)
+        if len(c) < 3 or geo.signed_area_2d(c) <= tol.area:
+            continue  # a grid-level sliver of the difference
+        for q in geo.convex_pieces_2d(c):
+            if geo.signed_area_2d(q) > tol.area:
+                pieces.append(geo.to_3d(q * size + lo, frame))
+    out = (geo.to_3d(hull * size + lo, frame), pieces)
+    surface._apertures = out
+    return out
+
+
+def occluder_umbra(surface, emitter_pieces, rf, emitter_normal, emitter_point):
+    """Umbra of a whole (non-convex) occluder surface, in a receiver's unit frame.
+
+    A receiver point is in the umbra of ``S`` when every segment from it to the emitter
+    meets ``S``: when the segments all meet the hull ``H`` of ``S`` (the umbra of ``H``)
+    and none passes through ``H`` minus ``S`` (outside the penumbra of each convex piece
+    of ``H - S``). Both sets clip the occluder the same way, so this is exact.
+
+    Returns
+    -------
+    CrossSection
+    """
+    hull, gaps = aperture_pieces(surface)
+    if float(((hull - rf.frame[0]) @ rf.frame[3]).max()) <= 0:
+        return _empty()
+    _, umb = convex_shadow(emitter_pieces, hull, rf, emitter_normal, emitter_point)
+    for g in gaps:
+        if umb.is_empty():
+            break
+        if float(((g - rf.frame[0]) @ rf.frame[3]).max()) <= 0:
+            continue  # behind the receiver: no light reaches the receiver through it
+        p, _ = convex_shadow(emitter_pieces, g, rf, emitter_normal, emitter_point)
+        umb = umb - p
+    return umb
+
+
 def shadow(scene, receiver, emitters, *, occluders=None):
     """Union of the penumbras and of the umbras of all occluders on ``receiver``.
 
@@ -388,7 +450,10 @@ def shadow(scene, receiver, emitters, *, occluders=None):
                     continue  # wholly behind the receiver's plane: no shadow (and none computed)
                 p, u = convex_shadow(epieces, piece, rf, esurf.normal, esurf.outer[0])
                 pen = pen + p
-                umb = umb + u
+                if len(pieces) == 1:
+                    umb = umb + u
+            if len(pieces) > 1:
+                umb = umb + occluder_umbra(scene.surfaces[k], epieces, rf, esurf.normal, esurf.outer[0])
         pen_all = pen_all + pen
         umb_all = umb if umb_all is None else (umb_all ^ umb)
     pen_all = pen_all ^ region

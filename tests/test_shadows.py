@@ -813,3 +813,34 @@ def test_clusters_two_identical_nearby_lamps():
     s = parse_scene({"camera": CAMERA, "materials": MATERIALS, "polygon": polys}, "two-lamps.toml")
     assert s.emitters == [1, 2]
     assert cluster_emitters(s) == [(1, 2)]
+
+
+# ----------------------------------------------------------------------------
+# The umbra of a non-convex occluder is that of the whole, not the union of its pieces'
+# ----------------------------------------------------------------------------
+
+def test_umbra_of_an_occluder_with_a_hole_is_exact():
+    """A 6 x 6 plate with a 0.2 x 0.2 hole at height 2, under a 1 x 1 emitter at height 4, all
+    centred on the origin. A point o of the plate seen from emitter point e lands on the floor
+    at 2 o - e, so the umbra of the full plate is the square of half-side 2 * 3 - 0.5 = 5.5, and
+    light through the hole reaches the square of half-side 2 * 0.1 + 0.5 = 0.7. The umbra is
+    the first square minus the second: area 11^2 - 1.4^2 = 119.04. The union of the umbras of
+    the plate's four convex pieces would miss the seams (the middle pieces are 0.2 wide, too
+    narrow for any umbra: [2 (-0.1) + 0.5, 2 (0.1) - 0.5] is empty). The penumbra is the square
+    of half-side 2 * 3 + 0.5 = 6.5."""
+    plate = [[-3, 2, -3], [-3, 2, 3], [3, 2, 3], [3, 2, -3]]  # facing down (normal -y)
+    hole = [[-0.1, 2, -0.1], [0.1, 2, -0.1], [0.1, 2, 0.1], [-0.1, 2, 0.1]]
+    polys = [dict(name="floor", material="white", vertices=[[-20, 0, -20], [-20, 0, 20], [20, 0, 20], [20, 0, -20]]),
+             dict(name="lamp", material="lamp",
+                  vertices=[[-0.5, 4, -0.5], [0.5, 4, -0.5], [0.5, 4, 0.5], [-0.5, 4, 0.5]]),
+             dict(name="plate", material="white", vertices=plate, holes=[hole])]
+    scene = parse_scene({"camera": CAMERA, "materials": MATERIALS, "polygon": polys}, "plate.toml")
+    assert len(scene.surfaces[2].convex_pieces()) == 4
+    sh = shadow(scene, 0, [1])
+    assert sh.area("umbra") == pytest.approx(11.0 ** 2 - 1.4 ** 2, rel=1e-7)
+    assert sh.area("penumbra") == pytest.approx(13.0 ** 2, rel=1e-7)
+    contours = sh.contours("umbra", "3d")
+    assert len(contours) == 2
+    inner = min(contours, key=lambda c: np.ptp(c[:, 0]))
+    assert np.abs(inner[:, [0, 2]]).max() == pytest.approx(0.7, abs=1e-7)
+    assert np.abs(inner[:, [0, 2]]).min() == pytest.approx(0.7, abs=1e-7)
