@@ -764,7 +764,23 @@ class ExactMeshResult(MeshResult):
 
 
 def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="tree"):
-    """The ``exact-dm`` mesher: see the module docstring."""
+    """The ``exact-dm`` mesher (see the module docstring).
+
+    ============  =======  ==============================================================
+    option        default
+    ============  =======  ==============================================================
+    quality       True     Triangle's quality refinement
+    min_angle     20       its minimum angle, degrees (in [0, 34]); the segments' own
+                           crossings can be sharper and stay so
+    max_area      0        its maximum triangle area, fraction of the surface's (0: none)
+    hierarchy     tree     ``tree``: convex pieces > convex groups > triangles;
+                           ``flat``: every triangle a root
+    ============  =======  ==============================================================
+
+    ``stats``: ``segments`` (merged counts per degree ``D0``, ``D1``, ``D2``, ``total``; ``raw``
+    segments before merging, ``wedges`` reaching a receiver, ``hidden_length_fraction`` of their
+    length hidden by other polygons), ``segments_per_surface``, ``time_s_segments``.
+    """
     if hierarchy not in ("flat", "tree"):
         raise ValueError(f"hierarchy must be 'flat' or 'tree', not {hierarchy!r}")
     if not 0 <= min_angle <= 34:

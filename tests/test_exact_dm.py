@@ -3,6 +3,7 @@
 * the triangle occluder's discontinuity segments on the floor, derived by hand: the shadow
   module's penumbra and umbra outlines and the inner discontinuities, with their degrees;
 * two overlapping occluders: a segment hidden by the nearer one is clipped at the hand-computed point;
+* completeness: the visible part of an emitter changes its structure only across segments;
 * wedges through the corner edges of a room are hidden (no blue-light lines on the Vega room's
   back wall);
 * exact direct illumination against the unoccluded closed form and a high-ray-count estimate;
