@@ -82,6 +82,9 @@ INSET = 1e-6
 #: Visible parts of an emitter smaller than this fraction of its area are dropped (slivers left
 #: between the projections of pieces that share an edge, at the polygon algebra's grid size).
 SLIVER_AREA = 1e-7
+#: Constraint pieces shorter than this fraction of the surface's size are left out (the
+#: triangulation's snapping merges their end points anyway).
+PSLG_MIN = 1e-5
 CHUNK = 4096
 
 
@@ -536,7 +539,7 @@ def _crossing_intervals(wd, feat, eps):
     return np.array(ow, dtype=np.int64), np.array(o0, dtype=float), np.array(o1, dtype=float)
 
 
-def _visible_parts(W, wedge, t0, t1):
+def _free_intervals(W, wedge, t0, t1):
     """``[0, 1]`` minus the union of the intervals of each wedge, ``-> (wedge, ta, tb)`` arrays."""
     order = np.lexsort((t0, wedge))
     wedge, t0, t1 = wedge[order], t0[order], t1[order]
@@ -641,7 +644,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
             bw, b0, b1 = _blocked_intervals(wd, e, pieces, eps)
             iw, i0, i1 = _crossing_intervals(wd, feat, eps)
             bw, b0, b1 = np.concatenate([bw, iw]), np.concatenate([b0, i0]), np.concatenate([b1, i1])
-            vw, va, vb = _visible_parts(W, bw, b0, b1)
+            vw, va, vb = _free_intervals(W, bw, b0, b1)
         else:
             vw, va, vb = np.arange(W), np.zeros(W), np.ones(W)
         d = wd["x1"] - wd["x0"]
@@ -824,10 +827,6 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
     return ExactMeshResult(h, stats, segments=per_surface)
 
 
-#: constraint pieces shorter than this fraction of the surface's size are left out (the
-#: triangulation's snapping merges their end points anyway)
-PSLG_MIN = 1e-5
-
 register("exact-dm", "full discontinuity meshing: VE and EV critical surfaces of every emitter, visibility "
          "resolved, as constraints of a constrained Delaunay triangulation of every surface",
          {"quality": (True, "Triangle's quality refinement (minimum angle, optional maximum area)"),
@@ -840,27 +839,6 @@ register("exact-dm", "full discontinuity meshing: VE and EV critical surfaces of
 # ----------------------------------------------------------------------------
 # Exact direct illumination
 # ----------------------------------------------------------------------------
-
-def _lambert_contours(x, n, contours):
-    """Lambert's contour formula summed over contours (holes clockwise count negative).
-
-    Parameters
-    ----------
-    x, n : (3,) float
-    contours : list of (k, 3) float, counter-clockwise seen from the front
-    """
-    if not contours:
-        return 0.0
-    p = np.concatenate(contours)
-    q = np.concatenate([np.roll(c, -1, axis=0) for c in contours])
-    r, rn = p - x, q - x
-    c = np.cross(r, rn)
-    cn = np.linalg.norm(c, axis=1)
-    theta = np.arctan2(cn, np.einsum("ij,ij->i", r, rn))
-    ok = cn > 1e-300
-    term = np.where(ok, theta * (c @ n) / np.where(ok, cn, 1.0), 0.0)
-    return max(-float(term.sum()) / (2 * math.pi), 0.0)
-
 
 def visible_part(scene, emitter, x, n, *, receiver=-1):
     """The part of an emitter visible from point ``x`` (normal ``n``), in 3D.
