@@ -379,7 +379,7 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=DEFAULT_SW
                      "variants_file": str(variants_file) if variants_file else None,
                      "flip_parameters": ctx.flip_params},
         "formulas": M.FORMULAS,
-        "masks": {"emitters": ctx.masks.summary(),
+        "masks": {"method": ctx.masks.method, "note": ctx.masks.note, "emitters": ctx.masks.summary(),
                   "penumbra_pixels": int(ctx.masks.any_penumbra.sum()) if ctx.masks.penumbra else 0,
                   "umbra_pixels": int(ctx.masks.any_umbra.sum()) if ctx.masks.umbra else 0,
                   "reference_boundary_pixels": int(ctx.reference_edges.sum()),

@@ -1,8 +1,20 @@
 """Image masks of each emitter's umbra and penumbra, rendered through the scene camera.
 
-The masks come from the geometric shadow polygons of :mod:`radiosity.shadows`
-(one per emitter cluster, as the meshers use them), not from any solution, so
-every variant is scored on the same pixels.
+The masks are geometric, not taken from any solution, so every variant is scored
+on the same pixels. Two constructions, both a label per face rendered through the
+camera:
+
+* ``exact`` (default): the faces of the full discontinuity mesh (:mod:`radiosity.exact_dm`,
+  without quality refinement), each labelled by the exactly visible fraction of each
+  emitter at its centroid (backprojection); no face straddles a discontinuity of the
+  shadow structure (edge-edge-edge events aside), so the labels are those of the real
+  umbra and penumbra.
+* ``polygons``: the approximate shadow polygons of :mod:`radiosity.shadows`, as the
+  approximate meshers use them (union of the umbras over occluders, which leaves a
+  false penumbra where two occluders meet, like the Vega room's ceiling and window
+  wall seen from the blue light).
+
+Emitters are grouped as :func:`radiosity.shadows.cluster_emitters` groups them.
 """
 
 from __future__ import annotations
@@ -38,6 +50,9 @@ class ShadowMasks:
         if not self.umbra:
             return None
         return np.logical_or.reduce(self.umbra) & ~self.any_penumbra
+
+    method: str = "polygons"  #: how they were made: "exact" or "polygons"
+    note: str = ""  #: why the exact construction was not used, when it failed
 
     def summary(self):
         return [{"emitters": list(c), "umbra_pixels": int(u.sum()), "penumbra_pixels": int(p.sum())}
@@ -78,8 +93,95 @@ def shadow_regions(scene, cluster):
     return out
 
 
-def shadow_masks(scene, *, spp=8, variant=None) -> ShadowMasks:
-    """Render each emitter cluster's umbra and penumbra masks through the scene camera.
+def visible_fractions(scene, emitter, points, normals, receivers):
+    """Exactly visible fraction of an emitter's form factor at points, ``-> (n,)`` in [0, 1].
+
+    NaN where the emitter lies wholly behind a point's tangent plane (it neither lights
+    nor shadows the point).
+    """
+    from radiosity.exact_dm import direct_irradiance
+    from radiosity.formfactor import point_to_polygons
+
+    X = np.asarray(points, dtype=float)
+    N = np.asarray(normals, dtype=float)
+    surf = scene.surfaces[emitter]
+    L = scene.material_of(surf).radiance
+    k = int(np.argmax(L))
+    f_vis = direct_irradiance(scene, X, N, receivers, emitters=[emitter])[:, k] / (np.pi * L[k])
+    f_all = np.zeros(len(X))
+    for piece in surf.convex_pieces():
+        f_all += point_to_polygons(X[:, None, :], N, np.repeat(piece[None], len(X), axis=0))[:, 0]
+    tiny = 1e-12 * max(float(f_all.max(initial=0.0)), 1e-300)
+    return np.where(f_all > tiny, np.clip(f_vis / np.maximum(f_all, 1e-300), 0.0, 1.0), np.nan)
+
+
+#: visible fractions within this of 0 or 1 are fully hidden or fully visible
+FRACTION_TOL = 1e-7
+
+
+def _exact_masks(scene, spp, variant):
+    from radiosity.exact_dm import exact_dm_mesh
+
+    mi = backend.mitsuba(variant)
+    mesh = exact_dm_mesh(scene, quality=False)
+    h = mesh.hierarchy
+    leaves = h.leaves
+    X, N, R = h.centroid[leaves], h.normal[leaves], h.surface[leaves]
+    # the faces: a fan per leaf, lifted off its surface like the solution display
+    off = tol.ray_offset * scene.diagonal
+    verts, faces, owner = [], [], []
+    n = 0
+    for k, i in enumerate(leaves):
+        p = h.verts[i, : h.nverts[i]] + off * h.normal[i]
+        verts.append(p)
+        faces += [(n, n + j, n + j + 1) for j in range(1, len(p) - 1)]
+        owner += [k] * (len(p) - 2)
+        n += len(p)
+    verts, faces, owner = np.concatenate(verts), np.asarray(faces, np.int64), np.asarray(owner)
+    clusters = cluster_emitters(scene)
+    umbras, penumbras = [], []
+    for cluster in clusters:
+        states = []
+        for e in cluster:
+            fr = visible_fractions(scene, e, X, N, R)
+            states.append((fr <= FRACTION_TOL, (fr > FRACTION_TOL) & (fr < 1 - FRACTION_TOL),
+                           fr >= 1 - FRACTION_TOL))
+        hidden = np.logical_or.reduce([s[0] for s in states])
+        partial = np.logical_or.reduce([s[1] for s in states])
+        visible = np.logical_or.reduce([s[2] for s in states])
+        pen = partial | (hidden & visible)
+        umb = hidden & ~pen
+        vals = np.zeros((len(faces), 3))
+        vals[umb[owner], 0] = 1.0
+        vals[pen[owner], 1] = 1.0
+        ms = emissive_scene(mi, scene.camera, verts, faces, face_radiance=vals, spp=spp)
+        img = render(mi, ms, seed=0, spp=spp)
+        umbras.append(img[..., 0] > 0.5)
+        penumbras.append((img[..., 1] > 0.5) & ~umbras[-1])
+    names = [tuple(scene.surfaces[k].name for k in c) for c in clusters]
+    return ShadowMasks(names, umbras, penumbras, method="exact")
+
+
+def shadow_masks(scene, *, spp=8, variant=None, method="exact") -> ShadowMasks:
+    """Each emitter cluster's umbra and penumbra masks through the scene camera.
+
+    ``method``: ``"exact"`` (falls back to ``"polygons"`` when the full discontinuity mesh
+    cannot be built, saying why in ``note``) or ``"polygons"`` (see the module docstring).
+    """
+    if method not in ("exact", "polygons"):
+        raise ValueError(f"method must be 'exact' or 'polygons', not {method!r}")
+    if method == "exact":
+        try:
+            return _exact_masks(scene, spp, variant)
+        except Exception as e:  # a scene the exact structure cannot handle still gets masks
+            m = polygon_masks(scene, spp=spp, variant=variant)
+            m.note = f"exact masks failed ({type(e).__name__}: {e}); approximate shadow polygons used"
+            return m
+    return polygon_masks(scene, spp=spp, variant=variant)
+
+
+def polygon_masks(scene, *, spp=8, variant=None) -> ShadowMasks:
+    """Render each emitter cluster's umbra and penumbra masks from the approximate shadow polygons.
 
     Every surface is drawn black; each shadow region is drawn on its receiver,
     lifted off it by twice the ray offset, emitting ``(1, 0, 0)`` (umbra) or

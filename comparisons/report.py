@@ -301,8 +301,9 @@ def html_page(data):
              f"<h1>{_e(data['scene'])}: meshing variants against the path-traced reference</h1>",
              f"<p class='small'>Reference <code>{_e(Path(data['reference']['path']).name)}</code>: "
              f"{_e(data['reference']['spp'])} spp, {_e(data['reference']['resolution'])}, scene hash "
-             f"<code>{_e(data['scene_hash'])}</code>. Shadow masks: {data['masks']['penumbra_pixels']} penumbra and "
-             f"{data['masks']['umbra_pixels']} umbra pixels; the mesh drawings show surface "
+             f"<code>{_e(data['scene_hash'])}</code>. Shadow masks ({_e(data['masks']['method'])}"
+             f"{'; ' + _e(data['masks']['note']) if data['masks'].get('note') else ''}): "
+             f"{data['masks']['penumbra_pixels']} penumbra and {data['masks']['umbra_pixels']} umbra pixels; the mesh drawings show surface "
              f"<code>{_e(data['masks']['drawn_surface'])}</code>. Best value per column in green.</p>",
              "<h2>Metrics</h2><div style='overflow-x:auto'><table id='metrics'><thead><tr>"]
     parts += [f"<th>{_e(h)}</th>" for h in header]

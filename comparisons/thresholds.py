@@ -1,0 +1,81 @@
+"""CI accuracy thresholds: limits on a variant's metrics, kept in ``comparisons/thresholds.toml``."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from .variants import VariantError
+
+DEFAULT_FILE = Path(__file__).resolve().parent / "thresholds.toml"
+
+#: threshold name -> where its value is in a variant record of :func:`comparisons.harness.run_variant`
+METRICS = {
+    "image_flip": ("metrics", "image", "flip"),
+    "image_relmse": ("metrics", "image", "relmse"),
+    "image_ssim": ("metrics", "image", "ssim"),
+    "penumbra_relmse": ("metrics", "penumbra", "relmse"),
+    "penumbra_flip": ("metrics", "penumbra", "flip"),
+    "umbra_relmse": ("metrics", "umbra", "relmse"),
+    "boundary_hd95_px": ("metrics", "boundary", "hd95_px"),
+    "boundary_chamfer_px": ("metrics", "boundary", "chamfer_px"),
+    "slivers_lt_10": ("mesh", "slivers", "min_angle_lt_10", "count"),
+    "slivers_lt_20": ("mesh", "slivers", "min_angle_lt_20", "count"),
+    "elements": ("mesh", "elements"),
+    "initial_elements": ("mesh", "initial_elements"),
+    "links": ("mesh", "links"),
+}
+
+
+@dataclass
+class Limit:
+    metric: str
+    min: float | None
+    max: float | None
+    measured: float
+
+
+def load_thresholds(path=None):
+    """Read the thresholds file, ``-> (scene name, variant name or None, list of Limit)``."""
+    path = Path(path) if path else DEFAULT_FILE
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise VariantError(path, None, f"not valid TOML: {e}") from None
+    bad = set(data) - {"scene", "variant", "limits"}
+    if bad:
+        raise VariantError(path, None, f"unknown key(s) {', '.join(sorted(bad))} (allowed: scene, variant, limits)")
+    if not isinstance(data.get("scene"), str):
+        raise VariantError(path, None, "needs a string 'scene'")
+    limits = []
+    for name, spec in data.get("limits", {}).items():
+        if name not in METRICS:
+            raise VariantError(path, f"limits.{name}", f"unknown metric (known: {', '.join(sorted(METRICS))})")
+        if not isinstance(spec, dict) or set(spec) - {"min", "max", "measured"} or "measured" not in spec or \
+                not ({"min", "max"} & set(spec)):
+            raise VariantError(path, f"limits.{name}", "must be a table with 'measured' and 'min' and/or 'max'")
+        lim = Limit(name, spec.get("min"), spec.get("max"), spec["measured"])
+        if (lim.min is not None and lim.measured < lim.min) or (lim.max is not None and lim.measured > lim.max):
+            raise VariantError(path, f"limits.{name}", f"its measured value {lim.measured} breaks its own limit")
+        limits.append(lim)
+    return data["scene"], data.get("variant"), limits
+
+
+def check(record, limits):
+    """Messages for every limit that ``record`` breaks (empty when all hold)."""
+    from .report import get
+
+    out = []
+    for lim in limits:
+        v = get(record, METRICS[lim.metric])
+        where = f"{record['name']}: {lim.metric}"
+        if v is None or (isinstance(v, float) and not math.isfinite(v)):
+            out.append(f"{where} has no value (got {v!r})")
+            continue
+        if lim.max is not None and v > lim.max:
+            out.append(f"{where} = {v:.6g} is above its limit {lim.max:.6g} (calibrated from {lim.measured:.6g})")
+        if lim.min is not None and v < lim.min:
+            out.append(f"{where} = {v:.6g} is below its limit {lim.min:.6g} (calibrated from {lim.measured:.6g})")
+    return out
