@@ -1,0 +1,112 @@
+"""CI accuracy thresholds on the Vega room (comparisons/thresholds.toml), and the relations between
+meshers that the report establishes."""
+
+import pytest
+
+from comparisons.harness import prepare, run_variant
+from comparisons.thresholds import Limit, check, load_thresholds
+from comparisons.variants import VariantError, load_variants
+from radiosity.meshing import build_mesh
+from radiosity.scene import load_scene
+
+
+class _Runs:
+    """Variants of the default file solved and scored once per test module, on one scene."""
+
+    def __init__(self):
+        self.variants = {v.name: v for v in load_variants()[0]}
+        self.ctx, self.done = {}, {}
+
+    def __call__(self, scene_name, name):
+        if scene_name not in self.ctx:
+            self.ctx[scene_name] = prepare(load_scene(scene_name))
+        key = (scene_name, name)
+        if key not in self.done:
+            self.done[key] = run_variant(self.ctx[scene_name], self.variants[name], sweep=())
+        return self.done[key]
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return _Runs()
+
+
+@pytest.fixture(scope="module")
+def default_record(runs):
+    scene_name, variant_name, limits = load_thresholds()
+    return runs(scene_name, variant_name or load_variants()[1]), limits
+
+
+def test_default_variant_holds_the_thresholds(default_record):
+    """Every limit of comparisons/thresholds.toml holds for the default variant on the Vega room
+    (whole-image HDR-FLIP and relMSE, penumbra relMSE, boundary HD95, slivers, elements)."""
+    rec, limits = default_record
+    assert rec["status"] == "ok", rec.get("traceback")
+    held = {lim.metric for lim in limits}
+    assert {"image_flip", "image_relmse", "penumbra_relmse", "boundary_hd95_px", "slivers_lt_10",
+            "elements"} <= held
+    failures = check(rec, limits)
+    assert not failures, "accuracy thresholds broken:\n" + "\n".join(failures)
+
+
+def test_a_broken_threshold_names_the_metric_the_value_and_the_limit():
+    rec = {"name": "v", "metrics": {"image": {"flip": 0.2, "relmse": float("nan")}}, "mesh": {"elements": 10}}
+    msgs = check(rec, [Limit("image_flip", None, 0.1, 0.09), Limit("image_relmse", None, 1.0, 0.5),
+                       Limit("elements", 100, 200, 150)])
+    assert msgs[0] == "v: image_flip = 0.2 is above its limit 0.1 (calibrated from 0.09)"
+    assert "image_relmse has no value" in msgs[1]
+    assert msgs[2] == "v: elements = 10 is below its limit 100 (calibrated from 150)"
+
+
+def test_thresholds_file_is_strict(tmp_path):
+    f = tmp_path / "t.toml"
+    f.write_text('scene = "vega-room"\n[limits]\nimage_flip = { max = 0.1 }\n')
+    with pytest.raises(VariantError, match="limits.image_flip: must be a table with 'measured'"):
+        load_thresholds(f)
+    f.write_text('scene = "vega-room"\n[limits]\nflop = { max = 0.1, measured = 0.05 }\n')
+    with pytest.raises(VariantError, match="limits.flop: unknown metric"):
+        load_thresholds(f)
+    f.write_text('scene = "vega-room"\n[limits]\nimage_flip = { max = 0.1, measured = 0.2 }\n')
+    with pytest.raises(VariantError, match="breaks its own limit"):
+        load_thresholds(f)
+
+
+# ----------------------------------------------------------------------------
+# Relations between variants that the report establishes, on the Vega room
+# ----------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def vega_records(runs):
+    return {n: runs("vega-room", n) for n in ("approx-dm", "approx-dm-quality", "exact-dm-plain-exact-direct")}
+
+
+def _pen(rec):
+    assert rec["status"] == "ok", rec.get("traceback")
+    return rec["metrics"]["penumbra"]["relmse"]
+
+
+def test_quality_triangulation_has_few_slivers_where_splitting_has_many():
+    """The report's sliver problem on the Vega room: splitting along shadow lines leaves many
+    elements under 10 degrees (measured 580 of 1072), the quality triangulation a few, all where
+    two input constraints meet at a sharper angle (measured 85 of 5307)."""
+    s = load_scene("vega-room")
+    split = build_mesh(s, "seed-split").stats["quality"]["slivers"]["min_angle_lt_10"]["count"]
+    quality = build_mesh(s, "approx-dm-quality").stats["quality"]["slivers"]["min_angle_lt_10"]["count"]
+    assert split >= 5 * quality, (split, quality)
+
+
+def test_quality_triangulation_renders_shadows_better_than_plain_delaunay(vega_records):
+    """Without quality refinement the Delaunay triangles of approx-dm are thin, and its
+    penumbrae show it (measured penumbra relMSE 0.00853 against approx-dm-quality's 0.00508)."""
+    assert _pen(vega_records["approx-dm-quality"]) < 0.8 * _pen(vega_records["approx-dm"])
+
+
+def test_full_shadow_structure_gives_a_better_and_simpler_mesh(vega_records):
+    """'Ironically, the full shadow structure gives a much better and simpler mesh than this':
+    exact-dm without quality refinement, with exact direct lighting, has a tenth of the initial
+    elements of approx-dm-quality (measured 582 against 5307) and a fifth of its penumbra
+    relMSE (measured 0.00103 against 0.00508)."""
+    exact, approx = vega_records["exact-dm-plain-exact-direct"], vega_records["approx-dm-quality"]
+    assert _pen(exact) < 0.5 * _pen(approx)
+    assert exact["mesh"]["initial_elements"] < 0.25 * approx["mesh"]["initial_elements"]
+    assert exact["metrics"]["boundary"]["hd95_px"] < approx["metrics"]["boundary"]["hd95_px"]
