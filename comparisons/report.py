@@ -163,6 +163,17 @@ def _plt():
     return plt
 
 
+_MARKERS = "os^Dv<>phX*P"
+
+
+def _style(n):
+    """A distinct colour and marker for the n-th variant (more than matplotlib's 10 colours)."""
+    from matplotlib import colormaps
+
+    return {"color": colormaps["tab20"](((2 * n) % 20 + (2 * n) // 20) / 20 + 0.025),
+            "marker": _MARKERS[n % len(_MARKERS)]}
+
+
 def _save(fig, path):
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110, bbox_inches="tight")
@@ -173,20 +184,20 @@ def plot_error_vs_elements(data, path):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for ax, key, title in ((axes[0], "relmse", "whole image"), (axes[1], "penumbra_relmse", "penumbra")):
-        for r in data["variants"]:
+        for n, r in enumerate(data["variants"]):
             if r["status"] != "ok":
                 continue
             pts = [(p["elements"], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0]
             if pts:
                 x, y = zip(*pts)
-                ax.plot(x, y, "o-", label=r["name"], ms=4)
+                ax.plot(x, y, "-", label=r["name"], ms=5, **_style(n))
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("elements (leaves)")
         ax.set_ylabel("relMSE")
         ax.set_title(f"relMSE against elements: {title}")
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="best")
+    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     _save(fig, path)
 
 
@@ -204,34 +215,35 @@ def plot_error_vs_time(data, path):
             for p in pt["points"]:
                 ax.annotate(f"{p['spp']}", (p["seconds"], p[key]), fontsize=6, xytext=(3, 3),
                             textcoords="offset points")
-        for r in data["variants"]:
+        for n, r in enumerate(data["variants"]):
             if r["status"] != "ok":
                 continue
             pts = [(p["time_s"], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0]
             if pts:
                 xs, ys = zip(*sorted(pts))
-                ax.plot(xs, ys, "o-", label=r["name"], ms=4)
+                ax.plot(xs, ys, "-", label=r["name"], ms=5, **_style(n))
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel("seconds (solve + render; path tracing: render)")
         ax.set_ylabel("relMSE")
         ax.set_title(f"error against time: {title}")
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="best")
+    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     _save(fig, path)
 
 
 def plot_slivers(data, path):
     plt = _plt()
-    ok = [r for r in data["variants"] if r["status"] == "ok" and get(r, ("mesh", "min_angle_histogram"))]
+    ok = [(n, r) for n, r in enumerate(data["variants"])
+          if r["status"] == "ok" and get(r, ("mesh", "min_angle_histogram"))]
     fig, ax = plt.subplots(figsize=(11, 3.8))
     if ok:
         width = 5.0 / (len(ok) + 1)
-        for n, r in enumerate(ok):
+        for m, (n, r) in enumerate(ok):
             h = r["mesh"]["min_angle_histogram"]
             counts = np.asarray(h["counts"], dtype=float)
             edges = np.arange(len(counts)) * h["bin_deg"]
-            ax.bar(edges + n * width, counts, width=width, align="edge", label=r["name"])
+            ax.bar(edges + m * width, counts, width=width, align="edge", label=r["name"], color=_style(n)["color"])
         ax.set_yscale("symlog", linthresh=1)
     ax.axvline(10, color="r", lw=0.8, ls=":")
     ax.axvline(20, color="orange", lw=0.8, ls=":")
