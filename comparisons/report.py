@@ -180,32 +180,40 @@ def _save(fig, path):
     _plt().close(fig)
 
 
-def plot_error_vs_elements(data, path):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for ax, key, title in ((axes[0], "relmse", "whole image"), (axes[1], "penumbra_relmse", "penumbra")):
-        for n, r in enumerate(data["variants"]):
-            if r["status"] != "ok":
-                continue
-            pts = [(p["elements"], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0]
-            if pts:
-                x, y = zip(*pts)
-                ax.plot(x, y, "-", label=r["name"], ms=5, **_style(n))
+def _variant_curves(ax, data, xkey, key):
+    """Each variant's error curve over bf_eps: ``key`` against ``xkey`` of its sweep points."""
+    for n, r in enumerate(data["variants"]):
+        if r["status"] != "ok":
+            continue
+        pts = sorted((p[xkey], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0)
+        if pts:
+            x, y = zip(*pts)
+            ax.plot(x, y, "-", label=r["name"], ms=5, **_style(n))
+
+
+def _error_axes(fig, axes, path, xlabel, title):
+    for ax, what in zip(axes, ("whole image", "penumbra")):
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("elements (leaves)")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel("relMSE")
-        ax.set_title(f"relMSE against elements: {title}")
+        ax.set_title(f"{title}: {what}")
         ax.grid(True, which="both", alpha=0.3)
     axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     _save(fig, path)
 
 
+def plot_error_vs_elements(data, path):
+    fig, axes = _plt().subplots(1, 2, figsize=(11, 4.2))
+    for ax, key in zip(axes, ("relmse", "penumbra_relmse")):
+        _variant_curves(ax, data, "elements", key)
+    _error_axes(fig, axes, path, "elements (leaves)", "relMSE against elements")
+
+
 def plot_error_vs_time(data, path):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, axes = _plt().subplots(1, 2, figsize=(11, 4.2))
     pt = data.get("path_tracing")
-    for ax, key, title in ((axes[0], "relmse", "whole image"), (axes[1], "penumbra_relmse", "penumbra")):
+    for ax, key in zip(axes, ("relmse", "penumbra_relmse")):
         if pt:
             x = [p["seconds"] for p in pt["points"]]
             y = [p[key] for p in pt["points"]]
@@ -215,21 +223,8 @@ def plot_error_vs_time(data, path):
             for p in pt["points"]:
                 ax.annotate(f"{p['spp']}", (p["seconds"], p[key]), fontsize=6, xytext=(3, 3),
                             textcoords="offset points")
-        for n, r in enumerate(data["variants"]):
-            if r["status"] != "ok":
-                continue
-            pts = [(p["time_s"], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0]
-            if pts:
-                xs, ys = zip(*sorted(pts))
-                ax.plot(xs, ys, "-", label=r["name"], ms=5, **_style(n))
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("seconds (solve + render; path tracing: render)")
-        ax.set_ylabel("relMSE")
-        ax.set_title(f"error against time: {title}")
-        ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
-    _save(fig, path)
+        _variant_curves(ax, data, "time_s", key)
+    _error_axes(fig, axes, path, "seconds (solve + render; path tracing: render)", "error against time")
 
 
 def plot_slivers(data, path):
