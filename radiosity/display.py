@@ -323,21 +323,37 @@ def _exact_direct_mesh(solution, display):
     return res
 
 
+#: the display render is split into this many passes of spp / PASSES samples (see render_solution)
+PASSES = 4
+
+
 def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None,
                     return_nonfinite=False):
     """Render a solution through its scene's camera, ``-> (h, w, 3) float32`` linear radiance
-    (and, with ``return_nonfinite``, the number of pixels that came back NaN and were zeroed)."""
+    (and, with ``return_nonfinite``, the number of pixels with no finite pass, shown black).
+
+    Mitsuba returns NaN for a sample that hits a very thin triangle of an interpolated mesh
+    attribute (seen on Delaunay slivers a fraction of a millimetre wide along a wall's edge),
+    and one such sample spoils its pixel. The render is split into :data:`PASSES` passes with
+    their own seeds, and each pixel averages its finite passes, so a NaN sample costs that
+    pixel a pass rather than its value.
+    """
     mi = backend.mitsuba(variant)
     v, f, c, per_vertex = display_mesh(solution, display)
     kw = {"vertex_radiance": c / math.pi} if per_vertex else {"face_radiance": c / math.pi}
-    ms = emissive_scene(mi, solution.scene.camera, v, f, spp=spp, resolution=resolution, **kw)
-    img = render(mi, ms, seed=seed, spp=spp)
-    bad = ~np.isfinite(img).all(axis=-1)
-    if bad.any():
-        # Mitsuba occasionally returns NaN for a sample of an interpolated mesh attribute
-        # (seen on a few pixels of a Gouraud mesh); such pixels are counted and shown black
-        img[bad] = 0.0
-    return (img, int(bad.sum())) if return_nonfinite else img
+    passes = PASSES if spp >= PASSES and spp % PASSES == 0 else 1
+    per = spp // passes
+    ms = emissive_scene(mi, solution.scene.camera, v, f, spp=per, resolution=resolution, **kw)
+    total, count = None, None
+    for k in range(passes):
+        img = render(mi, ms, seed=seed * passes + k, spp=per).astype(np.float64)
+        ok = np.isfinite(img).all(axis=-1)
+        img[~ok] = 0.0
+        total = img if total is None else total + img
+        count = ok.astype(np.int64) if count is None else count + ok
+    bad = count == 0
+    out = (total / np.maximum(count, 1)[..., None]).astype(np.float32)
+    return (out, int(bad.sum())) if return_nonfinite else out
 
 
 def surface_labels(scene, *, spp=16, variant=None):
