@@ -250,3 +250,25 @@ def test_diff_of_two_images(tmp_path, capsys):
         main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "small.exr")])
     assert main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "missing.exr")]) == 2
     assert "missing.exr: no such image" in capsys.readouterr().err
+
+
+def test_compare_without_a_current_reference_says_how_to_render_one(tmp_path, capsys):
+    """A scene whose reference is missing, and one whose committed reference is stale (the
+    scene file changed since), both stop the comparison before any variant runs, with the
+    command that renders the reference."""
+    from radiosity.scene import SCENE_DIR
+
+    text = (SCENE_DIR / "triangle-occluder.toml").read_text()
+    other = tmp_path / "my-scene.toml"
+    other.write_text(text)
+    assert main(["compare", str(other), "--meshers", "uniform", "--out", str(tmp_path / "a")]) == 2
+    err = capsys.readouterr().err
+    assert "no reference for scene 'my-scene'" in err and "radiosity reference my-scene" in err
+    stale = tmp_path / "triangle-occluder.toml"
+    changed = text.replace("reflectance = [0.78, 0.78, 0.78]", "reflectance = [0.7, 0.78, 0.78]", 1)
+    assert changed != text
+    stale.write_text(changed)
+    assert main(["compare", str(stale), "--meshers", "uniform", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "is stale" in err and "radiosity reference triangle-occluder" in err
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
