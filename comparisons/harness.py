@@ -35,13 +35,25 @@ DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 # ----------------------------------------------------------------------------
 
 def reset_peak_rss():
-    """Reset the kernel's peak resident set size of this process (Linux; a no-op elsewhere)."""
+    """Reset the kernel's peak resident set size of this process to its current size (Linux; a
+    no-op elsewhere), ``-> the resident set size (MB) it starts from``."""
     try:
         with open("/proc/self/clear_refs", "w") as f:
             f.write("5")
-        return True
     except OSError:
-        return False
+        pass
+    return current_rss_mb()
+
+
+def current_rss_mb():
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return float("nan")
 
 
 def peak_rss_mb():
@@ -89,8 +101,11 @@ def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Contex
     ref = reference if reference is not None else load_reference(scene)
     h, w = ref.image.shape[:2]
     if tuple(scene.camera.resolution) != (w, h):
-        raise ValueError(f"reference {ref.path} is {w}x{h} but scene {scene.name!r} renders at "
-                         f"{scene.camera.resolution[0]}x{scene.camera.resolution[1]}")
+        from references.render import ReferenceError, regenerate_command
+
+        raise ReferenceError(f"reference {ref.path} is {w}x{h} but scene {scene.name!r} renders at "
+                             f"{scene.camera.resolution[0]}x{scene.camera.resolution[1]}; render it again with: "
+                             f"{regenerate_command(scene.name)}")
     labels = surface_labels(scene, variant=variant)
     masks = shadow_masks(scene, variant=variant)
     # shadow boundaries are looked for in the penumbrae, dilated: there the light changes
@@ -101,8 +116,17 @@ def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Contex
     if draw_surface is None:
         counts = np.bincount(labels[pen & (labels >= 0)], minlength=len(scene.surfaces))
         draw_surface = int(np.argmax(counts)) if counts.any() else 0
+    warm_up(scene, variant)
     return Context(scene, ref, labels, masks, M.flip_parameters(ref.image), exclude, region, ref_edges,
                    int(draw_surface), time.perf_counter() - t0)
+
+
+def warm_up(scene, mitsuba_variant=None):
+    """One coarse solve and render, so that no variant's time includes compiling the kernels."""
+    from radiosity.pipeline import run
+    from radiosity.solver import SolveOptions
+
+    run(scene, options=SolveOptions(bf_eps=1e-2, max_rounds=1, variant=mitsuba_variant), spp=4, progress=False)
 
 
 def score(ctx: Context, image, *, full=True):
@@ -120,12 +144,15 @@ def score(ctx: Context, image, *, full=True):
     """
     ref = ctx.image
     pen, umb = ctx.masks.any_penumbra, ctx.masks.any_umbra
+    var = ctx.reference.variance
     if not full:
-        return {"image": {"relmse": M.relmse(ref, image)},
-                "penumbra": {"relmse": M.relmse(ref, image, mask=pen) if pen is not None else float("nan")}}, None
+        return {"image": {"relmse": M.relmse(ref, image),
+                          "relmse_unbiased": M.relmse_unbiased(ref, image, variance=var)},
+                "penumbra": {"relmse": M.relmse(ref, image, mask=pen) if pen is not None else float("nan"),
+                             "relmse_unbiased": M.relmse_unbiased(ref, image, variance=var, mask=pen)
+                             if pen is not None else float("nan")}}, None
     emap, ecol = M.flip_map(ref, image, parameters=ctx.flip_params)
     smap = M.ssim_map(ref, image)
-    var = ctx.reference.variance
     kw = dict(variance=var, flip_error=emap, ssim_values=smap)
     out = {"image": M.image_metrics(ref, image, **kw)}
     for key, mask in (("penumbra", pen), ("umbra", umb)):
@@ -133,7 +160,8 @@ def score(ctx: Context, image, *, full=True):
     test_edges = M.shadow_edges(image, ctx.boundary_region, exclude=ctx.exclude)
     out["boundary"] = M.boundary_distances(ctx.reference_edges, test_edges)
     out["per_emitter"] = []
-    for names, u, p in zip(ctx.masks.clusters, ctx.masks.umbra, ctx.masks.penumbra):
+    for k, (names, p) in enumerate(zip(ctx.masks.clusters, ctx.masks.penumbra)):
+        u = ctx.masks.near_umbra(k)
         out["per_emitter"].append({
             "emitters": list(names),
             "penumbra_relmse": M.relmse(ref, image, mask=p), "penumbra_flip": _masked_mean(emap, p),
@@ -157,31 +185,38 @@ def solver_options(variant: Variant, *, seed=0, mitsuba_variant=None, **override
     return SolveOptions(seed=seed, variant=mitsuba_variant, **kw)
 
 
-def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=DEFAULT_SWEEP, seed=0, mitsuba_variant=None,
+def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, seed=0, mitsuba_variant=None,
                 display="gouraud", progress=False):
     """Solve, render and score one variant; a failure is recorded, not raised.
+
+    ``sweep``: bf_eps factors of the error curve; None: the variant's own (``sweep`` in the
+    variants file), else :data:`DEFAULT_SWEEP`.
 
     Returns
     -------
     dict
         ``name``, ``mesher``, ``options``, ``solver``, ``description``, ``status``
         (``"ok"`` or ``"failed"``), ``error`` (when failed), ``metrics``, ``mesh``,
-        ``time_s``, ``peak_rss_mb``, ``sweep`` (the error curve over bf_eps), ``files``.
+        ``time_s``, ``peak_rss_mb`` (the process's peak while the variant ran) and
+        ``rss_increase_mb`` (that peak above the process's size when it started), ``sweep``
+        (the error curve over bf_eps; a point that failed has an ``error``), ``files``.
     """
-    from radiosity.io import write_json, write_png
+    from radiosity.io import write_exr, write_json, write_png
     from radiosity.pipeline import run
 
     rec = {"name": variant.name, "mesher": variant.mesher, "options": dict(variant.options),
            "solver": dict(variant.solver), "description": variant.description, "status": "ok"}
     try:
-        reset_peak_rss()
+        base = reset_peak_rss()
         opts = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant)
         res = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=opts, display=display,
                   progress=progress)
         st = res.stats
         rec["peak_rss_mb"] = peak_rss_mb()
+        rec["rss_increase_mb"] = rec["peak_rss_mb"] - base
         t_score = time.perf_counter()
         metrics, flip_img = score(ctx, res.image)
+        t_score = time.perf_counter() - t_score
         rec["metrics"] = metrics
         q = st["mesh"].get("quality", {})
         rec["mesh"] = {
@@ -192,39 +227,90 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=DEFAULT_S
             "min_angle_histogram": q.get("min_angle_histogram"),
             "render_nonfinite_pixels": st.get("render_nonfinite_pixels", 0),
         }
+        if "segments" in st["mesh"]:
+            rec["mesh"]["segments"] = st["mesh"]["segments"]
         rec["time_s"] = dict(st["time_s"])
+        rec["time_s"]["score"] = t_score
         rec["energy"] = st.get("energy")
         rec["bf_eps"] = opts.bf_eps
         files = {}
         if out_dir is not None:
             d = Path(out_dir) / "variants" / variant.name
+            write_exr(d / "image.exr", res.image, header={"scene": ctx.scene.name, "variant": variant.name})
             write_png(d / "image.png", res.image)
             write_png(d / "flip.png", flip_img)
             write_json(d / "stats.json", st)
-            files = {"image": f"variants/{variant.name}/image.png", "flip": f"variants/{variant.name}/flip.png",
-                     "stats": f"variants/{variant.name}/stats.json"}
-            mesh_png = _draw_mesh(ctx, variant, d / "mesh.png")
-            if mesh_png:
+            files = {"image": f"variants/{variant.name}/image.png", "exr": f"variants/{variant.name}/image.exr",
+                     "flip": f"variants/{variant.name}/flip.png", "stats": f"variants/{variant.name}/stats.json"}
+            if _draw_mesh(ctx, variant, d / "mesh.png"):
                 files["mesh"] = f"variants/{variant.name}/mesh.png"
         rec["files"] = files
-        rec["time_s"]["score"] = time.perf_counter() - t_score
-        rec["sweep"] = [{"bf_eps": opts.bf_eps, "elements": st["elements"], "links": st["links"],
-                         "time_s": st["time_s"]["total"], "relmse": metrics["image"]["relmse"],
-                         "penumbra_relmse": (metrics["penumbra"] or {}).get("relmse", float("nan"))}]
-        for factor in sweep:
-            o = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant, bf_eps=opts.bf_eps * factor)
-            r2 = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=o, display=display,
-                     progress=False)
-            m2, _ = score(ctx, r2.image, full=False)
-            rec["sweep"].append({"bf_eps": o.bf_eps, "elements": r2.stats["elements"], "links": r2.stats["links"],
-                                 "time_s": r2.stats["time_s"]["total"], "relmse": m2["image"]["relmse"],
-                                 "penumbra_relmse": m2["penumbra"]["relmse"]})
-        rec["sweep"].sort(key=lambda p: p["elements"])
     except Exception as e:  # a failing variant is reported; the others still run
         rec["status"] = "failed"
         rec["error"] = f"{type(e).__name__}: {e}"
         rec["traceback"] = traceback.format_exc(limit=8)
+        return rec
+    rec["sweep"] = [_curve_point(opts.bf_eps, st, metrics)]
+    if sweep is None:
+        sweep = variant.sweep if variant.sweep is not None else DEFAULT_SWEEP
+    for factor in sweep:
+        o = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant, bf_eps=opts.bf_eps * factor)
+        try:
+            r2 = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=o, display=display,
+                     progress=False)
+            m2, _ = score(ctx, r2.image, full=False)
+            rec["sweep"].append(_curve_point(o.bf_eps, r2.stats, m2))
+        except Exception as e:  # the variant's own result stands; the point is reported
+            rec["sweep"].append({"bf_eps": o.bf_eps, "error": f"{type(e).__name__}: {e}"})
+    rec["sweep"].sort(key=lambda p: (p.get("elements", math.inf), p["bf_eps"]))
     return rec
+
+
+def _curve_point(bf_eps, stats, metrics):
+    pen = metrics["penumbra"] or {}
+    return {"bf_eps": bf_eps, "elements": stats["elements"], "links": stats["links"],
+            "time_s": stats["time_s"]["total"], "relmse": metrics["image"]["relmse"],
+            "relmse_unbiased": metrics["image"].get("relmse_unbiased", float("nan")),
+            "penumbra_relmse": pen.get("relmse", float("nan")),
+            "penumbra_relmse_unbiased": pen.get("relmse_unbiased", float("nan"))}
+
+
+def at_equal_elements(records, *, key="penumbra_relmse"):
+    """Each variant's ``key`` against the uniform grid's at the same number of elements.
+
+    The baseline is the ``uniform`` variant with the same ``exact_direct`` setting (else the
+    plain one); its error curve over bf_eps is interpolated in log-log at the variant's
+    element count. Sets ``rec["vs_uniform"]`` = {``baseline``, ``elements``, ``uniform``,
+    ``ratio`` (variant / uniform; below 1: the variant is better), ``inside`` (whether the
+    count lies within the uniform curve's range, else the value is extrapolated)}.
+    """
+    ok = [r for r in records if r["status"] == "ok"]
+    uniforms = [r for r in ok if r["mesher"] == "uniform" and not r["options"]]
+    for r in ok:
+        want = bool(r["solver"].get("exact_direct", False))
+        cands = [u for u in uniforms if bool(u["solver"].get("exact_direct", False)) == want] or \
+            [u for u in uniforms if not u["solver"].get("exact_direct", False)]
+        if not cands:
+            continue
+        u = cands[0]
+        pts = sorted((p["elements"], p[key]) for p in u["sweep"] if "error" not in p and p[key] > 0)
+        if len(pts) < 2:
+            continue
+        x = np.log([p[0] for p in pts])
+        y = np.log([p[1] for p in pts])
+        n = r["mesh"]["elements"]
+        lx = math.log(n)
+        j = int(np.clip(np.searchsorted(x, lx), 1, len(x) - 1))
+        val = math.exp(y[j - 1] + (y[j] - y[j - 1]) * (lx - x[j - 1]) / max(x[j] - x[j - 1], 1e-12))
+        own = get_metric(r, key)
+        r["vs_uniform"] = {"baseline": u["name"], "elements": n, "uniform": val,
+                           "ratio": own / val if val > 0 else float("nan"),
+                           "inside": bool(x[0] <= lx <= x[-1])}
+
+
+def get_metric(rec, key):
+    where, name = ("penumbra", "relmse") if key == "penumbra_relmse" else ("image", key)
+    return (rec["metrics"].get(where) or {}).get(name, float("nan"))
 
 
 def _draw_mesh(ctx, variant, path):
@@ -242,19 +328,22 @@ def _draw_mesh(ctx, variant, path):
 # Equal-time path tracing
 # ----------------------------------------------------------------------------
 
-def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False):
+def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False,
+                       repeats=2):
     """Time Mitsuba path tracing of the scene at each sample count and score it.
 
-    Seeds differ from the reference's, so the errors are those of independent
-    images. A 1-spp render first compiles the kernels; its time is reported apart.
+    Seeds differ from the reference's, so the errors are those of independent images. A
+    1-spp render first compiles the kernels; its time is reported apart. Each count is
+    rendered ``repeats`` times and timed by the fastest (a busy machine only slows a render
+    down).
 
     Returns
     -------
     dict
-        ``points``: list of {``spp``, ``seconds``, ``relmse``, ``penumbra_relmse``,
-        ``flip``}; ``fit``: log-log slopes and intercepts of relMSE against seconds over
-        the larger half of the sample counts (``slope``, ``intercept``, for ``relmse`` and
-        ``penumbra_relmse``); ``compile_s``.
+        ``points``: list of {``spp``, ``seconds``, ``relmse``, ``penumbra_relmse``, their
+        bias-corrected values ``relmse_unbiased`` and ``penumbra_relmse_unbiased``, ``flip``};
+        ``fit`` (see :func:`fit_curve`); ``compile_s``; ``reference_relvar`` (the reference's
+        own relative variance over the image and over the penumbra).
     """
     from radiosity import backend
     from radiosity.mitsuba_scene import path_scene, render
@@ -267,52 +356,83 @@ def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mits
     compile_s = time.perf_counter() - t0
     pts = []
     pen = ctx.masks.any_penumbra
+    var = ctx.reference.variance
     with Progress("path tracing", len(spp_list), enabled=None if progress else False) as bar:
         for k, spp in enumerate(spp_list):
-            t0 = time.perf_counter()
-            img = render(mi, ms, seed=seed + k, spp=int(spp))
-            sec = time.perf_counter() - t0
+            sec = math.inf
+            for rep in range(max(1, repeats)):
+                t0 = time.perf_counter()
+                img = render(mi, ms, seed=seed + k, spp=int(spp))
+                sec = min(sec, time.perf_counter() - t0)
             pts.append({"spp": int(spp), "seconds": sec, "relmse": M.relmse(ctx.image, img),
+                        "relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var),
                         "penumbra_relmse": M.relmse(ctx.image, img, mask=pen) if pen is not None else float("nan"),
+                        "penumbra_relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var, mask=pen)
+                        if pen is not None else float("nan"),
                         "flip": M.flip(ctx.image, img, parameters=ctx.flip_params)})
             bar.update(k + 1, f"{spp} spp")
-    return {"points": pts, "compile_s": compile_s, "fit": _fit(pts)}
+    relvar = {"image": M.reference_relvar(ctx.image, var),
+              "penumbra": M.reference_relvar(ctx.image, var, mask=pen) if pen is not None else float("nan")}
+    return {"points": pts, "compile_s": compile_s, "fit": fit_curve(pts), "reference_relvar": relvar}
 
 
-def _fit(points):
-    """Log-log least squares over the larger half of the sample counts (at 1-8 spp a render's
-    fixed cost dominates its time, so the slope would not be that of the noise)."""
+def fit_curve(points):
+    """Models of path tracing's error and time against the sample count ``n``.
+
+    * error: ``relMSE_unbiased = c / n`` (Monte Carlo: the variance falls as 1/n; the
+      reference's own noise removed), ``c`` by least squares in log space over the points
+      with a positive value, for ``relmse`` and ``penumbra_relmse``;
+    * time: ``seconds = a + b n`` by least squares;
+    * for the plots, the free log-log slope of relMSE against seconds over the larger half of
+      the sample counts (about -1; below 8 spp a render's fixed cost bends it).
+
+    Returns
+    -------
+    dict
+        ``time`` {``a``, ``b``}; per key {``c``, ``slope``, ``intercept``}.
+    """
+    pts = sorted(points, key=lambda p: p["spp"])
+    n = np.array([p["spp"] for p in pts], dtype=float)
+    t = np.array([p["seconds"] for p in pts], dtype=float)
     out = {}
-    points = sorted(points, key=lambda p: p["spp"])
-    if len(points) >= 4:
-        points = points[len(points) // 2:]
-    t = np.log([p["seconds"] for p in points])
+    if len(pts) >= 2:
+        b, a = np.polyfit(n, t, 1)
+        out["time"] = {"a": float(max(a, 0.0)), "b": float(b)}
+    upper = pts[len(pts) // 2:] if len(pts) >= 4 else pts
     for key in ("relmse", "penumbra_relmse"):
-        e = np.array([p[key] for p in points], dtype=float)
+        e = np.array([p.get(key + "_unbiased", p[key]) for p in pts], dtype=float)
         ok = np.isfinite(e) & (e > 0)
-        if ok.sum() >= 2:
-            slope, icpt = np.polyfit(t[ok], np.log(e[ok]), 1)
-            out[key] = {"slope": float(slope), "intercept": float(icpt)}
+        if not ok.any():
+            continue
+        entry = {"c": float(np.exp(np.mean(np.log(e[ok] * n[ok]))))}
+        eu = np.array([p[key] for p in upper], dtype=float)
+        tu = np.array([p["seconds"] for p in upper], dtype=float)
+        okk = np.isfinite(eu) & (eu > 0)
+        if okk.sum() >= 2:
+            slope, icpt = np.polyfit(np.log(tu[okk]), np.log(eu[okk]), 1)
+            entry.update(slope=float(slope), intercept=float(icpt))
+        out[key] = entry
     return out
 
 
 def equal_time(curve, key, value):
     """Seconds of path tracing for ``key`` (``relmse`` or ``penumbra_relmse``) to reach ``value``.
 
-    Read off the log-log fit of the curve; ``extrapolated`` says whether the value
-    lies outside the measured errors.
+    ``value`` is a bias-corrected error (the reference's own noise removed); the sample count
+    that reaches it is ``c / value`` and its time ``a + b n`` (:func:`fit_curve`).
+    ``extrapolated`` says whether that count lies outside the measured ones; a value at or
+    below zero (within the reference's noise) needs unbounded time.
     """
     fit = curve["fit"].get(key)
-    if fit is None or not (value > 0) or fit["slope"] >= 0:
-        return {"seconds": float("nan"), "extrapolated": True}
-    sec = math.exp((math.log(value) - fit["intercept"]) / fit["slope"])
-    errs = [p[key] for p in curve["points"]]
-    return {"seconds": sec, "extrapolated": not (min(errs) <= value <= max(errs))}
+    tm = curve["fit"].get("time")
+    if fit is None or tm is None or not math.isfinite(value):
+        return {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True}
+    if value <= 0:
+        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
+    n = fit["c"] / value
+    spps = [p["spp"] for p in curve["points"]]
+    return {"seconds": tm["a"] + tm["b"] * n, "spp": n, "extrapolated": not (min(spps) <= n <= max(spps))}
 
-
-# ----------------------------------------------------------------------------
-# The whole comparison
-# ----------------------------------------------------------------------------
 
 def versions():
     import importlib.metadata as md
@@ -327,7 +447,7 @@ def versions():
     return out
 
 
-def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=DEFAULT_SWEEP, seed=0, mitsuba_variant=None,
+def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
             display="gouraud", progress=True, variants_file=None, log=print):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
 
@@ -358,23 +478,31 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=DEFAULT_SW
         else:
             log(f"[compare]   failed: {rec['error']}")
         records.append(rec)
-    curve = None
+    at_equal_elements(records)
+    curve, pt_error = None, None
     if pt_spp:
         log(f"[compare] timing path tracing at {', '.join(map(str, pt_spp))} spp")
-        curve = path_tracing_curve(ctx, pt_spp, mitsuba_variant=mitsuba_variant, progress=progress)
-        for rec in records:
+        try:
+            curve = path_tracing_curve(ctx, pt_spp, mitsuba_variant=mitsuba_variant, progress=progress)
+        except Exception as e:  # the variants' results stand; the report says what failed
+            pt_error = f"{type(e).__name__}: {e}"
+            log(f"[compare]   path tracing failed: {pt_error}")
+        for rec in records if curve else ():
             if rec["status"] != "ok":
                 continue
-            rec["equal_time"] = {
-                key: equal_time(curve, key, (rec["metrics"][where] or {}).get("relmse", math.nan))
-                for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra"))}
+            rec["equal_time"] = {}
+            for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra")):
+                et = equal_time(curve, key, (rec["metrics"][where] or {}).get("relmse_unbiased", math.nan))
+                et["speedup"] = et["seconds"] / rec["time_s"]["total"] if math.isfinite(et["seconds"]) else et["seconds"]
+                rec["equal_time"][key] = et
     ref = ctx.reference
     data = {
         "scene": scene.name,
         "scene_hash": scene.digest,
         "reference": {"path": str(ref.path), "spp": ref.meta.get("spp"), "resolution": ref.meta.get("resolution"),
                       "rel_stderr": ref.meta.get("rel_stderr"), "render_time_s": ref.meta.get("render_time_s")},
-        "settings": {"seed": seed, "display": display, "sweep_factors": list(sweep), "pt_spp": list(pt_spp or []),
+        "settings": {"seed": seed, "display": display,
+                     "sweep_factors": None if sweep is None else list(sweep), "pt_spp": list(pt_spp or []),
                      "mitsuba_variant": mitsuba_variant or backend.DEFAULT_VARIANT,
                      "variants_file": str(variants_file) if variants_file else None,
                      "flip_parameters": ctx.flip_params},
@@ -387,6 +515,7 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=DEFAULT_SW
         "versions": versions(),
         "variants": records,
         "path_tracing": curve,
+        "path_tracing_error": pt_error,
         "time_s": {"prepare": ctx.seconds, "total": time.perf_counter() - t_start},
     }
     report.write_report(data, ctx, out_dir)

@@ -29,13 +29,35 @@ from radiosity.shadows import cluster_emitters, shadow
 from radiosity.tolerances import tol
 
 
+#: the scored umbra of a cluster is the part within this many pixels of its penumbra (see ShadowMasks)
+NEAR_PX = 16
+
+
 @dataclass
 class ShadowMasks:
-    """Per emitter cluster: ``umbra`` and ``penumbra`` (partly lit, umbra excluded) masks, ``(h, w) bool``."""
+    """Per emitter cluster: ``umbra`` and ``penumbra`` (partly lit, umbra excluded) masks, ``(h, w) bool``.
+
+    An umbra can cover most of a scene (the Vega room's blue light is hidden from everything
+    but the floor patch under the window), and there it is only a region lit by the other
+    emitters. The umbra that shadow fidelity is about is the part near its boundary, where
+    light leaks and misplaced shadow edges show: :meth:`near_umbra` keeps the umbra pixels
+    within :data:`NEAR_PX` pixels of the cluster's own penumbra.
+    """
 
     clusters: list  #: list of tuple of emitter names
     umbra: list  #: one (h, w) bool per cluster: all of the cluster hidden
     penumbra: list  #: one (h, w) bool per cluster: part of it hidden (its umbra excluded)
+    method: str = "polygons"  #: how they were made: "exact" or "polygons"
+    note: str = ""  #: why the exact construction was not used, when it failed
+
+    def near_umbra(self, k):
+        """Cluster ``k``'s umbra within :data:`NEAR_PX` pixels of its penumbra, ``(h, w) bool``."""
+        from scipy.ndimage import binary_dilation
+
+        p = self.penumbra[k]
+        if not p.any():
+            return self.umbra[k] & False
+        return self.umbra[k] & binary_dilation(p, iterations=NEAR_PX)
 
     @property
     def any_penumbra(self):
@@ -46,17 +68,15 @@ class ShadowMasks:
 
     @property
     def any_umbra(self):
-        """Pixels in the umbra of some cluster and in no cluster's penumbra."""
+        """Pixels in some cluster's near umbra (:meth:`near_umbra`) and in no cluster's penumbra."""
         if not self.umbra:
             return None
-        return np.logical_or.reduce(self.umbra) & ~self.any_penumbra
-
-    method: str = "polygons"  #: how they were made: "exact" or "polygons"
-    note: str = ""  #: why the exact construction was not used, when it failed
+        return np.logical_or.reduce([self.near_umbra(k) for k in range(len(self.umbra))]) & ~self.any_penumbra
 
     def summary(self):
-        return [{"emitters": list(c), "umbra_pixels": int(u.sum()), "penumbra_pixels": int(p.sum())}
-                for c, u, p in zip(self.clusters, self.umbra, self.penumbra)]
+        return [{"emitters": list(c), "umbra_pixels": int(u.sum()), "near_umbra_pixels": int(self.near_umbra(k).sum()),
+                 "penumbra_pixels": int(p.sum())}
+                for k, (c, u, p) in enumerate(zip(self.clusters, self.umbra, self.penumbra))]
 
 
 def _triangulate(cross_section, shadow_):

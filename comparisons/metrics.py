@@ -6,12 +6,16 @@ and restricts a metric to its pixels.
 Formulas (also written into every report)
 -----------------------------------------
 - RMSE: ``sqrt(mean((x - r)^2))`` over pixels and channels.
-- relMSE: per pixel ``mean_c((x - r)^2 / (r^2 + 0.01))``; the top 0.1 % of pixel
-  values are dropped (fireflies), then the mean is taken.
+- relMSE: per pixel ``mean_c((x - r)^2 / (r^2 + 0.01))``; the largest 0.1 % of these
+  pixel errors are dropped (fireflies), then the mean is taken.
+- bias-corrected relMSE: the same with ``(x - r)^2 - var(r)`` in the numerator.
 - MAPE: ``mean(|x - r| / (|r| + 0.01))`` over pixels and channels.
 - bias-corrected MSE: ``mean((x - r)^2 - var(r))`` where ``var(r)`` is the
   reference's variance of its mean (the reference's own noise, which a perfect
   test image would still show as error).
+
+Images must be finite: a NaN or infinite pixel is an error (it would otherwise be
+trimmed as a firefly by one metric and poison another).
 - HDR-FLIP (``flip-evaluator``): mean of the FLIP error map; the exposure range
   is computed from the reference once (:func:`flip_parameters`) and shared by
   every test image scored against it.
@@ -27,14 +31,19 @@ from scipy.ndimage import binary_dilation, binary_erosion, distance_transform_ed
 #: formulas, for reports
 FORMULAS = {
     "rmse": "sqrt(mean((x - r)^2)) over pixels and channels",
-    "relmse": "mean over pixels of mean_c((x - r)^2 / (r^2 + 0.01)), the top 0.1% of pixel values trimmed",
+    "relmse": "mean over pixels of mean_c((x - r)^2 / (r^2 + 0.01)), the largest 0.1% of these pixel errors "
+              "trimmed",
+    "relmse_unbiased": "relMSE with (x - r)^2 - var(r) in the numerator (the reference's own noise removed), "
+                       "trimmed the same way",
     "mape": "mean(|x - r| / (|r| + 0.01)) over pixels and channels",
     "mse_unbiased": "mean((x - r)^2 - var(r)), var(r) the reference's variance of its mean",
     "flip": "mean HDR-FLIP error (flip-evaluator), exposure range from the reference, shared by all variants",
     "ssim": "SSIM (scikit-image) of the tone-mapped sRGB images, data_range = 1",
-    "chamfer_px": "mean distance (pixels) from each shadow-boundary pixel to the nearest one of the other image, "
-                  "both ways",
-    "hd95_px": "95th percentile of those distances (pixels)",
+    "chamfer_px": "mean of the two directed mean distances (pixels) from each shadow-boundary pixel of one image "
+                  "to the nearest of the other's",
+    "hd95_px": "95th-percentile Hausdorff distance: the larger of the two directed 95th percentiles (reference to "
+               "test: missed boundaries; test to reference: spurious ones); the image diagonal when one image has "
+               "no boundary pixel",
 }
 
 
@@ -49,6 +58,10 @@ def _check(reference, test, mask=None):
         mask = np.asarray(mask, dtype=bool)
         if mask.shape != r.shape[:2]:
             raise ValueError(f"mask shape {mask.shape} does not match the image's {r.shape[:2]}")
+    for name, x in (("reference", r), ("test", t)):
+        bad = ~np.isfinite(x).all(axis=-1)
+        if bad.any():
+            raise ValueError(f"the {name} image has {int(bad.sum())} non-finite pixel(s)")
     return r, t, mask
 
 
@@ -77,6 +90,30 @@ def relmse(reference, test, *, mask=None, trim=0.001, eps=0.01):
     e = np.sort(e.ravel())
     keep = len(e) - int(np.floor(trim * len(e)))
     return float(e[:keep].mean())
+
+
+def relmse_unbiased(reference, test, *, variance, mask=None, trim=0.001, eps=0.01):
+    """relMSE with the reference's variance of the mean removed, ``mean(((x - r)^2 - var) / (r^2 + eps))``,
+    the largest ``trim`` fraction of pixel errors dropped."""
+    r, t, mask = _check(reference, test, mask)
+    v = np.asarray(variance, dtype=np.float64)
+    if v.shape != r.shape:
+        raise ValueError(f"variance shape {v.shape} does not match the image's {r.shape}")
+    e = _select((((t - r) ** 2 - v) / (r * r + eps)).mean(axis=-1), mask)
+    if _empty(e):
+        return float("nan")
+    e = np.sort(e.ravel())
+    keep = len(e) - int(np.floor(trim * len(e)))
+    return float(e[:keep].mean())
+
+
+def reference_relvar(reference, variance, *, mask=None, eps=0.01):
+    """The reference's own noise in relMSE units, ``mean(var / (r^2 + eps))``: what an exact image
+    scores against it (the floor of every relMSE)."""
+    r = np.asarray(reference, dtype=np.float64)
+    v = np.asarray(variance, dtype=np.float64)
+    e = _select((v / (r * r + eps)).mean(axis=-1), mask)
+    return float("nan") if _empty(e) else float(e.mean())
 
 
 def mape(reference, test, *, mask=None, eps=0.01):
@@ -112,7 +149,7 @@ def flip_map(reference, test, *, parameters=None):
     r, t, _ = _check(reference, test)
     params = dict(parameters) if parameters is not None else flip_parameters(r)
     r32 = np.ascontiguousarray(np.maximum(r, 0), dtype=np.float32)
-    t32 = np.ascontiguousarray(np.maximum(np.nan_to_num(t), 0), dtype=np.float32)
+    t32 = np.ascontiguousarray(np.maximum(t, 0), dtype=np.float32)
     emap, _, _ = flip.evaluate(r32, t32, "HDR", applyMagma=False, parameters=params)
     emap = np.asarray(emap, dtype=np.float64)
     if emap.ndim == 3:
@@ -143,7 +180,7 @@ def ssim_map(reference, test):
 
     r, t, _ = _check(reference, test)
     a = tonemap(r).astype(np.float64) / 255.0
-    b = tonemap(np.nan_to_num(t)).astype(np.float64) / 255.0
+    b = tonemap(t).astype(np.float64) / 255.0
     _, smap = structural_similarity(a, b, data_range=1.0, channel_axis=-1, full=True)
     return smap.mean(axis=-1)
 
@@ -185,7 +222,7 @@ def shadow_edges(image, region, *, exclude=None, sigma=3.0, low=0.01, high=0.025
     """
     from skimage.feature import canny
 
-    lum = luminance(np.nan_to_num(image))
+    lum = luminance(image)
     floor = max(float(np.percentile(lum[lum > 0], 1)) if (lum > 0).any() else 1e-6, 1e-6) * 0.1
     loglum = np.log(np.maximum(lum, floor))
     # skimage's Sobel magnitude is 8 times the gradient per pixel
@@ -197,26 +234,31 @@ def shadow_edges(image, region, *, exclude=None, sigma=3.0, low=0.01, high=0.025
 
 
 def boundary_distances(reference_edges, test_edges):
-    """Symmetric nearest distances (pixels) between two edge sets.
+    """Nearest distances (pixels) between two edge sets, each way.
 
     Returns
     -------
     dict
-        ``chamfer_px`` (mean), ``hd95_px`` (95th percentile), ``hausdorff_px`` (max),
-        ``reference_pixels``, ``test_pixels``; the distances are NaN when either set is empty.
+        ``chamfer_px`` (mean of the two directed means), ``hd95_px`` (the larger directed
+        95th percentile), ``hausdorff_px`` (max), ``missed_hd95_px`` (reference to test: reference
+        boundaries the test lacks), ``spurious_hd95_px`` (test to reference: boundaries only the
+        test has), ``reference_pixels``, ``test_pixels``, ``empty`` (True when either set is
+        empty: then every distance is the image diagonal, the worst possible).
     """
     a = np.asarray(reference_edges, dtype=bool)
     b = np.asarray(test_edges, dtype=bool)
     if a.shape != b.shape:
         raise ValueError(f"edge map shapes differ: {a.shape} vs {b.shape}")
-    out = {"reference_pixels": int(a.sum()), "test_pixels": int(b.sum())}
-    if not a.any() or not b.any():
-        out.update(chamfer_px=float("nan"), hd95_px=float("nan"), hausdorff_px=float("nan"))
+    out = {"reference_pixels": int(a.sum()), "test_pixels": int(b.sum()), "empty": not (a.any() and b.any())}
+    if out["empty"]:
+        diag = float(np.hypot(*a.shape))
+        out.update(chamfer_px=diag, hd95_px=diag, hausdorff_px=diag, missed_hd95_px=diag, spurious_hd95_px=diag)
         return out
-    d_to_b = distance_transform_edt(~b)[a]
-    d_to_a = distance_transform_edt(~a)[b]
-    d = np.concatenate([d_to_b, d_to_a])
-    out.update(chamfer_px=float(d.mean()), hd95_px=float(np.percentile(d, 95)), hausdorff_px=float(d.max()))
+    d_ab = distance_transform_edt(~b)[a]  # reference -> test
+    d_ba = distance_transform_edt(~a)[b]  # test -> reference
+    p_ab, p_ba = float(np.percentile(d_ab, 95)), float(np.percentile(d_ba, 95))
+    out.update(chamfer_px=0.5 * float(d_ab.mean() + d_ba.mean()), hd95_px=max(p_ab, p_ba),
+               hausdorff_px=float(max(d_ab.max(), d_ba.max())), missed_hd95_px=p_ab, spurious_hd95_px=p_ba)
     return out
 
 
@@ -246,8 +288,8 @@ def image_metrics(reference, test, *, mask=None, variance=None, flip_params=None
     Returns
     -------
     dict
-        ``rmse``, ``relmse``, ``mape``, ``flip``, ``ssim``, ``mse_unbiased`` (when
-        ``variance`` is given), ``pixels``.
+        ``rmse``, ``relmse``, ``mape``, ``flip``, ``ssim``, ``pixels``; with ``variance``
+        also ``mse_unbiased``, ``relmse_unbiased`` and ``reference_relvar``.
     """
     r, t, mask = _check(reference, test, mask)
     if flip_error is None:
@@ -266,6 +308,8 @@ def image_metrics(reference, test, *, mask=None, variance=None, flip_params=None
     }
     if variance is not None:
         out["mse_unbiased"] = mse_unbiased(r, t, variance=variance, mask=mask)
+        out["relmse_unbiased"] = relmse_unbiased(r, t, variance=variance, mask=mask)
+        out["reference_relvar"] = reference_relvar(r, variance, mask=mask)
     return out
 
 

@@ -15,29 +15,48 @@ import numpy as np
 
 from radiosity.io import atomic_path, tonemap, write_json, write_png
 
-#: the metric table: (key, header, getter path, better ("min" | "max" | None), format)
+def _equal_time(rec):
+    et = get(rec, ("equal_time", "penumbra_relmse"))
+    if not et:
+        return None, False
+    return et.get("speedup"), bool(et.get("extrapolated"))
+
+
+def _hd95(rec):
+    b = get(rec, ("metrics", "boundary"))
+    if not b:
+        return None, False
+    return b.get("hd95_px"), bool(b.get("empty"))
+
+
+#: the metric table: (key, header, where: a path into a variant record or a function giving
+#: (value, flagged), better ("min" | "max" | None), format); a flagged value (extrapolated, or a
+#: boundary missing from an image) is shown with a mark and never marked best
 COLUMNS = [
     ("initial", "initial elements", ("mesh", "initial_elements"), None, "d"),
     ("elements", "elements", ("mesh", "elements"), None, "d"),
     ("links", "links", ("mesh", "links"), None, "d"),
+    ("rays", "rays", ("mesh", "rays"), None, "d"),
     ("slivers10", "min angle <10\u00b0", ("mesh", "slivers", "min_angle_lt_10", "count"), "min", "d"),
     ("slivers20", "<20\u00b0", ("mesh", "slivers", "min_angle_lt_20", "count"), "min", "d"),
     ("obtuse150", "max angle >150\u00b0", ("mesh", "slivers", "max_angle_gt_150", "count"), "min", "d"),
     ("radius_ratio", "median radius ratio", ("mesh", "median_radius_ratio"), "max", ".3f"),
+    ("rmse", "RMSE", ("metrics", "image", "rmse"), "min", ".3g"),
     ("relmse", "relMSE", ("metrics", "image", "relmse"), "min", ".3g"),
+    ("relmse_unbiased", "relMSE \u2212 var(ref)", ("metrics", "image", "relmse_unbiased"), "min", ".3g"),
     ("mape", "MAPE", ("metrics", "image", "mape"), "min", ".3g"),
     ("flip", "HDR-FLIP", ("metrics", "image", "flip"), "min", ".4f"),
     ("ssim", "SSIM", ("metrics", "image", "ssim"), "max", ".4f"),
-    ("mse_unbiased", "MSE \u2212 var(ref)", ("metrics", "image", "mse_unbiased"), "min", ".3g"),
     ("pen_relmse", "penumbra relMSE", ("metrics", "penumbra", "relmse"), "min", ".3g"),
+    ("pen_vs_uniform", "penumbra relMSE / uniform's at equal elements", ("vs_uniform", "ratio"), "min", ".2f"),
     ("pen_flip", "penumbra FLIP", ("metrics", "penumbra", "flip"), "min", ".4f"),
     ("umb_relmse", "umbra relMSE", ("metrics", "umbra", "relmse"), "min", ".3g"),
     ("chamfer", "boundary Chamfer px", ("metrics", "boundary", "chamfer_px"), "min", ".2f"),
-    ("hd95", "boundary HD95 px", ("metrics", "boundary", "hd95_px"), "min", ".2f"),
+    ("hd95", "boundary HD95 px", _hd95, "min", ".2f"),
     ("time_mesh", "mesh s", ("time_s", "mesh"), "min", ".2f"),
     ("time_total", "total s", ("time_s", "total"), "min", ".2f"),
-    ("pt_equal", "PT s to same penumbra relMSE", ("equal_time", "penumbra_relmse", "seconds"), "max", ".3g"),
-    ("peak_mb", "peak MB", ("peak_rss_mb",), "min", ".0f"),
+    ("pt_speedup", "speed-up over path tracing (penumbra)", _equal_time, "max", ".3g"),
+    ("mem", "memory +MB", ("rss_increase_mb",), "min", ".0f"),
 ]
 
 
@@ -50,17 +69,25 @@ def get(rec, path):
     return x
 
 
+def cell_value(rec, where):
+    """``(value, flagged)`` of a column for a variant record."""
+    if callable(where):
+        return where(rec)
+    return get(rec, where), False
+
+
 def _finite(x):
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
 def best_per_column(records):
-    """Column key -> value of the best variant (only columns with a direction)."""
+    """Column key -> value of the best variant (only columns with a direction; flagged values
+    never win)."""
     out = {}
     ok = [r for r in records if r["status"] == "ok"]
-    for key, _, path, better, _ in COLUMNS:
-        vals = [get(r, path) for r in ok]
-        vals = [v for v in vals if _finite(v)]
+    for key, _, where, better, _ in COLUMNS:
+        vals = [cell_value(r, where) for r in ok]
+        vals = [v for v, flag in vals if _finite(v) and not flag]
         if better and vals:
             out[key] = min(vals) if better == "min" else max(vals)
     return out
@@ -69,6 +96,8 @@ def best_per_column(records):
 def _fmt(v, f):
     if v is None:
         return "\u2013"
+    if isinstance(v, float) and math.isinf(v):
+        return "\u221e"
     if isinstance(v, float) and not math.isfinite(v):
         return "n/a"
     if f == "d":
@@ -77,7 +106,8 @@ def _fmt(v, f):
 
 
 def table_rows(records):
-    """``(header list, rows)``; each row is a list of ``(text, is_best)``, failures one text cell."""
+    """``(header list, rows)``; each row is ``(name, cells, error)`` with cells a list of
+    ``(text, is_best)``; a failed variant has no cells and its error."""
     best = best_per_column(records)
     header = ["variant"] + [c[1] for c in COLUMNS]
     rows = []
@@ -86,11 +116,17 @@ def table_rows(records):
             rows.append((r["name"], None, r.get("error", "failed")))
             continue
         cells = []
-        for key, _, path, better, f in COLUMNS:
-            v = get(r, path)
-            cells.append((_fmt(v, f), better is not None and _finite(v) and key in best and v == best[key]))
+        for key, _, where, better, f in COLUMNS:
+            v, flag = cell_value(r, where)
+            text = _fmt(v, f) + (" (extr.)" if flag and key == "pt_speedup" else " (none)" if flag else "")
+            cells.append((text, better is not None and not flag and _finite(v) and key in best and v == best[key]))
         rows.append((r["name"], cells, None))
     return header, rows
+
+
+def _md_text(text):
+    """One line of text safe inside a Markdown table cell."""
+    return str(text).splitlines()[0].replace("|", "\\|") if str(text) else ""
 
 
 def per_emitter_rows(records):
@@ -118,7 +154,7 @@ def markdown(data):
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, cells, err in rows:
         if cells is None:
-            lines.append(f"| {name} | failed: {err} |" + " |" * (len(header) - 2))
+            lines.append(f"| {name} | failed: {_md_text(err)} |" + " |" * (len(header) - 2))
         else:
             lines.append("| " + " | ".join([name] + [f"**{t}**" if b else t for t, b in cells]) + " |")
     eh, erows = per_emitter_rows(data["variants"])
@@ -128,26 +164,51 @@ def markdown(data):
         lines += ["| " + " | ".join(r) + " |" for r in erows]
     lines += ["", "Formulas:", ""]
     lines += [f"- {k}: {v}" for k, v in data["formulas"].items()]
+    lines += ["", *equal_elements_lines(data), "", *equal_time_lines(data)]
     pt = data.get("path_tracing")
     if pt:
         lines += ["", "Path tracing (Mitsuba, same camera), error against time:", "",
-                  "| spp | seconds | relMSE | penumbra relMSE | HDR-FLIP |", "|---|---|---|---|---|"]
+                  "| spp | seconds | relMSE | relMSE \u2212 var(ref) | penumbra relMSE | penumbra relMSE \u2212 var(ref) "
+                  "| HDR-FLIP |", "|---|---|---|---|---|---|---|"]
         for p in pt["points"]:
-            lines.append(f"| {p['spp']} | {p['seconds']:.3g} | {p['relmse']:.3g} | {p['penumbra_relmse']:.3g} | "
-                         f"{p['flip']:.4f} |")
-        fit = pt["fit"]
-        if "relmse" in fit:
-            lines += ["", f"log-log slope of relMSE against time: {fit['relmse']['slope']:.2f} (image), "
-                          f"{fit.get('penumbra_relmse', {}).get('slope', float('nan')):.2f} (penumbra) "
-                          f"(MSE ~ 1/time gives -1; RMSE ~ time^-1/2)."]
-        lines += ["", "Equal time: path tracing needs this long to reach each variant's penumbra relMSE:", ""]
-        for r in data["variants"]:
-            if r["status"] == "ok" and "equal_time" in r:
-                et = r["equal_time"]["penumbra_relmse"]
-                lines.append(f"- {r['name']}: {_fmt(et['seconds'], '.3g')} s of path tracing"
-                             f"{' (extrapolated)' if et['extrapolated'] else ''} vs {r['time_s']['total']:.2f} s "
-                             f"for the variant")
+            lines.append(f"| {p['spp']} | {p['seconds']:.3g} | {p['relmse']:.3g} | {p['relmse_unbiased']:.3g} | "
+                         f"{p['penumbra_relmse']:.3g} | {p['penumbra_relmse_unbiased']:.3g} | {p['flip']:.4f} |")
     return "\n".join(lines) + "\n"
+
+
+def equal_elements_lines(data):
+    """The finding at equal element count, one line per variant."""
+    out = ["At equal element count: each variant's penumbra relMSE against the uniform grid's at the same "
+           "number of elements (interpolated on the uniform variant's error curve over bf_eps; below 1 the "
+           "variant is better):", ""]
+    for r in data["variants"]:
+        vs = r.get("vs_uniform")
+        if r["status"] != "ok" or not vs or r["mesher"] == "uniform":
+            continue
+        out.append(f"- {r['name']}: {vs['ratio']:.2f} x {vs['baseline']}'s at {vs['elements']} elements"
+                   f"{'' if vs['inside'] else ' (outside the uniform curve: extrapolated)'}")
+    return out
+
+
+def equal_time_lines(data):
+    pt = data.get("path_tracing")
+    if not pt:
+        return [f"Path tracing was not timed{': ' + data['path_tracing_error'] if data.get('path_tracing_error') else ''}."]
+    fit = pt["fit"]
+    rv = pt.get("reference_relvar", {})
+    out = [f"Equal time: the sample count path tracing needs to reach each variant's penumbra relMSE (both with "
+           f"the reference's own noise, relative variance {rv.get('penumbra', float('nan')):.2g} in the penumbra, "
+           f"removed), from the model relMSE = c / spp fitted to the path-traced images, and its time from "
+           f"seconds = a + b spp (a = {fit['time']['a']:.3g} s, b = {fit['time']['b']:.3g} s per spp); the free "
+           f"log-log slope of relMSE against time is {fit.get('relmse', {}).get('slope', float('nan')):.2f} "
+           f"(-1 for Monte Carlo; RMSE goes as time^-1/2):", ""]
+    for r in data["variants"]:
+        if r["status"] == "ok" and "equal_time" in r:
+            et = r["equal_time"]["penumbra_relmse"]
+            out.append(f"- {r['name']}: {_fmt(et['spp'], '.0f')} spp, {_fmt(et['seconds'], '.3g')} s of path tracing"
+                       f"{' (extrapolated)' if et['extrapolated'] else ''} against {r['time_s']['total']:.2f} s "
+                       f"for the variant: {_fmt(et['speedup'], '.3g')} times faster")
+    return out
 
 
 # ----------------------------------------------------------------------------
@@ -185,7 +246,7 @@ def _variant_curves(ax, data, xkey, key):
     for n, r in enumerate(data["variants"]):
         if r["status"] != "ok":
             continue
-        pts = sorted((p[xkey], p[key]) for p in r["sweep"] if _finite(p[key]) and p[key] > 0)
+        pts = sorted((p[xkey], p[key]) for p in r["sweep"] if "error" not in p and _finite(p[key]) and p[key] > 0)
         if pts:
             x, y = zip(*pts)
             ax.plot(x, y, "-", label=r["name"], ms=5, **_style(n))
@@ -266,8 +327,7 @@ td.best { background: #d6f5d6; font-weight: bold; } tr.failed td { color: #a00; 
 .row { display: flex; gap: 8px; align-items: flex-start; }
 .swap { position: relative; width: 350px; height: 350px; cursor: pointer; }
 .swap img { position: absolute; left: 0; top: 0; width: 350px; height: 350px; image-rendering: pixelated; }
-.swap .ref { opacity: 0; } .swap:hover .ref, .swap.showref .ref { opacity: 1; }
-.swap.showref:hover .ref { opacity: 0; }
+.swap .ref { opacity: 0; } .swap.showref .ref { opacity: 1; }
 .swap .tag { position: absolute; left: 4px; bottom: 4px; background: rgba(0,0,0,.6); color: #fff;
              font-size: 11px; padding: 1px 4px; z-index: 2; }
 .fig img { width: 350px; } .plots img { max-width: 100%; } .small { font-size: 0.8em; color: #555; }
@@ -334,20 +394,20 @@ def html_page(data):
                  "<p><img src='plots/error_vs_time.png' alt='error against time'></p>"
                  "<p><img src='plots/error_vs_elements.png' alt='error against elements'></p>"
                  "<p><img src='plots/slivers.png' alt='sliver histograms'></p></div>")
+    parts.append("<h2>Equal element count</h2><ul>")
+    lines = equal_elements_lines(data)
+    parts.append(f"<p>{_e(lines[0])}</p><ul>")
+    parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
+    parts.append("</ul><h2>Equal time</h2>")
+    lines = equal_time_lines(data)
+    parts.append(f"<p>{_e(lines[0])}</p><ul>")
+    parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
+    parts.append("</ul>")
     if pt:
-        parts.append("<h2>Equal time</h2><ul>")
-        for r in data["variants"]:
-            if r["status"] == "ok" and "equal_time" in r:
-                et = r["equal_time"]["penumbra_relmse"]
-                parts.append(f"<li><b>{_e(r['name'])}</b>: path tracing needs {_e(_fmt(et['seconds'], '.3g'))} s"
-                             f"{' (extrapolated)' if et['extrapolated'] else ''} to reach its penumbra relMSE "
-                             f"{_e(_fmt(get(r, ('metrics', 'penumbra', 'relmse')), '.3g'))}; the variant took "
-                             f"{r['time_s']['total']:.2f} s.</li>")
-        fit = pt["fit"].get("relmse")
-        parts.append(f"</ul><p class='small'>Path-tracing kernels compile once in {pt['compile_s']:.2f} s (not "
-                     f"counted). Log-log slope of relMSE against time: "
-                     f"{_e(_fmt(fit['slope'] if fit else None, '.2f'))}.</p>")
-    parts.append("<h2>Variants</h2><p class='small'>Hover over (or click) an image to see the reference.</p>"
+        parts.append(f"<p class='small'>Path-tracing kernels compile once in {pt['compile_s']:.2f} s (not counted; "
+                     f"the solver's are compiled by a warm-up solve before the first variant).</p>")
+    parts.append("<h2>Variants</h2><p class='small'>Click an image to switch between the variant and the "
+                 "reference.</p>"
                  "<div class='cards'>")
     for r in data["variants"]:
         parts.append(f"<div class='card' id='v-{_e(r['name'])}'><h3>{_e(r['name'])}</h3>"
@@ -395,11 +455,11 @@ def write_report(data, ctx, out_dir):
     """Write ``report.json``, ``report.md``, ``report.html``, ``reference.png`` and ``plots/`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "report.json", _clean(data))  # every number first, whatever happens to the pictures
     write_png(out / "reference.png", tonemap(ctx.image))
     plot_error_vs_time(data, out / "plots" / "error_vs_time.png")
     plot_error_vs_elements(data, out / "plots" / "error_vs_elements.png")
     plot_slivers(data, out / "plots" / "slivers.png")
-    write_json(out / "report.json", _clean({k: v for k, v in data.items()}))
     with atomic_path(out / "report.md") as tmp:
         Path(tmp).write_text(markdown(data))
     with atomic_path(out / "report.html") as tmp:

@@ -42,6 +42,8 @@ def load_thresholds(path=None):
     path = Path(path) if path else DEFAULT_FILE
     try:
         data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise VariantError(path, None, "no such file") from None
     except tomllib.TOMLDecodeError as e:
         raise VariantError(path, None, f"not valid TOML: {e}") from None
     bad = set(data) - {"scene", "variant", "limits"}
@@ -49,6 +51,10 @@ def load_thresholds(path=None):
         raise VariantError(path, None, f"unknown key(s) {', '.join(sorted(bad))} (allowed: scene, variant, limits)")
     if not isinstance(data.get("scene"), str):
         raise VariantError(path, None, "needs a string 'scene'")
+    if data.get("variant") is not None and not isinstance(data["variant"], str):
+        raise VariantError(path, None, "'variant' must be a string")
+    if not isinstance(data.get("limits", {}), dict):
+        raise VariantError(path, "limits", "must be a table")
     limits = []
     for name, spec in data.get("limits", {}).items():
         if name not in METRICS:
@@ -56,6 +62,9 @@ def load_thresholds(path=None):
         if not isinstance(spec, dict) or set(spec) - {"min", "max", "measured"} or "measured" not in spec or \
                 not ({"min", "max"} & set(spec)):
             raise VariantError(path, f"limits.{name}", "must be a table with 'measured' and 'min' and/or 'max'")
+        for k, v in spec.items():
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise VariantError(path, f"limits.{name}", f"'{k}' must be a number, got {v!r}")
         lim = Limit(name, spec.get("min"), spec.get("max"), spec["measured"])
         if (lim.min is not None and lim.measured < lim.min) or (lim.max is not None and lim.measured > lim.max):
             raise VariantError(path, f"limits.{name}", f"its measured value {lim.measured} breaks its own limit")

@@ -28,6 +28,8 @@ class Variant:
     options: dict = field(default_factory=dict)  #: mesher options
     solver: dict = field(default_factory=dict)  #: SolveOptions fields
     description: str = ""
+    #: bf_eps factors of the variant's error curve (None: the comparison's default)
+    sweep: tuple | None = None
 
     def label(self):
         opts = ", ".join(f"{k}={v}" for k, v in self.options.items())
@@ -35,7 +37,19 @@ class Variant:
 
 
 _TOP = {"default", "variant"}
-_KEYS = {"name", "mesher", "options", "solver", "description"}
+_KEYS = {"name", "mesher", "options", "solver", "description", "sweep"}
+#: SolveOptions fields a variant may not set (the comparison sets them for all variants)
+_RESERVED = {"seed", "variant"}
+
+
+def _type_ok(value, default):
+    if default is None:
+        return True
+    if isinstance(default, bool):
+        return isinstance(value, bool)
+    if isinstance(default, float):
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, type(default)) and not (isinstance(value, bool) and not isinstance(default, bool))
 
 
 def parse_variants(data, path="<variants>"):
@@ -82,21 +96,32 @@ def parse_variants(data, path="<variants>"):
                 raise VariantError(path, where, f"mesher {m.name!r} has no option {k!r} "
                                                 f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
             default = m.options[k][0]
-            if default is not None and not isinstance(v, type(default)) and \
-                    not (isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool)):
+            if not _type_ok(v, default):
                 raise VariantError(path, where, f"option {k!r} must be of type {type(default).__name__}, "
                                                 f"got {v!r}")
         solver = item.get("solver", {})
         if not isinstance(solver, dict):
             raise VariantError(path, where, "'solver' must be a table")
         for k, v in solver.items():
-            if k not in solver_fields or k == "variant":
+            if k in _RESERVED:
+                raise VariantError(path, where, f"solver setting {k!r} is the comparison's own "
+                                                f"(radiosity compare --{k}), not a variant's")
+            if k not in solver_fields:
                 raise VariantError(path, where, f"unknown solver setting {k!r} "
-                                                f"(allowed: {', '.join(sorted(set(solver_fields) - {'variant'}))})")
+                                                f"(allowed: {', '.join(sorted(set(solver_fields) - _RESERVED))})")
+            default = solver_fields[k].default
+            if not _type_ok(v, default):
+                raise VariantError(path, where, f"solver setting {k!r} must be of type {type(default).__name__}, "
+                                                f"got {v!r}")
+        sweep = item.get("sweep")
+        if sweep is not None:
+            if not isinstance(sweep, list) or not all(_type_ok(x, 1.0) and x > 0 for x in sweep):
+                raise VariantError(path, where, "'sweep' must be a list of positive bf_eps factors")
+            sweep = tuple(float(x) for x in sweep)
         desc = item.get("description", "")
         if not isinstance(desc, str):
             raise VariantError(path, where, "'description' must be a string")
-        out.append(Variant(name, item["mesher"], dict(options), dict(solver), desc))
+        out.append(Variant(name, item["mesher"], dict(options), dict(solver), desc, sweep))
     default = data.get("default", out[0].name)
     if default not in seen:
         raise VariantError(path, "default", f"names no variant: {default!r}")
@@ -121,6 +146,8 @@ def select(variants, names, path="<variants>"):
 
     by_name = {v.name: v for v in variants}
     out = []
+    if len(set(names)) != len(names):
+        raise VariantError(path, "--meshers", f"names a variant twice: {', '.join(names)}")
     for n in names:
         if n in by_name:
             out.append(by_name[n])

@@ -144,7 +144,7 @@ def cmd_mesh(args):
 
 def cmd_compare(args):
     """Solve a scene with every variant, score each against the reference, write the report."""
-    from comparisons.harness import DEFAULT_PT_SPP, DEFAULT_SWEEP, compare
+    from comparisons.harness import DEFAULT_PT_SPP, compare
     from comparisons.variants import DEFAULT_FILE, load_variants, select
 
     from .scene import load_scene
@@ -154,10 +154,9 @@ def cmd_compare(args):
     variants, _ = load_variants(vfile)
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
-    pt = DEFAULT_PT_SPP if args.pt_spp is None else tuple(int(x) for x in args.pt_spp.split(",") if x.strip())
-    sweep = DEFAULT_SWEEP if args.sweep is None else tuple(float(x) for x in args.sweep.split(",") if x.strip())
+    pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
     out = args.out or Path("out") / f"compare-{s.name}"
-    data = compare(s, variants, out, pt_spp=pt, sweep=sweep, seed=args.seed, mitsuba_variant=args.variant,
+    data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=args.seed, mitsuba_variant=args.variant,
                    display=args.display, variants_file=vfile)
     from comparisons.report import markdown
 
@@ -182,17 +181,29 @@ def cmd_diff(args):
         test = read_exr(args.test)
     except KeyError as e:
         raise SystemExit(f"radiosity: error: {e.args[0]}") from None
+    except RuntimeError as e:  # OpenEXR cannot read the file
+        raise SystemExit(f"radiosity: error: cannot read an EXR image: {e}") from None
     if ref.shape != test.shape:
         raise SystemExit(f"radiosity: error: {args.reference} is {ref.shape[1]}x{ref.shape[0]} but {args.test} is "
                          f"{test.shape[1]}x{test.shape[0]}")
     names = args.metric or list(DIFF_METRICS)
-    params = M.flip_parameters(ref) if ("flip" in names or args.heatmap) else None
-    out = {}
-    for n in names:
-        out[n] = M.flip(ref, test, parameters=params) if n == "flip" else getattr(M, n)(ref, test)
-    if args.heatmap:
-        _, col = M.flip_map(ref, test, parameters=params)
-        write_png(args.heatmap, col)
+    try:
+        variance = read_exr(args.reference, "variance.RGB")  # a reference of this project's store
+    except KeyError:
+        variance = None
+    try:
+        params = M.flip_parameters(ref) if ("flip" in names or args.heatmap) else None
+        out = {}
+        for n in names:
+            out[n] = M.flip(ref, test, parameters=params) if n == "flip" else getattr(M, n)(ref, test)
+        if variance is not None and variance.shape == ref.shape:
+            out["mse_unbiased"] = M.mse_unbiased(ref, test, variance=variance)
+            out["relmse_unbiased"] = M.relmse_unbiased(ref, test, variance=variance)
+        if args.heatmap:
+            _, col = M.flip_map(ref, test, parameters=params)
+            write_png(args.heatmap, col)
+    except ValueError as e:  # non-finite pixels
+        raise SystemExit(f"radiosity: error: {args.reference} against {args.test}: {e}") from None
     if args.json:
         print(json.dumps(out, indent=2))
     else:
@@ -201,6 +212,24 @@ def cmd_diff(args):
         if args.heatmap:
             print(f"wrote {args.heatmap} (HDR-FLIP error map)")
     return 0
+
+
+def _positive_list(kind):
+    """An argparse type: a comma-separated list of positive numbers (``''``: none)."""
+    def parse(text):
+        out = []
+        for x in (t.strip() for t in text.split(",")):
+            if not x:
+                continue
+            try:
+                v = kind(x)
+            except ValueError:
+                raise argparse.ArgumentTypeError(f"expected comma-separated positive numbers, got {text!r}") from None
+            if not v > 0:
+                raise argparse.ArgumentTypeError(f"expected positive numbers, got {x!r}")
+            out.append(v)
+        return tuple(out)
+    return parse
 
 
 def _mesher_options(args, meshers):
@@ -292,17 +321,19 @@ def build_parser():
                     help="variants (or meshers) to run, in order (default: every variant of the file)")
     sp.add_argument("--variants", type=Path, default=None, metavar="FILE",
                     help="variants file (default comparisons/variants.toml)")
-    sp.add_argument("--pt-spp", default=None, metavar="N,N,...",
+    sp.add_argument("--pt-spp", type=_positive_list(int), default=None, metavar="N,N,...",
                     help="path-tracing sample counts of the equal-time curve (default 1,2,...,256; '' to skip)")
-    sp.add_argument("--sweep", default=None, metavar="F,F,...",
-                    help="bf_eps factors of each variant's error curve (default 10,3; '' for none)")
+    sp.add_argument("--sweep", type=_positive_list(float), default=None, metavar="F,F,...",
+                    help="bf_eps factors of every variant's error curve (default: each variant's own, else 10,3; "
+                         "'' for none)")
     sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
     sp.add_argument("--seed", type=int, default=0)
     sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
     sp.set_defaults(func=cmd_compare)
 
-    sp = sub.add_parser("diff", help="compare two EXR images")
+    sp = sub.add_parser("diff", help="compare two EXR images (with the reference's variance layer, if it has one, "
+                                     "also the bias-corrected MSE and relMSE)")
     sp.add_argument("reference", type=Path)
     sp.add_argument("test", type=Path)
     sp.add_argument("--metric", action="append", choices=DIFF_METRICS,
@@ -330,7 +361,8 @@ def main(argv=None):
         print(f"radiosity: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("radiosity: interrupted; no partial output was written", file=sys.stderr)
+        print("radiosity: interrupted; every file written so far is complete (each is written whole or not at "
+              "all)", file=sys.stderr)
         return 130
     except Exception as e:  # errors with a clear message from the library
         from references.render import ReferenceError

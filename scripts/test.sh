@@ -14,4 +14,5 @@ if ! command -v chromium >/dev/null && command -v apt-get >/dev/null; then
   fi
 fi
 export RADIOSITY_PROGRESS=0
+export RADIOSITY_REQUIRE_BROWSER=1
 .venv/bin/python -m pytest -q "$@"

@@ -45,11 +45,29 @@ def test_default_variants_cover_the_meshers_of_the_report():
     ({"variant": [{"name": "a/b", "mesher": "uniform"}]}, "folder name"),
     ({"default": "b", "variant": [{"name": "a", "mesher": "uniform"}]}, "default: names no variant"),
     ({"variants": []}, "unknown key"),
+    ({"variant": [{"name": "a", "mesher": "uniform", "solver": {"seed": 3}}]}, "'seed' is the comparison's own"),
+    ({"variant": [{"name": "a", "mesher": "uniform", "solver": {"bf_eps": "big"}}]},
+     "solver setting 'bf_eps' must be of type float"),
+    ({"variant": [{"name": "a", "mesher": "uniform", "sweep": [2.0, -1.0]}]}, "'sweep' must be a list of positive"),
 ])
 def test_bad_variants_files_name_the_file_the_variant_and_the_problem(doc, message):
     with pytest.raises(VariantError, match=message) as e:
         parse_variants(doc, "my-variants.toml")
     assert str(e.value).startswith("my-variants.toml: ")
+
+
+def test_variants_named_twice_or_bad_number_lists_are_errors(capsys):
+    from comparisons.variants import select
+
+    variants, _ = load_variants()
+    with pytest.raises(VariantError, match="names a variant twice"):
+        select(variants, ["uniform", "uniform"])
+    with pytest.raises(SystemExit):
+        main(["compare", "triangle-occluder", "--pt-spp", "1,x"])
+    assert "expected comma-separated positive numbers" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["compare", "triangle-occluder", "--sweep", "0"])
+    assert "expected positive numbers" in capsys.readouterr().err
 
 
 def test_variants_file_errors_reach_the_command_line(tmp_path, capsys):
@@ -127,13 +145,40 @@ def test_exact_masks_have_no_false_penumbra_where_occluders_meet():
     assert (labels[b.penumbra[k]] == back).sum() > 500  # the false strip of the polygons
 
 
-def test_equal_time_reads_the_fit():
-    """relMSE = 0.1 / t exactly: reaching 1e-3 takes 100 s; 0.05 lies inside the measured range."""
-    pts = [{"seconds": t, "relmse": 0.1 / t} for t in (1.0, 2.0, 4.0)]
-    curve = {"points": pts, "fit": {"relmse": {"slope": -1.0, "intercept": float(np.log(0.1))}}}
-    assert equal_time(curve, "relmse", 1e-3)["seconds"] == pytest.approx(100.0)
-    assert equal_time(curve, "relmse", 1e-3)["extrapolated"]
-    assert equal_time(curve, "relmse", 0.05) == {"seconds": pytest.approx(2.0), "extrapolated": False}
+def test_path_tracing_model_and_equal_time():
+    """Images with relMSE = 0.2 / spp exactly (after the reference's noise is removed) rendered
+    in 0.1 + 0.01 spp seconds: the fit recovers c = 0.2, a = 0.1, b = 0.01 and the log-log
+    slope against time; reaching 1e-3 takes 200 spp, 2.1 s, beyond the measured 1..64 spp;
+    reaching 0.02 takes 10 spp (inside); an error within the reference's noise (<= 0) takes
+    unbounded time."""
+    from comparisons.harness import fit_curve
+
+    pts = [{"spp": n, "seconds": 0.1 + 0.01 * n, "relmse": 0.2 / n + 1e-4, "relmse_unbiased": 0.2 / n,
+            "penumbra_relmse": 0.4 / n, "penumbra_relmse_unbiased": 0.4 / n} for n in (1, 2, 4, 8, 16, 32, 64)]
+    fit = fit_curve(pts)
+    assert fit["relmse"]["c"] == pytest.approx(0.2, rel=1e-9)
+    assert fit["penumbra_relmse"]["c"] == pytest.approx(0.4, rel=1e-9)
+    assert fit["time"]["a"] == pytest.approx(0.1, rel=1e-9) and fit["time"]["b"] == pytest.approx(0.01, rel=1e-9)
+    assert -2.0 < fit["relmse"]["slope"] < -1.0  # the fixed cost makes error fall faster than time grows
+    curve = {"points": pts, "fit": fit}
+    far = equal_time(curve, "relmse", 1e-3)
+    assert far["spp"] == pytest.approx(200.0) and far["seconds"] == pytest.approx(2.1) and far["extrapolated"]
+    near = equal_time(curve, "relmse", 0.02)
+    assert near["spp"] == pytest.approx(10.0) and not near["extrapolated"]
+    assert equal_time(curve, "relmse", -1e-5)["seconds"] == float("inf")
+
+
+def test_best_value_per_column_follows_each_metrics_direction():
+    """Lower is better for errors, higher for SSIM; extrapolated or missing values never win."""
+    from comparisons.report import best_per_column
+
+    def rec(name, relmse, ssim, speedup, extrapolated):
+        return {"name": name, "status": "ok", "metrics": {"image": {"relmse": relmse, "ssim": ssim}},
+                "equal_time": {"penumbra_relmse": {"speedup": speedup, "extrapolated": extrapolated}}}
+
+    best = best_per_column([rec("a", 0.1, 0.9, 50.0, True), rec("b", 0.2, 0.95, 5.0, False),
+                            {"name": "c", "status": "failed"}])
+    assert best["relmse"] == 0.1 and best["ssim"] == 0.95 and best["pt_speedup"] == 5.0
 
 
 # ----------------------------------------------------------------------------
@@ -172,15 +217,22 @@ def test_report_files_and_numbers(report):
         assert v["mesh"]["elements"] > 100 and v["mesh"]["links"] > v["mesh"]["elements"]
         assert len(v["sweep"]) == 2 and v["sweep"][0]["elements"] < v["sweep"][1]["elements"]
         assert v["equal_time"]["penumbra_relmse"]["seconds"] > 0
+        assert v["rss_increase_mb"] >= 0 and v["peak_rss_mb"] >= v["rss_increase_mb"]
+        assert v["metrics"]["image"]["relmse_unbiased"] < v["metrics"]["image"]["relmse"]
         for f in v["files"].values():
             assert (out / f).exists()
     # path tracing: relMSE falls about as 1/spp (slope -1 against time, RMSE as t^-1/2)
     pts = j["path_tracing"]["points"]
     assert [p["spp"] for p in pts] == [1, 4]
     assert 2.5 < pts[0]["relmse"] / pts[1]["relmse"] < 5.5
+    assert j["variants"][0]["vs_uniform"]["ratio"] == pytest.approx(1.0)  # uniform against itself
+    assert "vs_uniform" in j["variants"][2]
     assert j["masks"]["drawn_surface"] == "floor"
     md = (out / "report.md").read_text()
     assert "| uniform |" in md and "broken | failed:" in md and "relMSE" in md
+    assert "At equal element count" in md and "times faster" in md
+    html_text = (out / "report.html").read_text()
+    assert "http://" not in html_text and "https://" not in html_text  # nothing to fetch: no network
 
 
 def test_a_failing_variant_is_reported_and_the_others_still_run(report):
@@ -198,10 +250,15 @@ def _chromium():
     return None
 
 
-@pytest.mark.skipif(_chromium() is None, reason="Chromium is not installed (scripts/test.sh installs it)")
 def test_report_opens_in_headless_chromium_without_errors(report, tmp_path):
     """The page loads from its folder with no server: no script error, no missing image (the
-    page records both in an attribute), no console error, and its screenshot is not blank."""
+    page records both in an attribute), no console error, and its screenshot is not blank.
+    scripts/test.sh installs Chromium and sets RADIOSITY_REQUIRE_BROWSER=1, so there a missing
+    browser fails the test instead of skipping it."""
+    if _chromium() is None:
+        if os.environ.get("RADIOSITY_REQUIRE_BROWSER") == "1":
+            pytest.fail("Chromium is required (RADIOSITY_REQUIRE_BROWSER=1) but not installed")
+        pytest.skip("Chromium is not installed (scripts/test.sh installs it)")
     out, _ = report
     url = (out / "report.html").resolve().as_uri()
     flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",

@@ -83,16 +83,43 @@ def test_flip_grows_with_the_error_and_shares_its_exposure_range():
     assert 0 < small < large <= 1
     emap, colours = M.flip_map(r, r * 1.5, parameters=p)
     assert emap.shape == r.shape[:2] and colours.shape == r.shape and colours.dtype == np.uint8
+    # the exposure range passed is the one used: a narrower range scores the same pair otherwise
+    narrow = dict(p, startExposure=p["stopExposure"] - 0.5, numExposures=2)
+    assert M.flip(r, r * 1.5, parameters=narrow) != pytest.approx(large, rel=1e-3)
 
 
 def test_ssim_is_computed_on_tone_mapped_images():
-    """Noise of 20 % on a dim image is invisible to SSIM on raw HDR values with a large data
-    range but not on the tone-mapped image (FACTS: SSIM on raw HDR scores noisy images 0.998)."""
+    """SSIM compares what a display shows: two images that differ only above 1.0 (both clip to
+    white when tone-mapped) score 1, and noise of 20 % on a dim image scores well below 1."""
     rng = np.random.default_rng(1)
+    bright = np.full((64, 64, 3), 2.0)
+    assert M.ssim(bright, bright * (1.5 + 0.5 * rng.random(bright.shape))) == pytest.approx(1.0, abs=1e-9)
     r = np.full((64, 64, 3), 0.2)
-    r[:, :8] = 50.0  # a bright emitter sets the HDR range
+    r[:, :8] = 50.0  # a bright emitter, which would set a raw HDR data range
     t = r * (1 + 0.2 * rng.standard_normal(r.shape))
     assert M.ssim(r, t) < 0.9
+
+
+def test_bias_corrected_errors_remove_the_reference_noise():
+    """x = r + c against a reference with variance v of its mean: MSE - v = c^2 - v, and the
+    bias-corrected relMSE is mean((c^2 - v) / (r^2 + 0.01)); the reference's relative variance
+    is mean(v / (r^2 + 0.01))."""
+    r = _img()
+    v = np.full_like(r, 4e-4)
+    t = r + 0.05
+    expect = ((0.05 ** 2 - 4e-4) / (r * r + 0.01)).mean()
+    assert M.relmse_unbiased(r, t, variance=v, trim=0.0) == pytest.approx(expect, rel=1e-12)
+    assert M.reference_relvar(r, v) == pytest.approx((4e-4 / (r * r + 0.01)).mean(), rel=1e-12)
+    assert M.relmse(r, t, trim=0.0) - M.reference_relvar(r, v) == pytest.approx(expect, rel=1e-9)
+
+
+def test_non_finite_pixels_are_an_error():
+    r = _img()
+    t = r.copy()
+    t[2, 3, 1] = np.nan
+    for f in (M.rmse, M.relmse, M.mape, M.ssim, M.flip):
+        with pytest.raises(ValueError, match="test image has 1 non-finite pixel"):
+            f(r, t)
 
 
 def _edge_image(col, h=96, w=128, lo=0.05, hi=1.0):
@@ -111,6 +138,7 @@ def test_boundary_of_a_shifted_edge_is_that_many_pixels_away():
     d = M.boundary_distances(a, b)
     assert d["chamfer_px"] == pytest.approx(3.0, abs=0.5)
     assert d["hd95_px"] == pytest.approx(3.0, abs=1.0)
+    assert d["missed_hd95_px"] == pytest.approx(3.0, abs=1.0) and d["spurious_hd95_px"] == pytest.approx(3.0, abs=1.0)
     same = M.boundary_distances(a, a)
     assert same["chamfer_px"] == 0.0 and same["hd95_px"] == 0.0
 
@@ -123,8 +151,9 @@ def test_boundary_ignores_pixels_outside_the_region_and_geometric_edges():
     labels = np.zeros((96, 128), np.int64)
     labels[:, 50:] = 1  # the edge is where two surfaces meet: not a shadow boundary
     assert not M.shadow_edges(img, np.ones((96, 128), bool), exclude=M.geometric_edges(labels)).any()
-    d = M.boundary_distances(np.zeros((4, 4), bool), np.ones((4, 4), bool))
-    assert math.isnan(d["chamfer_px"]) and d["reference_pixels"] == 0
+    d = M.boundary_distances(np.zeros((3, 4), bool), np.ones((3, 4), bool))
+    # no boundary in one image: the worst distance, the image diagonal
+    assert d["empty"] and d["chamfer_px"] == d["hd95_px"] == 5.0 and d["reference_pixels"] == 0
 
 
 def test_noise_does_not_make_shadow_edges():

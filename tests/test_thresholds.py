@@ -37,11 +37,12 @@ def default_record(runs):
     return runs(scene_name, variant_name or load_variants()[1]), limits
 
 
-def test_default_variant_holds_the_thresholds(default_record):
+def test_default_variant_holds_the_thresholds(default_record, runs):
     """Every limit of comparisons/thresholds.toml holds for the default variant on the Vega room
     (whole-image HDR-FLIP and relMSE, penumbra relMSE, boundary HD95, slivers, elements)."""
     rec, limits = default_record
     assert rec["status"] == "ok", rec.get("traceback")
+    assert runs.ctx["vega-room"].masks.method == "exact"  # the limits are those of the exact masks
     held = {lim.metric for lim in limits}
     assert {"image_flip", "image_relmse", "penumbra_relmse", "boundary_hd95_px", "slivers_lt_10",
             "elements"} <= held
@@ -69,6 +70,11 @@ def test_thresholds_file_is_strict(tmp_path):
     f.write_text('scene = "vega-room"\n[limits]\nimage_flip = { max = 0.1, measured = 0.2 }\n')
     with pytest.raises(VariantError, match="breaks its own limit"):
         load_thresholds(f)
+    f.write_text('scene = "vega-room"\n[limits]\nimage_flip = { max = "x", measured = 0.2 }\n')
+    with pytest.raises(VariantError, match="'max' must be a number"):
+        load_thresholds(f)
+    with pytest.raises(VariantError, match="no such file"):
+        load_thresholds(tmp_path / "missing.toml")
 
 
 # ----------------------------------------------------------------------------
