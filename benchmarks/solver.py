@@ -1,11 +1,13 @@
 """Solver benchmark: figures per built-in scene, ray throughput, and link growth on the Vega room.
 
-    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--sweep] [--meshers [--mesh-repeat N]] [--json PATH]
+    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--repeat N] [--sweep] [--meshers [--mesh-repeat N]] [--json PATH]
 
 Prints, for each scene at default settings: time per phase, elements, links, rays,
-the solver's shadow-ray throughput (its visibility calls, conversion included)
-beside raw ``ray_test`` throughput on the very same rays given all at once in
-full batches (the best of three, in the same process), and peak memory. With ``--sweep``, the Vega
+the solver's shadow-ray throughput (its visibility calls, conversion included: as measured
+inside the solve, and its calls replayed in the same batches) beside raw ``ray_test``
+throughput on the very same rays given all at once in full batches (``--repeat`` solves,
+each followed by the raw and replayed tracing of its rays; the best of each, in the same
+process), and peak memory. With ``--sweep``, the Vega
 room's links and time as ``--bf-eps`` goes down, and the growth exponent of links
 against elements (the slope of log links over log elements). With ``--meshers``, every mesher
 on every scene: mesh time (the best of ``--mesh-repeat`` builds, and the one inside the solve),
@@ -32,35 +34,49 @@ from radiosity.solver import SolveOptions, peak_rss_mb  # noqa: E402
 from radiosity.visibility import Visibility  # noqa: E402
 
 
-def scene_row(name, options=None):
-    """Default solve of one scene; its shadow rays are recorded and traced again in full batches."""
+def scene_row(name, options=None, repeat=3):
+    """Default solves of one scene; its shadow rays are recorded and traced again in full batches.
+
+    The load of a shared machine varies by the second, so the solve runs ``repeat`` times, each
+    followed by its own rays traced again all at once and by its visibility calls replayed in the
+    same batches; each throughput is the best of ``repeat``. Phase times are the first solve's.
+    """
     scene = load_scene(name)
     recorded = []
     original = Visibility.occluded
 
     def recording(self, origins, targets):
-        recorded.append((np.array(origins), np.array(targets)))
+        if hasattr(self, "compile_seconds"):  # not the kernel warm-up in the constructor
+            recorded.append((np.array(origins), np.array(targets)))
         return original(self, origins, targets)
 
-    Visibility.occluded = recording
-    try:
-        res = run(scene, options=options or SolveOptions(), progress=False)
-    finally:
-        Visibility.occluded = original
-    st = res.stats
-    o = np.concatenate([r[0] for r in recorded])
-    t = np.concatenate([r[1] for r in recorded])
+    solver = replay = raw = 0.0
     vis = Visibility(scene)
-    best = 0.0
-    for _ in range(3):  # the same rays, given all at once (full 131072-ray batches)
+    for k in range(repeat):
+        recorded.clear()
+        Visibility.occluded = recording
+        try:
+            res = run(scene, options=options or SolveOptions(), progress=False)
+        finally:
+            Visibility.occluded = original
+        st = res.stats if k == 0 else st
+        solver = max(solver, res.stats["visibility"]["rays_per_s"])
+        o = np.concatenate([r[0] for r in recorded])
+        t = np.concatenate([r[1] for r in recorded])
+        assert len(o) == res.stats["rays"]
         t0 = time.perf_counter()
         vis.occluded(o, t)
-        best = max(best, len(o) / (time.perf_counter() - t0))
+        raw = max(raw, len(o) / (time.perf_counter() - t0))
+        t0 = time.perf_counter()
+        for ro, rt in recorded:
+            vis.occluded(ro, rt)
+        replay = max(replay, len(o) / (time.perf_counter() - t0))
     tm = st["time_s"]
     return {
         "scene": name, "elements": st["elements"], "links": st["links"], "rays": st["rays"],
         "mesh_s": tm["mesh"], "refine_s": tm["refine"], "solve_s": tm["solve"], "render_s": tm["render"],
-        "total_s": tm["total"], "solver_rays_per_s": st["visibility"]["rays_per_s"], "raw_rays_per_s": best,
+        "total_s": tm["total"], "solver_rays_per_s": solver, "replay_rays_per_s": replay,
+        "raw_rays_per_s": raw,
         "ray_batches": st["visibility"]["batches"], "peak_rss_mb": st["peak_rss_mb"],
     }
 
@@ -110,18 +126,21 @@ def main(argv=None):
     ap.add_argument("--sweep", action="store_true", help="bf-eps sweep on the Vega room")
     ap.add_argument("--meshers", action="store_true", help="every mesher on every scene, and flat against tree")
     ap.add_argument("--mesh-repeat", type=int, default=5, help="with --meshers: builds per mesh, the best time is shown")
+    ap.add_argument("--repeat", type=int, default=3, help="solves per scene for the ray throughput (best of)")
     ap.add_argument("--json", default=None, help="also write the figures as JSON")
     args = ap.parse_args(argv)
 
-    rows = [scene_row(n) for n in args.scenes.split(",") if n]
+    rows = [scene_row(n, repeat=args.repeat) for n in args.scenes.split(",") if n]
     head = (f"{'scene':26s} {'elements':>8s} {'links':>8s} {'rays':>9s} {'mesh':>6s} {'refine':>7s} {'solve':>6s} "
-            f"{'render':>7s} {'total':>7s} {'solver Mray/s':>13s} {'raw Mray/s':>10s} {'ratio':>6s} {'MB':>6s}")
+            f"{'render':>7s} {'total':>7s} {'solver Mray/s':>13s} {'replay':>7s} {'raw Mray/s':>10s} {'ratio':>6s} "
+            f"{'replay':>6s} {'MB':>6s}")
     print(head)
     for r in rows:
         print(f"{r['scene']:26s} {r['elements']:8d} {r['links']:8d} {r['rays']:9d} {r['mesh_s']:6.2f} "
               f"{r['refine_s']:7.2f} {r['solve_s']:6.2f} {r['render_s']:7.2f} {r['total_s']:7.2f} "
-              f"{r['solver_rays_per_s'] / 1e6:13.2f} {r['raw_rays_per_s'] / 1e6:10.2f} "
-              f"{r['solver_rays_per_s'] / r['raw_rays_per_s']:6.2f} {r['peak_rss_mb']:6.0f}")
+              f"{r['solver_rays_per_s'] / 1e6:13.2f} {r['replay_rays_per_s'] / 1e6:7.2f} {r['raw_rays_per_s'] / 1e6:10.2f} "
+              f"{r['solver_rays_per_s'] / r['raw_rays_per_s']:6.2f} {r['replay_rays_per_s'] / r['raw_rays_per_s']:6.2f} "
+              f"{r['peak_rss_mb']:6.0f}")
     out = {"scenes": rows}
 
     if args.sweep:

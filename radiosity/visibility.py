@@ -16,7 +16,12 @@ from .mitsuba_scene import geometry_scene
 from .tolerances import tol
 
 BATCH = 1 << 17
-SIZES = (1 << 12, 1 << 14, 1 << 16, BATCH)
+#: Dr.Jit compiles the ray_test kernel once per array size (the size is part of the kernel), so
+#: rays go in batches of a few sizes, all compiled up front: the powers of two up to BATCH
+SIZES = tuple(1 << k for k in range(8, 18))
+#: a batch's tail is padded up to the next size when that adds at most this many rays, else it
+#: is cut into batches of smaller sizes (a call costs about as much as tracing this many rays)
+PAD = 2048
 
 
 class Visibility:
@@ -72,26 +77,27 @@ class Visibility:
         out = np.empty(n, dtype=bool)
         s = 0
         while s < n:
-            # Dr.Jit compiles the ray_test kernel once per array size, so batches come in a few
-            # sizes, all compiled up front: whole batches of a size, and a last one padded with
-            # zero-length rays (which hit nothing) to at most twice its length
+            # whole batches of BATCH, then the tail greedily in smaller sizes; the last piece is
+            # padded with zero-length rays (which hit nothing) up to the next size
             r = n - s
-            fit = [c for c in SIZES if c >= r]
-            if fit and (fit[0] <= 2 * r or r < SIZES[0]):
-                size, k = fit[0], r
+            up = next((c for c in SIZES if c >= r), BATCH)
+            if r >= BATCH:
+                size = k = BATCH
+            elif up - r <= PAD or r < SIZES[0]:
+                size, k = up, r
             else:
-                size = max(c for c in SIZES if c <= r)
-                k = size
-            buf = np.zeros((2, 3, size), dtype=np.float32)
+                size = k = max(c for c in SIZES if c <= r)
+            buf = np.empty((2, 3, size), dtype=np.float32)
             buf[0, :, :k] = origins[s:s + k].T
             buf[1, :, :k] = targets[s:s + k].T
+            buf[:, :, k:] = 0.0
             o = mi.Point3f(buf[0])
             t = mi.Point3f(buf[1])
             d = t - o
             dist = dr.norm(d)
             ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
             ray.maxt = dist
-            out[s:s + k] = np.asarray(self.mscene.ray_test(ray).numpy(), dtype=bool)[:k]
+            out[s:s + k] = self.mscene.ray_test(ray).numpy()[:k]
             s += k
         self.rays += n
         self.batches += 1

@@ -33,15 +33,67 @@ def box_solution():
 def test_closed_box_uniform_emission(box_solution):
     """Closed box, uniform rho and E: B = E / (1 - rho) on every surface within 0.5 %.
 
-    Per element the hierarchical push of coarse links spreads the values (measured
-    0.93 .. 1.34 of the exact value at these settings, the extremes at the cube's corners).
+    Per element the values spread: measured 0.928 .. 1.335 of the exact value, the area-weighted
+    mean of |B / exact - 1| 2.7 %. The spread is the hierarchy's piecewise-constant push, not
+    form-factor error (``test_closed_box_spread_is_the_push``).
     """
     exact = math.pi * 1.0 / (1 - 0.5)
     for name, s in box_solution.stats["surfaces"].items():
         assert np.allclose(s["radiosity"], exact, rtol=5e-3), name
     h = box_solution.hierarchy
     b = box_solution.B[h.leaves, 0] / exact
-    assert 0.85 < b.min() and b.max() < 1.45
+    a = h.area[h.leaves]
+    assert 0.9 < b.min() and b.max() < 1.4
+    assert (np.abs(b - 1) * a).sum() / a.sum() < 0.035
+
+
+def _chains(h, L, leaves):
+    """For each leaf, the links on its chain of ancestors: ``(row, receiver, source, F)``."""
+    recv = np.concatenate([L.i, L.j])
+    src = np.concatenate([L.j, L.i])
+    f = np.concatenate([L.fij * L.vis, L.fji * L.vis])
+    order = np.argsort(recv, kind="stable")
+    recv, src, f = recv[order], src[order], f[order]
+    lo, hi = np.searchsorted(recv, np.arange(h.n)), np.searchsorted(recv, np.arange(h.n), side="right")
+    rows, anc = h.ancestors(leaves)
+    cnt = hi[anc] - lo[anc]
+    k = np.repeat(lo[anc], cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    return np.repeat(rows, cnt), recv[k], src[k], f[k]
+
+
+def test_closed_box_spread_is_the_push(box_solution):
+    """Where the per-element spread of the closed box comes from, on the 10 leaves of largest
+    and the 10 of smallest form-factor row sum (own and ancestors' links; measured 0.854 .. 1.532).
+
+    * The sources linked along a leaf's chain of ancestors cover the other five faces exactly
+      once: the leaf's own form factors to them (Lambert's formula, exact at each of 16 x 16
+      receiver points) sum to 1 within 1e-6.
+    * The stored form factors are converged: the chain's sum with each link's form factor
+      recomputed on a 16 x 16 grid of its smaller element agrees with the stored sum within
+      0.3 % (measured at most 0.14 %).
+
+    So a leaf's row sum differs from 1 because a link accepted at an ancestor gives every leaf
+    below it the ancestor's mean form factor (piecewise-constant push), which the B F A oracle
+    bounds in transported power, not per element.
+    """
+    h, L = box_solution.hierarchy, box_solution.links
+    leaves = h.leaves
+    rows, recv, src, f = _chains(h, L, leaves)
+    rowsum = np.bincount(rows, weights=f, minlength=len(leaves))
+    assert rowsum.min() < 0.9 and rowsum.max() > 1.2
+    pick = np.r_[np.argsort(rowsum)[:10], np.argsort(rowsum)[-10:]]
+    sel = np.isin(rows, pick)
+    r, i, j, f = rows[sel], recv[sel], src[sel], f[sel]
+    leaf = leaves[r]
+    own = element_form_factors(h.verts[leaf], h.normal[leaf], h.verts[j], n_points=16)
+    cover = np.bincount(r, weights=own, minlength=len(leaves))[pick]
+    assert np.allclose(cover, 1.0, rtol=0, atol=1e-6)
+    small = h.area[i] <= h.area[j]
+    a, b = np.where(small, i, j), np.where(small, j, i)
+    g = element_form_factors(h.verts[a], h.normal[a], h.verts[b], n_points=16)
+    g = np.where(small, g, g * h.area[j] / h.area[i])  # F(receiver i -> source j)
+    acc = np.bincount(r, weights=g, minlength=len(leaves))[pick]
+    assert np.allclose(acc, rowsum[pick], rtol=3e-3)
 
 
 def test_closed_box_energy_balance(box_solution):
