@@ -329,13 +329,13 @@ def _draw_mesh(ctx, variant, path):
 # ----------------------------------------------------------------------------
 
 def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False,
-                       repeats=2):
+                       repeats=2, repeat_below_s=2.0):
     """Time Mitsuba path tracing of the scene at each sample count and score it.
 
     Seeds differ from the reference's, so the errors are those of independent images. A
-    1-spp render first compiles the kernels; its time is reported apart. Each count is
-    rendered ``repeats`` times and timed by the fastest (a busy machine only slows a render
-    down).
+    1-spp render first compiles the kernels; its time is reported apart. A count whose render
+    takes under ``repeat_below_s`` seconds is rendered ``repeats`` times and timed by the
+    fastest (a busy machine only slows a render down, and short renders suffer most).
 
     Returns
     -------
@@ -364,6 +364,8 @@ def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mits
                 t0 = time.perf_counter()
                 img = render(mi, ms, seed=seed + k, spp=int(spp))
                 sec = min(sec, time.perf_counter() - t0)
+                if sec >= repeat_below_s:
+                    break
             pts.append({"spp": int(spp), "seconds": sec, "relmse": M.relmse(ctx.image, img),
                         "relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var),
                         "penumbra_relmse": M.relmse(ctx.image, img, mask=pen) if pen is not None else float("nan"),
