@@ -43,7 +43,7 @@ def scene_row(name, options=None, repeat=3):
     """
     scene = load_scene(name)
     recorded = []
-    original = Visibility.occluded
+    original = Visibility.launch
 
     def recording(self, origins, targets):
         if hasattr(self, "compile_seconds"):  # not the kernel warm-up in the constructor
@@ -54,11 +54,11 @@ def scene_row(name, options=None, repeat=3):
     vis = Visibility(scene)
     for k in range(repeat):
         recorded.clear()
-        Visibility.occluded = recording
+        Visibility.launch = recording
         try:
             res = run(scene, options=options or SolveOptions(), progress=False)
         finally:
-            Visibility.occluded = original
+            Visibility.launch = original
         st = res.stats if k == 0 else st
         solver = max(solver, res.stats["visibility"]["rays_per_s"])
         o = np.concatenate([r[0] for r in recorded])

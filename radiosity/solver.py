@@ -158,8 +158,24 @@ class _Solver:
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
-        """Form factors both ways and visible fractions of pairs ``(i, j)``."""
+        """Form factors both ways and visible fractions of pairs ``(i, j)``.
+
+        The shadow rays are launched first; the form factors are computed while they trace.
+        """
         h, R = self.h, self.opt.rays_per_link
+        # Shadow rays between stratified jittered points of both elements
+        rng = np.random.default_rng([self.opt.seed, self.round, self.evaluated])
+        x = geo.sample_polygons(h.verts[i], _strata(len(i), R, rng))
+        u = _strata(len(i), R, rng)
+        u = np.take_along_axis(u, rng.permuted(np.tile(np.arange(R), (len(i), 1)), axis=1)[..., None]
+                               .repeat(2, -1), axis=1)
+        y = geo.sample_polygons(h.verts[j], u)
+        d = y - x
+        ok = (np.einsum("mrk,mk->mr", d, h.normal[i]) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[j]) < 0)
+        o = x + self.offset * h.normal[i][:, None, :]
+        t = y + self.offset * h.normal[j][:, None, :]
+        pending = self.vis.launch(o[ok], t[ok])
+        # Form factors while the rays trace
         fij = element_form_factors(h.verts[i], h.normal[i], h.verts[j])
         fji = element_form_factors(h.verts[j], h.normal[j], h.verts[i])
         # The quadrature runs over the receiver and the contour integral is exact over the
@@ -169,24 +185,11 @@ class _Solver:
         small_i = ai <= aj
         fij = np.where(small_i, fij, fji * aj / ai)
         fji = np.where(small_i, fij * ai / aj, fji)
-        vis = np.zeros(len(i))
-        live = (fij > 0) | (fji > 0)
-        if live.any():
-            li, lj = i[live], j[live]
-            rng = np.random.default_rng([self.opt.seed, self.round, self.evaluated])
-            x = geo.sample_polygons(h.verts[li], _strata(len(li), R, rng))
-            u = _strata(len(li), R, rng)
-            u = np.take_along_axis(u, rng.permuted(np.tile(np.arange(R), (len(li), 1)), axis=1)[..., None]
-                                   .repeat(2, -1), axis=1)
-            y = geo.sample_polygons(h.verts[lj], u)
-            d = y - x
-            ok = (np.einsum("mrk,mk->mr", d, h.normal[li]) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[lj]) < 0)
-            o = x + self.offset * h.normal[li][:, None, :]
-            t = y + self.offset * h.normal[lj][:, None, :]
-            occ = np.ones(ok.shape, dtype=bool)
-            occ[ok] = self.vis.occluded(o[ok], t[ok])
-            nok = ok.sum(axis=1)
-            vis[live] = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+        occ = np.ones(ok.shape, dtype=bool)
+        occ[ok] = self.vis.collect(pending)
+        nok = ok.sum(axis=1)
+        vis = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+        vis[(fij <= 0) & (fji <= 0)] = 0.0  # nothing to carry
         self.evaluated += len(i)
         return dict(i=i, j=j, fij=fij, fji=fji, vis=vis)
 

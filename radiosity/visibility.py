@@ -24,6 +24,13 @@ SIZES = tuple(1 << k for k in range(8, 18))
 PAD = 2048
 
 
+class Pending:
+    """Rays being traced: ``n`` rays in pieces of ``(k, Dr.Jit mask)``."""
+
+    def __init__(self, n, pieces):
+        self.n, self.pieces = n, pieces
+
+
 class Visibility:
     """Occlusion queries against the scene's polygons.
 
@@ -32,9 +39,9 @@ class Visibility:
     rays : int
         Rays traced so far.
     seconds : float
-        Time spent in :meth:`occluded` (conversion and tracing).
+        Time spent in :meth:`launch` and :meth:`collect` (conversion, tracing, waiting).
     batches : int
-        Calls of :meth:`occluded`.
+        Calls of :meth:`occluded` (or :meth:`launch`).
     compile_seconds : float
         The one-time kernel compilation of the first ``ray_test``.
     """
@@ -69,12 +76,24 @@ class Visibility:
         -------
         (n,) bool
         """
+        return self.collect(self.launch(origins, targets))
+
+    def launch(self, origins, targets):
+        """Start tracing (Dr.Jit evaluates asynchronously); :meth:`collect` waits for the answer.
+
+        The caller may compute something else in between: the tracing then runs on Dr.Jit's
+        worker threads meanwhile.
+
+        Returns
+        -------
+        Pending
+        """
         import drjit as dr
 
         mi = self.mi
         t0 = time.perf_counter()
         n = len(origins)
-        out = np.empty(n, dtype=bool)
+        pieces = []
         s = 0
         while s < n:
             # whole batches of BATCH, then the tail greedily in smaller sizes; the last piece is
@@ -97,9 +116,22 @@ class Visibility:
             dist = dr.norm(d)
             ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
             ray.maxt = dist
-            out[s:s + k] = self.mscene.ray_test(ray).numpy()[:k]
+            hit = self.mscene.ray_test(ray)
+            dr.eval(hit)  # one kernel per piece, of a size compiled up front
+            pieces.append((k, hit))
             s += k
-        self.rays += n
+        self.seconds += time.perf_counter() - t0
+        return Pending(n, pieces)
+
+    def collect(self, pending):
+        """The answer of :meth:`launch`, ``(n,) bool``."""
+        t0 = time.perf_counter()
+        out = np.empty(pending.n, dtype=bool)
+        s = 0
+        for k, hit in pending.pieces:
+            out[s:s + k] = hit.numpy()[:k]
+            s += k
+        self.rays += pending.n
         self.batches += 1
         self.seconds += time.perf_counter() - t0
         return out
