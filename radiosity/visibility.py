@@ -106,12 +106,16 @@ class Visibility:
                 size, k = up, r
             else:
                 size = k = max(c for c in SIZES if c <= r)
-            buf = np.empty((2, 3, size), dtype=np.float32)
-            buf[0, :, :k] = origins[s:s + k].T
-            buf[1, :, :k] = targets[s:s + k].T
-            buf[:, :, k:] = 0.0
-            o = mi.Point3f(buf[0])
-            t = mi.Point3f(buf[1])
+            # the (k, 3) float64 rows go to Dr.Jit as they are (a contiguous copy); gathering
+            # the coordinates and rounding them to float32 happen inside the ray_test kernel
+            ends = []
+            for pts in (origins, targets):
+                flat = np.ascontiguousarray(pts[s:s + k], dtype=np.float64).reshape(-1)
+                if size > k:
+                    flat = np.concatenate([flat, np.zeros(3 * (size - k))])
+                ends.append(mi.Float64(flat))
+            idx = dr.arange(mi.UInt32, size) * 3
+            o, t = (mi.Point3f(*(mi.Float(dr.gather(mi.Float64, e, idx + c)) for c in range(3))) for e in ends)
             d = t - o
             dist = dr.norm(d)
             ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))

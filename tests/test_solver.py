@@ -179,8 +179,8 @@ def cornell():
 def test_cornell_box_matches_reference(cornell):
     """Default settings, Gouraud display: each surface's interior-pixel mean (RGB sum) agrees with
     the path-traced reference within 5 % on the room's walls, floor and ceiling and within 10 % on
-    every other surface seen by at least 1000 pixels (measured: -3.4 % floor, -3.7 % ceiling,
-    -1.9 .. -2.6 % walls, -6.9 % on the tall block's dark side)."""
+    every other surface seen by at least 1000 pixels (measured: -3.5 % floor, -3.8 % ceiling,
+    -2.0 .. -2.9 % walls, -6.8 % on the tall block's dark side)."""
     scene, res, ref, labels = cornell
     r = surface_means(ref.image, labels)
     t = surface_means(res.image, labels)
