@@ -108,12 +108,13 @@ class Visibility:
                 size = k = max(c for c in SIZES if c <= r)
             # the (k, 3) float64 rows go to Dr.Jit as they are (a contiguous copy); gathering
             # the coordinates and rounding them to float32 happen inside the ray_test kernel
-            ends = []
+            ends, keep = [], []
             for pts in (origins, targets):
                 flat = np.ascontiguousarray(pts[s:s + k], dtype=np.float64).reshape(-1)
                 if size > k:
                     flat = np.concatenate([flat, np.zeros(3 * (size - k))])
                 ends.append(mi.Float64(flat))
+                keep.append(flat)
             idx = dr.arange(mi.UInt32, size) * 3
             o, t = (mi.Point3f(*(mi.Float(dr.gather(mi.Float64, e, idx + c)) for c in range(3))) for e in ends)
             d = t - o
@@ -122,7 +123,7 @@ class Visibility:
             ray.maxt = dist
             hit = self.mscene.ray_test(ray)
             dr.eval(hit)  # one kernel per piece, of a size compiled up front
-            pieces.append((k, hit))
+            pieces.append((k, hit, keep))  # the numpy rows stay alive until collected
             s += k
         self.seconds += time.perf_counter() - t0
         return Pending(n, pieces)
@@ -132,7 +133,7 @@ class Visibility:
         t0 = time.perf_counter()
         out = np.empty(pending.n, dtype=bool)
         s = 0
-        for k, hit in pending.pieces:
+        for k, hit, _ in pending.pieces:
             out[s:s + k] = hit.numpy()[:k]
             s += k
         self.rays += pending.n
