@@ -56,6 +56,14 @@ class Visibility:
         self.rays = 0
         self.seconds = 0.0
         self.batches = 0
+        import drjit as dr
+
+        # rows of a flat float64 array gathered as points; one index array per batch size
+        self._point64 = dr.llvm.ad.Array3f64 if self.mi.variant().startswith("llvm") else dr.cuda.ad.Array3f64
+        self._index = {}
+        for size in SIZES:
+            self._index[size] = dr.arange(self.mi.UInt32, size)
+            dr.eval(self._index[size])
         # the first ray_test of each batch size compiles its kernel: do it here, timed apart
         t0 = time.perf_counter()
         for size in SIZES:
@@ -115,8 +123,8 @@ class Visibility:
                     flat = np.concatenate([flat, np.zeros(3 * (size - k))])
                 ends.append(mi.Float64(flat))
                 keep.append(flat)
-            idx = dr.arange(mi.UInt32, size) * 3
-            o, t = (mi.Point3f(*(mi.Float(dr.gather(mi.Float64, e, idx + c)) for c in range(3))) for e in ends)
+            idx = self._index[size]
+            o, t = (mi.Point3f(dr.gather(self._point64, e, idx)) for e in ends)
             d = t - o
             dist = dr.norm(d)
             ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
