@@ -111,12 +111,15 @@ def mesher_table(scenes, repeat=5):
                    "lt10": q["slivers"]["min_angle_lt_10"]["count"], "lt20": q["slivers"]["min_angle_lt_20"]["count"],
                    "min_angle": q["min_angle"], "elements": st["elements"], "links": st["links"],
                    "total_s": st["time_s"]["total"],
-                   "after_each_emitter": st["mesh"].get("elements_after_each_emitter")}
+                   "after_each_emitter": st["mesh"].get("elements_after_each_emitter"),
+                   "segments": st["mesh"].get("segments")}
             rows.append(row)
             print(f"{name:26s} {label:34s} {best:6.3f} {row['mesh_s']:6.2f} {row['mesh_elements']:7d} {row['lt10']:6d} "
                   f"{row['lt20']:6d} {row['min_angle']:7.2f} {row['elements']:8d} {row['links']:9d} "
                   f"{row['total_s']:7.2f}" + (f"  pieces after each emitter {row['after_each_emitter']}"
-                                              if row["after_each_emitter"] else ""))
+                                              if row["after_each_emitter"] else "")
+                  + (f"  segments D0 {row['segments']['D0']} D1 {row['segments']['D1']} D2 {row['segments']['D2']}"
+                     if row["segments"] else ""))
     return rows
 
 
