@@ -93,6 +93,7 @@ def cmd_solve(args):
 
     s = load_scene(args.scene)
     opts = SolveOptions(bf_eps=args.bf_eps, a_eps=args.a_eps, rays_per_link=args.rays_per_link, seed=args.seed,
+                        leaf_gather=args.leaf_gather,
                         max_rounds=args.max_rounds, variant=args.variant, f_eps=args.f_eps,
                         exact_direct=args.exact_direct)
     mopts = _mesher_options(args, MESHERS)
@@ -294,6 +295,8 @@ def build_parser():
                     help=f"smallest subdivided area, fraction of the scene area (default {d.a_eps:g})")
     sp.add_argument("--f-eps", type=float, default=d.f_eps, help="also refine links with a larger form factor")
     sp.add_argument("--rays-per-link", type=int, default=d.rays_per_link)
+    sp.add_argument("--leaf-gather", action="store_true",
+                    help="each leaf evaluates its ancestors' links with its own points (slower; exact in a closed box)")
     sp.add_argument("--max-rounds", type=int, default=d.max_rounds, help="solve/refine rounds at most")
     sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
     sp.add_argument("--exact-direct", action="store_true",

@@ -69,6 +69,10 @@ class SolveOptions:
     #: each emitter by backprojection, :func:`radiosity.exact_dm.direct_irradiance`) plus the
     #: hierarchical solution's indirect part
     exact_direct: bool = False
+    #: gather at the leaves: each leaf evaluates the form factor of every link on it or on an
+    #: ancestor with its own quadrature points (the link's visibility kept), instead of
+    #: inheriting the receiver's mean through the push
+    leaf_gather: bool = False
 
 
 @dataclass
@@ -296,13 +300,33 @@ class _Solver:
         anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
         avg = sp.csr_matrix((h.area[leaves][rows] / h.area[anc], (anc, rows)), shape=(N, L))
         lk = self.links
-        g = sp.csr_matrix((np.concatenate([lk.fij * lk.vis, lk.fji * lk.vis]),
-                           (np.concatenate([lk.i, lk.j]), np.concatenate([lk.j, lk.i]))), shape=(N, N))
-        return leaves, anc_m, avg, g
+        recv, src = np.concatenate([lk.i, lk.j]), np.concatenate([lk.j, lk.i])
+        if self.opt.leaf_gather:
+            k = self.leaf_gather_matrix(leaves, anc_m, recv, src, np.concatenate([lk.vis, lk.vis]))
+            return leaves, (lambda x: k @ x), avg
+        g = sp.csr_matrix((np.concatenate([lk.fij * lk.vis, lk.fji * lk.vis]), (recv, src)), shape=(N, N))
+        return leaves, (lambda x: anc_m @ (g @ x)), avg
+
+    def leaf_gather_matrix(self, leaves, anc_m, recv, src, vis):
+        """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather`: for every leaf and every
+        link whose receiver is the leaf or an ancestor of it, the form factor from the leaf
+        (its own quadrature points) to the link's source, times the link's visibility."""
+        h = self.h
+        N = h.n
+        vm = sp.csr_matrix((vis + 1e-300, (recv, src)), shape=(N, N))  # keeps fully hidden links' pattern
+        pairs = (anc_m @ vm).tocoo()
+        keep = pairs.data > 1e-200
+        lr, sc, v = pairs.row[keep], pairs.col[keep], pairs.data[keep]
+        f = np.empty(len(lr))
+        for a in range(0, len(lr), 1 << 16):
+            sl = slice(a, a + (1 << 16))
+            li = leaves[lr[sl]]
+            f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]])
+        return sp.csr_matrix((f * np.clip(v, 0.0, 1.0), (lr, sc)), shape=(len(leaves), N))
 
     def solve(self, B_leaf=None):
         h = self.h
-        leaves, anc_m, avg, g = self.operators()
+        leaves, gather, avg = self.operators()
         rho = self.rho_s[h.surface[leaves]]
         E = self.E_s[h.surface[leaves]]
         B = E.copy() if B_leaf is None else B_leaf
@@ -310,7 +334,7 @@ class _Solver:
         it = 0
         with Progress(f"solve r{self.round}", enabled=None if self.progress else False) as bar:
             while it < self.opt.max_iterations:
-                H = anc_m @ (g @ (avg @ B))
+                H = gather(avg @ B)
                 Bn = E + rho * H
                 res = float(np.abs(Bn - B).max() / max(np.abs(Bn).max(), 1e-300))
                 B = Bn
@@ -318,7 +342,7 @@ class _Solver:
                 bar.update(it, f"residual {res:.2e}")
                 if res < self.opt.residual:
                     break
-        H = anc_m @ (g @ (avg @ B))
+        H = gather(avg @ B)
         Bn = np.zeros((h.n, 3))
         Bn[:] = avg @ B
         self.B = Bn
@@ -419,9 +443,9 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
     H_direct = None
     if opt.exact_direct:
         # gathered from the emission alone: the hierarchical estimate of direct lighting
-        lv, anc_m, avg, g = s.operators()
+        lv, gather, avg = s.operators()
         H_direct = np.zeros((h.n, 3))
-        H_direct[lv] = anc_m @ (g @ (avg @ s.E_s[h.surface[lv]]))
+        H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, h, s.links, s.B, H, stats, opt, mesh.stats, H_direct=H_direct)
 
 

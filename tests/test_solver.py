@@ -47,6 +47,20 @@ def test_closed_box_uniform_emission(box_solution):
     assert (np.abs(b - 1) * a).sum() / a.sum() < 0.035
 
 
+@pytest.mark.parametrize("rho, radiance", [(0.5, 1.0), (0.8, 2.0)])
+def test_closed_box_uniform_everywhere_with_leaf_gather(rho, radiance):
+    """With ``leaf_gather`` each leaf evaluates the form factors of the links on its ancestors
+    with its own points; the linked sources of every leaf cover the box exactly once, so its
+    form factors sum to 1 and B = E / (1 - rho) on every element, within 0.5 % (measured: within
+    5e-7 at rho 0.5 and 3e-6 at rho 0.8, the Jacobi residual)."""
+    sol = solve(closed_box(rho, radiance), options=SolveOptions(bf_eps=5e-5, leaf_gather=True), progress=False)
+    exact = math.pi * radiance / (1 - rho)
+    h = sol.hierarchy
+    b = sol.B[h.leaves] / exact
+    assert len(h.leaves) > 1000
+    assert np.abs(b - 1).max() < 5e-3
+
+
 def _chains(h, L, leaves):
     """For each leaf, the links on its chain of ancestors: ``(row, receiver, source, F)``."""
     recv = np.concatenate([L.i, L.j])
