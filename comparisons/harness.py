@@ -45,29 +45,31 @@ def reset_peak_rss():
     return current_rss_mb()
 
 
-def current_rss_mb():
+def _status_mb(key):
+    """A size (MB) from ``/proc/self/status`` (``VmRSS``, ``VmHWM``), None where there is none."""
     try:
         with open("/proc/self/status") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
+                if line.startswith(key + ":"):
                     return int(line.split()[1]) / 1024.0
     except OSError:
         pass
-    return float("nan")
+    return None
+
+
+def current_rss_mb():
+    v = _status_mb("VmRSS")
+    return float("nan") if v is None else v
 
 
 def peak_rss_mb():
     """Peak resident set size (MB) since the last :func:`reset_peak_rss` (or since start)."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmHWM:"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    import resource
+    v = _status_mb("VmHWM")
+    if v is None:
+        import resource
 
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+        v = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return v
 
 
 # ----------------------------------------------------------------------------

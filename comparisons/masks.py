@@ -140,6 +140,7 @@ FRACTION_TOL = 1e-7
 
 
 def _exact_masks(scene, spp, variant):
+    from radiosity.display import constant_mesh
     from radiosity.exact_dm import exact_dm_mesh
 
     mi = backend.mitsuba(variant)
@@ -147,17 +148,9 @@ def _exact_masks(scene, spp, variant):
     h = mesh.hierarchy
     leaves = h.leaves
     X, N, R = h.centroid[leaves], h.normal[leaves], h.surface[leaves]
-    # the faces: a fan per leaf, lifted off its surface like the solution display
-    off = tol.ray_offset * scene.diagonal
-    verts, faces, owner = [], [], []
-    n = 0
-    for k, i in enumerate(leaves):
-        p = h.verts[i, : h.nverts[i]] + off * h.normal[i]
-        verts.append(p)
-        faces += [(n, n + j, n + j + 1) for j in range(1, len(p) - 1)]
-        owner += [k] * (len(p) - 2)
-        n += len(p)
-    verts, faces, owner = np.concatenate(verts), np.asarray(faces, np.int64), np.asarray(owner)
+    # the faces: a fan per leaf (as the constant display makes them), lifted off its surface
+    verts, faces, owner = constant_mesh(h, leaves, np.arange(len(leaves)))
+    verts = verts + tol.ray_offset * scene.diagonal * np.repeat(h.normal[leaves], h.verts.shape[1], axis=0)
     clusters = cluster_emitters(scene)
     umbras, penumbras = [], []
     for cluster in clusters:

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .variants import VariantError
+from .variants import VariantError, read_toml
 
 DEFAULT_FILE = Path(__file__).resolve().parent / "thresholds.toml"
 
@@ -40,12 +39,7 @@ class Limit:
 def load_thresholds(path=None):
     """Read the thresholds file, ``-> (scene name, variant name or None, list of Limit)``."""
     path = Path(path) if path else DEFAULT_FILE
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise VariantError(path, None, "no such file") from None
-    except tomllib.TOMLDecodeError as e:
-        raise VariantError(path, None, f"not valid TOML: {e}") from None
+    data = read_toml(path)
     bad = set(data) - {"scene", "variant", "limits"}
     if bad:
         raise VariantError(path, None, f"unknown key(s) {', '.join(sorted(bad))} (allowed: scene, variant, limits)")

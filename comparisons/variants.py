@@ -128,16 +128,20 @@ def parse_variants(data, path="<variants>"):
     return out, default
 
 
-def load_variants(path=None):
-    """Read a variants file (default: ``comparisons/variants.toml``), ``-> (list of Variant, default name)``."""
-    path = Path(path) if path else DEFAULT_FILE
+def read_toml(path):
+    """A TOML file's document; a missing file or bad TOML is a :class:`VariantError` naming the file."""
     try:
-        data = tomllib.loads(path.read_text())
+        return tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
         raise VariantError(path, None, "no such file") from None
     except tomllib.TOMLDecodeError as e:
         raise VariantError(path, None, f"not valid TOML: {e}") from None
-    return parse_variants(data, path)
+
+
+def load_variants(path=None):
+    """Read a variants file (default: ``comparisons/variants.toml``), ``-> (list of Variant, default name)``."""
+    path = Path(path) if path else DEFAULT_FILE
+    return parse_variants(read_toml(path), path)
 
 
 def select(variants, names, path="<variants>"):
