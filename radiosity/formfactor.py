@@ -40,14 +40,18 @@ def point_polygon(points, normals, polys):
     -------
     (m, q) float, non-negative
     """
-    r = polys[:, None, :, :] - points[:, :, None, :]  # (m, q, V, 3)
-    rn = np.roll(r, -1, axis=2)
-    c = np.cross(r, rn)
-    cn = np.linalg.norm(c, axis=-1)
-    dot = np.einsum("mqvk,mqvk->mqv", r, rn)
-    theta = np.arctan2(cn, dot)
-    proj = np.einsum("mqvk,mk->mqv", c, normals)
-    term = np.where(cn > 1e-300, theta * proj / np.where(cn > 1e-300, cn, 1.0), 0.0)
+    # component-wise (m, q, V) arrays: several times faster than np.cross / einsum on (..., 3)
+    rx, ry, rz = (polys[:, None, :, k] - points[:, :, None, k] for k in range(3))
+    sx, sy, sz = (np.roll(c, -1, axis=2) for c in (rx, ry, rz))
+    cx = ry * sz - rz * sy
+    cy = rz * sx - rx * sz
+    cz = rx * sy - ry * sx
+    cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+    theta = np.arctan2(cn, rx * sx + ry * sy + rz * sz)
+    nx, ny, nz = (normals[:, k, None, None] for k in range(3))
+    proj = cx * nx + cy * ny + cz * nz
+    ok = cn > 1e-300
+    term = np.where(ok, theta * proj / np.where(ok, cn, 1.0), 0.0)
     f = -term.sum(axis=-1) / (2.0 * np.pi)
     return np.maximum(f, 0.0)
 
@@ -137,7 +141,7 @@ def quadrature(verts):
     return pts, w
 
 
-def element_form_factors(recv_verts, recv_normals, src_verts, n_points=None):
+def element_form_factors(recv_verts, recv_normals, src_verts, n_points=None, quad=None):
     """Unoccluded element-to-element form factors ``F(i -> j)``.
 
     Parameters
@@ -150,12 +154,16 @@ def element_form_factors(recv_verts, recv_normals, src_verts, n_points=None):
     n_points : int, optional
         Use an ``n x n`` stratified grid of receiver points instead of the
         subdivision quadrature (for convergence tests).
+    quad : ((m, C, 3) float, (m, C) float), optional
+        The receivers' :func:`quadrature`, when already known.
 
     Returns
     -------
     (m,) float
     """
-    if n_points is None:
+    if quad is not None:
+        pts, w = quad
+    elif n_points is None:
         pts, w = quadrature(recv_verts)
     else:
         g = (np.arange(n_points) + 0.5) / n_points

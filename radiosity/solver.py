@@ -35,7 +35,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
-from .formfactor import element_form_factors
+from .formfactor import element_form_factors, quadrature
 from .meshing import build_mesh
 from .progress import Progress
 from .tolerances import tol
@@ -84,6 +84,8 @@ class Links:
     fij: np.ndarray = field(default_factory=lambda: np.zeros(0))
     fji: np.ndarray = field(default_factory=lambda: np.zeros(0))
     vis: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: bumped by every change (cache key of the solver's operators)
+    version: int = 0
 
     def __len__(self):
         return len(self.i)
@@ -93,10 +95,12 @@ class Links:
     def extend(self, **arrays):
         for k in self.FIELDS:
             setattr(self, k, np.concatenate([getattr(self, k), arrays[k]]))
+        self.version += 1
 
     def keep(self, mask):
         for k in self.FIELDS:
             setattr(self, k, getattr(self, k)[mask])
+        self.version += 1
 
 
 @dataclass
@@ -291,42 +295,63 @@ class _Solver:
         return int(bad.sum())
 
     # -- solve ----------------------------------------------------------------------------------
-    def operators(self):
+    def operators(self, leaf_gather=False):
+        """``(leaves, gather, avg)`` of the current hierarchy and links (cached until they change).
+
+        ``gather`` maps node radiosities ``(N, 3)`` to the irradiance at the leaves ``(L, 3)``,
+        ``avg`` leaf radiosities to node radiosities (area-weighted pull).
+        """
         h = self.h
+        key = (h.n, self.links.version, bool(leaf_gather))
+        if getattr(self, "_ops_key", None) == key:
+            return self._ops
         N = h.n
         leaves = h.leaves
         rows, anc = h.ancestors(leaves)
         L = len(leaves)
-        anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
         avg = sp.csr_matrix((h.area[leaves][rows] / h.area[anc], (anc, rows)), shape=(N, L))
         lk = self.links
         recv, src = np.concatenate([lk.i, lk.j]), np.concatenate([lk.j, lk.i])
-        if self.opt.leaf_gather:
-            k = self.leaf_gather_matrix(leaves, anc_m, recv, src, np.concatenate([lk.vis, lk.vis]))
-            return leaves, (lambda x: k @ x), avg
-        g = sp.csr_matrix((np.concatenate([lk.fij * lk.vis, lk.fji * lk.vis]), (recv, src)), shape=(N, N))
-        return leaves, (lambda x: anc_m @ (g @ x)), avg
+        f = np.concatenate([lk.fij * lk.vis, lk.fji * lk.vis])
+        g = sp.csr_matrix((f, (recv, src)), shape=(N, N))
+        if leaf_gather:
+            # links on the leaf itself keep their stored form factor; those on its ancestors are
+            # evaluated with the leaf's own quadrature points
+            own = anc == leaves[rows]
+            self_m = sp.csr_matrix((np.ones(int(own.sum())), (rows[own], anc[own])), shape=(L, N))
+            up = sp.csr_matrix((np.ones(int((~own).sum())), (rows[~own], anc[~own])), shape=(L, N))
+            k = self_m @ g + self.leaf_gather_matrix(leaves, up, recv, src, np.concatenate([lk.vis, lk.vis]))
+            k = k.tocsr()
+            ops = leaves, (lambda x: k @ x), avg
+        else:
+            anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
+            ops = leaves, (lambda x: anc_m @ (g @ x)), avg
+        self._ops_key, self._ops = key, ops
+        return ops
 
-    def leaf_gather_matrix(self, leaves, anc_m, recv, src, vis):
-        """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather`: for every leaf and every
-        link whose receiver is the leaf or an ancestor of it, the form factor from the leaf
-        (its own quadrature points) to the link's source, times the link's visibility."""
+    def leaf_gather_matrix(self, leaves, up, recv, src, vis):
+        """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather` for the links on proper
+        ancestors: for every leaf and every link whose receiver is an ancestor ``up`` of the leaf,
+        the form factor from the leaf (its own quadrature points) to the link's source, times the
+        link's visibility."""
         h = self.h
         N = h.n
         vm = sp.csr_matrix((vis + 1e-300, (recv, src)), shape=(N, N))  # keeps fully hidden links' pattern
-        pairs = (anc_m @ vm).tocoo()
+        pairs = (up @ vm).tocoo()
         keep = pairs.data > 1e-200
         lr, sc, v = pairs.row[keep], pairs.col[keep], pairs.data[keep]
+        qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))
         for a in range(0, len(lr), 1 << 16):
             sl = slice(a, a + (1 << 16))
             li = leaves[lr[sl]]
-            f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]])
+            f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]],
+                                         quad=(qp[lr[sl]], qw[lr[sl]]))
         return sp.csr_matrix((f * np.clip(v, 0.0, 1.0), (lr, sc)), shape=(len(leaves), N))
 
-    def solve(self, B_leaf=None):
+    def solve(self, B_leaf=None, leaf_gather=False):
         h = self.h
-        leaves, gather, avg = self.operators()
+        leaves, gather, avg = self.operators(leaf_gather)
         rho = self.rho_s[h.surface[leaves]]
         E = self.E_s[h.surface[leaves]]
         B = E.copy() if B_leaf is None else B_leaf
@@ -399,6 +424,14 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
         # warm start: new leaves inherit their parent's radiosity
         s.extend_B()
         B_leaf = s.B[s.h.leaves]
+    if opt.leaf_gather:
+        # the links are final: one more solve, gathering at the leaves, from the pushed solution
+        t2 = time.perf_counter()
+        it, res = s.solve(s.B_leaf, leaf_gather=True)
+        t_solve += time.perf_counter() - t2
+        iterations += it
+        rounds.append({"elements": int(len(s.leaves)), "links": 2 * len(s.links), "iterations": it,
+                       "residual": res, "leaf_gather": True})
     h = s.h
     leaves = s.leaves
     area = h.area[leaves]
@@ -443,7 +476,7 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
     H_direct = None
     if opt.exact_direct:
         # gathered from the emission alone: the hierarchical estimate of direct lighting
-        lv, gather, avg = s.operators()
+        lv, gather, avg = s.operators(opt.leaf_gather)
         H_direct = np.zeros((h.n, 3))
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, h, s.links, s.B, H, stats, opt, mesh.stats, H_direct=H_direct)
