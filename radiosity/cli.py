@@ -295,8 +295,9 @@ def build_parser():
                     help=f"smallest subdivided area, fraction of the scene area (default {d.a_eps:g})")
     sp.add_argument("--f-eps", type=float, default=d.f_eps, help="also refine links with a larger form factor")
     sp.add_argument("--rays-per-link", type=int, default=d.rays_per_link)
-    sp.add_argument("--leaf-gather", action="store_true",
-                    help="each leaf evaluates its ancestors' links with its own points (slower; exact in a closed box)")
+    sp.add_argument("--leaf-gather", action=argparse.BooleanOptionalAction, default=d.leaf_gather,
+                    help="in the last solve each leaf evaluates its ancestors' links with its own points "
+                         "(--no-leaf-gather: the classic push of the receiver's mean)")
     sp.add_argument("--max-rounds", type=int, default=d.max_rounds, help="solve/refine rounds at most")
     sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
     sp.add_argument("--exact-direct", action="store_true",

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import geometry as geo
 
-CHUNK = 32768
+CHUNK = 4096
 
 
 def point_polygon(points, normals, polys):
@@ -41,8 +41,9 @@ def point_polygon(points, normals, polys):
     (m, q) float, non-negative
     """
     # component-wise (m, q, V) arrays: several times faster than np.cross / einsum on (..., 3)
+    nxt = np.roll(polys, -1, axis=1)
     rx, ry, rz = (polys[:, None, :, k] - points[:, :, None, k] for k in range(3))
-    sx, sy, sz = (np.roll(c, -1, axis=2) for c in (rx, ry, rz))
+    sx, sy, sz = (nxt[:, None, :, k] - points[:, :, None, k] for k in range(3))
     cx = ry * sz - rz * sy
     cy = rz * sx - rx * sz
     cz = rx * sy - ry * sx
@@ -72,12 +73,26 @@ def point_to_polygons(points, normals, polys):
     (m, q) float
     """
     out = np.empty(points.shape[:2])
-    for s in range(0, len(points), CHUNK):
-        sl = slice(s, s + CHUNK)
-        clipped, empty = geo.clip_polygons(polys[sl], points[sl, 0], normals[sl])
-        f = point_polygon(points[sl], normals[sl], clipped)
-        f[empty] = 0.0
-        out[sl] = f
+    # rows grouped by the source's vertex count, each group trimmed to its own width (the
+    # padding repeats the last vertex), so triangles among wider polygons cost as triangles
+    nv = polygon_vertex_counts(polys)
+    for k in np.unique(nv):
+        rows = np.flatnonzero(nv == k)
+        for s in range(0, len(rows), CHUNK):
+            r = rows[s:s + CHUNK]
+            src = polys[r, :k]
+            # only sources reaching behind the tangent plane need clipping
+            d = np.einsum("mvk,mk->mv", src - points[r, :1], normals[r])
+            cut = (d < 0).any(axis=1)
+            if cut.any():
+                out[r[~cut]] = point_polygon(points[r[~cut]], normals[r[~cut]], src[~cut])
+                rc = r[cut]
+                clipped, empty = geo.clip_polygons(src[cut], points[rc, 0], normals[rc])
+                f = point_polygon(points[rc], normals[rc], clipped)
+                f[empty] = 0.0
+                out[rc] = f
+            else:
+                out[r] = point_polygon(points[r], normals[r], src)
     return out
 
 
@@ -170,8 +185,18 @@ def element_form_factors(recv_verts, recv_normals, src_verts, n_points=None, qua
         u = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(1, -1, 2).repeat(len(recv_verts), 0)
         pts = geo.sample_polygons(recv_verts, u)
         w = np.full(pts.shape[:2], 1.0 / pts.shape[1])
-    f = point_to_polygons(pts, recv_normals, src_verts)
-    return (f * w).sum(axis=1)
+    # padded quadrature points carry zero weight: each group of rows is evaluated on its own
+    # points only (three for a triangle among wider polygons, not max(4, V))
+    used = w > 0
+    last = np.where(used, np.arange(w.shape[1])[None, :] + 1, 0).max(axis=1)  # (m,)
+    out = np.zeros(len(pts))
+    for q in np.unique(last):
+        r = np.flatnonzero(last == q)
+        if q == 0:
+            continue
+        f = point_to_polygons(pts[r, :q], recv_normals[r], src_verts[r])
+        out[r] = (f * w[r, :q]).sum(axis=1)
+    return out
 
 
 def subdivide_midpoint(verts):

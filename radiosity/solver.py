@@ -27,8 +27,10 @@ Radiosity ``B`` is in the units where an emitter of radiance ``L`` has
 from __future__ import annotations
 
 import math
+import os
 import resource
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -69,10 +71,10 @@ class SolveOptions:
     #: each emitter by backprojection, :func:`radiosity.exact_dm.direct_irradiance`) plus the
     #: hierarchical solution's indirect part
     exact_direct: bool = False
-    #: gather at the leaves: each leaf evaluates the form factor of every link on it or on an
-    #: ancestor with its own quadrature points (the link's visibility kept), instead of
-    #: inheriting the receiver's mean through the push
-    leaf_gather: bool = False
+    #: gather at the leaves: in the last solve each leaf evaluates the form factor of every link
+    #: on an ancestor with its own quadrature points (the link's visibility kept), instead of
+    #: inheriting the receiver's mean through the push (False: the classic push)
+    leaf_gather: bool = True
 
 
 @dataclass
@@ -342,11 +344,16 @@ class _Solver:
         lr, sc, v = pairs.row[keep], pairs.col[keep], pairs.data[keep]
         qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))
-        for a in range(0, len(lr), 1 << 16):
-            sl = slice(a, a + (1 << 16))
+
+        def block(a):
+            sl = slice(a, a + (1 << 15))
             li = leaves[lr[sl]]
             f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]],
                                          quad=(qp[lr[sl]], qw[lr[sl]]))
+
+        # numpy releases the GIL inside its loops: blocks on all cores
+        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+            list(pool.map(block, range(0, len(lr), 1 << 15)))
         return sp.csr_matrix((f * np.clip(v, 0.0, 1.0), (lr, sc)), shape=(len(leaves), N))
 
     def solve(self, B_leaf=None, leaf_gather=False):

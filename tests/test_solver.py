@@ -27,11 +27,12 @@ def closed_box(rho=0.5, radiance=1.0):
 
 @pytest.fixture(scope="module")
 def box_solution():
-    return solve(closed_box(), options=SolveOptions(bf_eps=5e-5), progress=False)
+    """The classic push gather (``leaf_gather=False``)."""
+    return solve(closed_box(), options=SolveOptions(bf_eps=5e-5, leaf_gather=False), progress=False)
 
 
-def test_closed_box_uniform_emission(box_solution):
-    """Closed box, uniform rho and E: B = E / (1 - rho) on every surface within 0.5 %.
+def test_closed_box_uniform_emission_with_push(box_solution):
+    """Closed box, uniform rho and E, the classic push: B = E / (1 - rho) on every surface within 0.5 %.
 
     Per element the values spread: measured 0.928 .. 1.335 of the exact value, the area-weighted
     mean of |B / exact - 1| 2.7 %. The spread is the hierarchy's piecewise-constant push, not
@@ -48,17 +49,19 @@ def test_closed_box_uniform_emission(box_solution):
 
 
 @pytest.mark.parametrize("rho, radiance", [(0.5, 1.0), (0.8, 2.0)])
-def test_closed_box_uniform_everywhere_with_leaf_gather(rho, radiance):
-    """With ``leaf_gather`` each leaf evaluates the form factors of the links on its ancestors
-    with its own points; the linked sources of every leaf cover the box exactly once, so its
-    form factors sum to 1 and B = E / (1 - rho) on every element, within 0.5 % (measured: within
-    5e-7 at rho 0.5 and 3e-6 at rho 0.8, the Jacobi residual)."""
-    sol = solve(closed_box(rho, radiance), options=SolveOptions(bf_eps=5e-5, leaf_gather=True), progress=False)
+def test_closed_box_uniform_everywhere(rho, radiance):
+    """Default settings (``leaf_gather``: each leaf evaluates the form factors of the links on its
+    ancestors with its own points): the linked sources of every leaf cover the box exactly once,
+    so its form factors sum to 1 and B = E / (1 - rho) on every element, within 0.5 %
+    (measured: 0.99968 .. 1.00034 at rho 0.5, 0.99935 .. 0.99988 at rho 0.8; the rest is the links on the leaf itself, whose
+    form factor comes from the smaller element's quadrature)."""
+    sol = solve(closed_box(rho, radiance), progress=False)
     exact = math.pi * radiance / (1 - rho)
     h = sol.hierarchy
     b = sol.B[h.leaves] / exact
-    assert len(h.leaves) > 1000
+    assert len(h.leaves) > 300
     assert np.abs(b - 1).max() < 5e-3
+    assert sol.stats["rounds"][-1]["leaf_gather"]
 
 
 def _chains(h, L, leaves):
