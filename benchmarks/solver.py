@@ -8,8 +8,10 @@ inside the solve, and its calls replayed in the same batches) beside raw ``ray_t
 throughput on the very same rays given all at once in full batches (``--repeat`` solves,
 each followed by the raw and replayed tracing of its rays; the best of each, in the same
 process), and peak memory. With ``--sweep``, the Vega
-room's links and time as ``--bf-eps`` goes down, and the growth exponent of links
-against elements (the slope of log links over log elements). With ``--meshers``, every mesher
+room's links against elements in three sweeps (``--bf-eps`` down under the default oracle;
+``--a-eps`` down at the default ``--bf-eps``; ``--a-eps`` down under Hanrahan, Salzman and
+Aupperle's form-factor oracle) with the growth exponent of each (the slope of log links over
+log elements). With ``--meshers``, every mesher
 on every scene: mesh time (the best of ``--mesh-repeat`` builds, and the one inside the solve),
 mesh elements, slivers (elements whose best triangulation has an angle under 10 and 20 degrees),
 smallest angle, solved elements, links, total time.
@@ -30,7 +32,7 @@ os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
 from radiosity.pipeline import run  # noqa: E402
 from radiosity.scene import builtin_scenes, load_scene  # noqa: E402
-from radiosity.solver import SolveOptions, peak_rss_mb  # noqa: E402
+from radiosity.solver import SolveOptions, peak_rss_mb, solve  # noqa: E402
 from radiosity.visibility import Visibility  # noqa: E402
 
 
@@ -123,6 +125,54 @@ def mesher_table(scenes, repeat=5):
     return rows
 
 
+def _exponent(rows):
+    """Slope of log links over log elements."""
+    return float(np.polyfit(np.log([r["elements"] for r in rows]), np.log([r["links"] for r in rows]), 1)[0])
+
+
+def link_growth():
+    """Links against elements on the Vega room, in three sweeps.
+
+    1. ``--bf-eps`` down two decades under the default B F A oracle (rendered, as ``solve`` runs).
+    2. ``--a-eps`` down at the default ``--bf-eps``: the element floor sets the element count.
+    3. Hanrahan, Salzman and Aupperle's own regime: a fixed form-factor oracle (``--f-eps 0.05``,
+       the B F A test off) with ``--a-eps`` setting the element count, where their analysis gives
+       O(n) links.
+    """
+    scene = load_scene("vega-room")
+    out = {}
+    print("\nvega-room, uniform mesher: links against elements")
+    print(f"{'sweep':28s} {'value':>8s} {'elements':>8s} {'links':>9s} {'links/el':>8s} {'links*bf_eps':>12s} {'total s':>8s}")
+    sweeps = {
+        "bf_eps (B F A oracle)": [dict(bf_eps=e) for e in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)],
+        "a_eps at bf_eps 1e-4": [dict(a_eps=a) for a in (1e-3, 3e-4, 1e-4, 3e-5)],
+        "a_eps, f_eps 0.05 (HSA)": [dict(bf_eps=1e30, f_eps=0.05, a_eps=a) for a in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)],
+    }
+    for label, settings in sweeps.items():
+        rows = []
+        for kw in settings:
+            t0 = time.perf_counter()
+            if "f_eps" in kw or "a_eps" in kw:
+                st = solve(scene, options=SolveOptions(**kw), progress=False).stats
+            else:
+                st = run(scene, options=SolveOptions(**kw), progress=False).stats
+            value = kw.get("a_eps", kw.get("bf_eps"))
+            bf = kw.get("bf_eps", SolveOptions.bf_eps)
+            rows.append({**kw, "elements": st["elements"], "links": st["links"], "total_s": time.perf_counter() - t0})
+            prod = f"{st['links'] * bf:12.1f}" if bf < 1 else f"{'':12s}"
+            print(f"{label:28s} {value:8.0e} {st['elements']:8d} {st['links']:9d} {st['links'] / st['elements']:8.1f} "
+                  f"{prod} {rows[-1]['total_s']:8.2f}")
+        k = _exponent(rows)
+        print(f"{label:28s} growth exponent of links against elements: {k:.2f}")
+        out.setdefault("link_growth", {})[label] = {"rows": rows, "exponent": k}
+    out["sweep"] = out["link_growth"]["bf_eps (B F A oracle)"]["rows"]
+    out["links_growth_exponent"] = out["link_growth"]["bf_eps (B F A oracle)"]["exponent"]
+    print("(1 = linear, 2 = all pairs. Under B F A every accepted link carries a fixed share of the threshold,\n"
+          " so links go as 1 / bf_eps while elements go as about bf_eps^-1/2: the exponent tends to 2.\n"
+          " With the link test fixed and the element floor setting the count, links grow linearly.)")
+    return out
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default=",".join(builtin_scenes()))
@@ -147,21 +197,7 @@ def main(argv=None):
     out = {"scenes": rows}
 
     if args.sweep:
-        print("\nvega-room, uniform mesher: links against elements as bf-eps goes down")
-        print(f"{'bf_eps':>8s} {'elements':>8s} {'links':>9s} {'total s':>8s}")
-        sweep = []
-        for eps in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5):
-            t0 = time.perf_counter()
-            r = run(load_scene("vega-room"), options=SolveOptions(bf_eps=eps), progress=False)
-            sweep.append({"bf_eps": eps, "elements": r.stats["elements"], "links": r.stats["links"],
-                          "total_s": time.perf_counter() - t0})
-            print(f"{eps:8.0e} {sweep[-1]['elements']:8d} {sweep[-1]['links']:9d} {sweep[-1]['total_s']:8.2f}")
-        x = np.log([s["elements"] for s in sweep])
-        y = np.log([s["links"] for s in sweep])
-        slope = float(np.polyfit(x, y, 1)[0])
-        print(f"growth exponent of links against elements: {slope:.2f} (1 = linear, 2 = all pairs)")
-        out["sweep"] = sweep
-        out["links_growth_exponent"] = slope
+        out.update(link_growth())
     if args.meshers:
         out["meshers"] = mesher_table(args.scenes.split(","), repeat=args.mesh_repeat)
     out["peak_rss_mb"] = peak_rss_mb()
