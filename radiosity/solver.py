@@ -219,10 +219,15 @@ class _Solver:
         h = self.h
         self.extend_B()
         bmax = self.B.max(axis=1)
-        bf = np.maximum(bmax[j] * g["fij"] * h.area[i], bmax[i] * g["fji"] * h.area[j]) * vis
+        unoccluded = np.maximum(bmax[j] * g["fij"] * h.area[i], bmax[i] * g["fji"] * h.area[j])
+        bf = unoccluded * vis
         partial = (vis > 0) & (vis < 1)
         thresh = np.where(partial, self.bf_abs * self.opt.partial_eps, self.bf_abs)
-        want = (bf > thresh) | (np.maximum(g["fij"], g["fji"]) * vis > self.opt.f_eps)
+        # a link whose rays were all blocked may still be partly visible: with R rays its visible
+        # fraction is about 1 / (R + 2) at most likely (rule of succession), so it is refined as
+        # a partly visible one while that much of its unoccluded transport exceeds the threshold
+        hidden = (vis == 0) & (unoccluded / (self.opt.rays_per_link + 2) > self.bf_abs * self.opt.partial_eps)
+        want = (bf > thresh) | hidden | (np.maximum(g["fij"], g["fji"]) * vis > self.opt.f_eps)
         can_i = h.refinable[i] & (h.area[i] > self.a_min)
         can_j = h.refinable[j] & (h.area[j] > self.a_min)
         if h.n >= self.opt.max_elements:
