@@ -195,9 +195,10 @@ def cornell():
 
 def test_cornell_box_matches_reference(cornell):
     """Default settings, Gouraud display: each surface's interior-pixel mean (RGB sum) agrees with
-    the path-traced reference within 5 % on the room's walls, floor and ceiling and within 10 % on
-    every other surface seen by at least 1000 pixels (measured: -3.5 % floor, -3.8 % ceiling,
-    -2.0 .. -2.9 % walls, -6.8 % on the tall block's dark side)."""
+    the path-traced reference within 4 % on the room's walls, floor and ceiling and within 10 % on
+    every other surface seen by at least 1000 pixels (measured at seed 0: -2.8 % floor, -3.2 %
+    ceiling, -1.7 .. -2.2 % walls, -6.5 % on the tall block's dark side; seeds 1 and 2 within
+    0.1 % of these on the room and within 3.3 % on the room's worst surface)."""
     scene, res, ref, labels = cornell
     r = surface_means(ref.image, labels)
     t = surface_means(res.image, labels)
@@ -207,7 +208,7 @@ def test_cornell_box_matches_reference(cornell):
             continue
         err = t[k][0].sum() / rm.sum() - 1
         name = scene.surfaces[k].name
-        assert abs(err) < (0.05 if name in room else 0.10), f"{name}: {err:+.3f}"
+        assert abs(err) < (0.04 if name in room else 0.10), f"{name}: {err:+.3f}"
 
 
 def test_same_seed_same_output(cornell):
