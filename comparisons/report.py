@@ -102,7 +102,9 @@ def _fmt(v, f):
         return "n/a"
     if f == "d":
         return f"{int(v)}"
-    return format(v, f)
+    text = format(v, f)
+    # a value rounded to zero from below prints as 0, not -0
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
 
 
 def table_rows(records):

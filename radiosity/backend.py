@@ -82,6 +82,17 @@ def configure_llvm():
     _state["configured"] = True
     if "drjit" in sys.modules:  # too late to choose; trust the caller
         _state["llvm"] = os.environ.get("DRJIT_LIBLLVM_PATH")
+        if _state["llvm"] is None:
+            dr = sys.modules["drjit"]
+            try:
+                usable = bool(dr.has_backend(dr.JitBackend.LLVM))
+            except Exception:  # noqa: BLE001 - an older Dr.Jit without has_backend
+                usable = False
+            if usable:
+                _state["llvm"] = "(the libLLVM Dr.Jit loaded itself)"
+            else:
+                _state["problem"] = ("Dr.Jit was imported before radiosity could point it at a libLLVM, and "
+                                     "found none itself (import radiosity first, or set DRJIT_LIBLLVM_PATH)")
         return _state["llvm"]
     given = os.environ.get("DRJIT_LIBLLVM_PATH")
     if given:

@@ -103,7 +103,7 @@ def test_quality_triangulation_has_few_slivers_where_splitting_has_many():
 
 def test_quality_triangulation_renders_shadows_better_than_plain_delaunay(vega_records):
     """Without quality refinement the Delaunay triangles of approx-dm are thin, and its
-    penumbrae show it (measured penumbra relMSE 0.0086 against approx-dm-quality's 0.00508)."""
+    penumbrae show it (measured penumbra relMSE 0.0079 against approx-dm-quality's 0.00518)."""
     assert _pen(vega_records["approx-dm-quality"]) < 0.8 * _pen(vega_records["approx-dm"])
 
 
@@ -111,7 +111,7 @@ def test_full_shadow_structure_gives_a_better_and_simpler_mesh(vega_records):
     """'Ironically, the full shadow structure gives a much better and simpler mesh than this':
     exact-dm without quality refinement, with exact direct lighting, has a tenth of the initial
     elements of approx-dm-quality (measured 582 against 5307), a fifth of its penumbra relMSE
-    (measured 0.000932 against 0.00508) and a smaller boundary HD95 (2.24 px against 7.05)."""
+    (measured 0.000931 against 0.00518) and a smaller boundary HD95 (2.24 px against 8.00)."""
     exact, approx = vega_records["exact-dm-plain-exact-direct"], vega_records["approx-dm-quality"]
     assert _pen(exact) < 0.5 * _pen(approx)
     assert exact["mesh"]["initial_elements"] < 0.25 * approx["mesh"]["initial_elements"]
