@@ -52,6 +52,30 @@ def _type_ok(value, default):
     return isinstance(value, type(default)) and not (isinstance(value, bool) and not isinstance(default, bool))
 
 
+def _settings(path, where, item, key, defaults, label, unknown):
+    """The table ``item[key]`` (default empty), each key known to ``defaults`` and of its
+    default's type; ``unknown(k)`` words the error for a key it does not know."""
+    table = item.get(key, {})
+    if not isinstance(table, dict):
+        raise VariantError(path, where, f"'{key}' must be a table")
+    for k, v in table.items():
+        if k not in defaults:
+            raise VariantError(path, where, unknown(k))
+        if not _type_ok(v, defaults[k]):
+            raise VariantError(path, where, f"{label} {k!r} must be of type {type(defaults[k]).__name__}, "
+                                            f"got {v!r}")
+    return dict(table)
+
+
+def _unknown_solver_setting(k):
+    from radiosity.solver import SolveOptions
+
+    if k in _RESERVED:
+        return f"solver setting {k!r} is the comparison's own (radiosity compare --{k}), not a variant's"
+    allowed = sorted(f.name for f in dataclasses.fields(SolveOptions) if f.name not in _RESERVED)
+    return f"unknown solver setting {k!r} (allowed: {', '.join(allowed)})"
+
+
 def parse_variants(data, path="<variants>"):
     """Validate a parsed variants document, ``-> (list of Variant, default name)``."""
     from radiosity.meshing import MESHERS
@@ -63,7 +87,7 @@ def parse_variants(data, path="<variants>"):
     items = data.get("variant")
     if not isinstance(items, list) or not items:
         raise VariantError(path, None, "no [[variant]] tables")
-    solver_fields = {f.name: f for f in dataclasses.fields(SolveOptions)}
+    solver_defaults = {f.name: f.default for f in dataclasses.fields(SolveOptions) if f.name not in _RESERVED}
     out, seen = [], set()
     for n, item in enumerate(items):
         where = f"variant {n + 1}"
@@ -88,31 +112,10 @@ def parse_variants(data, path="<variants>"):
         if m is None:
             raise VariantError(path, where, f"unknown mesher {item['mesher']!r} "
                                             f"(available: {', '.join(sorted(MESHERS))})")
-        options = item.get("options", {})
-        if not isinstance(options, dict):
-            raise VariantError(path, where, "'options' must be a table")
-        for k, v in options.items():
-            if k not in m.options:
-                raise VariantError(path, where, f"mesher {m.name!r} has no option {k!r} "
-                                                f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
-            default = m.options[k][0]
-            if not _type_ok(v, default):
-                raise VariantError(path, where, f"option {k!r} must be of type {type(default).__name__}, "
-                                                f"got {v!r}")
-        solver = item.get("solver", {})
-        if not isinstance(solver, dict):
-            raise VariantError(path, where, "'solver' must be a table")
-        for k, v in solver.items():
-            if k in _RESERVED:
-                raise VariantError(path, where, f"solver setting {k!r} is the comparison's own "
-                                                f"(radiosity compare --{k}), not a variant's")
-            if k not in solver_fields:
-                raise VariantError(path, where, f"unknown solver setting {k!r} "
-                                                f"(allowed: {', '.join(sorted(set(solver_fields) - _RESERVED))})")
-            default = solver_fields[k].default
-            if not _type_ok(v, default):
-                raise VariantError(path, where, f"solver setting {k!r} must be of type {type(default).__name__}, "
-                                                f"got {v!r}")
+        options = _settings(path, where, item, "options", {k: v[0] for k, v in m.options.items()}, "option",
+                            lambda k: f"mesher {m.name!r} has no option {k!r} "
+                                      f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
+        solver = _settings(path, where, item, "solver", solver_defaults, "solver setting", _unknown_solver_setting)
         sweep = item.get("sweep")
         if sweep is not None:
             if not isinstance(sweep, list) or not all(_type_ok(x, 1.0) and x > 0 for x in sweep):
@@ -121,7 +124,7 @@ def parse_variants(data, path="<variants>"):
         desc = item.get("description", "")
         if not isinstance(desc, str):
             raise VariantError(path, where, "'description' must be a string")
-        out.append(Variant(name, item["mesher"], dict(options), dict(solver), desc, sweep))
+        out.append(Variant(name, item["mesher"], options, solver, desc, sweep))
     default = data.get("default", out[0].name)
     if default not in seen:
         raise VariantError(path, "default", f"names no variant: {default!r}")

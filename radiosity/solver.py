@@ -165,6 +165,7 @@ class _Solver:
         self.round = 0
         self.B = self.E_s[self.h.surface[: self.h.n]].copy()
         self.evaluated = 0
+        self._ops_key = self._ops = None  # operators() cache
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
@@ -310,7 +311,7 @@ class _Solver:
         """
         h = self.h
         key = (h.n, self.links.version, bool(leaf_gather))
-        if getattr(self, "_ops_key", None) == key:
+        if self._ops_key == key:
             return self._ops
         N = h.n
         leaves = h.leaves
@@ -356,8 +357,8 @@ class _Solver:
             f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]],
                                          quad=(qp[lr[sl]], qw[lr[sl]]))
 
-        # numpy releases the GIL inside its loops: blocks on all cores
-        with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        # numpy releases the GIL inside its loops: blocks on the cores this process may use
+        with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
             list(pool.map(block, range(0, len(lr), 1 << 15)))
         return sp.csr_matrix((f * np.clip(v, 0.0, 1.0), (lr, sc)), shape=(len(leaves), N))
 
