@@ -133,7 +133,7 @@ def _exponent(rows):
 def link_growth():
     """Links against elements on the Vega room, in three sweeps.
 
-    1. ``--bf-eps`` down two decades under the default B F A oracle (rendered, as ``solve`` runs).
+    1. ``--bf-eps`` down two decades under the default B F A oracle.
     2. ``--a-eps`` down at the default ``--bf-eps``: the element floor sets the element count.
     3. Hanrahan, Salzman and Aupperle's own regime: a fixed form-factor oracle (``--f-eps 0.05``,
        the B F A test off) with ``--a-eps`` setting the element count, where their analysis gives
@@ -142,7 +142,7 @@ def link_growth():
     scene = load_scene("vega-room")
     out = {}
     print("\nvega-room, uniform mesher: links against elements")
-    print(f"{'sweep':28s} {'value':>8s} {'elements':>8s} {'links':>9s} {'links/el':>8s} {'links*bf_eps':>12s} {'total s':>8s}")
+    print(f"{'sweep':28s} {'value':>8s} {'elements':>8s} {'links':>9s} {'links/el':>8s} {'links*bf_eps':>12s} {'solve s':>8s}")
     sweeps = {
         "bf_eps (B F A oracle)": [dict(bf_eps=e) for e in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)],
         "a_eps at bf_eps 1e-4": [dict(a_eps=a) for a in (1e-3, 3e-4, 1e-4, 3e-5)],
@@ -152,16 +152,13 @@ def link_growth():
         rows = []
         for kw in settings:
             t0 = time.perf_counter()
-            if "f_eps" in kw or "a_eps" in kw:
-                st = solve(scene, options=SolveOptions(**kw), progress=False).stats
-            else:
-                st = run(scene, options=SolveOptions(**kw), progress=False).stats
+            st = solve(scene, options=SolveOptions(**kw), progress=False).stats
             value = kw.get("a_eps", kw.get("bf_eps"))
             bf = kw.get("bf_eps", SolveOptions.bf_eps)
-            rows.append({**kw, "elements": st["elements"], "links": st["links"], "total_s": time.perf_counter() - t0})
+            rows.append({**kw, "elements": st["elements"], "links": st["links"], "solve_s": time.perf_counter() - t0})
             prod = f"{st['links'] * bf:12.1f}" if bf < 1 else f"{'':12s}"
             print(f"{label:28s} {value:8.0e} {st['elements']:8d} {st['links']:9d} {st['links'] / st['elements']:8.1f} "
-                  f"{prod} {rows[-1]['total_s']:8.2f}")
+                  f"{prod} {rows[-1]['solve_s']:8.2f}")
         k = _exponent(rows)
         print(f"{label:28s} growth exponent of links against elements: {k:.2f}")
         out.setdefault("link_growth", {})[label] = {"rows": rows, "exponent": k}
@@ -176,7 +173,7 @@ def link_growth():
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default=",".join(builtin_scenes()))
-    ap.add_argument("--sweep", action="store_true", help="bf-eps sweep on the Vega room")
+    ap.add_argument("--sweep", action="store_true", help="links against elements on the Vega room, in three sweeps")
     ap.add_argument("--meshers", action="store_true", help="every mesher on every scene, and flat against tree")
     ap.add_argument("--mesh-repeat", type=int, default=5, help="with --meshers: builds per mesh, the best time is shown")
     ap.add_argument("--repeat", type=int, default=3, help="solves per scene for the ray throughput (best of)")

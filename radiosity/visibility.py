@@ -148,22 +148,3 @@ class Visibility:
         self.batches += 1
         self.seconds += time.perf_counter() - t0
         return out
-
-    def raw_throughput(self, scene, n, seed=0):
-        """Rays per second of :meth:`occluded` given all ``n`` rays at once (full batches), on rays
-        between random points of the scene's surfaces (area-weighted), the kind the solver traces."""
-        from . import geometry as geo
-
-        rng = np.random.default_rng(seed)
-        tris = np.concatenate([v[f] for v, f in (s.triangles() for s in scene.surfaces)])  # (t, 3, 3)
-        area = 0.5 * np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1)
-        pick = rng.choice(len(tris), size=(2, n), p=area / area.sum())
-        pts = [geo.sample_polygons(np.concatenate([tris[p], tris[p][:, -1:]], 1), rng.random((n, 1, 2)))[:, 0]
-               for p in pick]
-        o, t = pts[0] + 1e-4 * (pts[1] - pts[0]), pts[1] + 1e-4 * (pts[0] - pts[1])
-        rays, secs, batches = self.rays, self.seconds, self.batches
-        t0 = time.perf_counter()
-        hit = self.occluded(o, t)
-        dt = time.perf_counter() - t0
-        self.rays, self.seconds, self.batches = rays, secs, batches
-        return n / dt, float(hit.mean())
