@@ -1,6 +1,7 @@
 """Solver benchmark: figures per built-in scene, ray throughput, and link growth on the Vega room.
 
-    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--repeat N] [--sweep] [--meshers [--mesh-repeat N]] [--json PATH]
+    .venv/bin/python benchmarks/solver.py [--scenes a,b] [--repeat N] [--sweep] [--meshers [--mesh-repeat N]]
+        [--json PATH]
 
 Prints, for each scene at default settings: time per phase, elements, links, rays,
 the solver's shadow-ray throughput (its visibility calls, conversion included: as measured
@@ -27,12 +28,13 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
+from radiosity.meshers import build_mesh, mesher_names  # noqa: E402
 from radiosity.pipeline import run  # noqa: E402
 from radiosity.scene import builtin_scenes, load_scene  # noqa: E402
-from radiosity.solver import SolveOptions, peak_rss_mb, solve  # noqa: E402
+from radiosity.solver import SolveOptions, solve  # noqa: E402
+from radiosity.stats import MemoryMeter  # noqa: E402
 from radiosity.visibility import Visibility  # noqa: E402
 
 
@@ -54,18 +56,19 @@ def scene_row(name, options=None, repeat=3):
 
     solver = replay = raw = 0.0
     vis = Visibility(scene)
-    for k in range(repeat):
+    st = None
+    for _ in range(repeat):
         recorded.clear()
         Visibility.launch = recording
         try:
-            res = run(scene, options=options or SolveOptions(), progress=False)
+            res = run(scene, "uniform", options=options or SolveOptions(), progress=False)
         finally:
             Visibility.launch = original
-        st = res.stats if k == 0 else st
-        solver = max(solver, res.stats["visibility"]["rays_per_s"])
+        st = st or res.stats
+        solver = max(solver, res.stats.solve.visibility.rays_per_s)
         o = np.concatenate([r[0] for r in recorded])
         t = np.concatenate([r[1] for r in recorded])
-        assert len(o) == res.stats["rays"]
+        assert len(o) == res.stats.solve.rays
         t0 = time.perf_counter()
         vis.occluded(o, t)
         raw = max(raw, len(o) / (time.perf_counter() - t0))
@@ -73,21 +76,19 @@ def scene_row(name, options=None, repeat=3):
         for ro, rt in recorded:
             vis.occluded(ro, rt)
         replay = max(replay, len(o) / (time.perf_counter() - t0))
-    tm = st["time_s"]
+    tm = st.time_s
     return {
-        "scene": name, "elements": st["elements"], "links": st["links"], "rays": st["rays"],
-        "mesh_s": tm["mesh"], "refine_s": tm["refine"], "solve_s": tm["solve"], "render_s": tm["render"],
-        "total_s": tm["total"], "solver_rays_per_s": solver, "replay_rays_per_s": replay,
+        "scene": name, "elements": st.solve.elements, "links": st.solve.links, "rays": st.solve.rays,
+        "mesh_s": tm.mesh, "refine_s": tm.refine, "solve_s": tm.solve, "render_s": tm.reconstruct + tm.render,
+        "total_s": tm.total, "solver_rays_per_s": solver, "replay_rays_per_s": replay,
         "raw_rays_per_s": raw,
-        "ray_batches": st["visibility"]["batches"], "peak_rss_mb": st["peak_rss_mb"],
+        "ray_batches": st.solve.visibility.batches, "run_peak_rss_mb": st.memory.run_peak_rss_mb,
     }
 
 
 def mesher_table(scenes, repeat=5):
     """Per scene and mesher: mesh time (the best of ``repeat`` builds, and the build inside the
     solve), mesh elements, slivers, solved elements, links, total time."""
-    from radiosity.meshing import build_mesh, mesher_names
-
     variants = [(m, {}) for m in mesher_names()]
     variants += [("seed-split-umbra", {"hierarchy": "tree"}), ("approx-dm", {"hierarchy": "flat"}),
                  ("approx-dm-quality", {"hierarchy": "flat"})]
@@ -97,8 +98,10 @@ def mesher_table(scenes, repeat=5):
     for name in scenes:
         for m, opts in variants:
             label = m + "".join(f" {k}={v}" for k, v in opts.items())
-            if not name.startswith("triangle-occluder") and m == "approx-dm-quality" and opts.get("hierarchy") == "flat":
-                print(f"{name:26s} {label:34s} skipped: {'every one of several thousand triangles linked with every other'}")
+            flat_quality = m == "approx-dm-quality" and opts.get("hierarchy") == "flat"
+            if flat_quality and not name.startswith("triangle-occluder"):
+                print(f"{name:26s} {label:34s} skipped: every one of several thousand triangles linked with "
+                      "every other")
                 continue
             scene = load_scene(name)
             best = float("inf")
@@ -106,15 +109,15 @@ def mesher_table(scenes, repeat=5):
                 t0 = time.perf_counter()
                 build_mesh(scene, m, **opts)
                 best = min(best, time.perf_counter() - t0)
-            r = run(scene, mesher=m, mesher_options=opts, progress=False)
-            st, q = r.stats, r.stats["mesh"]["quality"]
-            row = {"scene": name, "mesher": label, "mesh_best_s": best, "mesh_s": st["time_s"]["mesh"],
+            r = run(scene, m, mesher_options=opts, progress=False)
+            st, q = r.stats, r.stats.mesh.quality
+            row = {"scene": name, "mesher": label, "mesh_best_s": best, "mesh_s": st.time_s.mesh,
                    "mesh_elements": q["elements"],
                    "lt10": q["slivers"]["min_angle_lt_10"]["count"], "lt20": q["slivers"]["min_angle_lt_20"]["count"],
-                   "min_angle": q["min_angle"], "elements": st["elements"], "links": st["links"],
-                   "total_s": st["time_s"]["total"],
-                   "after_each_emitter": st["mesh"].get("elements_after_each_emitter"),
-                   "segments": st["mesh"].get("segments")}
+                   "min_angle": q["min_angle"], "elements": st.solve.elements, "links": st.solve.links,
+                   "total_s": st.time_s.total,
+                   "after_each_emitter": st.mesh.details.get("elements_after_each_emitter"),
+                   "segments": st.mesh.details.get("segments")}
             rows.append(row)
             print(f"{name:26s} {label:34s} {best:6.3f} {row['mesh_s']:6.2f} {row['mesh_elements']:7d} {row['lt10']:6d} "
                   f"{row['lt20']:6d} {row['min_angle']:7.2f} {row['elements']:8d} {row['links']:9d} "
@@ -140,9 +143,11 @@ def link_growth():
        O(n) links.
     """
     scene = load_scene("vega-room")
+    mesh = build_mesh(scene, "uniform")
     out = {}
     print("\nvega-room, uniform mesher: links against elements")
-    print(f"{'sweep':28s} {'value':>8s} {'elements':>8s} {'links':>9s} {'links/el':>8s} {'links*bf_eps':>12s} {'solve s':>8s}")
+    print(f"{'sweep':28s} {'value':>8s} {'elements':>8s} {'links':>9s} {'links/el':>8s} {'links*bf_eps':>12s} "
+          f"{'solve s':>8s}")
     sweeps = {
         "bf_eps (B F A oracle)": [dict(bf_eps=e) for e in (1e-3, 3e-4, 1e-4, 3e-5, 1e-5)],
         "a_eps at bf_eps 1e-4": [dict(a_eps=a) for a in (1e-3, 3e-4, 1e-4, 3e-5)],
@@ -152,12 +157,12 @@ def link_growth():
         rows = []
         for kw in settings:
             t0 = time.perf_counter()
-            st = solve(scene, options=SolveOptions(**kw), progress=False).stats
+            st = solve(scene, mesh, SolveOptions(**kw), progress=False).stats
             value = kw.get("a_eps", kw.get("bf_eps"))
-            bf = kw.get("bf_eps", SolveOptions.bf_eps)
-            rows.append({**kw, "elements": st["elements"], "links": st["links"], "solve_s": time.perf_counter() - t0})
-            prod = f"{st['links'] * bf:12.1f}" if bf < 1 else f"{'':12s}"
-            print(f"{label:28s} {value:8.0e} {st['elements']:8d} {st['links']:9d} {st['links'] / st['elements']:8.1f} "
+            bf = kw.get("bf_eps", SolveOptions().bf_eps)
+            rows.append({**kw, "elements": st.elements, "links": st.links, "solve_s": time.perf_counter() - t0})
+            prod = f"{st.links * bf:12.1f}" if bf < 1 else f"{'':12s}"
+            print(f"{label:28s} {value:8.0e} {st.elements:8d} {st.links:9d} {st.links / st.elements:8.1f} "
                   f"{prod} {rows[-1]['solve_s']:8.2f}")
         k = _exponent(rows)
         print(f"{label:28s} growth exponent of links against elements: {k:.2f}")
@@ -175,11 +180,13 @@ def main(argv=None):
     ap.add_argument("--scenes", default=",".join(builtin_scenes()))
     ap.add_argument("--sweep", action="store_true", help="links against elements on the Vega room, in three sweeps")
     ap.add_argument("--meshers", action="store_true", help="every mesher on every scene, and flat against tree")
-    ap.add_argument("--mesh-repeat", type=int, default=5, help="with --meshers: builds per mesh, the best time is shown")
+    ap.add_argument("--mesh-repeat", type=int, default=5,
+                    help="with --meshers: builds per mesh, the best time is shown")
     ap.add_argument("--repeat", type=int, default=3, help="solves per scene for the ray throughput (best of)")
     ap.add_argument("--json", default=None, help="also write the figures as JSON")
     args = ap.parse_args(argv)
 
+    meter = MemoryMeter()
     rows = [scene_row(n, repeat=args.repeat) for n in args.scenes.split(",") if n]
     head = (f"{'scene':26s} {'elements':>8s} {'links':>8s} {'rays':>9s} {'mesh':>6s} {'refine':>7s} {'solve':>6s} "
             f"{'render':>7s} {'total':>7s} {'solver Mray/s':>13s} {'replay':>7s} {'raw Mray/s':>10s} {'ratio':>6s} "
@@ -188,16 +195,17 @@ def main(argv=None):
     for r in rows:
         print(f"{r['scene']:26s} {r['elements']:8d} {r['links']:8d} {r['rays']:9d} {r['mesh_s']:6.2f} "
               f"{r['refine_s']:7.2f} {r['solve_s']:6.2f} {r['render_s']:7.2f} {r['total_s']:7.2f} "
-              f"{r['solver_rays_per_s'] / 1e6:13.2f} {r['replay_rays_per_s'] / 1e6:7.2f} {r['raw_rays_per_s'] / 1e6:10.2f} "
-              f"{r['solver_rays_per_s'] / r['raw_rays_per_s']:6.2f} {r['replay_rays_per_s'] / r['raw_rays_per_s']:6.2f} "
-              f"{r['peak_rss_mb']:6.0f}")
+              f"{r['solver_rays_per_s'] / 1e6:13.2f} {r['replay_rays_per_s'] / 1e6:7.2f} "
+              f"{r['raw_rays_per_s'] / 1e6:10.2f} {r['solver_rays_per_s'] / r['raw_rays_per_s']:6.2f} "
+              f"{r['replay_rays_per_s'] / r['raw_rays_per_s']:6.2f} "
+              f"{r['run_peak_rss_mb']:6.0f}")
     out = {"scenes": rows}
 
     if args.sweep:
         out.update(link_growth())
     if args.meshers:
         out["meshers"] = mesher_table(args.scenes.split(","), repeat=args.mesh_repeat)
-    out["peak_rss_mb"] = peak_rss_mb()
+    out["memory"] = meter.stats().to_json()
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=2)

@@ -1,1 +1,1 @@
-"""Scoring radiosity solutions against path-traced references."""
+"""Scoring radiosity solutions against path-traced references. Installed as ``radiosity.comparisons``."""

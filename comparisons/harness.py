@@ -31,55 +31,13 @@ DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 
 
 # ----------------------------------------------------------------------------
-# Peak memory per variant
-# ----------------------------------------------------------------------------
-
-def reset_peak_rss():
-    """Reset the kernel's peak resident set size of this process to its current size (Linux; a
-    no-op elsewhere), ``-> the resident set size (MB) it starts from``."""
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-    except OSError:
-        pass
-    return current_rss_mb()
-
-
-def _status_mb(key):
-    """A size (MB) from ``/proc/self/status`` (``VmRSS``, ``VmHWM``), None where there is none."""
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return None
-
-
-def current_rss_mb():
-    v = _status_mb("VmRSS")
-    return float("nan") if v is None else v
-
-
-def peak_rss_mb():
-    """Peak resident set size (MB) since the last :func:`reset_peak_rss` (or since start)."""
-    v = _status_mb("VmHWM")
-    if v is None:
-        import resource
-
-        v = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    return v
-
-
-# ----------------------------------------------------------------------------
 # What every variant is scored against
 # ----------------------------------------------------------------------------
 
 @dataclass
 class Context:
     scene: object
-    reference: object  #: references.render.Reference
+    reference: object  #: radiosity.references.render.Reference
     labels: np.ndarray  #: (h, w) int surface per pixel
     masks: object  #: ShadowMasks
     flip_params: dict
@@ -96,14 +54,14 @@ class Context:
 
 def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Context:
     """Load the reference (a clear error when missing or stale) and build the masks."""
-    from radiosity.display import surface_labels
-    from references.render import load_reference
+    from radiosity.references.render import load_reference
+    from radiosity.render import surface_labels
 
     t0 = time.perf_counter()
     ref = reference if reference is not None else load_reference(scene)
     h, w = ref.image.shape[:2]
     if tuple(scene.camera.resolution) != (w, h):
-        from references.render import ReferenceError, regenerate_command
+        from radiosity.references.render import ReferenceError, regenerate_command
 
         raise ReferenceError(f"reference {ref.path} is {w}x{h} but scene {scene.name!r} renders at "
                              f"{scene.camera.resolution[0]}x{scene.camera.resolution[1]}; render it again with: "
@@ -128,7 +86,8 @@ def warm_up(scene, mitsuba_variant=None):
     from radiosity.pipeline import run
     from radiosity.solver import SolveOptions
 
-    run(scene, options=SolveOptions(bf_eps=1e-2, max_rounds=1, variant=mitsuba_variant), spp=4, progress=False)
+    run(scene, "uniform", options=SolveOptions(bf_eps=1e-2, max_rounds=1, variant=mitsuba_variant), spp=4,
+        progress=False)
 
 
 def score(ctx: Context, image, *, full=True):
@@ -189,19 +148,19 @@ def solver_options(variant: Variant, *, seed=0, mitsuba_variant=None, **override
 
 def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, seed=0, mitsuba_variant=None,
                 display="gouraud", progress=False):
-    """Solve, render and score one variant; a failure is recorded, not raised.
+    """Mesh, solve, render and score one variant; a failure is recorded, not raised.
 
-    ``sweep``: bf_eps factors of the error curve; None: the variant's own (``sweep`` in the
-    variants file), else :data:`DEFAULT_SWEEP`.
+    The variant is meshed once; its error curve's points (``sweep``: bf_eps factors; None: the
+    variant's own, ``sweep`` in the variants file, else :data:`DEFAULT_SWEEP`) and the drawing of
+    its mesh reuse that mesh.
 
     Returns
     -------
     dict
         ``name``, ``mesher``, ``options``, ``solver``, ``description``, ``status``
         (``"ok"`` or ``"failed"``), ``error`` (when failed), ``metrics``, ``mesh``,
-        ``time_s``, ``peak_rss_mb`` (the process's peak while the variant ran) and
-        ``rss_increase_mb`` (that peak above the process's size when it started), ``sweep``
-        (the error curve over bf_eps; a point that failed has an ``error``), ``files``.
+        ``time_s``, ``memory`` (:class:`radiosity.stats.MemoryStats` of the variant's own run),
+        ``sweep`` (the error curve over bf_eps; a point that failed has an ``error``), ``files``.
     """
     from radiosity.io import write_exr, write_json, write_png
     from radiosity.pipeline import run
@@ -209,31 +168,29 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
     rec = {"name": variant.name, "mesher": variant.mesher, "options": dict(variant.options),
            "solver": dict(variant.solver), "description": variant.description, "status": "ok"}
     try:
-        base = reset_peak_rss()
         opts = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant)
-        res = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=opts, display=display,
+        res = run(ctx.scene, variant.mesher, mesher_options=variant.options, options=opts, display=display,
                   progress=progress)
         st = res.stats
-        rec["peak_rss_mb"] = peak_rss_mb()
-        rec["rss_increase_mb"] = rec["peak_rss_mb"] - base
+        rec["memory"] = st.memory.to_json()
         t_score = time.perf_counter()
         metrics, flip_img = score(ctx, res.image)
         t_score = time.perf_counter() - t_score
         rec["metrics"] = metrics
-        q = st["mesh"].get("quality", {})
+        q = st.mesh.quality
         rec["mesh"] = {
             "initial_elements": q.get("elements"),
-            "elements": st["elements"], "links": st["links"], "rays": st["rays"],
+            "elements": st.solve.elements, "links": st.solve.links, "rays": st.solve.rays,
             "slivers": q.get("slivers"), "min_angle": q.get("min_angle"), "max_angle": q.get("max_angle"),
             "median_radius_ratio": q.get("median_radius_ratio"),
             "min_angle_histogram": q.get("min_angle_histogram"),
-            "render_nonfinite_pixels": st.get("render_nonfinite_pixels", 0),
+            "render_nonfinite_pixels": st.display.nonfinite_pixels,
         }
-        if "segments" in st["mesh"]:
-            rec["mesh"]["segments"] = st["mesh"]["segments"]
-        rec["time_s"] = dict(st["time_s"])
+        if "segments" in st.mesh.details:
+            rec["mesh"]["segments"] = st.mesh.details["segments"]
+        rec["time_s"] = st.time_s.to_json()
         rec["time_s"]["score"] = t_score
-        rec["energy"] = st.get("energy")
+        rec["energy"] = st.solve.energy.to_json()
         rec["bf_eps"] = opts.bf_eps
         files = {}
         if out_dir is not None:
@@ -241,10 +198,10 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
             write_exr(d / "image.exr", res.image, header={"scene": ctx.scene.name, "variant": variant.name})
             write_png(d / "image.png", res.image)
             write_png(d / "flip.png", flip_img)
-            write_json(d / "stats.json", st)
+            write_json(d / "stats.json", st.to_json())
             files = {"image": f"variants/{variant.name}/image.png", "exr": f"variants/{variant.name}/image.exr",
                      "flip": f"variants/{variant.name}/flip.png", "stats": f"variants/{variant.name}/stats.json"}
-            if _draw_mesh(ctx, variant, d / "mesh.png"):
+            if _draw_mesh(ctx, res.mesh, d / "mesh.png"):
                 files["mesh"] = f"variants/{variant.name}/mesh.png"
         rec["files"] = files
     except Exception as e:  # a failing variant is reported; the others still run
@@ -258,8 +215,7 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
     for factor in sweep:
         o = solver_options(variant, seed=seed, mitsuba_variant=mitsuba_variant, bf_eps=opts.bf_eps * factor)
         try:
-            r2 = run(ctx.scene, mesher=variant.mesher, mesher_options=variant.options, options=o, display=display,
-                     progress=False)
+            r2 = run(ctx.scene, res.mesh, options=o, display=display, progress=False)
             m2, _ = score(ctx, r2.image, full=False)
             rec["sweep"].append(_curve_point(o.bf_eps, r2.stats, m2))
         except Exception as e:  # the variant's own result stands; the point is reported
@@ -270,8 +226,8 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
 
 def _curve_point(bf_eps, stats, metrics):
     pen = metrics["penumbra"] or {}
-    return {"bf_eps": bf_eps, "elements": stats["elements"], "links": stats["links"],
-            "time_s": stats["time_s"]["total"], "relmse": metrics["image"]["relmse"],
+    return {"bf_eps": bf_eps, "elements": stats.solve.elements, "links": stats.solve.links,
+            "time_s": stats.time_s.total, "relmse": metrics["image"]["relmse"],
             "relmse_unbiased": metrics["image"].get("relmse_unbiased", float("nan")),
             "penumbra_relmse": pen.get("relmse", float("nan")),
             "penumbra_relmse_unbiased": pen.get("relmse_unbiased", float("nan"))}
@@ -315,12 +271,10 @@ def get_metric(rec, key):
     return (rec["metrics"].get(where) or {}).get(name, float("nan"))
 
 
-def _draw_mesh(ctx, variant, path):
-    """The mesher's initial mesh of the report's surface, with its shadows, as a PNG."""
+def _draw_mesh(ctx, mesh, path):
+    """A variant's initial mesh on the report's surface, with its shadows, as a PNG."""
     from radiosity import drawing
-    from radiosity.meshing import build_mesh
 
-    mesh = build_mesh(ctx.scene, variant.mesher, **variant.options)
     d = drawing.surface_drawing(ctx.scene, mesh, ctx.draw_surface)
     drawing.to_png(d, path, 520)
     return path
@@ -362,7 +316,7 @@ def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mits
     with Progress("path tracing", len(spp_list), enabled=None if progress else False) as bar:
         for k, spp in enumerate(spp_list):
             sec = math.inf
-            for rep in range(max(1, repeats)):
+            for _rep in range(max(1, repeats)):
                 t0 = time.perf_counter()
                 img = render(mi, ms, seed=seed + k, spp=int(spp))
                 sec = min(sec, time.perf_counter() - t0)
@@ -477,7 +431,8 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         if rec["status"] == "ok":
             m = rec["metrics"]
             log(f"[compare]   {rec['mesh']['elements']} elements, {rec['mesh']['links']} links, "
-                f"relMSE {m['image']['relmse']:.3g}, penumbra relMSE {(m['penumbra'] or {}).get('relmse', math.nan):.3g}, "
+                f"relMSE {m['image']['relmse']:.3g}, "
+                f"penumbra relMSE {(m['penumbra'] or {}).get('relmse', math.nan):.3g}, "
                 f"FLIP {m['image']['flip']:.3g}, {time.perf_counter() - t0:.1f} s")
         else:
             log(f"[compare]   failed: {rec['error']}")
@@ -497,7 +452,8 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
             rec["equal_time"] = {}
             for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra")):
                 et = equal_time(curve, key, (rec["metrics"][where] or {}).get("relmse_unbiased", math.nan))
-                et["speedup"] = et["seconds"] / rec["time_s"]["total"] if math.isfinite(et["seconds"]) else et["seconds"]
+                sec = et["seconds"]
+                et["speedup"] = sec / rec["time_s"]["total"] if math.isfinite(sec) else sec
                 rec["equal_time"][key] = et
     ref = ctx.reference
     data = {

@@ -4,7 +4,7 @@ The masks are geometric, not taken from any solution, so every variant is scored
 on the same pixels. Two constructions, both a label per face rendered through the
 camera:
 
-* ``exact`` (default): the faces of the full discontinuity mesh (:mod:`radiosity.exact_dm`,
+* ``exact`` (default): the faces of the full discontinuity mesh (:mod:`radiosity.meshers.exact_dm`,
   without quality refinement), each labelled by the exactly visible fraction of each
   emitter at its centroid (backprojection); no face straddles a discontinuity of the
   shadow structure (edge-edge-edge events aside), so the labels are those of the real
@@ -27,7 +27,6 @@ from radiosity import backend
 from radiosity.mitsuba_scene import emissive_scene, render
 from radiosity.shadows import cluster_emitters, shadow
 from radiosity.tolerances import tol
-
 
 #: the scored umbra of a cluster is the part within this many pixels of its penumbra (see ShadowMasks)
 NEAR_PX = 16
@@ -100,7 +99,7 @@ def shadow_regions(scene, cluster):
     list of (receiver index, which ("umbra" | "penumbra"), vertices (n, 3), faces (m, 3))
     """
     out = []
-    for r, surf in enumerate(scene.surfaces):
+    for r, _surf in enumerate(scene.surfaces):
         if r in cluster:
             continue
         sh = shadow(scene, r, cluster)
@@ -119,7 +118,7 @@ def visible_fractions(scene, emitter, points, normals, receivers):
     NaN where the emitter lies wholly behind a point's tangent plane (it neither lights
     nor shadows the point).
     """
-    from radiosity.exact_dm import direct_irradiance
+    from radiosity.direct import direct_irradiance
     from radiosity.formfactor import point_to_polygons
 
     X = np.asarray(points, dtype=float)
@@ -140,11 +139,11 @@ FRACTION_TOL = 1e-7
 
 
 def _exact_masks(scene, spp, variant):
-    from radiosity.display import constant_mesh
-    from radiosity.exact_dm import exact_dm_mesh
+    from radiosity.meshers import build_mesh
+    from radiosity.reconstruct import constant_mesh
 
     mi = backend.mitsuba(variant)
-    mesh = exact_dm_mesh(scene, quality=False)
+    mesh = build_mesh(scene, "exact-dm", quality=False)
     h = mesh.hierarchy
     leaves = h.leaves
     X, N, R = h.centroid[leaves], h.normal[leaves], h.surface[leaves]

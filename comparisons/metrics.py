@@ -321,7 +321,7 @@ def surface_means(image, labels, *, erode=2, min_pixels=200):
     image : (h, w, 3) float
     labels : (h, w) int
         Surface index per pixel (``-1``: none), from
-        :func:`radiosity.display.surface_labels`.
+        :func:`radiosity.render.surface_labels`.
     erode : int
         Pixels removed from each region's border.
 

@@ -15,6 +15,7 @@ import numpy as np
 
 from radiosity.io import atomic_path, tonemap, write_json, write_png
 
+
 def _equal_time(rec):
     et = get(rec, ("equal_time", "penumbra_relmse"))
     if not et:
@@ -56,7 +57,7 @@ COLUMNS = [
     ("time_mesh", "mesh s", ("time_s", "mesh"), "min", ".2f"),
     ("time_total", "total s", ("time_s", "total"), "min", ".2f"),
     ("pt_speedup", "speed-up over path tracing (penumbra)", _equal_time, "max", ".3g"),
-    ("mem", "memory +MB", ("rss_increase_mb",), "min", ".0f"),
+    ("mem", "memory +MB", ("memory", "run_increase_mb"), "min", ".0f"),
 ]
 
 
@@ -170,7 +171,8 @@ def markdown(data):
     pt = data.get("path_tracing")
     if pt:
         lines += ["", "Path tracing (Mitsuba, same camera), error against time:", "",
-                  "| spp | seconds | relMSE | relMSE \u2212 var(ref) | penumbra relMSE | penumbra relMSE \u2212 var(ref) "
+                  "| spp | seconds | relMSE | relMSE \u2212 var(ref) | penumbra relMSE "
+                  "| penumbra relMSE \u2212 var(ref) "
                   "| HDR-FLIP |", "|---|---|---|---|---|---|---|"]
         for p in pt["points"]:
             lines.append(f"| {p['spp']} | {p['seconds']:.3g} | {p['relmse']:.3g} | {p['relmse_unbiased']:.3g} | "
@@ -195,7 +197,8 @@ def equal_elements_lines(data):
 def equal_time_lines(data):
     pt = data.get("path_tracing")
     if not pt:
-        return [f"Path tracing was not timed{': ' + data['path_tracing_error'] if data.get('path_tracing_error') else ''}."]
+        err = data.get("path_tracing_error")
+        return [f"Path tracing was not timed{': ' + err if err else ''}."]
     fit = pt["fit"]
     rv = pt.get("reference_relvar", {})
     out = [f"Equal time: the sample count path tracing needs to reach each variant's penumbra relMSE (both with "
@@ -364,7 +367,7 @@ def _e(x):
 def html_page(data):
     header, rows = table_rows(data["variants"])
     pt = data.get("path_tracing")
-    parts = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+    parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
              f"<title>{_e(data['scene'])}: meshing comparison</title>",
              f"<script>{_JS_HEAD}</script><style>{_CSS}</style></head><body>",
              f"<h1>{_e(data['scene'])}: meshing variants against the path-traced reference</h1>",
@@ -372,7 +375,8 @@ def html_page(data):
              f"{_e(data['reference']['spp'])} spp, {_e(data['reference']['resolution'])}, scene hash "
              f"<code>{_e(data['scene_hash'])}</code>. Shadow masks ({_e(data['masks']['method'])}"
              f"{'; ' + _e(data['masks']['note']) if data['masks'].get('note') else ''}): "
-             f"{data['masks']['penumbra_pixels']} penumbra and {data['masks']['umbra_pixels']} umbra pixels; the mesh drawings show surface "
+             f"{data['masks']['penumbra_pixels']} penumbra and {data['masks']['umbra_pixels']} umbra pixels; "
+             "the mesh drawings show surface "
              f"<code>{_e(data['masks']['drawn_surface'])}</code>. Best value per column in green.</p>",
              "<h2>Metrics</h2><div style='overflow-x:auto'><table id='metrics'><thead><tr>"]
     parts += [f"<th>{_e(h)}</th>" for h in header]

@@ -6,9 +6,11 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from radiosity.io import package_path
+
 from .variants import VariantError, read_toml
 
-DEFAULT_FILE = Path(__file__).resolve().parent / "thresholds.toml"
+DEFAULT_FILE = package_path("radiosity.comparisons", "thresholds.toml")
 
 #: threshold name -> where its value is in a variant record of :func:`comparisons.harness.run_variant`
 METRICS = {

@@ -1,16 +1,20 @@
 """Variants: named meshers with their options, read from a strict TOML file.
 
-The default set is ``comparisons/variants.toml``; its header documents the format.
+The default set is ``comparisons/variants.toml``; its header documents the format. Mesher options
+and solver settings are checked by the same schema as the command line's
+(:mod:`radiosity.options`).
 """
 
 from __future__ import annotations
 
-import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-DEFAULT_FILE = Path(__file__).resolve().parent / "variants.toml"
+from radiosity.io import package_path
+
+DEFAULT_FILE = package_path("radiosity.comparisons", "variants.toml")
 
 
 class VariantError(ValueError):
@@ -42,44 +46,44 @@ _KEYS = {"name", "mesher", "options", "solver", "description", "sweep"}
 _RESERVED = {"seed", "variant"}
 
 
-def _type_ok(value, default):
-    if default is None:
-        return True
-    if isinstance(default, bool):
-        return isinstance(value, bool)
-    if isinstance(default, float):
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    return isinstance(value, type(default)) and not (isinstance(value, bool) and not isinstance(default, bool))
+def _settings(path, where, item, key, options, label, unknown):
+    """The table ``item[key]`` (default empty), each key one of ``options``
+    (:class:`radiosity.options.Option`) with a valid value; ``unknown(k)`` words the error for
+    a key it does not know."""
+    from radiosity.options import OptionError
 
-
-def _settings(path, where, item, key, defaults, label, unknown):
-    """The table ``item[key]`` (default empty), each key known to ``defaults`` and of its
-    default's type; ``unknown(k)`` words the error for a key it does not know."""
     table = item.get(key, {})
     if not isinstance(table, dict):
         raise VariantError(path, where, f"'{key}' must be a table")
+    known = {o.name: o for o in options}
+    out = {}
     for k, v in table.items():
-        if k not in defaults:
+        if k not in known:
             raise VariantError(path, where, unknown(k))
-        if not _type_ok(v, defaults[k]):
-            raise VariantError(path, where, f"{label} {k!r} must be of type {type(defaults[k]).__name__}, "
-                                            f"got {v!r}")
-    return dict(table)
+        try:
+            out[k] = known[k].check(v)
+        except OptionError as e:
+            raise VariantError(path, where, f"{label} {k!r} {e.problem}") from None
+    return out
+
+
+def _solver_schema():
+    from radiosity.options import options_of
+    from radiosity.solver import SolveOptions
+
+    return [o for o in options_of(SolveOptions) if o.name not in _RESERVED]
 
 
 def _unknown_solver_setting(k):
-    from radiosity.solver import SolveOptions
-
     if k in _RESERVED:
         return f"solver setting {k!r} is the comparison's own (radiosity compare --{k}), not a variant's"
-    allowed = sorted(f.name for f in dataclasses.fields(SolveOptions) if f.name not in _RESERVED)
+    allowed = sorted(o.name for o in _solver_schema())
     return f"unknown solver setting {k!r} (allowed: {', '.join(allowed)})"
 
 
 def parse_variants(data, path="<variants>"):
     """Validate a parsed variants document, ``-> (list of Variant, default name)``."""
-    from radiosity.meshing import MESHERS
-    from radiosity.solver import SolveOptions
+    from radiosity.meshers import MESHERS
 
     unknown = set(data) - _TOP
     if unknown:
@@ -87,7 +91,7 @@ def parse_variants(data, path="<variants>"):
     items = data.get("variant")
     if not isinstance(items, list) or not items:
         raise VariantError(path, None, "no [[variant]] tables")
-    solver_defaults = {f.name: f.default for f in dataclasses.fields(SolveOptions) if f.name not in _RESERVED}
+    solver_schema = _solver_schema()
     out, seen = [], set()
     for n, item in enumerate(items):
         where = f"variant {n + 1}"
@@ -112,13 +116,14 @@ def parse_variants(data, path="<variants>"):
         if m is None:
             raise VariantError(path, where, f"unknown mesher {item['mesher']!r} "
                                             f"(available: {', '.join(sorted(MESHERS))})")
-        options = _settings(path, where, item, "options", {k: v[0] for k, v in m.options.items()}, "option",
-                            lambda k: f"mesher {m.name!r} has no option {k!r} "
-                                      f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
-        solver = _settings(path, where, item, "solver", solver_defaults, "solver setting", _unknown_solver_setting)
+        options = _settings(path, where, item, "options", m.options, "option",
+                            lambda k, m=m: f"mesher {m.name!r} has no option {k!r} "
+                                      f"(it takes: {', '.join(m.option_names) or 'none'})")
+        solver = _settings(path, where, item, "solver", solver_schema, "solver setting", _unknown_solver_setting)
         sweep = item.get("sweep")
         if sweep is not None:
-            if not isinstance(sweep, list) or not all(_type_ok(x, 1.0) and x > 0 for x in sweep):
+            if not isinstance(sweep, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                                                      and math.isfinite(x) and x > 0 for x in sweep):
                 raise VariantError(path, where, "'sweep' must be a list of positive bf_eps factors")
             sweep = tuple(float(x) for x in sweep)
         desc = item.get("description", "")
@@ -149,7 +154,7 @@ def load_variants(path=None):
 
 def select(variants, names, path="<variants>"):
     """The variants named in ``names`` (in that order); a name that is a mesher gives its default variant."""
-    from radiosity.meshing import MESHERS
+    from radiosity.meshers import MESHERS
 
     by_name = {v.name: v for v in variants}
     out = []

@@ -113,7 +113,8 @@ def configure_llvm():
     else:
         if not _state["problem"]:
             bad = find_libllvm()
-            _state["problem"] = ("no libLLVM >= 16 found" + (f" (found only LLVM {', '.join(str(v) for v, _ in bad)})" if bad else ""))
+            found = f" (found only LLVM {', '.join(str(v) for v, _ in bad)})" if bad else ""
+            _state["problem"] = "no libLLVM >= 16 found" + found
         # point Dr.Jit at nothing so that it never loads a crashing LLVM
         os.environ["DRJIT_LIBLLVM_PATH"] = os.path.join(os.path.dirname(__file__), "no-usable-libLLVM.so")
     return _state["llvm"]

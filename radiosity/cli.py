@@ -47,8 +47,7 @@ def cmd_check(args):
 
 
 def cmd_reference(args):
-    from references.render import DEFAULT_PASSES, write_reference
-
+    from .references.render import DEFAULT_PASSES, write_reference
     from .scene import load_scene
 
     s = load_scene(args.scene)
@@ -73,8 +72,7 @@ def cmd_export(args):
 
 def cmd_preview(args):
     """Print where the committed reference preview of a scene is, checking it is current."""
-    from references.render import load_reference
-
+    from .references.render import load_reference
     from .scene import load_scene
 
     s = load_scene(args.scene)
@@ -86,18 +84,13 @@ def cmd_preview(args):
 
 
 def cmd_solve(args):
-    from .meshing import MESHERS
     from .pipeline import run, summary, write
     from .scene import load_scene
-    from .solver import SolveOptions
 
+    opts = _solve_options(args)
+    mopts = _mesher_options(args)
     s = load_scene(args.scene)
-    opts = SolveOptions(bf_eps=args.bf_eps, a_eps=args.a_eps, rays_per_link=args.rays_per_link, seed=args.seed,
-                        leaf_gather=args.leaf_gather,
-                        max_rounds=args.max_rounds, variant=args.variant, f_eps=args.f_eps,
-                        exact_direct=args.exact_direct)
-    mopts = _mesher_options(args, MESHERS)
-    res = run(s, mesher=args.mesher, mesher_options=mopts, options=opts, display=args.display, spp=args.spp)
+    res = run(s, args.mesher, mesher_options=mopts, options=opts, display=args.display, spp=args.spp)
     out = args.out or Path("out") / f"{s.name}-{args.mesher}"
     write(res, out)
     print(summary(res.stats))
@@ -108,12 +101,12 @@ def cmd_solve(args):
 def cmd_mesh(args):
     """Draw each surface's initial mesh (the mesher's leaves) with its shadows, as SVG and PNG."""
     from . import drawing
-    from .meshing import MESHERS, build_mesh
+    from .meshers import build_mesh
     from .scene import load_scene
     from .shadows import cluster_emitters
 
+    mopts = _mesher_options(args)
     s = load_scene(args.scene)
-    mopts = _mesher_options(args, MESHERS)
     names = [x.name for x in s.surfaces]
     if args.surface is not None and args.surface not in names:
         raise SystemExit(f"radiosity: error: scene {s.name!r} has no surface {args.surface!r} "
@@ -145,9 +138,9 @@ def cmd_mesh(args):
 
 def cmd_compare(args):
     """Solve a scene with every variant, score each against the reference, write the report."""
-    from comparisons.harness import DEFAULT_PT_SPP, compare
-    from comparisons.variants import DEFAULT_FILE, load_variants, select
-
+    from .comparisons.harness import DEFAULT_PT_SPP, compare
+    from .comparisons.report import markdown
+    from .comparisons.variants import DEFAULT_FILE, load_variants, select
     from .scene import load_scene
 
     s = load_scene(args.scene)
@@ -157,10 +150,9 @@ def cmd_compare(args):
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
     out = args.out or Path("out") / f"compare-{s.name}"
-    data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=args.seed, mitsuba_variant=args.variant,
+    seed = 0 if args.seed is None else args.seed
+    data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
                    display=args.display, variants_file=vfile)
-    from comparisons.report import markdown
-
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
@@ -173,8 +165,7 @@ DIFF_METRICS = ("rmse", "relmse", "mape", "flip", "ssim")
 
 def cmd_diff(args):
     """Compare two images (like pbrt-v4's ``imgtool diff``)."""
-    from comparisons import metrics as M
-
+    from .comparisons import metrics as M
     from .io import read_exr, write_png
 
     try:
@@ -233,24 +224,62 @@ def _positive_list(kind):
     return parse
 
 
-def _mesher_options(args, meshers):
-    """``--mesher-option KEY=VALUE`` pairs, typed after the mesher's defaults."""
-    m = meshers.get(args.mesher)
-    if m is None:
-        raise SystemExit(f"radiosity: error: unknown mesher {args.mesher!r} (available: {', '.join(sorted(meshers))})")
+def _option_type(opt):
+    """An argparse type that parses and checks a value of :class:`~radiosity.options.Option` ``opt``."""
+    from .options import OptionError
+
+    def parse(text):
+        try:
+            return opt.parse(text)
+        except OptionError as e:
+            raise argparse.ArgumentTypeError(f"{e.problem}") from None
+    parse.__name__ = opt.type.__name__
+    return parse
+
+
+def _add_options(parser, options):
+    """Flags for :class:`~radiosity.options.Option` objects (default None: the schema's default applies)."""
+    for o in options:
+        default = "Mitsuba's llvm_ad_rgb" if o.name == "variant" else f"{o.default!r}"
+        text = f"{o.help} ({o.describe()}; default {default})"
+        if o.type is bool:
+            parser.add_argument(o.flag, action=argparse.BooleanOptionalAction, default=None, help=text)
+        else:
+            parser.add_argument(o.flag, type=_option_type(o), default=None, metavar=o.name.upper(), help=text)
+
+
+def _solver_schema(names=None):
+    from .options import options_of
+    from .solver import SolveOptions
+
+    return [o for o in options_of(SolveOptions) if names is None or o.name in names]
+
+
+def _solve_options(args):
+    """The :class:`~radiosity.solver.SolveOptions` of the flags given (checked)."""
+    from .solver import SolveOptions
+
+    given = {o.name: getattr(args, o.name) for o in _solver_schema() if getattr(args, o.name, None) is not None}
+    return SolveOptions(**given)
+
+
+def _mesher_options(args):
+    """``--mesher-option KEY=VALUE`` pairs, parsed and checked by the mesher's schema."""
+    from .meshers import get_mesher, mesher_options
+    from .options import OptionError
+
+    m = get_mesher(args.mesher)
     out = {}
+    where = f"--mesher-option (mesher {m.name!r})"
     for kv in args.mesher_option or []:
         if "=" not in kv:
-            raise SystemExit(f"radiosity: error: --mesher-option expects KEY=VALUE, got {kv!r}")
+            raise OptionError(where, kv, "must be given as KEY=VALUE")
         k, v = kv.split("=", 1)
-        k = k.replace("-", "_")
-        if k not in m.options:
-            raise SystemExit(f"radiosity: error: mesher {m.name!r} has no option {k!r} "
-                             f"(it takes: {', '.join(sorted(m.options)) or 'none'})")
-        default = m.options[k][0]
-        out[k] = type(default)(v) if default is not None and not isinstance(default, bool) else \
-            (v.lower() in ("1", "true", "yes") if isinstance(default, bool) else v)
-    return out
+        k = k.strip().replace("-", "_")
+        if k in out:
+            raise OptionError(where, k, "is given twice")
+        out[k] = m.option(k).parse(v, where)
+    return mesher_options(m.name, out, where)
 
 
 def build_parser():
@@ -281,37 +310,24 @@ def build_parser():
     sp.add_argument("--spp", type=int, default=256)
     sp.set_defaults(func=cmd_export)
 
-    from .meshing import mesher_names
-    from .solver import SolveOptions
+    from .meshers import mesher_names
+    from .reconstruct import DISPLAYS
 
-    d = SolveOptions()
     sp = sub.add_parser("solve", help="solve a scene with hierarchical radiosity and render it")
     sp.add_argument("scene")
-    sp.add_argument("--mesher", default="uniform", help=f"initial mesh ({', '.join(mesher_names())})")
+    sp.add_argument("--mesher", default="uniform", choices=mesher_names(), metavar="NAME",
+                    help=f"initial mesh ({', '.join(mesher_names())}; default uniform)")
     sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
-    sp.add_argument("--bf-eps", type=float, default=d.bf_eps,
-                    help=f"link refinement threshold, fraction of the emitted power (default {d.bf_eps:g})")
-    sp.add_argument("--a-eps", type=float, default=d.a_eps,
-                    help=f"smallest subdivided area, fraction of the scene area (default {d.a_eps:g})")
-    sp.add_argument("--f-eps", type=float, default=d.f_eps, help="also refine links with a larger form factor")
-    sp.add_argument("--rays-per-link", type=int, default=d.rays_per_link)
-    sp.add_argument("--leaf-gather", action=argparse.BooleanOptionalAction, default=d.leaf_gather,
-                    help="in the last solve each leaf evaluates its ancestors' links with its own points "
-                         "(--no-leaf-gather: the classic push of the receiver's mean)")
-    sp.add_argument("--max-rounds", type=int, default=d.max_rounds, help="solve/refine rounds at most")
-    sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
-    sp.add_argument("--exact-direct", action="store_true",
-                    help="display direct lighting evaluated exactly at the display's points (visible emitter "
-                         "parts by backprojection) plus the solution's indirect part")
+    _add_options(sp, _solver_schema())
+    sp.add_argument("--display", choices=DISPLAYS, default="gouraud")
     sp.add_argument("--spp", type=int, default=16, help="samples per pixel of the display render (antialiasing)")
-    sp.add_argument("--seed", type=int, default=d.seed)
-    sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/SCENE-MESHER)")
     sp.set_defaults(func=cmd_solve)
 
     sp = sub.add_parser("mesh", help="draw each surface's initial mesh and its shadows (SVG, PNG, index.html)")
     sp.add_argument("scene")
-    sp.add_argument("--mesher", default="uniform", help=f"initial mesh ({', '.join(mesher_names())})")
+    sp.add_argument("--mesher", default="uniform", choices=mesher_names(), metavar="NAME",
+                    help=f"initial mesh ({', '.join(mesher_names())}; default uniform)")
     sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
     sp.add_argument("--surface", default=None, metavar="NAME",
                     help="draw only this surface (default: every surface with a penumbra or several elements)")
@@ -324,15 +340,14 @@ def build_parser():
     sp.add_argument("--meshers", default=None, metavar="A,B,...",
                     help="variants (or meshers) to run, in order (default: every variant of the file)")
     sp.add_argument("--variants", type=Path, default=None, metavar="FILE",
-                    help="variants file (default comparisons/variants.toml)")
+                    help="variants file (default: the built-in comparisons/variants.toml)")
     sp.add_argument("--pt-spp", type=_positive_list(int), default=None, metavar="N,N,...",
                     help="path-tracing sample counts of the equal-time curve (default 1,2,...,256; '' to skip)")
     sp.add_argument("--sweep", type=_positive_list(float), default=None, metavar="F,F,...",
                     help="bf_eps factors of every variant's error curve (default: each variant's own, else 10,3; "
                          "'' for none)")
-    sp.add_argument("--display", choices=["constant", "gouraud"], default="gouraud")
-    sp.add_argument("--seed", type=int, default=0)
-    sp.add_argument("--variant", default=None, help="Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb)")
+    sp.add_argument("--display", choices=DISPLAYS, default="gouraud")
+    _add_options(sp, _solver_schema({"seed", "variant"}))
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
     sp.set_defaults(func=cmd_compare)
 
@@ -353,28 +368,22 @@ def build_parser():
 
 
 def main(argv=None):
-    from comparisons.variants import VariantError
-
     from .backend import BackendError
+    from .comparisons.variants import VariantError
+    from .options import OptionError
+    from .references.render import ReferenceError
     from .scene import SceneError
 
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (SceneError, BackendError, VariantError, FileNotFoundError) as e:
+    except (SceneError, BackendError, VariantError, OptionError, ReferenceError, FileNotFoundError) as e:
         print(f"radiosity: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("radiosity: interrupted; every file written so far is complete (each is written whole or not at "
               "all)", file=sys.stderr)
         return 130
-    except Exception as e:  # errors with a clear message from the library
-        from references.render import ReferenceError
-
-        if isinstance(e, ReferenceError):
-            print(f"radiosity: error: {e}", file=sys.stderr)
-            return 2
-        raise
 
 
 if __name__ == "__main__":

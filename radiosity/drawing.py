@@ -26,6 +26,8 @@ import numpy as np
 
 from . import geometry as geo
 from .io import atomic_path, write_png
+from .meshers.quality import element_quality
+from .shadows import cluster_emitters, shadow
 
 #: Colours (RGB 0-255) and line widths (pixels at the default size) of the layers, back to front.
 STYLE = {
@@ -55,7 +57,7 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
     ----------
     scene : Scene
     mesh_result : MeshResult
-        From :func:`radiosity.meshing.build_mesh` (its leaves are drawn).
+        From :func:`radiosity.meshers.build_mesh` (its leaves are drawn).
     surface_index : int
     clusters : list of tuple of int, optional
         Emitter clusters (default :func:`radiosity.shadows.cluster_emitters`).
@@ -65,7 +67,7 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
     dict
         ``surface`` (name), ``surface_index``, ``mesher``, ``n_elements``, ``min_angle``
         (degrees, smallest angle of the surface's elements, each measured by its best
-        triangulation as in :func:`radiosity.meshing.mesh_quality`; None without elements),
+        triangulation as in :func:`radiosity.meshers.quality.mesh_quality`; None without elements),
         ``title`` (list of lines), ``bounds`` ((2,) lo, (2,) hi of the surface outline),
         and closed polylines (lists of ``(k, 2)`` float arrays): ``elements`` (one per
         element), ``outline`` (the outer contour), ``holes``, ``penumbra`` and ``umbra``
@@ -74,9 +76,6 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         records them, ``exact-dm``'s ``segments``; empty otherwise).
         ``clusters`` names the emitter clusters whose shadows were drawn.
     """
-    from .meshing import element_quality
-    from .shadows import cluster_emitters, shadow
-
     r = int(surface_index)
     surf = scene.surfaces[r]
     frame = surf.frame
@@ -100,11 +99,11 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         if pen or umb:
             drawn.append([scene.surfaces[e].name for e in cl])
 
-    segs = getattr(mesh_result, "segments", {}).get(r)  # exact-dm: (a, b, degree) in the frame
+    segs = (mesh_result.segments or {}).get(r)  # exact-dm: (a, b, degree) in the frame
     discontinuities = [] if segs is None else [np.stack([a, b]) for a, b in zip(segs[0], segs[1])]
 
     outline = surf.outer_2d()
-    mesher = mesh_result.stats.get("mesher", "?")
+    mesher = mesh_result.stats.mesher
     angle = "-" if min_angle is None else f"{min_angle:.1f}\u00b0"
     title = [f"{surf.name} \u2014 {mesher}",
              f"{len(ids)} element{'s' if len(ids) != 1 else ''}, smallest angle {angle}"]

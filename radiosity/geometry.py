@@ -14,10 +14,11 @@ Conventions
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .tolerances import tol
-
 
 # ----------------------------------------------------------------------------
 # Single contours
@@ -113,14 +114,17 @@ def _segments_cross(a0, a1, b0, b1):
     d2 = orient(b0, b1, a1)
     d3 = orient(a0, a1, b0)
     d4 = orient(a0, a1, b1)
-    proper = ((d1 > eps) & (d2 < -eps) | (d1 < -eps) & (d2 > eps)) & ((d3 > eps) & (d4 < -eps) | (d3 < -eps) & (d4 > eps))
+    proper = (((d1 > eps) & (d2 < -eps) | (d1 < -eps) & (d2 > eps))
+              & ((d3 > eps) & (d4 < -eps) | (d3 < -eps) & (d4 > eps)))
 
     def on_segment(p, q, r, d):
         # r collinear with p-q and inside its bounding box
-        return (np.abs(d) <= eps) & (np.minimum(p[..., 0], q[..., 0]) - 1e-12 <= r[..., 0]) & (r[..., 0] <= np.maximum(p[..., 0], q[..., 0]) + 1e-12) \
-            & (np.minimum(p[..., 1], q[..., 1]) - 1e-12 <= r[..., 1]) & (r[..., 1] <= np.maximum(p[..., 1], q[..., 1]) + 1e-12)
+        lo, hi = np.minimum(p, q) - 1e-12, np.maximum(p, q) + 1e-12
+        return (np.abs(d) <= eps) & (lo[..., 0] <= r[..., 0]) & (r[..., 0] <= hi[..., 0]) \
+            & (lo[..., 1] <= r[..., 1]) & (r[..., 1] <= hi[..., 1])
 
-    touch = on_segment(b0, b1, a0, d1) | on_segment(b0, b1, a1, d2) | on_segment(a0, a1, b0, d3) | on_segment(a0, a1, b1, d4)
+    touch = (on_segment(b0, b1, a0, d1) | on_segment(b0, b1, a1, d2) | on_segment(a0, a1, b0, d3)
+             | on_segment(a0, a1, b1, d4))
     return proper | touch
 
 
@@ -470,3 +474,72 @@ def clip_polygons(verts, origin, normal):
     empty = count < 3
     pts[empty] = 0.0
     return pts, empty
+
+
+# ----------------------------------------------------------------------------
+# The same on lists of (x, y) points, in plain floats (for the meshers' many small polygons)
+# ----------------------------------------------------------------------------
+
+def remove_duplicate_pts(p):
+    """:func:`remove_duplicate_points` on a list of 2D points."""
+    if not p:
+        return p
+    n = len(p)
+    mx = sum(x for x, _ in p) / n
+    my = sum(y for _, y in p) / n
+    scale = max(max(max(abs(x - mx), abs(y - my)) for x, y in p), 1e-300)
+    lim = tol.merge * scale
+    keep = [q for k, q in enumerate(p)
+            if math.sqrt((q[0] - p[k - 1][0]) ** 2 + (q[1] - p[k - 1][1]) ** 2) > lim]
+    return keep or p[:1]
+
+
+def signed_area_pts(p):
+    """:func:`signed_area_2d` on a list of 2D points."""
+    n = len(p)
+    return 0.5 * sum(p[i][0] * p[(i + 1) % n][1] - p[(i + 1) % n][0] * p[i][1] for i in range(n))
+
+
+def is_convex_pts(p):
+    """:func:`is_convex_2d` on a list of ``(x, y)`` tuples (same arithmetic, no numpy:
+    the greedy merging of triangulations calls it thousands of times on polygons of a few vertices)."""
+    n = len(p)
+    e = [(p[(i + 1) % n][0] - p[i][0], p[(i + 1) % n][1] - p[i][1]) for i in range(n)]
+    m = max(max(abs(x), abs(y)) for x, y in e)
+    lim = -tol.merge * float(m ** 2)
+    for i in range(n):
+        (x0, y0), (x1, y1) = e[i], e[(i + 1) % n]
+        if x0 * y1 - y0 * x1 < lim:
+            return False
+    return True
+
+
+def remove_collinear_pts(p):
+    """:func:`remove_collinear_2d` on a list of ``(x, y)`` tuples (same arithmetic)."""
+    p = list(p)
+    if len(p) <= 3:
+        return p
+    # the diameter (O(n^2)) only when a vertex is near its neighbours' line by the bounding
+    # box's diagonal, which is at least the diameter
+    n = len(p)
+    xs, ys = [q[0] for q in p], [q[1] for q in p]
+    box = (max(xs) - min(xs)) ** 2 + (max(ys) - min(ys)) ** 2
+    if min(abs((p[i][0] - p[i - 1][0]) * (p[(i + 1) % n][1] - p[i - 1][1])
+               - (p[i][1] - p[i - 1][1]) * (p[(i + 1) % n][0] - p[i - 1][0])) for i in range(n)) \
+            > 2 * tol.merge * box:
+        return p
+    d2 = max((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) for a in p for b in p)
+    scale = max(math.sqrt(d2), 1e-300)
+    lim = tol.merge * scale * scale
+    while len(p) > 3:
+        n = len(p)
+        for i in range(n):
+            (px, py), (qx, qy), (rx, ry) = p[i - 1], p[i], p[(i + 1) % n]
+            if abs((qx - px) * (ry - py) - (qy - py) * (rx - px)) <= lim:
+                del p[i]
+                break
+        else:
+            break
+    return p
+
+

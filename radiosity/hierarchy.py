@@ -41,6 +41,17 @@ class Hierarchy:
         self.n = 0
         self._alloc(capacity)
 
+    _ARRAYS = ("verts", "nverts", "area", "normal", "centroid", "surface", "parent", "first_child", "n_children",
+               "level", "refinable", "region")
+
+    def copy(self):
+        """An independent copy (the solver refines a copy of a mesh's hierarchy)."""
+        out = Hierarchy.__new__(Hierarchy)
+        out.V, out.n, out.capacity = self.V, self.n, self.capacity
+        for name in self._ARRAYS:
+            setattr(out, name, getattr(self, name).copy())
+        return out
+
     def _alloc(self, cap):
         def grow(name, shape, dtype, fill=0):
             old = getattr(self, name, None)

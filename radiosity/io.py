@@ -10,9 +10,22 @@ import contextlib
 import json
 import os
 import tempfile
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
+
+
+def package_path(package, *parts):
+    """The path of data installed with a package (``package_path("radiosity.scenes")``).
+
+    The package data (built-in scenes, variants, thresholds, the reference store) is found
+    through :mod:`importlib.resources`, so it is found wherever the package is installed.
+    """
+    root = resources.files(package)
+    if not isinstance(root, Path):
+        raise RuntimeError(f"package {package!r} is not installed as plain files ({root!r}); reinstall it unzipped")
+    return root.joinpath(*parts)
 
 
 @contextlib.contextmanager

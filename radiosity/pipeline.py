@@ -1,4 +1,4 @@
-"""Mesh, solve, render and write: the one path every command and the comparison harness take."""
+"""Scene -> mesh -> solve -> reconstruct -> render: the one path every command and the comparison take."""
 
 from __future__ import annotations
 
@@ -9,84 +9,108 @@ from pathlib import Path
 
 import numpy as np
 
-from .display import display_mesh, render_solution
 from .io import tonemap, write_exr, write_json, write_ply, write_png
-from .solver import SolveOptions, Solution, peak_rss_mb, solve
+from .meshers import MeshResult, build_mesh
+from .reconstruct import Reconstruction, reconstruct
+from .render import render_reconstruction
+from .solver import Solution, SolveOptions, solve
+from .stats import DisplayStats, MemoryMeter, RunStats, Timings
 
 
 @dataclass
 class Result:
     solution: Solution
+    reconstruction: Reconstruction
     image: np.ndarray  #: (h, w, 3) float32 linear radiance through the scene camera
-    stats: dict
+    stats: RunStats
+
+    @property
+    def mesh(self) -> MeshResult:
+        """The initial mesh (reusable for further solves of the same scene)."""
+        return self.solution.mesh
 
 
-def run(scene, *, mesher="uniform", mesher_options=None, options=None, display="gouraud", spp=16,
+def run(scene, mesh="uniform", *, mesher_options=None, options=None, display="gouraud", spp=16,
         progress=True) -> Result:
-    """Solve ``scene`` and render it through its camera.
+    """Mesh (unless given a mesh), solve, reconstruct and render ``scene`` through its camera.
+
+    Parameters
+    ----------
+    mesh : str or MeshResult
+        A mesher's name (built here with ``mesher_options``), or a mesh built before (for
+        several solves of one mesh; its build time still counts in ``time_s.total``).
+    options : SolveOptions, optional
+    display : str
+        One of :data:`radiosity.reconstruct.DISPLAYS`.
+    spp : int
+        Samples per pixel of the display render (antialiasing).
 
     Returns
     -------
     Result
         ``stats`` is the content of ``stats.json``.
     """
+    meter = MemoryMeter()
     t0 = time.perf_counter()
-    sol = solve(scene, mesher, mesher_options, options or SolveOptions(), progress=progress)
+    reused = not isinstance(mesh, str)
+    if not reused:
+        mesh = build_mesh(scene, mesh, **(mesher_options or {}))
+    elif mesher_options:
+        raise ValueError("mesher_options are for a mesher's name, not for a mesh built before")
+    sol = solve(scene, mesh, options or SolveOptions(), progress=progress)
     t1 = time.perf_counter()
-    img, nonfinite = render_solution(sol, display, spp=spp, seed=sol.options.seed, variant=sol.options.variant,
-                                     return_nonfinite=True)
-    t_render = time.perf_counter() - t1
-    st = sol.stats
-    st["display"] = display
-    st["render_spp"] = spp
-    st["render_nonfinite_pixels"] = nonfinite
-    st["time_s"]["render"] = t_render
-    if sol.options.exact_direct:
-        st["exact_direct"] = sol.cache["exact_direct_stats"]
-    st["time_s"]["total"] = time.perf_counter() - t0
-    st["peak_rss_mb"] = peak_rss_mb()
-    st["mesh"] = {k: v for k, v in sol.mesh_stats.items() if k != "options"}
-    return Result(sol, img, st)
+    recon = reconstruct(sol, display)
+    t2 = time.perf_counter()
+    img, nonfinite = render_reconstruction(scene, recon, spp=spp, seed=sol.options.seed, variant=sol.options.variant)
+    t3 = time.perf_counter()
+    times = Timings(mesh=mesh.stats.time_s, refine=sol.stats.refine_s, solve=sol.stats.solve_s,
+                    reconstruct=t2 - t1, render=t3 - t2,
+                    total=(t3 - t0) + (mesh.stats.time_s if reused else 0.0))
+    stats = RunStats(scene=scene.name, scene_hash=scene.digest, mesh=mesh.stats, solve=sol.stats,
+                     display=DisplayStats(display=display, spp=spp, nonfinite_pixels=nonfinite,
+                                          exact_direct=recon.exact_direct),
+                     time_s=times, memory=meter.stats())
+    return Result(sol, recon, img, stats)
 
 
 def write(result: Result, out_dir):
     """Write ``image.exr``, ``image.png``, ``mesh.ply`` and ``stats.json`` into ``out_dir``."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    sol = result.solution
-    write_exr(out / "image.exr", result.image, header={"scene": sol.scene.name, "scene_hash": sol.scene.digest})
+    scene = result.solution.scene
+    rec = result.reconstruction
+    write_exr(out / "image.exr", result.image, header={"scene": scene.name, "scene_hash": scene.digest})
     write_png(out / "image.png", tonemap(result.image))
-    v, f, c, per_vertex = display_mesh(sol, result.stats["display"])
-    col = tonemap(c / math.pi)
-    if per_vertex:
-        write_ply(out / "mesh.ply", v, f, colors=col)
+    col = tonemap(rec.values / math.pi)
+    if rec.per_vertex:
+        write_ply(out / "mesh.ply", rec.vertices, rec.faces, colors=col)
     else:
-        write_ply(out / "mesh.ply", v, f, face_colors=col)
-    write_json(out / "stats.json", result.stats)
+        write_ply(out / "mesh.ply", rec.vertices, rec.faces, face_colors=col)
+    write_json(out / "stats.json", result.stats.to_json())
     return out
 
 
-def summary(stats) -> str:
+def summary(stats: RunStats) -> str:
     """A one-screen summary of a solve."""
-    t = stats["time_s"]
-    e = stats["energy"]
+    t, sv, e = stats.time_s, stats.solve, stats.solve.energy
     lines = [
-        f"scene     {stats['scene']}  (hash {stats['scene_hash']})",
-        f"mesher    {stats['mesher']}  display {stats['display']}",
-        f"elements  {stats['elements']}   links {stats['links']}   rays {stats['rays']}",
-        f"solve     {stats['iterations']} Jacobi iterations over {len(stats['rounds'])} rounds, "
-        f"residual {stats['residual']:.2e}",
-        f"energy    emitted {max(e['emitted']):.4g}, escaped fraction "
-        f"{', '.join(f'{x:.3f}' for x in e['escaped_fraction'])} (R, G, B)",
-        f"time      mesh {t['mesh']:.2f} s, refine {t['refine']:.2f} s, solve {t['solve']:.2f} s, "
-        f"render {t['render']:.2f} s, total {t['total']:.2f} s;  peak memory {stats['peak_rss_mb']:.0f} MB",
+        f"scene     {stats.scene}  (hash {stats.scene_hash})",
+        f"mesher    {stats.mesh.mesher}  display {stats.display.display}",
+        f"elements  {sv.elements}   links {sv.links}   rays {sv.rays}",
+        f"solve     {sv.iterations} Jacobi iterations over {len(sv.rounds)} rounds, residual {sv.residual:.2e}",
+        f"energy    emitted {max(e.emitted):.4g}, escaped fraction "
+        f"{', '.join(f'{x:.3f}' for x in e.escaped_fraction)} (R, G, B)",
+        f"time      mesh {t.mesh:.2f} s, refine {t.refine:.2f} s, solve {t.solve:.2f} s, "
+        f"reconstruct {t.reconstruct:.2f} s, render {t.render:.2f} s, total {t.total:.2f} s",
+        f"memory    peak {stats.memory.run_peak_rss_mb:.0f} MB during the run "
+        f"(+{stats.memory.run_increase_mb:.0f} MB over its start)",
         "surfaces  (area-weighted radiosity B, R G B)",
     ]
-    if "exact_direct" in stats:
-        x = stats["exact_direct"]
-        lines.insert(-1, f"direct    exact at {x['points']} points in {x['time_s']:.2f} s; displayed values "
-                         f"change by {100 * x['vertex_change']:.2f} % (sum of |change| over sum of values)")
-    for name, s in stats["surfaces"].items():
-        b = s["radiosity"]
-        lines.append(f"  {name:24s} {s['elements']:6d} elements  B = {b[0]:9.4g} {b[1]:9.4g} {b[2]:9.4g}")
+    x = stats.display.exact_direct
+    if x is not None:
+        lines.insert(-1, f"direct    exact at {x.points} points in {x.time_s:.2f} s; displayed values "
+                         f"change by {100 * x.vertex_change:.2f} % (sum of |change| over sum of values)")
+    for name, s in sv.surfaces.items():
+        b = s.radiosity
+        lines.append(f"  {name:24s} {s.elements:6d} elements  B = {b[0]:9.4g} {b[1]:9.4g} {b[2]:9.4g}")
     return "\n".join(lines)

@@ -20,9 +20,11 @@ from pathlib import Path
 import numpy as np
 
 from . import geometry as geo
+from .io import package_path
 from .tolerances import tol
 
-SCENE_DIR = Path(__file__).resolve().parent.parent / "scenes"
+#: the built-in scenes (package data of ``radiosity.scenes``, the repository's ``scenes/``)
+SCENE_DIR = package_path("radiosity.scenes")
 BOX_FACES = ("top", "bottom", "left", "right", "front", "back")
 
 
@@ -150,6 +152,7 @@ class Scene:
     surfaces: list
     camera: Camera
     digest: str = ""
+    _piece_arrays: tuple = field(init=False, default=None, repr=False, compare=False)
 
     def material_of(self, surface) -> Material:
         return self.materials[surface.material]
@@ -164,6 +167,29 @@ class Scene:
             if s.name == name:
                 return i
         raise KeyError(f"scene {self.name!r} has no surface {name!r}")
+
+    def convex_piece_arrays(self):
+        """Every convex piece of every surface, padded (computed once).
+
+        Returns
+        -------
+        verts : (M, V, 3) float
+        nverts : (M,) int
+        owner : (M,) int
+            The surface of each piece.
+        normal : (M, 3) float
+            Unit front normals.
+        """
+        if self._piece_arrays is None:
+            polys, owner = [], []
+            for k, s in enumerate(self.surfaces):
+                for p in s.convex_pieces():
+                    polys.append(p)
+                    owner.append(k)
+            verts, nv = geo.pad_polygons(polys)
+            av = geo.polygon_area_vectors(verts)
+            self._piece_arrays = (verts, nv, np.array(owner), av / np.linalg.norm(av, axis=1, keepdims=True))
+        return self._piece_arrays
 
     @property
     def bbox(self):
@@ -209,7 +235,8 @@ def resolve_scene_path(name_or_path) -> Path:
     cand = SCENE_DIR / f"{name_or_path}.toml"
     if cand.exists():
         return cand
-    raise SceneError(name_or_path, None, f"no such scene file, and not a built-in scene (built-in: {', '.join(builtin_scenes())})")
+    raise SceneError(name_or_path, None,
+                     f"no such scene file, and not a built-in scene (built-in: {', '.join(builtin_scenes())})")
 
 
 def load_scene(name_or_path) -> Scene:
@@ -360,7 +387,8 @@ class _Parser:
         self.keys(m, obj, required={"reflectance"}, optional={"radiance"})
         rho = self.vector(obj, "reflectance", m["reflectance"])
         if np.any(rho < 0) or np.any(rho >= 1):
-            self.fail(obj, f"reflectance {rho.tolist()} outside [0, 1) (a reflectance of 1 or more makes the radiosity system singular)")
+            self.fail(obj, f"reflectance {rho.tolist()} outside [0, 1) (a reflectance of 1 or more makes the "
+                           "radiosity system singular)")
         le = self.vector(obj, "radiance", m.get("radiance", [0.0, 0.0, 0.0]))
         if np.any(le < 0):
             self.fail(obj, f"negative radiance {le.tolist()}")

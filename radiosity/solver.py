@@ -2,7 +2,8 @@
 
 Outline
 -------
-1. A mesher builds the element hierarchy's roots (and maybe trees under them).
+1. A mesher (:mod:`radiosity.meshers`) builds the element hierarchy's roots (and maybe trees
+   under them); the solver refines a copy of it.
 2. Initial links join every pair of roots on different surfaces whose fronts
    face each other. A link is an unordered pair ``(i, j)`` carrying both
    one-sided form factors ``F_ij`` (from quadrature on ``i``) and ``F_ji``,
@@ -28,7 +29,6 @@ from __future__ import annotations
 
 import math
 import os
-import resource
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -38,43 +38,52 @@ import scipy.sparse as sp
 
 from . import geometry as geo
 from .formfactor import element_form_factors, quadrature
-from .meshing import build_mesh
+from .options import check_fields, option_field
 from .progress import Progress
+from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
 from .tolerances import tol
 from .visibility import Visibility
 
 
 @dataclass
 class SolveOptions:
-    #: refinement threshold on a link's transported power, as a fraction of the emitted power that
-    #: reaches the scene's surfaces (light leaving through openings does not count)
-    bf_eps: float = 1e-4
-    #: smallest area the solver subdivides, as a fraction of the scene's total area
-    a_eps: float = 2e-5
-    #: the threshold of partly visible links is bf_eps * partial_eps
-    partial_eps: float = 0.25
-    #: refine a link whose form factor (either way) exceeds f_eps, so no link's source
-    #: subtends a large solid angle (HSA's original oracle); 1 disables it
-    f_eps: float = 1.0
-    #: shadow rays per link
-    rays_per_link: int = 16
-    #: solve -> refine rounds at most
-    max_rounds: int = 6
-    #: Jacobi stops when max |B_new - B| / max |B| falls below this
-    residual: float = 1e-6
-    max_iterations: int = 5000
-    #: refinement stops subdividing past this many elements (a safety net)
-    max_elements: int = 400_000
-    seed: int = 0
-    variant: str | None = None
-    #: display direct lighting evaluated exactly at the display's vertices (the visible part of
-    #: each emitter by backprojection, :func:`radiosity.exact_dm.direct_irradiance`) plus the
-    #: hierarchical solution's indirect part
-    exact_direct: bool = False
-    #: gather at the leaves: in the last solve each leaf evaluates the form factor of every link
-    #: on an ancestor with its own quadrature points (the link's visibility kept), instead of
-    #: inheriting the receiver's mean through the push (False: the classic push)
-    leaf_gather: bool = True
+    """Settings of the hierarchical solver, each an :class:`~radiosity.options.Option` (checked
+    when the object is made; the command line's ``radiosity solve`` flags and a variant's
+    ``solver`` table are built from these fields)."""
+
+    bf_eps: float = option_field(
+        1e-4, "link refinement threshold on a link's transported power, as a fraction of the emitted power "
+        "that reaches the scene's surfaces (light leaving through openings does not count; 1 or more "
+        "turns the test off for fully visible links)", low=0.0, low_open=True)
+    a_eps: float = option_field(
+        2e-5, "smallest area the solver subdivides, as a fraction of the scene's total area",
+        low=0.0, low_open=True, high=1.0)
+    partial_eps: float = option_field(
+        0.25, "the threshold of partly visible links is bf_eps times this", low=0.0, low_open=True, high=1.0)
+    f_eps: float = option_field(
+        1.0, "also refine a link whose form factor (either way) exceeds this, so no link's source subtends "
+        "a large solid angle (Hanrahan, Salzman and Aupperle's oracle); 1 disables it", low=0.0, low_open=True)
+    rays_per_link: int = option_field(16, "shadow rays per link", low=1, high=4096)
+    max_rounds: int = option_field(6, "solve -> refine rounds at most", low=1, high=1000)
+    residual: float = option_field(
+        1e-6, "Jacobi stops when max |B_new - B| / max |B| falls below this", low=0.0, low_open=True,
+        high=1.0, high_open=True)
+    max_iterations: int = option_field(5000, "Jacobi iterations per solve at most", low=1)
+    max_elements: int = option_field(
+        400_000, "refinement stops subdividing past this many elements (a safety net)", low=1)
+    seed: int = option_field(0, "seed of the shadow rays and of the display render", low=0, high=2**63 - 1)
+    variant: str | None = option_field(
+        None, "Mitsuba variant (default llvm_ad_rgb, or $RADIOSITY_VARIANT)", type=str, nullable=True)
+    exact_direct: bool = option_field(
+        False, "display direct lighting evaluated exactly at the display's points (the visible part of each "
+        "emitter by backprojection, radiosity.direct) plus the hierarchical solution's indirect part")
+    leaf_gather: bool = option_field(
+        True, "in the last solve each leaf evaluates every link on an ancestor with its own quadrature points "
+        "(the link's visibility kept) instead of inheriting the receiver's mean through the push "
+        "(False: the classic push)")
+
+    def __post_init__(self):
+        check_fields(self, "solver settings")
 
 
 @dataclass
@@ -108,18 +117,16 @@ class Links:
 @dataclass
 class Solution:
     scene: object
-    hierarchy: object
+    mesh: object  #: the MeshResult the solve started from (unchanged: the solver refines a copy)
+    hierarchy: object  #: the refined element hierarchy
     links: Links
     B: np.ndarray  #: (N, 3) radiosity of every node
     H: np.ndarray  #: (N, 3) irradiance gathered at the leaves (zero elsewhere)
-    stats: dict
     options: SolveOptions
-    mesh_stats: dict
+    stats: SolveStats
     #: (N, 3) the part of ``H`` gathered straight from the emitters' emission (leaves; with
     #: ``options.exact_direct`` only, else None)
     H_direct: np.ndarray = None
-    #: results derived from the solution once (display meshes)
-    cache: dict = field(default_factory=dict)
 
 
 def facing(h, i, j):
@@ -147,9 +154,9 @@ def _strata(m, R, rng):
 
 
 class _Solver:
-    def __init__(self, scene, mesh, options, progress=True):
+    def __init__(self, scene, hierarchy, options, progress=True):
         self.scene, self.opt = scene, options
-        self.h = mesh.hierarchy
+        self.h = hierarchy
         self.vis = Visibility(scene, options.variant)
         self.progress = progress
         mats = [scene.material_of(s) for s in scene.surfaces]
@@ -390,23 +397,19 @@ class _Solver:
         return it, res
 
 
-def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=True) -> Solution:
-    """Solve ``scene`` with hierarchical radiosity.
+def solve(scene, mesh, options=None, progress=True) -> Solution:
+    """Solve ``scene`` with hierarchical radiosity, starting from an initial mesh.
 
     Parameters
     ----------
     scene : Scene
-    mesher : str
-        Registry name of the initial mesh (see :mod:`radiosity.meshing`).
-    mesher_options : dict, optional
+    mesh : MeshResult
+        From :func:`radiosity.meshers.build_mesh`; left unchanged (the solver refines a copy of
+        its hierarchy), so one mesh serves several solves.
     options : SolveOptions, optional
     """
     opt = options or SolveOptions()
-    t0 = time.perf_counter()
-    mesh = build_mesh(scene, mesher, **(mesher_options or {}))
-    t_mesh = time.perf_counter() - t0
-
-    s = _Solver(scene, mesh, opt, progress)
+    s = _Solver(scene, mesh.hierarchy.copy(), opt, progress)
     t1 = time.perf_counter()
     i, j = initial_pairs(s.h)
     initial_links = len(i)
@@ -423,15 +426,14 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
         it, res = s.solve(B_leaf)
         t_solve += time.perf_counter() - t2
         iterations += it
-        rounds.append({"elements": int(len(s.leaves)), "links": 2 * len(s.links), "iterations": it,
-                       "residual": res})
+        rounds.append(RoundStats(elements=int(len(s.leaves)), links=2 * len(s.links), iterations=it, residual=res))
         if s.round + 1 >= opt.max_rounds:
             break
         s.round += 1
         t3 = time.perf_counter()
         changed = s.multigrid_check()
         t_refine += time.perf_counter() - t3
-        rounds[-1]["links_refined_after"] = changed
+        rounds[-1].links_refined_after = changed
         if changed == 0:
             break
         # warm start: new leaves inherit their parent's radiosity
@@ -443,8 +445,8 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
         it, res = s.solve(s.B_leaf, leaf_gather=True)
         t_solve += time.perf_counter() - t2
         iterations += it
-        rounds.append({"elements": int(len(s.leaves)), "links": 2 * len(s.links), "iterations": it,
-                       "residual": res, "leaf_gather": True})
+        rounds.append(RoundStats(elements=int(len(s.leaves)), links=2 * len(s.links), iterations=it, residual=res,
+                                 leaf_gather=True))
     h = s.h
     leaves = s.leaves
     area = h.area[leaves]
@@ -456,34 +458,18 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
     for k, surf in enumerate(scene.surfaces):
         m = h.surface[leaves] == k
         a = area[m].sum()
-        surfaces[surf.name] = {"area": float(a), "elements": int(m.sum()),
-                               "radiosity": ((s.B_leaf[m] * area[m, None]).sum(0) / max(a, 1e-300)).tolist()}
-    stats = {
-        "scene": scene.name,
-        "scene_hash": scene.digest,
-        "mesher": mesher,
-        "mesher_options": mesh.stats.get("options", {}),
-        "options": asdict(opt),
-        "elements": int(len(leaves)),
-        "nodes": int(h.n),
-        "links": 2 * len(s.links),
-        "initial_links": 2 * initial_links,
-        "rays": int(s.vis.rays),
-        "iterations": int(iterations),
-        "residual": float(rounds[-1]["residual"]),
-        "rounds": rounds,
-        "energy": {
-            "emitted": emitted.tolist(),
-            "captured_by_initial_links": s.captured,
-            "absorbed": absorbed.tolist(),
-            "escaped_fraction": ((emitted - absorbed) / np.maximum(emitted, 1e-300)).tolist(),
-        },
-        "visibility": {"rays": int(s.vis.rays), "seconds": s.vis.seconds, "batches": s.vis.batches,
-                       "rays_per_s": s.vis.rays / max(s.vis.seconds, 1e-9),
-                       "kernel_compile_s": s.vis.compile_seconds},
-        "time_s": {"mesh": t_mesh, "refine": t_refine, "solve": t_solve},
-        "surfaces": surfaces,
-    }
+        surfaces[surf.name] = SurfaceStats(area=float(a), elements=int(m.sum()),
+                                           radiosity=((s.B_leaf[m] * area[m, None]).sum(0) / max(a, 1e-300)).tolist())
+    vis = s.vis
+    stats = SolveStats(
+        options=asdict(opt), elements=int(len(leaves)), nodes=int(h.n), links=2 * len(s.links),
+        initial_links=2 * initial_links, rays=int(vis.rays), iterations=int(iterations),
+        residual=float(rounds[-1].residual), rounds=rounds,
+        energy=EnergyStats(emitted=emitted.tolist(), captured_by_initial_links=s.captured, absorbed=absorbed.tolist(),
+                           escaped_fraction=((emitted - absorbed) / np.maximum(emitted, 1e-300)).tolist()),
+        visibility=VisibilityStats(rays=int(vis.rays), seconds=vis.seconds, batches=vis.batches,
+                                   rays_per_s=vis.rays / max(vis.seconds, 1e-9), kernel_compile_s=vis.compile_seconds),
+        refine_s=t_refine, solve_s=t_solve, surfaces=surfaces)
     H = np.zeros((h.n, 3))
     H[leaves] = s.H_leaf
     H_direct = None
@@ -492,8 +478,4 @@ def solve(scene, mesher="uniform", mesher_options=None, options=None, progress=T
         lv, gather, avg = s.operators(opt.leaf_gather)
         H_direct = np.zeros((h.n, 3))
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
-    return Solution(scene, h, s.links, s.B, H, stats, opt, mesh.stats, H_direct=H_direct)
-
-
-def peak_rss_mb():
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct)

@@ -38,6 +38,33 @@ class Tolerances:
     area_sum: float = 1e-6
     #: Cosine below which two planes are considered not to face each other.
     facing: float = 1e-9
+    #: A vertex within this fraction of a surface's size (times the cut's length) of a cutting
+    #: line lies on it: no cut is made next to a vertex (the split meshers).
+    split_snap: float = 1e-6
+    #: Constraint vertices closer than this fraction of a surface's size are one in a constrained
+    #: Delaunay triangulation (near-duplicates make quality refinement insert points without end).
+    pslg_snap: float = 1e-5
+    #: Constraint pieces shorter than this fraction of the surface's size are left out of a
+    #: triangulation (its snapping merges their end points anyway).
+    pslg_min: float = 1e-5
+    #: Critical-surface geometry: heights and lengths below this fraction of the scene diagonal
+    #: are zero (chords are shortened by it at both ends); features of several surfaces closer
+    #: than it are one.
+    feature: float = 1e-8
+    #: Kept parts of a discontinuity segment shorter than this fraction of the scene diagonal are
+    #: dropped (the gaps between the chords of a solid's faces leave such crumbs).
+    segment_min: float = 1e-6
+    #: An edge of another surface within this fraction of the scene diagonal of a surface's plane
+    #: lies on it (a contact line).
+    contact: float = 1e-6
+    #: Direct lighting at a display vertex is evaluated this fraction of the scene diagonal into
+    #: the elements around it (the two sides of a contact line see different things).
+    inset: float = 1e-6
+    #: Visible parts of an emitter smaller than this fraction of its area are dropped (slivers left
+    #: between the projections of pieces that share an edge, at the polygon algebra's grid size).
+    sliver_area: float = 1e-7
+    #: Display mesh corners closer than this fraction of their surface's size are one vertex.
+    display_merge: float = 1e-7
     #: Expensive invariant checks.
     strict: bool = os.environ.get("RADIOSITY_STRICT", "") not in ("", "0")
 

@@ -1,1 +1,4 @@
-"""Mitsuba 3 path-traced references of the built-in scenes (see ``render.py``)."""
+"""Mitsuba 3 path-traced references of the built-in scenes (see ``render.py``).
+
+Installed as ``radiosity.references``.
+"""

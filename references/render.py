@@ -23,11 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from radiosity import backend
-from radiosity.io import read_exr, tonemap, write_exr, write_json, write_png
+from radiosity.io import package_path, read_exr, tonemap, write_exr, write_json, write_png
 from radiosity.mitsuba_scene import path_scene, render
 from radiosity.progress import Progress
 
-STORE = Path(__file__).resolve().parent / "store"
+#: the committed references (package data of ``radiosity.references``)
+STORE = package_path("radiosity.references", "store")
 DEFAULT_SPP = 2048
 DEFAULT_PASSES = 16
 DEFAULT_SEED = 0

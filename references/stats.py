@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-
 HALF_TINY = 2.0 ** -24  # smallest positive half-precision number
 
 
@@ -63,4 +62,5 @@ def welch_test(ref, ref_var, ref_dof, test, test_var, test_dof, *, block=8, alph
     blocks = p.size
     threshold = 1.0 - (1.0 - alpha) ** (1.0 / blocks)
     k = int(np.argmin(p))
-    return TestResult(bool(p.min() >= threshold), float(p.min()), float(threshold), np.unravel_index(k, p.shape), blocks)
+    return TestResult(bool(p.min() >= threshold), float(p.min()), float(threshold), np.unravel_index(k, p.shape),
+                      blocks)

@@ -10,7 +10,7 @@ import pytest
 from radiosity import drawing
 from radiosity import geometry as geo
 from radiosity.cli import main
-from radiosity.meshing import build_mesh
+from radiosity.meshers import build_mesh
 from radiosity.scene import load_scene
 
 #: Tolerance on drawn shadow vertices, mm (scene units).
@@ -89,7 +89,8 @@ def test_svg_parses_with_one_polygon_per_element(floor_drawing):
     lay = drawing.layout(floor_drawing, SIZE)
     assert int(root.get("width")) == lay["width"] and int(root.get("height")) == lay["height"]
     # y up: the umbra (z from 191 to 256) is drawn below the penumbra's top edge (z = 491)
-    pts = lambda g: np.array([[float(v) for v in p.split(",")] for p in g[0].get("points").split()])
+    def pts(g):
+        return np.array([[float(v) for v in p.split(",")] for p in g[0].get("points").split()])
     assert pts(groups["umbra"])[:, 1].min() > pts(groups["penumbra"])[:, 1].min()
 
 

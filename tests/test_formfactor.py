@@ -94,7 +94,7 @@ def test_quadrature_integrates_linear_functions():
         p, w = quadrature(poly)
         c = rng.normal(size=3)
 
-        def f(x):
+        def f(x, c=c):
             return c[0] + c[1] * x[..., 0] + c[2] * x[..., 1]
 
         assert w.sum() == pytest.approx(1.0, abs=1e-12)

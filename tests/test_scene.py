@@ -1,5 +1,4 @@
-"""Tests of the scene format (radiosity.scene) and of the convex decomposition
-it relies on (radiosity.geometry.convex_pieces_2d).
+"""Tests of the scene format (radiosity.scene).
 
 Every test asserts a fact with a stated tolerance. Scenes are built from a
 minimal valid scene dictionary (``minimal_scene``) that each test changes in one
@@ -12,12 +11,10 @@ from __future__ import annotations
 import copy
 import math
 
-import manifold3d
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
-from hypothesis import strategies as st
 
+from helpers import assert_convex_ccw_3d, newell
 from radiosity import geometry as geo
 from radiosity.scene import SceneError, builtin_scenes, load_scene, parse_scene
 from radiosity.tolerances import tol
@@ -111,37 +108,6 @@ def assert_message(msg, path, *words):
     assert str(path) in msg, msg
     for w in words:
         assert w.lower() in msg.lower(), f"{w!r} not in {msg!r}"
-
-
-def newell(contour):
-    return geo.area_vector(np.asarray(contour, dtype=float))
-
-
-def assert_convex_ccw_3d(piece, normal):
-    """``piece`` is a planar, convex, simple polygon running counter-clockwise
-    seen from the side ``normal`` points to. Checked independently of the
-    library: every turn is a left turn (up to 1e-9 of the squared size) and the
-    turns add up to exactly one revolution (so it does not wind twice)."""
-    p = np.asarray(piece, dtype=float)
-    n = np.asarray(normal, dtype=float)
-    assert len(p) >= 3
-    assert newell(p) @ n > 0
-    e = np.roll(p, -1, axis=0) - p
-    e = e[np.linalg.norm(e, axis=1) > 0]
-    size2 = float((np.linalg.norm(e, axis=1).max()) ** 2)
-    e_next = np.roll(e, -1, axis=0)
-    turns = np.cross(e, e_next) @ n
-    assert turns.min() >= -1e-9 * size2, turns
-    # planar: every vertex within 1e-9 of the size from the plane
-    assert np.abs((p - p[0]) @ n).max() <= 1e-9 * math.sqrt(size2)
-    angles = np.arctan2(turns, np.einsum("ij,ij->i", e, e_next))
-    assert abs(angles.sum() - 2 * math.pi) <= 1e-6
-
-
-def assert_convex_ccw_2d(piece):
-    """The 2D version of :func:`assert_convex_ccw_3d`."""
-    p3 = np.column_stack([np.asarray(piece, dtype=float), np.zeros(len(piece))])
-    assert_convex_ccw_3d(p3, [0.0, 0.0, 1.0])
 
 
 def unit_cube_obj():
@@ -511,99 +477,8 @@ def test_polygon_with_hole():
 # 7. Property: convex decomposition of random simple polygons
 # ----------------------------------------------------------------------------
 
-def _cross_section(polys):
-    return manifold3d.CrossSection([np.asarray(p, dtype=float) for p in polys], manifold3d.FillRule.NonZero)
-
-
-@st.composite
-def star_polygons(draw):
-    """A star-shaped simple polygon around the origin (sorted distinct angles,
-    radii in [0.3, 1]), rotated into a random plane and translated."""
-    n = draw(st.integers(3, 14))
-    gaps = np.array(draw(st.lists(st.floats(0.05, 1.0), min_size=n, max_size=n)))
-    angles = np.cumsum(gaps) / gaps.sum() * 2 * math.pi
-    assume(np.diff(np.concatenate([[angles[-1] - 2 * math.pi], angles])).max() < 0.95 * math.pi)
-    radii = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
-    pts2 = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
-    q = np.array(draw(st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4)))
-    assume(np.linalg.norm(q) > 0.1)
-    w, x, y, z = q / np.linalg.norm(q)
-    rot = np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
-    shift = np.array(draw(st.lists(st.floats(-5.0, 5.0), min_size=3, max_size=3)))
-    return np.column_stack([pts2, np.zeros(n)]) @ rot.T + shift
-
-
-def _frame_coordinates(poly3):
-    """The polygon in its own 2D frame (u along the first edge), counter-clockwise."""
-    frame = geo.plane_frame(newell(poly3), poly3[0], poly3[1] - poly3[0])
-    pts = geo.to_2d(poly3, frame)
-    assert np.abs((poly3 - frame[0]) @ frame[3]).max() < 1e-9 * geo.diameter(poly3)  # planar input
-    assert not geo.contour_self_intersections(pts)  # simple input
-    assert geo.signed_area_2d(pts) > 0  # counter-clockwise in its frame
-    return pts
-
-
-PROPERTY_SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.filter_too_much])
-
-
-@PROPERTY_SETTINGS
-@given(star_polygons())
-def test_convex_pieces_2d_random_star_polygons_area_and_overlap(poly3):
-    """For a random simple polygon in a random plane, the pieces returned by
-    convex_pieces_2d on its 2D frame coordinates are counter-clockwise
-    (positive signed area), their areas add up to the polygon's area within
-    1e-9 relative, they do not overlap (their union, computed by manifold3d,
-    has the same area within 1e-7 relative: manifold snaps to a ~1e-9 grid, so
-    this is done at unit size) and they lie inside the polygon (union minus
-    polygon has area below 1e-7 of the polygon's)."""
-    pts = _frame_coordinates(poly3)
-    area = geo.signed_area_2d(pts)
-    pieces = geo.convex_pieces_2d(pts)
-    assert pieces
-    areas = [geo.signed_area_2d(p) for p in pieces]
-    assert min(areas) > 0
-    assert sum(areas) == pytest.approx(area, rel=AREA_RTOL)
-
-    lo = pts.min(axis=0)
-    size = float(np.ptp(pts, axis=0).max())
-    union = _cross_section([(p - lo) / size for p in pieces])
-    assert union.area() == pytest.approx(sum(areas) / size ** 2, rel=1e-7)
-    outside = union - _cross_section([(pts - lo) / size])
-    assert outside.area() <= 1e-7 * area / size ** 2
-
-
-@PROPERTY_SETTINGS
-@given(star_polygons())
-def test_convex_pieces_2d_random_star_polygons_convex(poly3):
-    """For a random simple polygon in a random plane, every piece returned by
-    convex_pieces_2d on its 2D frame coordinates is a convex, simple,
-    counter-clockwise polygon: no right turn beyond 1e-9 of its squared size,
-    and its turns add up to one full revolution."""
-    for p in geo.convex_pieces_2d(_frame_coordinates(poly3)):
-        assert_convex_ccw_2d(p)
-
 
 # ----------------------------------------------------------------------------
 # Regression: slab cuts go through the polygon's vertices
 # ----------------------------------------------------------------------------
 
-def test_convex_pieces_2d_cut_through_vertices():
-    """convex_pieces_2d cuts "by vertical lines through its vertices": for a
-    plus-shaped polygon (the vega-room window mullions, 12 vertices) every
-    vertex of every piece has an x coordinate of one of the polygon's vertices
-    (within 1e-12 of the size), and the piece areas add up to the exact area
-    6784 within 1e-12 relative (the cuts must not move)."""
-    plus = np.array([[0, 0], [16, 0], [16, 102], [118, 102], [118, 118], [16, 118], [16, 220],
-                     [0, 220], [0, 118], [-102, 118], [-102, 102], [0, 102]], dtype=float)
-    plus = plus + [170.0, 200.0]  # as in the scene: coordinates not on a round grid
-    pieces = geo.convex_pieces_2d(plus)
-    xs = np.unique(plus[:, 0])
-    for p in pieces:
-        assert_convex_ccw_2d(p)
-        gap = np.abs(p[:, 0][:, None] - xs[None, :]).min(axis=1)
-        assert gap.max() <= 1e-12 * 220, p
-    assert sum(geo.signed_area_2d(p) for p in pieces) == pytest.approx(6784.0, rel=1e-12)

@@ -1,16 +1,14 @@
-"""Shadow polygons and the discontinuity meshers built on them.
+"""Shadow polygons (radiosity.shadows).
 
 * the exact umbra and penumbra of the triangle-occluder scene, derived by hand;
-* invariants: umbra inside penumbra inside receiver; meshes that tile their surfaces
-  with convex, counter-clockwise leaves;
-* the seed-split mesher's element counts after each emitter;
-* triangle quality of approx-dm with and without Triangle's quality refinement;
+* invariants: umbra inside penumbra inside receiver;
 * property-based checks of ``shadow()`` against segment-triangle ray casting, degenerate
   configurations included;
+* the general penumbra of an occluder at the emitter's heights; the exact umbra of an occluder
+  with a hole;
 * emitter clustering.
 """
 
-import functools
 import math
 
 import numpy as np
@@ -18,33 +16,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from helpers import dist_to_segments, inside_even_odd, polygon_area_2d
 from radiosity import geometry as geo
-from radiosity.meshing import build_mesh, element_angles
-from radiosity.scene import load_scene, parse_scene
-from radiosity.shadows import (ReceiverFrame, cluster_emitters, convex_shadow, penumbra_general,
-                               receiver_region, shadow, simplify)
+from radiosity.scene import parse_scene
+from radiosity.shadows import ReceiverFrame, cluster_emitters, convex_shadow, penumbra_general, receiver_region, shadow
 from radiosity.tolerances import tol
-
-
-@functools.lru_cache(maxsize=None)
-def _scene(name):
-    return load_scene(name)
-
 
 # ----------------------------------------------------------------------------
 # Small geometric helpers (all in numpy, independent of the library's own)
 # ----------------------------------------------------------------------------
-
-def _dist_to_segments(points, a, b):
-    """Distance of each point to the nearest of the segments ``a[k]-b[k]``, ``(n, 2) -> (n,)``."""
-    points = np.asarray(points, dtype=float)
-    if len(a) == 0:
-        return np.full(len(points), np.inf)
-    d = b - a
-    ll = np.maximum((d * d).sum(1), 1e-300)
-    t = np.clip(((points[:, None, :] - a[None]) * d[None]).sum(-1) / ll[None], 0.0, 1.0)
-    q = a[None] + t[..., None] * d[None]
-    return np.linalg.norm(points[:, None, :] - q, axis=-1).min(axis=1)
 
 
 def _contour_edges(contours):
@@ -53,19 +33,6 @@ def _contour_edges(contours):
     a = np.concatenate([c for c in contours])
     b = np.concatenate([np.roll(c, -1, axis=0) for c in contours])
     return a, b
-
-
-def _inside_even_odd(points, contours):
-    inside = np.zeros(len(points), dtype=bool)
-    for c in contours:
-        inside ^= geo.points_in_contour(points, c)
-    return inside
-
-
-def _polygon_area_2d(c):
-    c = np.asarray(c, dtype=float)
-    q = np.roll(c, -1, axis=0)
-    return 0.5 * float(np.sum(c[:, 0] * q[:, 1] - q[:, 0] * c[:, 1]))
 
 
 def _segment_hits(x, l, tris, t_lo, t_hi):
@@ -124,12 +91,12 @@ def _check_polygon_3d(contours, expected_xz, y, atol):
     dist_exp = np.linalg.norm(expected_xz[:, None] - got[None], axis=-1).min(axis=1)
     assert dist_exp.max() <= atol, (dist_exp, got)
     a, b = _contour_edges([expected_xz])
-    dist_got = _dist_to_segments(got, a, b)
+    dist_got = dist_to_segments(got, a, b)
     assert dist_got.max() <= atol, (dist_got, got)
     return got
 
 
-def test_triangle_occluder_floor_shadow_exact():
+def test_triangle_occluder_floor_shadow_exact(scene):
     """Penumbra and umbra of the triangle occluder on the floor, from the light.
 
     Light ``L``: ``x in [213, 343]``, ``z in [227, 332]``, ``y = 548.3``. Occluder ``T`` at
@@ -153,7 +120,7 @@ def test_triangle_occluder_floor_shadow_exact():
     (collinear extra vertices allowed: the union of the two back-to-back occluder polygons'
     penumbras carries one at (73, 191)), areas within 1e-6 relative.
     """
-    s = _scene("triangle-occluder")
+    s = scene("triangle-occluder")
     floor = s.surface_index("floor")
     assert [s.surfaces[k].name for k in s.emitters] == ["light"]
     sh = shadow(s, floor, s.emitters)
@@ -163,12 +130,12 @@ def test_triangle_occluder_floor_shadow_exact():
     assert sh.area("umbra") == pytest.approx(UMBRA_AREA, rel=1e-6)
     # the contours' own areas agree (counter-clockwise about the floor's normal +y means
     # clockwise in (x, z): negative shoelace area there)
-    assert abs(_polygon_area_2d(pen)) == pytest.approx(PENUMBRA_AREA, rel=1e-6)
-    assert abs(_polygon_area_2d(umb)) == pytest.approx(UMBRA_AREA, rel=1e-6)
+    assert abs(polygon_area_2d(pen)) == pytest.approx(PENUMBRA_AREA, rel=1e-6)
+    assert abs(polygon_area_2d(umb)) == pytest.approx(UMBRA_AREA, rel=1e-6)
     print(f"\npenumbra area {sh.area('penumbra')!r}, umbra area {sh.area('umbra')!r}")
 
 
-def test_triangle_occluder_no_shadow_on_walls_and_ceiling():
+def test_triangle_occluder_no_shadow_on_walls_and_ceiling(scene):
     """The light casts no shadow of anything on the back wall, the ceiling or the side walls.
 
     Back wall (``z = 559.2``): a ray from a light point ``l`` through an occluder point ``p``
@@ -181,7 +148,7 @@ def test_triangle_occluder_no_shadow_on_walls_and_ceiling():
     Ceiling: the light hangs 0.5 mm below it facing down; an occluder would have to lie both
     between them (``548.3 < y < 548.8``) and in front of the light (``y < 548.3``).
     """
-    s = _scene("triangle-occluder")
+    s = scene("triangle-occluder")
     for name in ("back_wall", "ceiling", "green_wall", "red_wall"):
         sh = shadow(s, s.surface_index(name), s.emitters)
         assert sh.area("penumbra") == 0.0, name
@@ -197,11 +164,11 @@ SHADOW_REL = 1e-9  # area of umbra minus penumbra, of penumbra minus receiver, r
 
 
 @pytest.mark.parametrize("scene_name", ["triangle-occluder", "vega-room"])
-def test_shadow_containment_on_scenes(scene_name):
+def test_shadow_containment_on_scenes(scene, scene_name):
     """For every receiver and every emitter and emitter cluster: area(umbra - penumbra) and
     area(penumbra - receiver) are 0 within 1e-9 of the penumbra's / receiver's area
     (measured: exactly 0 on both scenes)."""
-    s = _scene(scene_name)
+    s = scene(scene_name)
     groups = [[e] for e in s.emitters] + [list(c) for c in cluster_emitters(s)]
     checked = 0
     for r, surf in enumerate(s.surfaces):
@@ -217,234 +184,14 @@ def test_shadow_containment_on_scenes(scene_name):
     assert checked > 0
 
 
-MESHERS = [
-    ("uniform", {}),
-    ("seed-split", {}),
-    ("seed-split-umbra", {}),
-    ("seed-split", {"hierarchy": "tree"}),
-    ("seed-split-umbra", {"hierarchy": "tree"}),
-    ("approx-dm", {}),
-    ("approx-dm-quality", {}),
-]
-XFAIL = {}  # (scene, mesher, hierarchy) -> reason, for known failures
-
-
-def _mesh_cases():
-    for scene_name in ("triangle-occluder", "vega-room"):
-        for mesher, opts in MESHERS:
-            key = (scene_name, mesher, opts.get("hierarchy", ""))
-            marks = [pytest.mark.xfail(strict=True, raises=AssertionError, reason=XFAIL[key])] if key in XFAIL else []
-            ident = f"{scene_name}-{mesher}" + (f"-{opts['hierarchy']}" if opts else "")
-            yield pytest.param(scene_name, mesher, opts, marks=marks, id=ident)
-
-
-LEAF_SUM_REL = 1e-7  # polygon algebra snaps to ~2e-9 of the receiver size
-
-
-@pytest.mark.parametrize("scene_name, mesher, opts", list(_mesh_cases()))
-def test_mesh_invariants(scene_name, mesher, opts):
-    """Leaves tile every surface: their areas sum to the surface's area within 1e-9 relative;
-    every node's children sum to it (``Hierarchy.check_children`` on all nodes with
-    children); leaves are convex and counter-clockwise about their surface's normal (3D:
-    every corner's edge cross product along the normal >= -1e-9 of the longest edge squared,
-    the area vector along the normal)."""
-    s = _scene(scene_name)
-    assert tol.strict  # conftest: the meshers' own invariant checks are on
-    h = build_mesh(s, mesher, **opts).hierarchy
-    leaves = h.leaves
-    sums = np.bincount(h.surface[leaves], weights=h.area[leaves], minlength=len(s.surfaces))
-    for k, surf in enumerate(s.surfaces):
-        assert sums[k] == pytest.approx(surf.area, rel=LEAF_SUM_REL, abs=0), \
-            f"{surf.name}: leaves cover {sums[k]!r} of {surf.area!r} (rel {abs(sums[k] / surf.area - 1):.3g})"
-    parents = np.nonzero(h.n_children[: h.n] > 0)[0]
-    if len(parents):
-        h.check_children(parents)
-    normals = np.array([surf.normal for surf in s.surfaces])[h.surface[leaves]]
-    for i, n in zip(leaves, normals):
-        p = h.verts[i, : h.nverts[i]]
-        e = np.roll(p, -1, axis=0) - p
-        e = e[np.linalg.norm(e, axis=1) > 0]
-        assert len(e) >= 3, f"leaf {i} has fewer than 3 distinct vertices"
-        turn = np.cross(e, np.roll(e, -1, axis=0)) @ n
-        assert turn.min() >= -1e-9 * float((e * e).sum(1).max()), f"leaf {i} of {s.surfaces[h.surface[i]].name} is not convex"
-        assert geo.area_vector(p) @ n > 0, f"leaf {i} is not counter-clockwise about its surface's normal"
-        assert h.normal[i] @ n > 1 - 1e-9
-
-
 # ----------------------------------------------------------------------------
 # 3. The report's splitting counts
 # ----------------------------------------------------------------------------
-
-def test_seed_split_umbra_counts_vega_room():
-    """``elements_after_each_emitter`` of seed-split-umbra on vega-room: one count before any
-    emitter (the scene's convex pieces) and one after each of its 2 emitters, increasing
-    (measured: [36, 93, 325]; the report's Vega room: 25, 184, 434)."""
-    s = _scene("vega-room")
-    counts = build_mesh(s, "seed-split-umbra").stats["elements_after_each_emitter"]
-    print(f"\nseed-split-umbra on vega-room, elements after each emitter: {counts}")
-    assert len(s.emitters) == 2
-    assert len(counts) == 3
-    assert counts[0] == sum(len(surf.convex_pieces()) for surf in s.surfaces)
-    assert all(b > a for a, b in zip(counts, counts[1:])), counts
 
 
 # ----------------------------------------------------------------------------
 # 4. Triangle quality
 # ----------------------------------------------------------------------------
-
-MIN_ANGLE = 25.0  # approx-dm-quality's default
-
-
-def _leaf_triangle_min_angles(h):
-    leaves = h.leaves
-    tri = leaves[h.nverts[leaves] == 3]
-    return tri, np.nanmin(element_angles(h, tri), axis=1)
-
-
-def _constraint_segments(scene, r):
-    """approx-dm's input constraints on surface ``r``, one ``(m, 2, 2)`` array per convex piece:
-    the piece's outline and the default-simplified penumbra and umbra contours of every
-    emitter cluster clipped to it (receiver 2D frame)."""
-    import manifold3d
-
-    s = scene.surfaces[r]
-    shadows = [simplify(shadow(scene, r, list(cl)), surface=s) for cl in cluster_emitters(scene) if r not in cl]
-    out = []
-    for piece in s.convex_pieces():
-        p2 = geo.to_2d(piece, s.frame)
-        contours = [p2]
-        for sh in shadows:
-            q = sh.rf.to_unit(p2)
-            if _polygon_area_2d(q) < 0:
-                q = q[::-1]
-            pcs = manifold3d.CrossSection([q], manifold3d.FillRule.Positive)
-            for w in ("penumbra", "umbra"):
-                contours += [sh.rf.from_unit(np.asarray(c)) for c in (getattr(sh, w) ^ pcs).to_polygons()]
-        out.append(np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours]))
-    return out
-
-
-def _meeting_angle(s1, s2, eps):
-    """Smallest angle (degrees) at which two segments meet (shared endpoint, T-junction or
-    crossing, within ``eps``); None when they do not meet or are collinear and overlapping."""
-    a0, a1 = s1
-    b0, b1 = s2
-    da, db = a1 - a0, b1 - b0
-    la, lb = np.linalg.norm(da), np.linalg.norm(db)
-    if la <= eps or lb <= eps:
-        return None
-    if max(abs((p - a0)[0] * da[1] - (p - a0)[1] * da[0]) / la for p in (b0, b1)) < eps:
-        return None  # collinear
-    best = None
-    for p, po in ((a0, a1), (a1, a0)):
-        for q, qo in ((b0, b1), (b1, b0)):
-            if np.linalg.norm(p - q) < eps:
-                u, v = po - p, qo - q
-                ang = math.degrees(math.acos(np.clip(u @ v / (np.linalg.norm(u) * np.linalg.norm(v)), -1, 1)))
-                best = ang if best is None else min(best, ang)
-    if best is not None:
-        return best
-    den = da[0] * db[1] - da[1] * db[0]
-    if abs(den) < 1e-300:
-        return None  # parallel, apart
-    w = b0 - a0
-    t = (w[0] * db[1] - w[1] * db[0]) / den
-    u = (w[0] * da[1] - w[1] * da[0]) / den
-    if -eps / la <= t <= 1 + eps / la and -eps / lb <= u <= 1 + eps / lb:
-        return math.degrees(math.asin(min(1.0, abs(den) / (la * lb))))
-    return None
-
-
-def _on_segments(p, segs, eps):
-    a, b = segs[:, 0], segs[:, 1]
-    d = b - a
-    t = np.clip(((p - a) * d).sum(1) / np.maximum((d * d).sum(1), 1e-300), 0, 1)
-    return set(np.nonzero(np.linalg.norm(a + t[:, None] * d - p, axis=1) < eps)[0].tolist())
-
-
-def _excused(scene, h, bad_ids, limit):
-    """Which of the skinny triangles ``bad_ids`` Triangle may leave: those whose shortest edge
-    joins two input constraint segments that meet at less than ``limit`` degrees (a small input
-    angle, which quality refinement cannot remove). Points are "on" a segment within 4x
-    approx-dm's snapping distance (1e-5 of the surface size)."""
-    out = np.zeros(len(bad_ids), dtype=bool)
-    cache = {}
-    for n, i in enumerate(bad_ids):
-        r = int(h.surface[i])
-        s = scene.surfaces[r]
-        eps = 1e-5 * geo.diameter(s.outer_2d())
-        if r not in cache:
-            info = []
-            for segs in _constraint_segments(scene, r):
-                pairs = set()
-                for a in range(len(segs)):
-                    for b in range(a + 1, len(segs)):
-                        ang = _meeting_angle(segs[a], segs[b], eps)
-                        if ang is not None and ang < limit:
-                            pairs.add((a, b))
-                info.append((segs, pairs))
-            cache[r] = info
-        t2 = geo.to_2d(h.verts[i, :3], s.frame)
-        k = int(np.argmin([np.linalg.norm(t2[(j + 1) % 3] - t2[j]) for j in range(3)]))
-        p, q = t2[k], t2[(k + 1) % 3]
-        for segs, pairs in cache[r]:
-            sp, sq = _on_segments(p, segs, 4 * eps), _on_segments(q, segs, 4 * eps)
-            if any((min(x, y), max(x, y)) in pairs for x in sp for y in sq if x != y):
-                out[n] = True
-                break
-    return out
-
-
-def test_approx_dm_quality_triangle_occluder():
-    """approx-dm-quality (min_angle 25) on triangle-occluder: every leaf is a triangle, none
-    with an angle below 24.5 degrees (measured: 62 triangles, smallest angle 25.28 degrees)."""
-    s = _scene("triangle-occluder")
-    h = build_mesh(s, "approx-dm-quality").hierarchy
-    tri, amin = _leaf_triangle_min_angles(h)
-    print(f"\napprox-dm-quality on triangle-occluder: {len(tri)} triangles, min angle {amin.min():.3f}")
-    assert len(tri) == len(h.leaves)
-    assert amin.min() >= MIN_ANGLE - 0.5
-
-
-def test_approx_dm_quality_vega_room():
-    """approx-dm-quality on vega-room: triangles under 24.5 degrees occur only where Triangle
-    cannot help it, their shortest edge joining two input constraint segments that meet at
-    less than 25 degrees (simplified shadow edges running nearly parallel to a receiver's edge
-    or to each other, e.g. on the table legs, the floor and the back wall).
-
-    Measured: 5833 triangles, 119 (2.0 %) under 25 degrees, 75 under 5 degrees, smallest angle
-    0.195 degrees; all 113 under 24.5 degrees are excused as above. So the simpler criterion
-    (at most 1 % under 25 degrees, minimum above 5 degrees) does NOT hold on vega-room.
-    """
-    s = _scene("vega-room")
-    h = build_mesh(s, "approx-dm-quality").hierarchy
-    tri, amin = _leaf_triangle_min_angles(h)
-    assert len(tri) == len(h.leaves)
-    bad = tri[amin < MIN_ANGLE - 0.5]
-    ok = _excused(s, h, bad, MIN_ANGLE)
-    print(f"\napprox-dm-quality on vega-room: {len(tri)} triangles, {(amin < MIN_ANGLE).sum()} under 25 deg "
-          f"({(amin < MIN_ANGLE).mean():.2%}), {(amin < 5).sum()} under 5 deg, min angle {amin.min():.3f}; "
-          f"{len(bad)} under 24.5 deg, {ok.sum()} of them at small input angles")
-    if not ok.all():
-        i = bad[~ok][0]
-        pytest.fail(f"{(~ok).sum()} skinny triangles away from small input angles, e.g. leaf {i} on "
-                    f"{s.surfaces[h.surface[i]].name}: {h.verts[i, :3].tolist()}")
-    assert (amin < 5).sum() > 0  # what was measured: the exception is needed
-
-
-def test_approx_dm_slivers_triangle_occluder():
-    """approx-dm without quality refinement leaves slivers on triangle-occluder (the report's
-    sliver problem). Measured: 36 triangles, 11 with an angle under 20 degrees, 4 under 10,
-    smallest 7.54 degrees; asserted: at least 5 under 20 degrees and the smallest under 10."""
-    s = _scene("triangle-occluder")
-    res = build_mesh(s, "approx-dm")
-    tri, amin = _leaf_triangle_min_angles(res.hierarchy)
-    n20 = int((amin < 20).sum())
-    print(f"\napprox-dm on triangle-occluder: {len(tri)} triangles, {n20} under 20 deg, "
-          f"{int((amin < 10).sum())} under 10 deg, min angle {amin.min():.3f}")
-    assert n20 >= 5
-    assert amin.min() < 10
-    assert res.stats["quality"]["slivers"]["min_angle_lt_20"]["count"] == n20
 
 
 # ----------------------------------------------------------------------------
@@ -583,8 +330,9 @@ def _check_shadow_against_rays(scene, frame, seed):
     size = 2 * max(frame["ra"], frame["rb"])
     # umbra inside penumbra, penumbra inside the receiver
     region = receiver_region(recv, sh.rf)
-    assert (sh.umbra - sh.penumbra).area() <= SHADOW_GRID_AREA, f"umbra outside penumbra: {(sh.umbra - sh.penumbra).area()!r}"
-    assert (sh.penumbra - region).area() <= SHADOW_GRID_AREA, f"penumbra outside receiver: {(sh.penumbra - region).area()!r}"
+    outside_pen, outside_recv = (sh.umbra - sh.penumbra).area(), (sh.penumbra - region).area()
+    assert outside_pen <= SHADOW_GRID_AREA, f"umbra outside penumbra: {outside_pen!r}"
+    assert outside_recv <= SHADOW_GRID_AREA, f"penumbra outside receiver: {outside_recv!r}"
     pen3 = sh.contours("penumbra", "3d")
     umb3 = sh.contours("umbra", "3d")
     for c in pen3 + umb3:
@@ -604,14 +352,15 @@ def _check_shadow_against_rays(scene, frame, seed):
             lo, hi = allc.min(0), allc.max(0)
             lo, hi = lo - grow * (hi - lo), hi + grow * (hi - lo)
             extra = lo + rng.uniform(size=(N_RECEIVER_POINTS, 2)) * (hi - lo)
-            keep = (np.abs(extra @ frame["ru"][[0, 2]]) < frame["ra"]) & (np.abs(extra @ frame["rv"][[0, 2]]) < frame["rb"])
+            keep = (np.abs(extra @ frame["ru"][[0, 2]]) < frame["ra"]) \
+                & (np.abs(extra @ frame["rv"][[0, 2]]) < frame["rb"])
             xz = np.concatenate([xz, extra[keep]])
     x = np.stack([xz[:, 0], np.zeros(len(xz)), xz[:, 1]], axis=1)
     a, b = _contour_edges(pen + umb)
-    far = _dist_to_segments(xz, a, b) > BAND * size
+    far = dist_to_segments(xz, a, b) > BAND * size
     front = (x - emit.outer[0]) @ emit.normal > BAND * size  # points the emitter can light
-    in_umbra = _inside_even_odd(xz, umb) & far & front
-    out_pen = ~_inside_even_odd(xz, pen) & far & front
+    in_umbra = inside_even_odd(xz, umb) & far & front
+    out_pen = ~inside_even_odd(xz, pen) & far & front
     # 16 emitter points, jittered on a 4 x 4 grid of the rectangle
     e0, e1, e3 = emit.outer[0], emit.outer[1], emit.outer[3]
     g = (np.stack(np.meshgrid(np.arange(4), np.arange(4)), -1).reshape(-1, 2) + rng.uniform(0.05, 0.95, (16, 2))) / 4
@@ -629,7 +378,8 @@ def _check_shadow_against_rays(scene, frame, seed):
         t_lo = np.broadcast_to(ro / ly, (int(out_pen.sum()), 16))
         t_hi = np.broadcast_to((ly - ro) / ly, (int(out_pen.sum()), 16))
         hidden = _segment_hits(x[out_pen], lpts, tris, t_lo, t_hi)
-        assert not hidden.any(), f"points outside the penumbra with a hidden emitter point: {x[out_pen][hidden.any(1)][:3]}"
+        bad = x[out_pen][hidden.any(1)][:3]
+        assert not hidden.any(), f"points outside the penumbra with a hidden emitter point: {bad}"
     return int(in_umbra.sum()), int(out_pen.sum())
 
 
@@ -727,16 +477,16 @@ def test_tilted_emitter_occluder_at_emitter_height():
     assert _segment_hits(x[None], l[None], tris, 1e-9, 1 - 1e-9)[0, 0]  # o hides l from x
     sh = shadow(scene, 0, [1])
     pen = [c[:, [0, 2]] for c in sh.contours("penumbra", "3d")]
-    assert _inside_even_odd(x[None, [0, 2]], pen)[0], f"penumbra {pen} misses {x}"
+    assert inside_even_odd(x[None, [0, 2]], pen)[0], f"penumbra {pen} misses {x}"
     assert max(c[:, 0].max() for c in pen) == pytest.approx(20.0, abs=1e-6)  # to the receiver's edge
     assert sh.area("umbra") == 0.0  # the lower emitter vertices see past the occluder
 
 
-def test_general_penumbra_is_the_hull_when_the_occluder_is_below_the_emitter():
+def test_general_penumbra_is_the_hull_when_the_occluder_is_below_the_emitter(scene):
     """On triangle-occluder (occluder at half the light's height, below all of it) the general
     construction ``penumbra_general`` and the hull of the vertex projections agree: their
     symmetric difference is under 1e-9 of the floor's unit square (the polygon algebra's grid)."""
-    s = _scene("triangle-occluder")
+    s = scene("triangle-occluder")
     floor, light = s.surface_index("floor"), s.emitters[0]
     rf = ReceiverFrame.of(s.surfaces[floor])
     E = s.surfaces[light]
@@ -756,47 +506,13 @@ def test_general_penumbra_is_the_hull_when_the_occluder_is_below_the_emitter():
     assert n >= 2  # the two triangles, back to back
 
 
-def test_pslg_snapping_keeps_outline_corners():
-    """Minimal reproduction of the snapping bug: a unit square and one constraint segment
-    ending on its right edge 1e-6 below the corner (1, 1), snapped within 1e-5. The corner
-    must survive (it is the outline's); the library keeps the cut point (1, 1 - 1e-6) instead,
-    and the square's triangulation then misses 5e-7 of its area."""
-    import triangle
-
-    from radiosity.meshing import _split_segments
-
-    sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
-    segs = np.concatenate([np.stack([sq, np.roll(sq, -1, axis=0)], axis=1),
-                           np.array([[[0.5, 0.5], [1.0, 1.0 - 1e-6]]])])
-    verts, edges = _split_segments(segs, 1e-5)
-    out = triangle.triangulate({"vertices": verts, "segments": edges}, "p")
-    area = sum(abs(_polygon_area_2d(out["vertices"][t])) for t in out["triangles"])
-    assert max(np.linalg.norm(verts - c, axis=1).min() for c in sq) == 0.0, verts  # every corner kept
-    assert area == pytest.approx(1.0, rel=1e-12)
-
-
-def test_hierarchy_area_of_small_element_far_from_origin():
-    """Minimal reproduction of the area bug: a right triangle with legs of 2e-3 mm at
-    (365, 0, 354) mm has area 2e-6 mm^2; the hierarchy stores 2.0000007e-6 (3.4e-7 off), and
-    its midpoint children sum to 1.9999934e-6, so strict mode's check_children raises on
-    ``subdivide``."""
-    from radiosity.hierarchy import Hierarchy
-
-    p0 = np.array([365.0, 0.0, 354.0])
-    h = Hierarchy()
-    h.add(np.array([[p0, p0 + [0.0, 0.0, 2e-3], p0 + [2e-3, 0.0, 0.0]]]), np.array([0]))
-    assert h.area[0] == pytest.approx(2e-6, rel=1e-9, abs=0)
-    h.subdivide([0])
-    assert h.area[1:h.n].sum() == pytest.approx(2e-6, rel=1e-9, abs=0)
-
-
 # ----------------------------------------------------------------------------
 # 6. Emitter clusters
 # ----------------------------------------------------------------------------
 
-def test_clusters_vega_room():
+def test_clusters_vega_room(scene):
     """vega-room's lamp (warm, overhead) and blue_light (blue, far outside) are two clusters."""
-    s = _scene("vega-room")
+    s = scene("vega-room")
     clusters = cluster_emitters(s)
     names = sorted(tuple(sorted(s.surfaces[k].name for k in cl)) for cl in clusters)
     assert names == [("blue_light",), ("lamp",)]

@@ -5,13 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from comparisons.metrics import surface_means
-from radiosity.display import surface_labels
+from radiosity.comparisons.metrics import surface_means
 from radiosity.formfactor import element_form_factors
-from radiosity.pipeline import run
+from radiosity.meshers import build_mesh
 from radiosity.scene import box_faces, load_scene, parse_scene
 from radiosity.solver import SolveOptions, solve
-from references.render import load_reference
 
 CAMERA = dict(origin=[0.0, 0.0, -0.45], target=[0.0, 0.0, 0.0], up=[0.0, 1.0, 0.0], fov=90.0, resolution=[32, 32])
 
@@ -28,7 +26,8 @@ def closed_box(rho=0.5, radiance=1.0):
 @pytest.fixture(scope="module")
 def box_solution():
     """The classic push gather (``leaf_gather=False``)."""
-    return solve(closed_box(), options=SolveOptions(bf_eps=5e-5, leaf_gather=False), progress=False)
+    box = closed_box()
+    return solve(box, build_mesh(box), SolveOptions(bf_eps=5e-5, leaf_gather=False), progress=False)
 
 
 def test_closed_box_uniform_emission_with_push(box_solution):
@@ -39,8 +38,8 @@ def test_closed_box_uniform_emission_with_push(box_solution):
     form-factor error (``test_closed_box_spread_is_the_push``).
     """
     exact = math.pi * 1.0 / (1 - 0.5)
-    for name, s in box_solution.stats["surfaces"].items():
-        assert np.allclose(s["radiosity"], exact, rtol=5e-3), name
+    for name, s in box_solution.stats.surfaces.items():
+        assert np.allclose(s.radiosity, exact, rtol=5e-3), name
     h = box_solution.hierarchy
     b = box_solution.B[h.leaves, 0] / exact
     a = h.area[h.leaves]
@@ -53,15 +52,16 @@ def test_closed_box_uniform_everywhere(rho, radiance):
     """Default settings (``leaf_gather``: each leaf evaluates the form factors of the links on its
     ancestors with its own points): the linked sources of every leaf cover the box exactly once,
     so its form factors sum to 1 and B = E / (1 - rho) on every element, within 0.5 %
-    (measured: 0.99968 .. 1.00034 at rho 0.5, 0.99935 .. 0.99988 at rho 0.8; the rest is the links on the leaf itself, whose
-    form factor comes from the smaller element's quadrature)."""
-    sol = solve(closed_box(rho, radiance), progress=False)
+    (measured: 0.99968 .. 1.00034 at rho 0.5, 0.99935 .. 0.99988 at rho 0.8; the rest is the links
+    on the leaf itself, whose form factor comes from the smaller element's quadrature)."""
+    box = closed_box(rho, radiance)
+    sol = solve(box, build_mesh(box), progress=False)
     exact = math.pi * radiance / (1 - rho)
     h = sol.hierarchy
     b = sol.B[h.leaves] / exact
     assert len(h.leaves) > 300
     assert np.abs(b - 1).max() < 5e-3
-    assert sol.stats["rounds"][-1]["leaf_gather"]
+    assert sol.stats.rounds[-1].leaf_gather
 
 
 def _chains(h, L, leaves):
@@ -115,7 +115,7 @@ def test_closed_box_spread_is_the_push(box_solution):
 
 def test_closed_box_energy_balance(box_solution):
     """In a closed enclosure nothing escapes: emitted = absorbed within 1 %."""
-    assert np.all(np.abs(box_solution.stats["energy"]["escaped_fraction"]) < 0.01)
+    assert np.all(np.abs(box_solution.stats.energy.escaped_fraction) < 0.01)
 
 
 def test_closed_box_leaf_row_sums(box_solution):
@@ -134,7 +134,8 @@ def test_closed_box_leaf_row_sums(box_solution):
 def test_link_reciprocity_and_independent_estimates():
     """Stored links satisfy A_i F_ij = A_j F_ji; independent one-sided estimates agree within 2 %
     for links whose elements are farther apart than twice their size."""
-    sol = solve(load_scene("cornell-box"), options=SolveOptions(bf_eps=1e-3), progress=False)
+    box = load_scene("cornell-box")
+    sol = solve(box, build_mesh(box), SolveOptions(bf_eps=1e-3), progress=False)
     h, L = sol.hierarchy, sol.links
     assert np.allclose(h.area[L.i] * L.fij, h.area[L.j] * L.fji, rtol=1e-9, atol=0)
     size = np.sqrt(np.maximum(h.area[L.i], h.area[L.j]))
@@ -181,16 +182,11 @@ def test_obstructed_parallel_squares():
                        dict(name="src", material="e", vertices=src.tolist()),
                        dict(name="occ", material="black",
                             vertices=[[0.25, 0.25, 0.5], [0.75, 0.25, 0.5], [0.75, 0.75, 0.5], [0.25, 0.75, 0.5]])]}
-    sol = solve(parse_scene(doc, "obstructed.toml"), options=SolveOptions(bf_eps=1e-4, rays_per_link=64),
+    sc = parse_scene(doc, "obstructed.toml")
+    sol = solve(sc, build_mesh(sc), SolveOptions(bf_eps=1e-4, rays_per_link=64),
                 progress=False)
-    b = sol.stats["surfaces"]["recv"]["radiosity"][0]
+    b = sol.stats.surfaces["recv"].radiosity[0]
     assert b / (0.5 * math.pi) == pytest.approx(f_exact, rel=0.02)
-
-
-@pytest.fixture(scope="module")
-def cornell():
-    scene = load_scene("cornell-box")
-    return scene, run(scene, progress=False), load_reference(scene), surface_labels(scene)
 
 
 def test_cornell_box_matches_reference(cornell):
@@ -210,31 +206,3 @@ def test_cornell_box_matches_reference(cornell):
         name = scene.surfaces[k].name
         assert abs(err) < (0.04 if name in room else 0.10), f"{name}: {err:+.3f}"
 
-
-def test_same_seed_same_output(cornell):
-    """The same seed gives bit-identical statistics and image; another seed changes the rays."""
-    scene, res, _, _ = cornell
-    again = run(scene, progress=False)
-    assert np.array_equal(res.image, again.image)
-    def strip(st):
-        out = {k: v for k, v in st.items() if k not in ("time_s", "peak_rss_mb", "visibility")}
-        out["mesh"] = {k: v for k, v in st["mesh"].items() if k != "time_s"}
-        return out
-
-    assert strip(res.stats) == strip(again.stats)
-    other = run(scene, options=SolveOptions(seed=1), progress=False)
-    assert other.stats["surfaces"]["floor"]["radiosity"] != res.stats["surfaces"]["floor"]["radiosity"]
-
-
-def test_stats_contents(cornell):
-    """stats.json carries what the comparison harness reads."""
-    _, res, _, _ = cornell
-    st = res.stats
-    for k in ("scene", "mesher", "elements", "links", "rays", "iterations", "residual", "time_s", "peak_rss_mb",
-              "surfaces", "energy"):
-        assert k in st
-    assert set(st["time_s"]) >= {"mesh", "refine", "solve", "render", "total"}
-    assert st["residual"] < 1e-6
-    assert sum(s["elements"] for s in st["surfaces"].values()) == st["elements"]
-    total = sum(s["area"] for s in st["surfaces"].values())
-    assert total == pytest.approx(load_scene("cornell-box").total_area, rel=1e-9)

@@ -1,41 +1,31 @@
-"""Meshers: every one solves every scene; the report's sliver problem and its cure; split bookkeeping."""
+"""The report's splitting meshers: the sliver problem, split bookkeeping, seeded random order, the pre-grid."""
 
-import math
 
 import numpy as np
-import pytest
 
-from radiosity.meshing import build_mesh, element_quality, mesh_quality, mesher_names
-from radiosity.scene import builtin_scenes, load_scene
-from radiosity.solver import SolveOptions, solve
-
-FAST = {"triangle-occluder", "vega-room"}
+from radiosity.meshers import build_mesh
+from radiosity.meshers.quality import element_quality
+from radiosity.scene import load_scene
 
 
-@pytest.mark.parametrize("scene_name", [s if s in FAST else pytest.param(s, marks=pytest.mark.slow)
-                                        for s in builtin_scenes()])
-@pytest.mark.parametrize("mesher", mesher_names())
-def test_every_mesher_solves_every_scene(scene_name, mesher):
-    """Each mesher's hierarchy solves; its leaves cover every surface exactly, and the floor's mean
-    radiosity is within 10 % of the uniform mesher's (same scene, same coarse settings)."""
-    scene = load_scene(scene_name)
-    opts = SolveOptions(bf_eps=1e-3)
-    sol = solve(scene, mesher, options=opts, progress=False)
-    st = sol.stats
-    for name, s in st["surfaces"].items():
-        # polygon algebra snaps to ~2e-9 of the receiver's size
-        assert s["area"] == pytest.approx(scene.surfaces[scene.surface_index(name)].area, rel=1e-7)
-        assert np.all(np.isfinite(s["radiosity"]))
-    assert st["residual"] < 1e-6
-    ref = solve(scene, "uniform", options=opts, progress=False).stats["surfaces"]["floor"]["radiosity"]
-    assert np.allclose(st["surfaces"]["floor"]["radiosity"], ref, rtol=0.10)
+def test_seed_split_umbra_counts_vega_room(scene):
+    """``elements_after_each_emitter`` of seed-split-umbra on vega-room: one count before any
+    emitter (the scene's convex pieces) and one after each of its 2 emitters, increasing
+    (measured: [36, 93, 325]; the report's Vega room: 25, 184, 434)."""
+    s = scene("vega-room")
+    counts = build_mesh(s, "seed-split-umbra").stats.details["elements_after_each_emitter"]
+    print(f"\nseed-split-umbra on vega-room, elements after each emitter: {counts}")
+    assert len(s.emitters) == 2
+    assert len(counts) == 3
+    assert counts[0] == sum(len(surf.convex_pieces()) for surf in s.surfaces)
+    assert all(b > a for a, b in zip(counts, counts[1:])), counts
 
 
 def test_split_meshers_record_each_emitter_step():
     """seed-split-umbra on the Vega room: the piece count after each emitter grows from the convex pieces."""
     scene = load_scene("vega-room")
     st = build_mesh(scene, "seed-split-umbra").stats
-    counts = st["elements_after_each_emitter"]
+    counts = st.details["elements_after_each_emitter"]
     assert counts[0] == sum(len(s.convex_pieces()) for s in scene.surfaces)
     assert len(counts) == 1 + len(scene.emitters) and counts[0] < counts[1] < counts[2]
 
@@ -49,26 +39,6 @@ def _floor_quality(scene, mesher, **opts):
     return h, floor, amin, amax
 
 
-def test_quality_of_a_thin_strip_is_its_diagonal_angle():
-    """The sliver statistics judge a polygon by its best triangulation: a 1 x 10 rectangle
-    (four right angles) has the angle atan(1/10) = 5.71 degrees of its diagonal; a triangle
-    keeps its own angles (30, 60, 90) and radius ratio 2 r / R = sqrt(3) - 1 = 0.732."""
-    from radiosity.hierarchy import Hierarchy
-
-    h = Hierarchy(width=4, capacity=8)
-    strip = [[0, 0, 0], [10, 0, 0], [10, 1, 0], [0, 1, 0]]
-    tri = [[0, 0, 0], [math.sqrt(3), 0, 0], [0, 1, 0], [0, 1, 0]]  # padded to 4 vertices
-    h.add(np.array([strip, tri], dtype=float), np.array([0, 0]))
-    amin, amax, rr = element_quality(h, [0, 1])
-    assert amin[0] == pytest.approx(math.degrees(math.atan(0.1)), abs=1e-9)
-    assert amax[0] == pytest.approx(90.0, abs=1e-9)
-    assert amin[1] == pytest.approx(30.0, abs=1e-9) and amax[1] == pytest.approx(90.0, abs=1e-9)
-    assert rr[1] == pytest.approx(math.sqrt(3) - 1, abs=1e-9)
-    q = mesh_quality(h, [0, 1])
-    assert q["slivers"]["min_angle_lt_10"]["count"] == 1
-    assert q["slivers"]["min_angle_lt_10"]["area_fraction"] == pytest.approx(10 / (10 + math.sqrt(3) / 2))
-
-
 def test_seed_split_makes_slivers_on_the_triangle_occluder():
     """The report's sliver problem on its own scene: splitting the floor along the penumbra and
     umbra lines of the triangle occluder leaves long thin strips. Measured (every element
@@ -78,7 +48,7 @@ def test_seed_split_makes_slivers_on_the_triangle_occluder():
     right front corner, 19.03), all on the floor; asserted: at least 2 under 10 and 4 under 20,
     on the floor only."""
     scene = load_scene("triangle-occluder")
-    q = build_mesh(scene, "seed-split").stats["quality"]
+    q = build_mesh(scene, "seed-split").stats.quality
     h, floor, amin, _ = _floor_quality(scene, "seed-split")
     print(f"\nseed-split on triangle-occluder: {q['elements']} elements, "
           f"{q['slivers']['min_angle_lt_10']['count']} under 10 deg, {q['slivers']['min_angle_lt_20']['count']} "
@@ -92,25 +62,9 @@ def test_seed_split_makes_slivers_on_the_triangle_occluder():
 def test_seed_split_makes_slivers_on_the_vega_room():
     """Measured: 1085 elements, 586 under 10 degrees (8 % of the area), smallest angle under
     0.001 degrees (lines of neighbouring occluders nearly coinciding); asserted: over 40 %."""
-    q = build_mesh(load_scene("vega-room"), "seed-split").stats["quality"]
+    q = build_mesh(load_scene("vega-room"), "seed-split").stats.quality
     assert q["slivers"]["min_angle_lt_10"]["count"] > 0.4 * q["elements"]
     assert q["min_angle"] < 1
-
-
-@pytest.mark.parametrize("scene_name", ["triangle-occluder", "triangle-occluder-rotated"])
-def test_quality_triangulation_cures_the_slivers(scene_name):
-    """approx-dm-quality (minimum angle 25) on the triangle occluders: no triangle under 24.5
-    degrees anywhere, so none has to be counted apart as lying where two input constraints
-    meet at a smaller angle (those are counted on the Vega room in
-    ``test_shadows.test_approx_dm_quality_vega_room``). Measured: 62 triangles, smallest 25.28
-    degrees (rotated: 74, 26.10). Plain approx-dm on the same constraints: 36 triangles, 11
-    (rotated 10) under 20 degrees."""
-    scene = load_scene(scene_name)
-    q = build_mesh(scene, "approx-dm-quality").stats["quality"]
-    assert q["min_angle"] > 25.0 - 0.5
-    assert q["slivers"]["min_angle_lt_20"]["count"] == 0
-    plain = build_mesh(scene, "approx-dm").stats["quality"]
-    assert plain["slivers"]["min_angle_lt_20"]["count"] >= 5
 
 
 def test_rotated_occluder_and_seed_split():
@@ -130,12 +84,12 @@ def test_rotated_occluder_and_seed_split():
     slivers: its sloped lines no longer meet the floor's corners and the penumbra's corners
     exactly); with umbra lines only (the report's last implementation) it is (no piece under
     10 degrees). Asserted: these orderings."""
-    a = build_mesh(load_scene("triangle-occluder"), "seed-split").stats["quality"]
-    b = build_mesh(load_scene("triangle-occluder-rotated"), "seed-split").stats["quality"]
+    a = build_mesh(load_scene("triangle-occluder"), "seed-split").stats.quality
+    b = build_mesh(load_scene("triangle-occluder-rotated"), "seed-split").stats.quality
     assert b["slivers"]["min_angle_lt_10"]["count"] > a["slivers"]["min_angle_lt_10"]["count"] >= 2
     assert b["min_angle"] < a["min_angle"]
-    ua = build_mesh(load_scene("triangle-occluder"), "seed-split-umbra").stats["quality"]
-    ub = build_mesh(load_scene("triangle-occluder-rotated"), "seed-split-umbra").stats["quality"]
+    ua = build_mesh(load_scene("triangle-occluder"), "seed-split-umbra").stats.quality
+    ub = build_mesh(load_scene("triangle-occluder-rotated"), "seed-split-umbra").stats.quality
     assert ub["slivers"]["min_angle_lt_10"]["count"] == 0 < ua["slivers"]["min_angle_lt_10"]["count"]
     assert ub["min_angle"] > ua["min_angle"]
 

@@ -6,11 +6,10 @@ import tomllib
 import numpy as np
 import pytest
 
-from radiosity import backend
-from radiosity.mitsuba_scene import export_xml
+from helpers import fresh_render
+from radiosity.references.render import STORE, ReferenceError, load_reference, render_passes
+from radiosity.references.stats import welch_test
 from radiosity.scene import builtin_scenes, load_scene, parse_scene
-from references.render import STORE, ReferenceError, load_reference, render_passes
-from references.stats import welch_test
 
 FAST = ["cornell-box", "vega-room"]
 
@@ -44,31 +43,15 @@ def test_stale_reference_names_the_regeneration_command(tmp_path):
         load_reference(scene)
 
 
-def _fresh(scene, spp=64, passes=16, seed=1234):
-    mean, var, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
-    return mean, var, passes - 1
-
-
 @pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
                                           if n not in FAST])
 def test_fresh_render_agrees_with_reference(name):
     """A fresh 64 spp render passes a per-block (16 x 16) Welch t-test against the reference (alpha 0.01, Sidak)."""
     scene = load_scene(name)
     ref = load_reference(scene)
-    mean, var, dof = _fresh(scene)
+    mean, var, dof = fresh_render(scene)
     res = welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof, block=16)
     assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
-
-
-def test_statistical_test_detects_a_2_percent_change(tmp_path):
-    """The same test rejects a render of the scene with the white reflectance lowered by 2 %."""
-    scene = load_scene("cornell-box")
-    ref = load_reference(scene)
-    doc = tomllib.loads(scene.path.read_text())
-    doc["materials"]["white"]["reflectance"] = [0.98 * x for x in doc["materials"]["white"]["reflectance"]]
-    darker = parse_scene(doc, tmp_path / "darker.toml")
-    mean, var, dof = _fresh(darker)
-    assert not welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof, block=16).passed
 
 
 def test_same_seed_is_bit_identical():
@@ -79,23 +62,6 @@ def test_same_seed_is_bit_identical():
     c, _, _ = render_passes(scene, spp=8, passes=2, seed=8, resolution=(64, 64), progress=False)
     assert np.array_equal(a, b) and np.array_equal(va, vb)
     assert not np.array_equal(a, c)
-
-
-def test_exported_xml_renders_the_same_image(tmp_path):
-    """`radiosity export --mitsuba-xml` gives a file that plain Mitsuba renders to the same image.
-
-    (Not bit-identical: the PLY files and in-memory meshes order shapes differently, so the
-    sampler's random numbers go elsewhere; the two renders must agree statistically.)
-    """
-    scene = load_scene("vega-room")
-    xml = export_xml(scene, tmp_path / "vega.xml", spp=16)
-    mi = backend.mitsuba()
-    from_xml = mi.load_file(str(xml))
-    a, va, _ = render_passes(scene, spp=64, passes=8, seed=11, progress=False, mscene=from_xml)
-    b, vb, _ = render_passes(scene, spp=64, passes=8, seed=12, progress=False)
-    res = welch_test(b, vb, 7, a, va, 7, block=8)
-    assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
-    assert abs(a.mean() / b.mean() - 1) < 0.01
 
 
 def test_sidecar_matches_exr_header():
@@ -111,7 +77,7 @@ def test_sidecar_matches_exr_header():
 
 def test_interrupted_reference_leaves_no_file(tmp_path, monkeypatch):
     """Ctrl-C during a reference render leaves nothing behind (outputs are written only at the end)."""
-    import references.render as rr
+    import radiosity.references.render as rr
 
     calls = {"n": 0}
     real = rr.render
@@ -132,7 +98,7 @@ def test_interrupted_reference_leaves_no_file(tmp_path, monkeypatch):
 
 def test_written_reference_round_trips(tmp_path):
     """write_reference stores EXR (mean and variance), JSON and PNG that load_reference reads back."""
-    from references.render import write_reference
+    from radiosity.references.render import write_reference
 
     scene = load_scene("triangle-occluder")
     path, meta = write_reference(scene, tmp_path / "t.exr", spp=8, passes=4, seed=5, resolution=(48, 32),

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from comparisons import metrics as M
+from radiosity.comparisons import metrics as M
 
 
 def _img(h=64, w=80, value=0.5, seed=0):

@@ -1,4 +1,4 @@
-"""Reconstruction of a solution for display, and its rendering through the scene camera.
+"""Reconstruction of a solution for display: the triangles and values the image is made of.
 
 ``constant``: every leaf shows its own radiosity (the report's images).
 ``gouraud``: radiosity at mesh vertices, averaged over the leaves of the same
@@ -9,26 +9,42 @@ interpolated surface has no cracks and no bands. Where an occluder touches the
 surface (a D0 discontinuity, e.g. a table leg on the floor), vertices on the
 contact line are kept apart per side, so the step in radiosity stays sharp.
 
-Mitsuba renders the result: the triangles become an emissive mesh whose
-radiance is ``B / pi`` per vertex or per face, seen by the same sensor and
-film as the reference.
+With the solver's ``exact_direct`` option, direct lighting is evaluated exactly at the
+display's points (:func:`radiosity.direct.direct_irradiance`) and added to the hierarchical
+solution's indirect part. :mod:`radiosity.render` turns a :class:`Reconstruction` into an image.
 """
 
 from __future__ import annotations
 
 import math
+import time
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from . import backend
 from . import geometry as geo
-from .mitsuba_scene import emissive_scene, render
+from .direct import direct_irradiance
+from .discontinuities import contact_segments
+from .formfactor import quadrature
+from .stats import ExactDirectStats
 from .tolerances import tol
 
 DISPLAYS = ("constant", "gouraud")
+
+
+@dataclass
+class Reconstruction:
+    """A solution as triangles with radiosity values, ready to render."""
+
+    vertices: np.ndarray  #: (n, 3) float, lifted off their surfaces by the ray offset
+    faces: np.ndarray  #: (m, 3) int
+    values: np.ndarray  #: (n, 3) radiosity per vertex, or (m, 3) per face
+    per_vertex: bool
+    display: str
+    exact_direct: ExactDirectStats | None = None
 
 
 def leaf_polygons(h, leaves):
@@ -104,7 +120,7 @@ def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
     pts3 = polys[corner_mask]  # (P, 3) corners, leaf-major
     p2 = geo.to_2d(pts3, frame)
     scale = max(float(np.ptp(p2, axis=0).max()), 1e-300)
-    r = 1e-7 * scale
+    r = tol.display_merge * scale
 
     # Merge coincident corners into unique vertices
     tree = cKDTree(p2)
@@ -216,45 +232,17 @@ def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
     return np.concatenate(verts3), np.array(faces, dtype=np.int64).reshape(-1, 3), np.concatenate(vals)
 
 
-def contact_segments(scene, k):
-    """Edges of other surfaces lying on surface ``k`` (an occluder touching it: D0 discontinuities).
 
-    Returns
-    -------
-    (m, 2, 3) float
-    """
-    s = scene.surfaces[k]
-    eps = 1e-6 * scene.diagonal
-    out = []
-    o2 = s.outer_2d()
-    holes = s.holes_2d()
-    for j, t in enumerate(scene.surfaces):
-        if j == k or abs(abs(float(t.normal @ s.normal)) - 1) < 1e-9:
-            continue  # parallel surfaces touch along no edge of theirs on this one
-        for c in [t.outer] + list(t.holes):
-            a, b = c, np.roll(c, -1, axis=0)
-            da, db = (a - s.outer[0]) @ s.normal, (b - s.outer[0]) @ s.normal
-            for i in np.nonzero((np.abs(da) < eps) & (np.abs(db) < eps))[0]:
-                mid = geo.to_2d(0.5 * (a[i] + b[i])[None], s.frame)
-                inside = geo.points_in_contour(mid, o2)[0] and not any(geo.points_in_contour(mid, hh)[0] for hh in holes)
-                if inside:
-                    out.append((a[i], b[i]))
-    return np.array(out).reshape(-1, 2, 3)
-
-
-def display_mesh(solution, display="gouraud"):
-    """The triangles and radiosity values of a solution's leaves for ``display``.
-
-    Returns
-    -------
-    vertices : (n, 3), faces : (m, 3), values : (n, 3) or (m, 3) radiosity, per_vertex : bool
-    """
+def reconstruct(solution, display="gouraud") -> Reconstruction:
+    """The triangles and radiosity values of a solution's leaves for ``display``
+    (with the solver's ``exact_direct`` option, exact direct lighting at the display's points)."""
+    if display not in DISPLAYS:
+        raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
     if getattr(solution.options, "exact_direct", False):
-        key = ("display", display)
-        if key not in solution.cache:
-            solution.cache[key] = _exact_direct_mesh(solution, display)
-        return solution.cache[key]
-    return _display_mesh(solution, display)
+        (v, f, c, per_vertex), st = _exact_direct_mesh(solution, display)
+        return Reconstruction(v, f, c, per_vertex, display, st)
+    v, f, c, per_vertex = _display_mesh(solution, display)
+    return Reconstruction(v, f, c, per_vertex, display)
 
 
 def _display_mesh(solution, display, values=None, vertex_add=None):
@@ -276,22 +264,16 @@ def _display_mesh(solution, display, values=None, vertex_add=None):
 
 
 def _exact_direct_mesh(solution, display):
-    """:func:`display_mesh` with exact direct lighting: ``E + rho (H_exact + H - H_direct)``, the
+    """:func:`reconstruct` with exact direct lighting: ``E + rho (H_exact + H - H_direct)``, the
     hierarchical indirect part ``H - H_direct`` reconstructed as usual and the exact direct
-    irradiance (:func:`radiosity.exact_dm.direct_irradiance`) evaluated at the display's vertices
+    irradiance (:func:`radiosity.direct.direct_irradiance`) evaluated at the display's vertices
     (``gouraud``) or at each leaf's quadrature points (``constant``).
 
-    Writes ``solution.cache["exact_direct_stats"]``: ``points`` evaluated, ``time_s``, and
-    ``vertex_change``: the sum over displayed values of ``|exact - plain|`` over that of the plain
-    display's values (the effect of exact direct lighting on its own).
+    Returns the display mesh and :class:`~radiosity.stats.ExactDirectStats`: ``points``
+    evaluated, ``time_s``, and ``vertex_change``: the sum over displayed values of ``|exact -
+    plain|`` over that of the plain display's values (the effect of exact direct lighting on
+    its own).
     """
-    import time
-
-    from .exact_dm import direct_irradiance
-    from .formfactor import quadrature
-
-    if display not in DISPLAYS:
-        raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
     if solution.H_direct is None:
         raise ValueError("the solution carries no hierarchical direct part: solve with exact_direct=True")
     scene, h = solution.scene, solution.hierarchy
@@ -319,63 +301,6 @@ def _exact_direct_mesh(solution, display):
     t = time.perf_counter() - t0
     plain = _display_mesh(solution, display)[2]
     change = float(np.abs(res[2] - plain).sum() / max(float(np.abs(plain).sum()), 1e-300))
-    solution.cache["exact_direct_stats"] = {"points": int(count[0]), "time_s": t, "vertex_change": change}
-    return res
+    return res, ExactDirectStats(points=int(count[0]), time_s=t, vertex_change=change)
 
 
-#: the display render is split into this many passes of spp / PASSES samples (see render_solution)
-PASSES = 4
-
-
-def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None,
-                    return_nonfinite=False):
-    """Render a solution through its scene's camera, ``-> (h, w, 3) float32`` linear radiance
-    (and, with ``return_nonfinite``, the number of pixels with no finite pass, shown black).
-
-    Mitsuba returns NaN for a sample that hits a very thin triangle of an interpolated mesh
-    attribute (seen on Delaunay slivers a fraction of a millimetre wide along a wall's edge),
-    and one such sample spoils its pixel. The render is split into :data:`PASSES` passes with
-    their own seeds, and each pixel averages its finite passes, so a NaN sample costs that
-    pixel a pass rather than its value.
-    """
-    mi = backend.mitsuba(variant)
-    v, f, c, per_vertex = display_mesh(solution, display)
-    kw = {"vertex_radiance": c / math.pi} if per_vertex else {"face_radiance": c / math.pi}
-    passes = PASSES if spp >= PASSES and spp % PASSES == 0 else 1
-    per = spp // passes
-    ms = emissive_scene(mi, solution.scene.camera, v, f, spp=per, resolution=resolution, **kw)
-    total, count = None, None
-    for k in range(passes):
-        img = render(mi, ms, seed=seed * passes + k, spp=per).astype(np.float64)
-        ok = np.isfinite(img).all(axis=-1)
-        img[~ok] = 0.0
-        total = img if total is None else total + img
-        count = ok.astype(np.int64) if count is None else count + ok
-    bad = count == 0
-    out = (total / np.maximum(count, 1)[..., None]).astype(np.float32)
-    return (out, int(bad.sum())) if return_nonfinite else out
-
-
-def surface_labels(scene, *, spp=16, variant=None):
-    """Which surface each pixel sees entirely, ``-> (h, w) int`` (``-1``: background or an edge pixel).
-
-    Rendered through the scene camera with the same film as every other image:
-    each surface emits ``(k + 1, (k + 1)^2, 1)``; a pixel whose samples all hit
-    surface ``k`` has exactly those values.
-    """
-    mi = backend.mitsuba(variant)
-    verts, faces, vals = [], [], []
-    base = 0
-    for k, s in enumerate(scene.surfaces):
-        v, f = s.triangles()
-        verts.append(v)
-        faces.append(f + base)
-        vals.append(np.tile([k + 1.0, (k + 1.0) ** 2, 1.0], (len(f), 1)))
-        base += len(v)
-    ms = emissive_scene(mi, scene.camera, np.concatenate(verts), np.concatenate(faces),
-                        face_radiance=np.concatenate(vals), spp=spp)
-    img = render(mi, ms, seed=0, spp=spp).astype(np.float64)
-    k = np.rint(img[..., 0])
-    pure = (np.abs(img[..., 0] - k) < 1e-4) & (np.abs(img[..., 1] - k * k) < 1e-3 * np.maximum(k * k, 1)) \
-        & (np.abs(img[..., 2] - 1.0) < 1e-5) & (k >= 1)
-    return np.where(pure, k - 1, -1).astype(np.int64)

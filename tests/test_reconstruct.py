@@ -1,20 +1,55 @@
-"""Reconstruction for display: no cracks at T-vertices, exact coverage, values where they belong."""
+"""Reconstruction for display: no cracks at T-vertices, exact coverage, values where they belong;
+exact direct lighting."""
 
-import math
 from collections import Counter
 
 import numpy as np
 import pytest
 
 from radiosity import geometry as geo
-from radiosity.display import constant_mesh, display_mesh, gouraud_mesh, surface_labels
-from radiosity.scene import load_scene
-from radiosity.solver import solve
+from radiosity.meshers import build_mesh
+from radiosity.reconstruct import constant_mesh, gouraud_mesh, reconstruct
+from radiosity.scene import builtin_scenes, load_scene
+from radiosity.solver import SolveOptions, solve
+
+
+def _solve_and_check(s, m):
+    """Solve with and without exact direct lighting on one exact-dm mesh, and check both displays."""
+    plain = solve(s, m, SolveOptions(bf_eps=1e-3), progress=False)
+    exact = solve(s, m, SolveOptions(bf_eps=1e-3, exact_direct=True), progress=False)
+    assert plain.stats.residual < 1e-6
+    # the option changes the display only
+    assert np.array_equal(plain.B, exact.B) and plain.H_direct is None
+    for sol in (plain, exact):
+        r = reconstruct(sol, "gouraud")
+        assert r.per_vertex and np.all(np.isfinite(r.values)) and r.values.min() >= 0
+    x = r.exact_direct
+    assert x.points > 0 and 0 < x.vertex_change < 0.2
+    # the hierarchical direct part never exceeds the gathered total
+    leaves = exact.hierarchy.leaves
+    assert np.all(exact.H_direct[leaves] <= exact.H[leaves] * (1 + 1e-9) + 1e-12)
+    return exact
+
+
+def test_triangle_occluder_solves_with_exact_direct(scene, mesh):
+    """Solved with and without exact direct lighting: the same radiosities, finite displays (Gouraud
+    and constant)."""
+    s = scene("triangle-occluder")
+    sol = _solve_and_check(s, mesh(s, "exact-dm"))
+    assert np.all(np.isfinite(reconstruct(sol, "constant").values))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene_name", [n for n in builtin_scenes() if n != "triangle-occluder"])
+def test_every_scene_solves_with_exact_direct(scene, mesh, scene_name):
+    s = scene(scene_name)
+    _solve_and_check(s, mesh(s, "exact-dm"))
 
 
 @pytest.fixture(scope="module")
 def solution():
-    return solve(load_scene("triangle-occluder"), progress=False)
+    s = load_scene("triangle-occluder")
+    return solve(s, build_mesh(s), progress=False)
 
 
 def _tri_areas(v, f):
@@ -74,7 +109,8 @@ def test_constant_mesh_faces_carry_leaf_values(solution):
 
 def test_display_lifts_back_to_back_polygons_apart(solution):
     """The occluder's two back-to-back triangles end up on their own front sides."""
-    v, f, c, per_vertex = display_mesh(solution, "constant")
+    r = reconstruct(solution, "constant")
+    v, f = r.vertices, r.faces
     h = solution.hierarchy
     top = solution.scene.surface_index("occluder_top")
     y_plane = solution.scene.surfaces[top].outer[0, 1]
@@ -84,29 +120,3 @@ def test_display_lifts_back_to_back_polygons_apart(solution):
     surf_of_face = h.surface[np.repeat(leaves, h.nverts[leaves] - 2)]
     assert np.all(ys[surf_of_face == top] > y_plane)
     assert np.all(ys[surf_of_face == solution.scene.surface_index("occluder_bottom")] < y_plane)
-
-
-def test_surface_labels_see_the_cornell_box():
-    """The label image puts the floor at the bottom, the light at the top centre, and marks edge pixels -1."""
-    scene = load_scene("cornell-box")
-    lab = surface_labels(scene)
-    h, w = lab.shape
-    assert lab[int(0.96 * h), w // 2] == scene.surface_index("floor")
-    ys, xs = np.nonzero(lab == scene.surface_index("light"))
-    assert ys.mean() < 0.2 * h and abs(xs.mean() - w / 2) < 0.05 * w
-    assert (lab == -1).mean() < 0.25
-    # red wall on the image's left (Cornell camera looks along +z, so +x is on the left)
-    assert lab[h // 2, w // 10] == scene.surface_index("red_wall")
-
-
-def test_solution_render_is_pixel_aligned(solution):
-    """Rendering the solution lights exactly the pixels the reference sees (same camera and film)."""
-    from radiosity.display import render_solution
-    from references.render import load_reference
-
-    img = render_solution(solution, "gouraud")
-    ref = load_reference(solution.scene).image
-    lit_ref = ref.sum(-1) > 1e-3
-    lit_img = img.sum(-1) > 1e-3
-    assert (lit_ref != lit_img).mean() < 0.005
-    assert math.isclose(img[lit_img].mean() / ref[lit_img].mean(), 1.0, rel_tol=0.1)

@@ -3,10 +3,10 @@ meshers that the report establishes."""
 
 import pytest
 
-from comparisons.harness import prepare, run_variant
-from comparisons.thresholds import Limit, check, load_thresholds
-from comparisons.variants import VariantError, load_variants
-from radiosity.meshing import build_mesh
+from radiosity.comparisons.harness import prepare, run_variant
+from radiosity.comparisons.thresholds import Limit, check, load_thresholds
+from radiosity.comparisons.variants import VariantError, load_variants
+from radiosity.meshers import build_mesh
 from radiosity.scene import load_scene
 
 
@@ -96,8 +96,8 @@ def test_quality_triangulation_has_few_slivers_where_splitting_has_many():
     elements under 10 degrees (measured 580 of 1072), the quality triangulation a few, all where
     two input constraints meet at a sharper angle (measured 85 of 5307)."""
     s = load_scene("vega-room")
-    split = build_mesh(s, "seed-split").stats["quality"]["slivers"]["min_angle_lt_10"]["count"]
-    quality = build_mesh(s, "approx-dm-quality").stats["quality"]["slivers"]["min_angle_lt_10"]["count"]
+    split = build_mesh(s, "seed-split").stats.quality["slivers"]["min_angle_lt_10"]["count"]
+    quality = build_mesh(s, "approx-dm-quality").stats.quality["slivers"]["min_angle_lt_10"]["count"]
     assert split >= 5 * quality, (split, quality)
 
 

@@ -1,0 +1,285 @@
+"""Exact direct illumination at points, by backprojection.
+
+:func:`direct_irradiance`: at a point ``x`` with normal ``n``, the visible part of each emitter
+is the emitter less the projections, from ``x`` onto the emitter's plane, of every polygon
+between (backprojection; polygon algebra with manifold3d's ``CrossSection`` in the emitter's
+unit frame as in :mod:`radiosity.shadows`), cut by ``x``'s tangent plane; Lambert's contour
+formula (:mod:`radiosity.formfactor`) over its contours (holes negative) gives the exact
+point-to-area form factor. The reconstruction's exact direct lighting
+(:mod:`radiosity.reconstruct`) and the comparison's shadow masks use it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import geometry as geo
+from .formfactor import point_to_polygons
+from .shadows import ReceiverFrame, receiver_region
+from .tolerances import tol
+
+#: points evaluated at once
+CHUNK = 4096
+
+
+def visible_part(scene, emitter, x, n, *, receiver=-1):
+    """The part of an emitter visible from point ``x`` (normal ``n``), in 3D.
+
+    Parameters
+    ----------
+    emitter : int
+        Surface index.
+    x, n : (3,) float
+    receiver : int
+        The surface ``x`` lies on (not an occluder of it).
+
+    Returns
+    -------
+    list of (k, 3) float
+        Contours (outer counter-clockwise seen from the emitter's front, holes clockwise); empty
+        when nothing is visible.
+    """
+    return visible_parts(scene, emitter, np.asarray(x, float)[None], np.asarray(n, float)[None],
+                         np.array([receiver]))[0]
+
+
+def visible_parts(scene, emitter, points, normals, receivers):
+    """:func:`visible_part` for many points, ``(n, 3), (n, 3), (n,) -> list of lists of contours``."""
+    bp = _Backprojection(scene, emitter)
+    out = []
+    X = np.asarray(points, float).reshape(-1, 3)
+    Nx = np.asarray(normals, float).reshape(-1, 3)
+    recv = np.asarray(receivers, np.int64).reshape(-1)
+    for s in range(0, len(X), CHUNK):
+        out += bp.visible(X[s:s + CHUNK], Nx[s:s + CHUNK], recv[s:s + CHUNK])
+    return out
+
+
+def _drop_spikes(c, sin_tol=1e-7, merge=1e-8):
+    """Remove the vertices of a 2D contour (unit frame) that repeat their predecessor (closer than
+    ``merge``) or where it runs straight on or folds back on itself (``|sin|`` of the turn below
+    ``sin_tol``), until none is left, ``(n, 2) -> (k, 2)``."""
+    while len(c) >= 3:
+        a = c - np.roll(c, 1, axis=0)
+        la = np.linalg.norm(a, axis=1)
+        dup = la < merge
+        if dup.any():
+            c = c[~dup]
+            continue
+        b = np.roll(c, -1, axis=0) - c
+        lb = np.roll(la, -1)
+        bad = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) <= sin_tol * la * lb
+        if not bad.any():
+            break
+        c = c[~bad]
+    return c
+
+
+class _Backprojection:
+    """What of one emitter each of a batch of points sees."""
+
+    def __init__(self, scene, e):
+        self.scene, self.e = scene, e
+        es = scene.surfaces[e]
+        self.es = es
+        self.ne, self.oe = es.normal, es.outer[0]
+        self.rf = ReceiverFrame.of(es)
+        self.region = receiver_region(es, self.rf)
+        self.eps = tol.feature * scene.diagonal
+        self.verts = np.concatenate([es.outer] + list(es.holes))
+        self.epieces, _ = geo.pad_polygons(es.convex_pieces())
+        uo = self.rf.to_unit(es.outer_2d())
+        self.ulo, self.uhi = uo.min(axis=0), uo.max(axis=0)
+        from scipy.spatial import ConvexHull
+
+        self.uhull = uo[ConvexHull(uo).vertices]  # counter-clockwise
+        #: visible contours below this area (unit frame) are numerical slivers
+        self.min_area = tol.sliver_area * self.region.area()
+        P, _, owner, pn = scene.convex_piece_arrays()
+        hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
+        front = (hp.max(axis=1) > self.eps) & (owner != e)
+        self.P, self.owner, self.pn = P[front], owner[front], pn[front]
+        self.hmin, self.hmax = hp[front].min(axis=1), hp[front].max(axis=1)
+        self.p0 = self.P[:, 0]
+        self.plo, self.phi = self.P.min(axis=1), self.P.max(axis=1)
+
+    def projections(self, X, recv):
+        """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons."""
+        eps = self.eps
+        hx = (X - self.oe) @ self.ne
+        lo = np.minimum(X, self.verts.min(axis=0)[None])
+        hi = np.maximum(X, self.verts.max(axis=0)[None])
+        cand = (self.hmax[None] > eps) & (self.hmin[None] < hx[:, None] - eps) & (hx[:, None] > eps)
+        cand &= self.owner[None] != recv[:, None]
+        cand &= np.all(self.plo[None] <= hi[:, None], axis=2) & np.all(self.phi[None] >= lo[:, None], axis=2)
+        dist = np.einsum("imk,mk->im", X[:, None, :] - self.p0[None], self.pn)
+        cand &= np.abs(dist) > eps
+        ii, kk = np.nonzero(cand)
+        if len(ii) == 0:
+            return ii, kk, np.zeros((0, 3, 2))
+        poly = self.P[kk]
+        ne = np.broadcast_to(self.ne, (len(ii), 3))
+        c1, e1 = geo.clip_polygons(poly, np.broadcast_to(self.oe + eps * self.ne, (len(ii), 3)), ne)
+        c2, e2 = geo.clip_polygons(c1, X[ii] - eps * self.ne, -ne)
+        ok = ~(e1 | e2)
+        ii, kk, c2 = ii[ok], kk[ok], c2[ok]
+        hxx = hx[ii][:, None]
+        hp = np.einsum("mvk,k->mv", c2 - self.oe, self.ne)
+        y = X[ii][:, None, :] + (c2 - X[ii][:, None, :]) * (hxx / np.maximum(hxx - hp, 1e-300))[..., None]
+        u2 = self.rf.to_unit(geo.to_2d(y.reshape(-1, 3), self.rf.frame)).reshape(len(ii), -1, 2)
+        ov = np.all(u2.min(axis=1) <= self.uhi, axis=1) & np.all(u2.max(axis=1) >= self.ulo, axis=1)
+        ii, kk, u2 = ii[ov], kk[ov], u2[ov]
+        # separating axes: an edge of the (convex) projection with the emitter's hull outside it,
+        # or an edge of the hull with the projection outside it
+        hull = self.uhull
+        sgn = np.sign(0.5 * (u2[..., 0] * np.roll(u2, -1, axis=1)[..., 1]
+                             - np.roll(u2, -1, axis=1)[..., 0] * u2[..., 1]).sum(axis=1))
+        d = np.roll(u2, -1, axis=1) - u2  # (m, W, 2)
+        cr = (d[:, :, None, 0] * (hull[None, None, :, 1] - u2[:, :, None, 1])
+              - d[:, :, None, 1] * (hull[None, None, :, 0] - u2[:, :, None, 0])) * sgn[:, None, None]
+        sep = np.any(np.all(cr < -1e-12, axis=2), axis=1)
+        hd = np.roll(hull, -1, axis=0) - hull  # counter-clockwise hull
+        cr2 = hd[None, None, :, 0] * (u2[:, :, None, 1] - hull[None, None, :, 1]) \
+            - hd[None, None, :, 1] * (u2[:, :, None, 0] - hull[None, None, :, 0])
+        sep |= np.any(np.all(cr2 < -1e-12, axis=1), axis=1)
+        return ii[~sep], kk[~sep], u2[~sep]
+
+    def visible(self, X, Nx, recv, return_form_factor=False):
+        """Visible contours per point (or, with ``return_form_factor``, the form factors ``(n,)``)."""
+        import manifold3d
+
+        n = len(X)
+        hx = (X - self.oe) @ self.ne
+        front = hx > self.eps
+        out_f = np.zeros(n)
+        out_c = [[] for _ in range(n)]
+        ii, _, u2 = self.projections(X, recv)
+        # projections counter-clockwise (padding repeats a vertex: zero-length edges)
+        u2n = np.roll(u2, -1, axis=1)
+        area = 0.5 * (u2[..., 0] * u2n[..., 1] - u2n[..., 0] * u2[..., 1]).sum(axis=1)
+        keep = area > 1e-14
+        flip = area < -1e-14
+        u2 = np.where(flip[:, None, None], u2[:, ::-1], u2)
+        keep |= flip
+        ii, u2 = ii[keep], u2[keep]
+        # umbra: one projected convex piece holds the whole emitter
+        ue = self.rf.to_unit(self.es.outer_2d())
+        ea, eb = u2, np.roll(u2, -1, axis=1)
+        d = eb - ea
+        cr = d[:, :, None, 0] * (ue[None, None, :, 1] - ea[:, :, None, 1]) \
+            - d[:, :, None, 1] * (ue[None, None, :, 0] - ea[:, :, None, 0])  # (m, W, emitter vertices)
+        holds = np.all(cr >= -1e-12, axis=(1, 2))
+        umbra = np.zeros(n, bool)
+        umbra[ii[holds]] = True
+        shadowed = np.zeros(n, bool)
+        shadowed[ii] = True
+        plain = front & ~shadowed
+        if return_form_factor and plain.any():
+            idx = np.nonzero(plain)[0]
+            m = len(self.epieces)
+            polys = np.repeat(self.epieces[None], len(idx), axis=0).reshape(-1, *self.epieces.shape[1:])
+            pts = np.repeat(X[idx], m, axis=0)[:, None, :]
+            nrm = np.repeat(Nx[idx], m, axis=0)
+            out_f[idx] = point_to_polygons(pts, nrm, polys)[:, 0].reshape(len(idx), m).sum(axis=1)
+        order = np.argsort(ii, kind="stable")
+        ii, u2 = ii[order], u2[order]
+        starts = np.searchsorted(ii, np.arange(n))
+        ends = np.searchsorted(ii, np.arange(n), side="right")
+        _, uu, vv, _ = self.rf.frame
+        todo = np.nonzero(front & ~umbra & (shadowed | (not return_form_factor)))[0]
+        o3 = geo.to_3d(self.rf.from_unit(np.zeros((1, 2))), self.rf.frame)[0]
+        big = np.array([[-4.0, -4.0], [5.0, -4.0], [5.0, 5.0], [-4.0, 5.0]])
+        fx, fc = [], []  # point and contour of every visible contour, for the form factors
+        for i in todo:
+            cs = self.region
+            if ends[i] > starts[i]:
+                cs = cs - manifold3d.CrossSection(list(u2[starts[i]:ends[i]]), manifold3d.FillRule.NonZero)
+            # x's tangent plane: keep the side in front of x
+            g3 = Nx[i]
+            ev = (self.verts - X[i]) @ g3
+            if ev.max() <= 0:
+                continue
+            if ev.min() < 0:
+                # (y - x).n >= 0 with y = to_3d(from_unit(q)): linear in the unit coordinates q
+                c0 = float((o3 - X[i]) @ g3)
+                gu = float(uu @ g3) * self.rf.scale
+                gv = float(vv @ g3) * self.rf.scale
+                half = geo.clip_convex(big, np.zeros(2), np.array([gu, gv]), -c0)
+                if len(half) < 3:
+                    continue
+                cs = cs ^ manifold3d.CrossSection([half], manifold3d.FillRule.Positive)
+            # pieces sharing an edge project to edges collinear up to rounding: the difference can
+            # leave spikes and slivers of no area along them
+            polys = [c for c in (_drop_spikes(np.asarray(c, dtype=float)) for c in cs.to_polygons())
+                     if len(c) >= 3 and abs(geo.signed_area_2d(c)) > self.min_area]
+            if return_form_factor:
+                fx.extend([i] * len(polys))
+                fc.extend(polys)
+            else:
+                out_c[i] = [self.rf.to_3d(np.asarray(c, dtype=float)) for c in polys]
+        if return_form_factor and fc:
+            # Lambert's contour formula over all visible contours at once (holes count negative)
+            k = np.array([len(c) for c in fc])
+            pid = np.repeat(np.array(fx), k)
+            p = self.rf.to_3d(np.concatenate(fc))
+            start = np.repeat(np.cumsum(k) - k, k)
+            nxt = np.arange(len(p)) + 1
+            nxt = np.where(nxt - start == np.repeat(k, k), start, nxt)
+            r, rn = p - X[pid], p[nxt] - X[pid]
+            c = np.cross(r, rn)
+            cn = np.linalg.norm(c, axis=1)
+            theta = np.arctan2(cn, np.einsum("ij,ij->i", r, rn))
+            ok = cn > 1e-300
+            term = np.where(ok, theta * np.einsum("ij,ij->i", c, Nx[pid]) / np.where(ok, cn, 1.0), 0.0)
+            f = -np.bincount(pid, weights=term, minlength=n) / (2 * math.pi)
+            sel = np.unique(pid)
+            out_f[sel] = np.maximum(f[sel], 0.0)
+        return out_f if return_form_factor else out_c
+
+
+def direct_irradiance(scene, points, normals, receivers=None, *, toward=None, emitters=None):
+    """Exact direct irradiance (in radiosity units: ``sum_e pi L_e F(x -> visible part of e)``).
+
+    Parameters
+    ----------
+    points : (n, 3) float
+    normals : (n, 3) float
+        Unit normals (the side the points receive light on).
+    receivers : (n,) int, optional
+        The surface each point lies on (it does not occlude the point).
+    toward : (n, 3) float, optional
+        Move each point ``tol.inset`` x the scene diagonal towards this point first (into the
+        elements around a vertex).
+    emitters : sequence of int, optional
+        Default: all emitters.
+
+    Returns
+    -------
+    (n, 3) float
+    """
+    X = np.asarray(points, dtype=float).reshape(-1, 3)
+    Nx = np.asarray(normals, dtype=float).reshape(-1, 3)
+    if Nx.shape != X.shape:
+        raise ValueError(f"points {X.shape} and normals {Nx.shape} differ in shape")
+    if not np.all(np.isfinite(X)) or not np.all(np.isfinite(Nx)):
+        raise ValueError("points and normals must be finite")
+    nl = np.linalg.norm(Nx, axis=1)
+    if len(nl) and np.abs(nl - 1).max() > 1e-6:
+        raise ValueError("normals must be unit vectors")
+    recv = np.full(len(X), -1, np.int64) if receivers is None else np.asarray(receivers, dtype=np.int64)
+    if toward is not None:
+        d = np.asarray(toward, dtype=float) - X
+        dl = np.linalg.norm(d, axis=1, keepdims=True)
+        X = X + np.where(dl > 0, d / np.maximum(dl, 1e-300), 0.0) * np.minimum(dl, tol.inset * scene.diagonal)
+    H = np.zeros((len(X), 3))
+    for e in (scene.emitters if emitters is None else emitters):
+        L = scene.material_of(scene.surfaces[e]).radiance
+        bp = _Backprojection(scene, e)
+        f = np.zeros(len(X))
+        for s in range(0, len(X), CHUNK):
+            sl = slice(s, s + CHUNK)
+            f[sl] = bp.visible(X[sl], Nx[sl], recv[sl], return_form_factor=True)
+        H += f[:, None] * (math.pi * np.asarray(L))[None, :]
+    return H

@@ -1,0 +1,241 @@
+"""Constrained Delaunay triangulation of a surface's convex pieces (Shewchuk's Triangle).
+
+:func:`cdt_piece` triangulates one convex piece with constraint segments inside it (shadow
+contours, discontinuity segments), with or without Triangle's quality refinement, and adds
+the result to the surface's :class:`~radiosity.meshers.tree.Tree`: the piece over convex
+groups of its triangles (:func:`convex_groups`) over the triangles.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import geometry as geo
+from ..tolerances import tol
+
+#: Triangle stops inserting Steiner points past this many (a safety net)
+STEINER_LIMIT = 20000
+
+
+def split_segments(segs, eps):
+    """Split 2D segments at their mutual intersections and at vertices lying on them.
+
+    Parameters
+    ----------
+    segs : (m, 2, 2) float
+
+    Returns
+    -------
+    vertices : (n, 2) float, merged within ``eps``
+    edges : (k, 2) int
+    """
+    a, b = segs[:, 0], segs[:, 1]
+    d = b - a
+    m = len(segs)
+    cuts = [[0.0, 1.0] for _ in range(m)]
+    # pairwise proper intersections
+    i, j = np.triu_indices(m, k=1)
+    den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
+    ok = np.abs(den) > 1e-300
+    w = a[j] - a[i]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
+        u = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
+    hit = ok & (t > -1e-12) & (t < 1 + 1e-12) & (u > -1e-12) & (u < 1 + 1e-12)
+    for ii, jj, tt, uu in zip(i[hit], j[hit], t[hit], u[hit]):
+        cuts[ii].append(float(np.clip(tt, 0, 1)))
+        cuts[jj].append(float(np.clip(uu, 0, 1)))
+    # endpoints lying on other segments (T-junctions, collinear overlaps)
+    pts = np.concatenate([a, b])
+    for k in range(m):
+        ll = float(d[k] @ d[k])
+        if ll <= 0:
+            continue
+        tt = ((pts - a[k]) @ d[k]) / ll
+        perp = np.abs((pts[:, 0] - a[k, 0]) * d[k, 1] - (pts[:, 1] - a[k, 1]) * d[k, 0]) / math.sqrt(ll)
+        on = (perp < eps) & (tt > 0) & (tt < 1)
+        cuts[k].extend(tt[on].tolist())
+    verts, edges, original = [], [], []
+    for k in range(m):
+        ts = np.unique(np.round(np.array(cuts[k]), 12))
+        p = a[k] + ts[:, None] * d[k]
+        base = len(verts)
+        verts.extend(p)
+        original.extend((ts == 0.0) | (ts == 1.0))
+        edges.extend((base + q, base + q + 1) for q in range(len(p) - 1))
+    verts = np.array(verts)
+    original = np.array(original)
+    # merge coincident vertices
+    label = np.arange(len(verts))
+    for x, y in close_pairs(verts, eps):
+        rx, ry = label[x], label[y]
+        while label[rx] != rx:
+            rx = label[rx]
+        while label[ry] != ry:
+            ry = label[ry]
+        if rx != ry:
+            label[max(rx, ry)] = min(rx, ry)
+    for k in range(len(label)):
+        r = k
+        while label[r] != r:
+            r = label[r]
+        label[k] = r
+    uniq, inv = np.unique(label, return_inverse=True)
+    # each merged vertex sits where its first contour vertex is (the segments' own end points
+    # win over cut points, and earlier contours, the outline first, over later ones)
+    rep = np.full(len(uniq), -1)
+    for k in np.argsort(~original, kind="stable"):
+        if rep[inv[k]] < 0:
+            rep[inv[k]] = k
+    edges = inv[np.array(edges)]
+    edges = edges[edges[:, 0] != edges[:, 1]]
+    edges = np.unique(np.sort(edges, axis=1), axis=0)
+    return verts[rep], edges
+
+
+def close_pairs(points, eps):
+    """Index pairs ``(i, j)``, ``i < j``, of 2D points at most ``eps`` apart, sorted.
+
+    The points are swept in order of x; only neighbours within ``eps`` in x are compared.
+    """
+    p = np.asarray(points, dtype=float)
+    order = np.argsort(p[:, 0], kind="stable")
+    xs = p[order, 0]
+    end = np.searchsorted(xs, xs + eps, side="right")
+    pairs = []
+    for a in np.nonzero(end - np.arange(len(p)) > 1)[0].tolist():
+        i = int(order[a])
+        for j in order[a + 1:end[a]].tolist():
+            if math.hypot(p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]) <= eps:
+                pairs.append((min(i, j), max(i, j)))
+    return sorted(pairs)
+
+
+def ccw(v, f):
+    """Triangles ``(t, 3)`` reordered counter-clockwise."""
+    a = v[f[:, 1]] - v[f[:, 0]]
+    b = v[f[:, 2]] - v[f[:, 0]]
+    cw = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] < 0
+    f = f.copy()
+    f[cw] = f[cw][:, ::-1]
+    return f
+
+
+def convex_groups(v, f, max_vertices=8):
+    """Group a triangulation into convex polygons (Hertel-Mehlhorn style greedy merging).
+
+    Adjacent groups are merged across their longest shared edges first while the union
+    stays convex and has at most ``max_vertices`` vertices.
+
+    Parameters
+    ----------
+    v : (n, 2) float
+    f : (t, 3) int, counter-clockwise
+
+    Returns
+    -------
+    list of dict with ``polygon`` ((k, 2) float, counter-clockwise) and ``triangles`` (indices)
+    """
+    vl = [tuple(x) for x in np.asarray(v, dtype=float).tolist()]
+    loops = {k: list(map(int, tri)) for k, tri in enumerate(f)}
+    members = {k: [k] for k in range(len(f))}
+    owner = list(range(len(f)))
+    edge_tri = {}
+    for k, tri in enumerate(f):
+        for a, b in ((tri[0], tri[1]), (tri[1], tri[2]), (tri[2], tri[0])):
+            edge_tri[(int(a), int(b))] = k
+    shared = [(a, b) for (a, b) in edge_tri if (b, a) in edge_tri and a < b]
+    shared.sort(key=lambda e: -float(np.linalg.norm(v[e[0]] - v[e[1]])))
+
+    def find(k):
+        while owner[k] != k:
+            owner[k] = owner[owner[k]]
+            k = owner[k]
+        return k
+
+    for a, b in shared:
+        g1, g2 = find(edge_tri[(a, b)]), find(edge_tri[(b, a)])
+        if g1 == g2:
+            continue
+        l1, l2 = loops[g1], loops[g2]
+        if (a, b) not in zip(l1, l1[1:] + l1[:1]) or (b, a) not in zip(l2, l2[1:] + l2[:1]):
+            continue
+        i1 = l1.index(a)
+        r1 = l1[i1 + 1:] + l1[:i1 + 1]  # starts after a, ends with a  -> b ... a
+        i2 = l2.index(b)
+        r2 = l2[i2 + 1:] + l2[:i2 + 1]  # b's successor ... b: a ... b
+        merged = r1 + r2[1:-1]
+        if len(merged) > max_vertices + 2:
+            continue
+        poly = [vl[k] for k in merged]
+        if not geo.is_convex_pts(poly) or \
+                (len(poly) > max_vertices and len(geo.remove_collinear_pts(poly)) > max_vertices):
+            continue
+        # keep the vertex loop (collinear points included) so later merges find shared edges
+        loops[g1] = merged
+        members[g1] += members.pop(g2)
+        del loops[g2]
+        owner[g2] = g1
+    out = []
+    for g, loop in loops.items():
+        out.append({"polygon": np.array(geo.remove_collinear_pts([vl[k] for k in loop])), "triangles": members[g]})
+    return out
+
+
+def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_area=0.0, hierarchy="tree",
+              regions=None):
+    """Constrained Delaunay triangulation of one convex piece of a surface, added to its tree.
+
+    Parameters
+    ----------
+    t : Tree
+        The surface's tree; the piece becomes a root (``tree``: over convex groups of its
+        triangles, over the triangles) or each triangle a root (``flat``).
+    p2 : (k, 2) float
+        The piece, counter-clockwise, in the surface frame.
+    segs : (m, 2, 2) float
+        Constraint segments inside the piece, its outline included.
+    scale : float
+        The surface's size: vertices closer than ``tol.pslg_snap * scale`` are one.
+    area : float
+        The surface's area (``max_area`` is a fraction of it).
+    regions : callable, optional
+        ``regions((t, 2) centroids) -> list of int``: the region label of each triangle.
+
+    Returns
+    -------
+    (t, 3, 2) float
+        The triangles.
+    """
+    import triangle
+
+    # snap: vertices closer than tol.pslg_snap of the surface's size are one (near-duplicates
+    # would make quality refinement insert points without end)
+    verts, edges = split_segments(segs, tol.pslg_snap * scale)
+    opts = "p"
+    if quality:
+        opts += f"q{min_angle:g}S{STEINER_LIMIT}"
+        if max_area > 0:
+            opts += f"a{max_area * area:.10g}"
+    out = triangle.triangulate({"vertices": verts, "segments": edges}, opts)
+    tv, tf = out["vertices"], ccw(out["vertices"], out["triangles"])
+    tris = tv[tf]  # (t, 3, 2)
+    region = regions(tris.mean(axis=1)) if regions is not None else [-1] * len(tris)
+    if hierarchy == "tree":
+        root = t.add(p2)
+        t.alive[root] = False
+        for group in convex_groups(tv, tf):
+            if len(group["triangles"]) == 1:
+                k = group["triangles"][0]
+                t.add(tris[k], root, region[k])
+                continue
+            g = t.add(group["polygon"], root)
+            t.alive[g] = False
+            for k in group["triangles"]:
+                t.add(tris[k], g, region[k])
+    else:
+        for k in range(len(tris)):
+            t.add(tris[k], -1, region[k])
+    return tris

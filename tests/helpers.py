@@ -1,0 +1,76 @@
+"""Small helpers shared by the tests, in plain numpy (independent of the library's own)."""
+
+import math
+
+import numpy as np
+
+from radiosity import geometry as geo
+
+
+def dist_to_segments(points, a, b):
+    """Distance of each point to the nearest of the segments ``a[k]-b[k]``, ``(n, d) -> (n,)``."""
+    points = np.asarray(points, dtype=float)
+    if len(a) == 0:
+        return np.full(len(points), np.inf)
+    d = b - a
+    ll = np.maximum((d * d).sum(1), 1e-300)
+    out = []
+    for s0 in range(0, len(points), 64):
+        p = points[s0:s0 + 64]
+        t = np.clip(((p[:, None, :] - a[None]) * d[None]).sum(-1) / ll[None], 0.0, 1.0)
+        out.append(np.linalg.norm(p[:, None, :] - (a[None] + t[..., None] * d[None]), axis=-1).min(axis=1))
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def inside_even_odd(points, contours):
+    """Even-odd containment of 2D points in a set of contours, ``(n, 2) -> (n,) bool``."""
+    inside = np.zeros(len(points), dtype=bool)
+    for c in contours:
+        inside ^= geo.points_in_contour(points, c)
+    return inside
+
+
+def polygon_area_2d(c):
+    """Signed area of a 2D contour (shoelace)."""
+    c = np.asarray(c, dtype=float)
+    q = np.roll(c, -1, axis=0)
+    return 0.5 * float(np.sum(c[:, 0] * q[:, 1] - q[:, 0] * c[:, 1]))
+
+
+def assert_convex_ccw_3d(piece, normal):
+    """``piece`` is a planar, convex, simple polygon running counter-clockwise
+    seen from the side ``normal`` points to. Checked independently of the
+    library: every turn is a left turn (up to 1e-9 of the squared size) and the
+    turns add up to exactly one revolution (so it does not wind twice)."""
+    p = np.asarray(piece, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    assert len(p) >= 3
+    assert newell(p) @ n > 0
+    e = np.roll(p, -1, axis=0) - p
+    e = e[np.linalg.norm(e, axis=1) > 0]
+    size2 = float((np.linalg.norm(e, axis=1).max()) ** 2)
+    e_next = np.roll(e, -1, axis=0)
+    turns = np.cross(e, e_next) @ n
+    assert turns.min() >= -1e-9 * size2, turns
+    # planar: every vertex within 1e-9 of the size from the plane
+    assert np.abs((p - p[0]) @ n).max() <= 1e-9 * math.sqrt(size2)
+    angles = np.arctan2(turns, np.einsum("ij,ij->i", e, e_next))
+    assert abs(angles.sum() - 2 * math.pi) <= 1e-6
+
+
+def assert_convex_ccw_2d(piece):
+    """The 2D version of :func:`assert_convex_ccw_3d`."""
+    p3 = np.column_stack([np.asarray(piece, dtype=float), np.zeros(len(piece))])
+    assert_convex_ccw_3d(p3, [0.0, 0.0, 1.0])
+
+
+def newell(contour):
+    return geo.area_vector(np.asarray(contour, dtype=float))
+
+
+def fresh_render(scene, spp=64, passes=16, seed=1234):
+    """A path-traced render in independent passes, ``-> (mean, variance, degrees of freedom)``."""
+    from radiosity.references.render import render_passes
+
+    mean, var, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
+    return mean, var, passes - 1
