@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Set up and run the test suite (the default run leaves out tests marked slow; add -m "" for all).
+# Set up, lint (ruff) and run the test suite (the default run leaves out tests marked slow; add -m ""
+# for all).
 # Also installs Debian's chromium for the test that opens a comparison report in a browser.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,4 +10,6 @@ bash scripts/setup.sh
 command -v chromium >/dev/null || apt_install chromium || true
 export RADIOSITY_PROGRESS=0
 export RADIOSITY_REQUIRE_BROWSER=1
+# lint first (seconds): the configuration is in pyproject.toml
+.venv/bin/ruff check .
 .venv/bin/python -m pytest -q "$@"
