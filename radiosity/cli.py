@@ -240,8 +240,7 @@ def _option_type(opt):
 def _add_options(parser, options):
     """Flags for :class:`~radiosity.options.Option` objects (default None: the schema's default applies)."""
     for o in options:
-        default = "Mitsuba's llvm_ad_rgb" if o.name == "variant" else f"{o.default!r}"
-        text = f"{o.help} ({o.describe()}; default {default})"
+        text = f"{o.help} ({o.describe()}" + (f"; default {o.default!r})" if o.default is not None else ")")
         if o.type is bool:
             parser.add_argument(o.flag, action=argparse.BooleanOptionalAction, default=None, help=text)
         else:

@@ -72,14 +72,18 @@ class Option:
         if self.type is str:
             return "a string"
         kind = "an integer" if self.type is int else "a number"
+
+        def num(x):
+            return f"{x:d}" if isinstance(x, int) else f"{x:g}"
+
         if self.low is None and self.high is None:
             return f"{kind}" if self.type is int else "a finite number"
         if self.high is None:
-            return f"{kind} {'>' if self.low_open else '>='} {self.low:g}"
+            return f"{kind} {'>' if self.low_open else '>='} {num(self.low)}"
         if self.low is None:
-            return f"{kind} {'<' if self.high_open else '<='} {self.high:g}"
+            return f"{kind} {'<' if self.high_open else '<='} {num(self.high)}"
         lo, hi = "(" if self.low_open else "[", ")" if self.high_open else "]"
-        return f"{kind} in {lo}{self.low:g}, {self.high:g}{hi}"
+        return f"{kind} in {lo}{num(self.low)}, {num(self.high)}{hi}"
 
     def check(self, value, where=""):
         """``value`` if it is valid (ints widened to float where a float is expected), else

@@ -71,9 +71,9 @@ class SolveOptions:
     max_iterations: int = option_field(5000, "Jacobi iterations per solve at most", low=1)
     max_elements: int = option_field(
         400_000, "refinement stops subdividing past this many elements (a safety net)", low=1)
-    seed: int = option_field(0, "seed of the shadow rays and of the display render", low=0, high=2**63 - 1)
+    seed: int = option_field(0, "seed of the shadow rays and of the display render", low=0, high=2**32 - 1)
     variant: str | None = option_field(
-        None, "Mitsuba variant (default llvm_ad_rgb, or $RADIOSITY_VARIANT)", type=str, nullable=True)
+        None, "Mitsuba variant (default: $RADIOSITY_VARIANT, else llvm_ad_rgb)", type=str, nullable=True)
     exact_direct: bool = option_field(
         False, "display direct lighting evaluated exactly at the display's points (the visible part of each "
         "emitter by backprojection, radiosity.direct) plus the hierarchical solution's indirect part")

@@ -64,7 +64,7 @@ _SPLIT_OPTIONS = (
     Option("pregrid_size", 0.0, "first cut every surface by a grid of this spacing, in scene units (0: none)", low=0.0),
     Option("hierarchy", "flat", "flat: every piece a root (the report); tree: the splits form a BSP under each surface",
            choices=("flat", "tree")),
-    Option("seed", 0, "seed of the random split order", low=0, high=2**63 - 1),
+    Option("seed", 0, "seed of the random split order", low=0, high=2**32 - 1),
 )
 
 
