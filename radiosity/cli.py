@@ -52,9 +52,10 @@ def cmd_reference(args):
 
     s = load_scene(args.scene)
     path, meta = write_reference(s, args.out, spp=args.spp, passes=args.passes or DEFAULT_PASSES, seed=args.seed,
-                                 resolution=args.resolution, variant=args.variant)
+                                 resolution=args.resolution, variant=args.variant, until=args.until)
     e = meta["rel_stderr"]
-    print(f"wrote {path} (+ .json, .png): {meta['resolution'][0]}x{meta['resolution'][1]}, {meta['spp']} spp, "
+    print(f"wrote {path} (+ .json, .png): {meta['resolution'][0]}x{meta['resolution'][1]}, {meta['spp']} spp "
+          f"in {meta['passes']} passes, "
           f"{meta['render_time_s']} s; relative standard error: image mean {e['image_mean']:.2e}, "
           f"lit-region mean {e['lit_mean']:.2e}, lit pixel median {e['lit_pixel_median']:.2e}")
     return 0
@@ -296,7 +297,12 @@ def build_parser():
     sp = sub.add_parser("reference", help="path-trace a reference image with Mitsuba 3")
     sp.add_argument("scene")
     sp.add_argument("--spp", type=int, default=2048, help="samples per pixel (default 2048)")
-    sp.add_argument("--passes", type=int, default=None, help="independent passes for the variance (default 16)")
+    sp.add_argument("--passes", type=int, default=None,
+                    help="independent passes of spp / passes samples each, for the variance (default 16); an "
+                         "interrupted render resumes from its last pass when run again with the same settings")
+    sp.add_argument("--until", type=float, default=None, metavar="REL",
+                    help="stop early, after at least 16 passes, once the median relative standard error of the "
+                         "lit pixels is at most REL (e.g. 0.005)")
     sp.add_argument("--seed", type=int, default=0)
     sp.add_argument("--resolution", type=_resolution, default=None, help="WIDTHxHEIGHT (default: the scene camera's)")
     sp.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")

@@ -46,16 +46,57 @@ class Reference:
     path: Path
 
 
-def regenerate_command(scene_name, spp=DEFAULT_SPP, seed=DEFAULT_SEED):
-    return f"radiosity reference {scene_name} --spp {spp} --seed {seed}"
+def regenerate_command(scene_name, spp=DEFAULT_SPP, seed=DEFAULT_SEED, passes=DEFAULT_PASSES, until=None):
+    cmd = f"radiosity reference {scene_name} --spp {spp} --seed {seed}"
+    if passes != DEFAULT_PASSES:
+        cmd += f" --passes {passes}"
+    if until is not None:
+        cmd += f" --until {until:g}"
+    return cmd
+
+
+#: passes rendered before ``until`` is first checked (a variance from fewer passes is too rough)
+MIN_PASSES = 16
+
+
+def checkpoint_path(path):
+    """The file where an unfinished reference keeps its passes so far (beside the output)."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.partial.npz")
+
+
+def _load_checkpoint(ck, key):
+    """The state saved in checkpoint ``ck`` if it was made with the same ``key``, else None."""
+    if ck is None or not ck.exists():
+        return None
+    try:
+        with np.load(ck, allow_pickle=False) as z:
+            if str(z["key"]) != key:
+                return None
+            return {"s1": z["s1"], "s2": z["s2"], "done": int(z["done"]), "seconds": float(z["seconds"])}
+    except (OSError, KeyError, ValueError):
+        return None  # unreadable (a crash while writing it is impossible: it is written atomically)
+
+
+def _save_checkpoint(ck, key, s1, s2, done, seconds):
+    from radiosity.io import atomic_path
+
+    with atomic_path(ck) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez(f, key=np.array(key), s1=s1, s2=s2, done=np.array(done), seconds=np.array(seconds))
 
 
 def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resolution=None, variant=None,
-                  progress=True, mscene=None):
-    """Path trace ``scene`` in ``passes`` independent passes.
+                  progress=True, mscene=None, until=None, checkpoint=None):
+    """Path trace ``scene`` in independent passes of ``spp / passes`` samples.
 
-    ``mscene`` renders an already loaded Mitsuba scene instead (e.g. one read
-    from an exported XML file); its sampler's spp is replaced by ``spp / passes``.
+    Pass ``k`` renders with seed ``seed * passes + k``, so a reference is reproducible pass by
+    pass. ``until``: stop early, once at least :data:`MIN_PASSES` passes are done, when the
+    median relative standard error of the lit pixels (:func:`standard_errors`) is at most
+    ``until``. ``checkpoint``: a file where the passes so far are kept after each pass; a later
+    call with the same scene, settings and checkpoint resumes from it (an interrupted render
+    loses at most one pass). ``mscene`` renders an already loaded Mitsuba scene instead (e.g. one
+    read from an exported XML file); its sampler's spp is replaced by ``spp / passes``.
 
     Returns
     -------
@@ -63,25 +104,46 @@ def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resol
     variance : (h, w, 3) float32
         Variance of ``mean`` (the spread of the passes divided by their count).
     seconds : float
+        Render time, the resumed parts included.
+    done : int
+        Passes rendered (``passes``, or fewer when ``until`` was reached).
     """
     if passes < 2 or spp % passes:
         raise ValueError(f"spp ({spp}) must be a multiple of passes ({passes}), with at least 2 passes")
     mi = backend.mitsuba(variant)
     per = spp // passes
+    if mscene is not None and checkpoint is not None:
+        raise ValueError("a checkpoint describes a render of the scene itself, not of a given Mitsuba scene")
     if mscene is None:
         mscene = path_scene(mi, scene, per, resolution=resolution)
+    key = f"{scene.digest}|{per}|{passes}|{seed}|{resolution}|{mi.variant()}"
+    state = _load_checkpoint(checkpoint, key)
     s1 = s2 = None
-    t0 = time.perf_counter()
+    done, seconds = 0, 0.0
+    if state is not None:
+        s1, s2, done, seconds = state["s1"], state["s2"], state["done"], state["seconds"]
+
+    def stats(s1, s2, n):
+        mean = s1 / n
+        var = np.maximum(s2 / n - mean * mean, 0.0) * n / (n - 1) / n
+        return mean, var
+
     with Progress(f"reference {scene.name}", passes, enabled=None if progress else False) as bar:
-        for k in range(passes):
-            img = render(mi, mscene, seed=seed * passes + k, spp=per).astype(np.float64)
+        while done < passes:
+            if until is not None and done >= MIN_PASSES and \
+                    standard_errors(*stats(s1, s2, done))["lit_pixel_median"] <= until:
+                break
+            t0 = time.perf_counter()
+            img = render(mi, mscene, seed=seed * passes + done, spp=per).astype(np.float64)
             s1 = img if s1 is None else s1 + img
             s2 = img * img if s2 is None else s2 + img * img
-            bar.update(k + 1, f"{per} spp/pass")
-    seconds = time.perf_counter() - t0
-    mean = s1 / passes
-    var = np.maximum(s2 / passes - mean * mean, 0.0) * passes / (passes - 1) / passes
-    return mean.astype(np.float32), var.astype(np.float32), seconds
+            done += 1
+            seconds += time.perf_counter() - t0
+            if checkpoint is not None:
+                _save_checkpoint(checkpoint, key, s1, s2, done, seconds)
+            bar.update(done, f"{per} spp/pass")
+    mean, var = stats(s1, s2, done)
+    return mean.astype(np.float32), var.astype(np.float32), seconds, done
 
 
 def standard_errors(mean, variance):
@@ -104,21 +166,27 @@ def standard_errors(mean, variance):
 
 
 def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES, seed=DEFAULT_SEED,
-                    resolution=None, variant=None, progress=True):
+                    resolution=None, variant=None, progress=True, until=None):
     """Render and store a reference (EXR with variance, JSON sidecar, PNG preview).
 
-    Nothing is written until the render has finished.
+    The passes so far are kept in :func:`checkpoint_path` beside the output while rendering, so
+    an interrupted render resumes where it stopped when called again with the same settings;
+    the outputs are written, each whole, only when the render has finished (then the checkpoint
+    goes). ``until``: see :func:`render_passes`.
     """
     path = Path(path) if path else STORE / f"{scene.name}.exr"
     mi = backend.mitsuba(variant)
-    mean, var, seconds = render_passes(scene, spp=spp, passes=passes, seed=seed, resolution=resolution,
-                                       variant=variant, progress=progress)
+    ck = checkpoint_path(path)
+    mean, var, seconds, done = render_passes(scene, spp=spp, passes=passes, seed=seed, resolution=resolution,
+                                             variant=variant, progress=progress, until=until, checkpoint=ck)
     h, w = mean.shape[:2]
+    per = spp // passes
     meta = {
         "scene": scene.name,
         "scene_hash": scene.digest,
-        "spp": spp,
-        "passes": passes,
+        "spp": per * done,
+        "passes": done,
+        "spp_per_pass": per,
         "seed": seed,
         "resolution": [w, h],
         "integrator": "path (max_depth -1, Russian roulette from depth 5)",
@@ -127,11 +195,12 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
         **{k: v for k, v in backend.versions().items() if k != "libllvm"},
         "render_time_s": round(seconds, 2),
         "rel_stderr": standard_errors(mean, var),
-        "regenerate": regenerate_command(scene.name, spp, seed),
+        "regenerate": regenerate_command(scene.name, spp, seed, passes, until),
     }
-    write_exr(path, mean, variance=var, header={"scene": scene.name, "scene_hash": scene.digest, "spp": spp})
+    write_exr(path, mean, variance=var, header={"scene": scene.name, "scene_hash": scene.digest, "spp": per * done})
     write_png(path.with_suffix(".png"), tonemap(mean))
     write_json(path.with_suffix(".json"), meta)
+    ck.unlink(missing_ok=True)
     return path, meta
 
 

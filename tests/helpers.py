@@ -72,5 +72,5 @@ def fresh_render(scene, spp=64, passes=16, seed=1234):
     """A path-traced render in independent passes, ``-> (mean, variance, degrees of freedom)``."""
     from radiosity.references.render import render_passes
 
-    mean, var, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
+    mean, var, _, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
     return mean, var, passes - 1

@@ -57,9 +57,9 @@ def test_fresh_render_agrees_with_reference(name):
 def test_same_seed_is_bit_identical():
     """Two renders with the same seed are bit-identical; another seed differs."""
     scene = load_scene("triangle-occluder")
-    a, va, _ = render_passes(scene, spp=8, passes=2, seed=7, resolution=(64, 64), progress=False)
-    b, vb, _ = render_passes(scene, spp=8, passes=2, seed=7, resolution=(64, 64), progress=False)
-    c, _, _ = render_passes(scene, spp=8, passes=2, seed=8, resolution=(64, 64), progress=False)
+    a, va, _, _ = render_passes(scene, spp=8, passes=2, seed=7, resolution=(64, 64), progress=False)
+    b, vb, _, _ = render_passes(scene, spp=8, passes=2, seed=7, resolution=(64, 64), progress=False)
+    c, _, _, _ = render_passes(scene, spp=8, passes=2, seed=8, resolution=(64, 64), progress=False)
     assert np.array_equal(a, b) and np.array_equal(va, vb)
     assert not np.array_equal(a, c)
 
@@ -75,25 +75,50 @@ def test_sidecar_matches_exr_header():
         assert int(hdr["spp"]) == meta["spp"]
 
 
-def test_interrupted_reference_leaves_no_file(tmp_path, monkeypatch):
-    """Ctrl-C during a reference render leaves nothing behind (outputs are written only at the end)."""
+def test_an_interrupted_reference_resumes_to_the_same_image(tmp_path, monkeypatch):
+    """Ctrl-C during the third pass of a reference leaves no output file, only the checkpoint of
+    the two passes done; running it again resumes there (two more renders, not four) and gives
+    the image and variance of an uninterrupted render bit for bit; the checkpoint goes."""
     import radiosity.references.render as rr
 
+    scene = load_scene("triangle-occluder")
+    kw = dict(spp=16, passes=4, seed=3, resolution=(32, 32), progress=False)
+    whole, _ = rr.write_reference(scene, tmp_path / "whole" / "r.exr", **kw)
     calls = {"n": 0}
     real = rr.render
 
-    def interrupt_second_pass(*args, **kwargs):
+    def counting(*args, **kwargs):
         calls["n"] += 1
-        if calls["n"] == 2:
+        if calls["n"] == 3:
             raise KeyboardInterrupt
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(rr, "render", interrupt_second_pass)
-    out = tmp_path / "ref.exr"
+    monkeypatch.setattr(rr, "render", counting)
+    out = tmp_path / "cut" / "r.exr"
     with pytest.raises(KeyboardInterrupt):
-        rr.write_reference(load_scene("triangle-occluder"), out, spp=4, passes=2, resolution=(32, 32),
-                           progress=False)
-    assert list(tmp_path.iterdir()) == []
+        rr.write_reference(scene, out, **kw)
+    assert [p.name for p in out.parent.iterdir()] == [rr.checkpoint_path(out).name]
+    calls["n"] = -100  # no interruption now
+    _, meta = rr.write_reference(scene, out, **kw)
+    assert calls["n"] == -98 and meta["passes"] == 4 and meta["spp"] == 16
+    assert sorted(p.name for p in out.parent.iterdir()) == ["r.exr", "r.json", "r.png"]
+    a, b = load_reference(scene, whole), load_reference(scene, out)
+    assert np.array_equal(a.image, b.image) and np.array_equal(a.variance, b.variance)
+
+
+def test_a_reference_stops_once_its_noise_target_is_reached(tmp_path):
+    """``until``: passes stop at the first count (from 16 on) whose lit-pixel median relative
+    standard error is at most the target; a target already met after 16 passes stops there."""
+    from radiosity.references.render import write_reference
+
+    scene = load_scene("triangle-occluder")
+    _, loose = write_reference(scene, tmp_path / "a.exr", spp=64 * 4, passes=64, resolution=(32, 32),
+                               progress=False, until=1.0)
+    assert loose["passes"] == 16 and loose["spp"] == 64
+    _, tight = write_reference(scene, tmp_path / "b.exr", spp=64 * 4, passes=64, resolution=(32, 32),
+                               progress=False, until=0.03)
+    assert 16 < tight["passes"] <= 64 and tight["rel_stderr"]["lit_pixel_median"] <= 0.03
+    assert "--until 0.03" in tight["regenerate"] and "--passes 64" in tight["regenerate"]
 
 
 def test_written_reference_round_trips(tmp_path):
