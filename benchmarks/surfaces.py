@@ -1,7 +1,7 @@
 """Accuracy per surface: a solve's interior-pixel means against the committed reference.
 
     .venv/bin/python benchmarks/surfaces.py SCENE [--mesher M] [--bf-eps E] [--seeds 0,1,2] [--display D]
-        [--exact-direct] [--json PATH]
+        [--exact-direct] [--set KEY=VALUE ...] [--json PATH]
 
 Prints, for each seed, every surface seen by at least ``--min-pixels`` interior pixels (the labels
 of :func:`radiosity.render.surface_labels`, eroded by 2 pixels): the signed deviation of its mean
@@ -26,6 +26,7 @@ from radiosity.pipeline import run  # noqa: E402
 from radiosity.references.render import load_reference  # noqa: E402
 from radiosity.render import surface_labels  # noqa: E402
 from radiosity.scene import load_scene  # noqa: E402
+from radiosity.options import options_of  # noqa: E402
 from radiosity.solver import SolveOptions  # noqa: E402
 
 BLOCK = 16
@@ -50,6 +51,8 @@ def main(argv=None):
     ap.add_argument("--seeds", default="0")
     ap.add_argument("--display", default="gouraud")
     ap.add_argument("--exact-direct", action="store_true")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="another solver setting (repeatable), parsed by its schema")
     ap.add_argument("--min-pixels", type=int, default=1000)
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
@@ -64,6 +67,10 @@ def main(argv=None):
         kw = {"seed": seed, "exact_direct": args.exact_direct}
         if args.bf_eps is not None:
             kw["bf_eps"] = args.bf_eps
+        schema = {o.name: o for o in options_of(SolveOptions)}
+        for kv in args.set:
+            k, v = kv.split("=", 1)
+            kw[k] = schema[k].parse(v)
         res = run(scene, mesh, options=SolveOptions(**kw), display=args.display, progress=False)
         t_means = surface_means(res.image, labels)
         dev = {scene.surfaces[k].name: float(t_means[k][0].sum() / rm.sum() - 1)

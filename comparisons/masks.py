@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from radiosity import backend
+from radiosity.direct import FRACTION_TOL, visible_fractions
 from radiosity.mitsuba_scene import emissive_scene, render
 from radiosity.shadows import cluster_emitters, shadow
 from radiosity.tolerances import tol
@@ -110,32 +111,6 @@ def shadow_regions(scene, cluster):
             if len(f):
                 out.append((r, which, v, f))
     return out
-
-
-def visible_fractions(scene, emitter, points, normals, receivers):
-    """Exactly visible fraction of an emitter's form factor at points, ``-> (n,)`` in [0, 1].
-
-    NaN where the emitter lies wholly behind a point's tangent plane (it neither lights
-    nor shadows the point).
-    """
-    from radiosity.direct import direct_irradiance
-    from radiosity.formfactor import point_to_polygons
-
-    X = np.asarray(points, dtype=float)
-    N = np.asarray(normals, dtype=float)
-    surf = scene.surfaces[emitter]
-    L = scene.material_of(surf).radiance
-    k = int(np.argmax(L))
-    f_vis = direct_irradiance(scene, X, N, receivers, emitters=[emitter])[:, k] / (np.pi * L[k])
-    f_all = np.zeros(len(X))
-    for piece in surf.convex_pieces():
-        f_all += point_to_polygons(X[:, None, :], N, np.repeat(piece[None], len(X), axis=0))[:, 0]
-    tiny = 1e-12 * max(float(f_all.max(initial=0.0)), 1e-300)
-    return np.where(f_all > tiny, np.clip(f_vis / np.maximum(f_all, 1e-300), 0.0, 1.0), np.nan)
-
-
-#: visible fractions within this of 0 or 1 are fully hidden or fully visible
-FRACTION_TOL = 1e-7
 
 
 def _exact_masks(scene, spp, variant):

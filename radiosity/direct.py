@@ -283,3 +283,26 @@ def direct_irradiance(scene, points, normals, receivers=None, *, toward=None, em
             f[sl] = bp.visible(X[sl], Nx[sl], recv[sl], return_form_factor=True)
         H += f[:, None] * (math.pi * np.asarray(L))[None, :]
     return H
+
+
+def visible_fractions(scene, emitter, points, normals, receivers):
+    """Exactly visible fraction of an emitter's form factor at points, ``-> (n,)`` in [0, 1].
+
+    NaN where the emitter lies wholly behind a point's tangent plane (it neither lights
+    nor shadows the point).
+    """
+    X = np.asarray(points, dtype=float)
+    N = np.asarray(normals, dtype=float)
+    surf = scene.surfaces[emitter]
+    L = scene.material_of(surf).radiance
+    k = int(np.argmax(L))
+    f_vis = direct_irradiance(scene, X, N, receivers, emitters=[emitter])[:, k] / (np.pi * L[k])
+    f_all = np.zeros(len(X))
+    for piece in surf.convex_pieces():
+        f_all += point_to_polygons(X[:, None, :], N, np.repeat(piece[None], len(X), axis=0))[:, 0]
+    tiny = 1e-12 * max(float(f_all.max(initial=0.0)), 1e-300)
+    return np.where(f_all > tiny, np.clip(f_vis / np.maximum(f_all, 1e-300), 0.0, 1.0), np.nan)
+
+
+#: visible fractions within this of 0 or 1 are fully hidden or fully visible
+FRACTION_TOL = 1e-7

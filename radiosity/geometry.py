@@ -419,23 +419,35 @@ def sample_polygons(verts, u):
     -------
     (m, k, 3) float
     """
-    v0 = verts[:, :1, :]
-    a = verts[:, 1:-1, :]
-    b = verts[:, 2:, :]
-    w = np.linalg.norm(np.cross(a - v0, b - v0), axis=-1)  # (m, T)
+    m, V, _ = verts.shape
+    T = V - 2
+    k = u.shape[1]
+    v0 = verts[:, 0, :]
+    e = verts[:, 1:, :] - v0[:, None, :]  # (m, V-1, 3)
+    w = np.linalg.norm(np.cross(e[:, :-1], e[:, 1:]), axis=-1)  # (m, T) twice the fan triangles' areas
     cdf = np.cumsum(w, axis=1)
     total = cdf[:, -1:]
     cdf = cdf / np.where(total > 0, total, 1.0)
     u0 = u[..., 0]
-    t = np.minimum((u0[..., None] >= cdf[:, None, :]).sum(-1), w.shape[1] - 1)  # (m, k)
-    lo = np.where(t > 0, np.take_along_axis(cdf, np.maximum(t - 1, 0), axis=1), 0.0)
-    hi = np.take_along_axis(cdf, t, axis=1)
+    t = np.minimum((u0[..., None] >= cdf[:, None, :]).sum(-1), T - 1)  # (m, k) the fan triangle
+    flat = (np.arange(m)[:, None] * T + t).reshape(-1)  # rows of (m * T) arrays
+    cflat = cdf.reshape(-1)
+    lo = np.where(t.reshape(-1) > 0, cflat[np.maximum(flat - 1, 0)], 0.0).reshape(m, k)
+    hi = cflat[flat].reshape(m, k)
     s = np.clip((u0 - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0, 1.0 - 1e-12)
     r = np.sqrt(s)[..., None]
     q = u[..., 1:2]
-    pa = np.take_along_axis(a, t[..., None].repeat(3, -1), axis=1)
-    pb = np.take_along_axis(b, t[..., None].repeat(3, -1), axis=1)
-    return v0 * (1 - r) + pa * (r * (1 - q)) + pb * (r * q)
+    ea = e[:, :-1].reshape(-1, 3)[flat].reshape(m, k, 3)
+    eb = e[:, 1:].reshape(-1, 3)[flat].reshape(m, k, 3)
+    return v0[:, None, :] + ea * (r * (1 - q)) + eb * (r * q)
+
+
+def stratified_samples(m, R, rng):
+    """Jittered stratified samples in ``[0, 1)^2``: ``R`` cells of a ``ceil(sqrt(R))`` grid per
+    row, ``-> (m, R, 2)`` (for :func:`sample_polygons`)."""
+    k = int(np.ceil(np.sqrt(R)))
+    cells = np.stack(np.meshgrid(np.arange(k), np.arange(k), indexing="ij"), -1).reshape(-1, 2)[:R]
+    return (cells[None, :, :] + rng.random((m, R, 2))) / k
 
 
 def clip_polygons(verts, origin, normal):

@@ -68,7 +68,7 @@ def run(scene, mesh="uniform", *, mesher_options=None, options=None, display="go
                     total=(t3 - t0) + (mesh.stats.time_s if reused else 0.0))
     stats = RunStats(scene=scene.name, scene_hash=scene.digest, mesh=mesh.stats, solve=sol.stats,
                      display=DisplayStats(display=display, spp=spp, nonfinite_pixels=nonfinite,
-                                          exact_direct=recon.exact_direct),
+                                          exact_direct=recon.exact_direct, points=recon.points),
                      time_s=times, memory=meter.stats())
     return Result(sol, recon, img, stats)
 

@@ -26,13 +26,20 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import geometry as geo
+from .collocation import solution_values
 from .direct import direct_irradiance
 from .discontinuities import contact_segments
 from .formfactor import quadrature
-from .stats import ExactDirectStats
+from .stats import ExactDirectStats, PointStats
 from .tolerances import tol
 
-DISPLAYS = ("constant", "gouraud")
+#: ``point``: values evaluated at the display's vertices (point collocation, exact direct light),
+#: interpolated linearly; ``quadratic``: also at the edges' midpoints, interpolated by
+#: piecewise-quadratic (P2) triangles
+DISPLAYS = ("constant", "gouraud", "point", "quadratic")
+#: each quadratic triangle is rendered as this many squared sub-triangles (even: the edge
+#: midpoints are sub-vertices)
+QUADRATIC_SUBDIVISIONS = 4
 
 
 @dataclass
@@ -45,6 +52,7 @@ class Reconstruction:
     per_vertex: bool
     display: str
     exact_direct: ExactDirectStats | None = None
+    points: PointStats | None = None
 
 
 def leaf_polygons(h, leaves):
@@ -72,46 +80,41 @@ def constant_mesh(h, leaves, values):
     return verts, faces, np.asarray(values)[rows]
 
 
-def gouraud_mesh(scene, h, leaves, values, *, return_surface=False, vertex_add=None):
-    """Vertex-interpolated reconstruction without cracks at T-vertices.
+@dataclass
+class SurfaceMesh:
+    """The conforming display topology of one surface's leaves.
 
-    Parameters
-    ----------
-    values : (len(leaves), c) float
-        Per-leaf values.
-    return_surface : bool
-        Also return the input surface of every vertex.
-    vertex_add : callable, optional
-        ``vertex_add(surface, points (n, 3), toward (n, 3)) -> (n, c)``: added to the vertex
-        values of a surface (``toward``: the area-weighted centroid of the leaves around each
-        vertex, on the vertex's side of a contact line).
-
-    Returns
-    -------
-    vertices : (n, 3) float
-    faces : (m, 3) int
-    vertex_values : (n, c) float
-    surface : (n,) int, with ``return_surface``
+    Corners of the leaves closer than :attr:`~radiosity.tolerances.Tolerances.display_merge` of the
+    surface's size are one vertex; a vertex lying inside a coarser neighbour's edge (a T-vertex)
+    is inserted into that neighbour's loop; a vertex on a contact line (an occluder touching the
+    surface: a D0 discontinuity) is split into one copy per side.
     """
-    values = np.asarray(values, dtype=float)
-    out_v, out_f, out_c, out_s = [], [], [], []
-    base = 0
-    surf_of = h.surface[leaves]
-    for s in np.unique(surf_of):
-        sel = np.nonzero(surf_of == s)[0]
-        add = None if vertex_add is None else (lambda p, t, s=s: vertex_add(s, p, t))
-        v, f, c = _gouraud_surface(scene.surfaces[s], h, leaves[sel], values[sel], contact_segments(scene, s),
-                                   vertex_add=add)
-        out_v.append(v)
-        out_f.append(f + base)
-        out_c.append(c)
-        out_s.append(np.full(len(v), s))
-        base += len(v)
-    res = np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c)
-    return res + (np.concatenate(out_s),) if return_surface else res
+
+    surface: int
+    leaves: np.ndarray  #: (L,) hierarchy ids
+    points: np.ndarray  #: (U, 3) the vertices
+    loops: list  #: per leaf, its vertex ids counter-clockwise, T-vertices included
+    corners: list  #: per leaf, the positions in its loop of its own corners
+    rows: np.ndarray  #: (k,) leaf row of each (leaf, vertex) incidence
+    cols: np.ndarray  #: (k,) vertex id of each incidence
+
+    def toward(self, h):
+        """Per vertex, the area-weighted centroid of the leaves around it (on its side), ``(U, 3)``."""
+        w = h.area[self.leaves][self.rows]
+        acc = np.zeros((len(self.points), 3))
+        np.add.at(acc, self.cols, h.centroid[self.leaves][self.rows] * w[:, None])
+        return acc / np.maximum(np.bincount(self.cols, weights=w, minlength=len(self.points)), 1e-300)[:, None]
+
+    def first_leaf(self):
+        """Per vertex, the first leaf row whose loop holds it, ``(U,)``."""
+        order = np.lexsort((self.rows, self.cols))
+        out = np.full(len(self.points), -1)
+        out[self.cols[order][::-1]] = self.rows[order][::-1]
+        return out
 
 
-def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
+def surface_mesh(surface_index, surface, h, leaves, sharp=()):
+    """:class:`SurfaceMesh` of a surface's leaves; ``sharp``: contact lines ``(m, 2, 3)`` on it."""
     frame = surface.frame
     nv = h.nverts[leaves]
     polys = h.verts[leaves]  # (L, V, 3)
@@ -157,17 +160,19 @@ def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
         if ok.any():
             extra[e] = list(cs[ok][np.argsort(t[ok])])
 
-    # Vertex values: area-weighted mean of the leaves touching each vertex
-    loops = []
+    # Loops of vertex ids, corners and T-vertices
+    loops, corners = [], []
     for k in range(L):
-        loop = []
+        loop, cpos = [], []
         for c in range(start[k], start[k] + nv[k]):
+            cpos.append(len(loop))
             loop.append(int(corner_id[c]))
             loop.extend(int(x) for x in extra[c])
         loops.append(loop)
+        corners.append(cpos)
 
     # D0 discontinuities (an occluder touching the surface): a vertex on one is split into
-    # one copy per side, so that values are averaged only with leaves on the same side
+    # one copy per side, so that values are taken only with leaves on the same side
     if len(sharp):
         seg = geo.to_2d(np.asarray(sharp, dtype=float).reshape(-1, 3), frame).reshape(-1, 2, 2)
         d = seg[:, 1] - seg[:, 0]
@@ -179,7 +184,6 @@ def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
         if on.any():
             cent2 = geo.to_2d(h.centroid[leaves], frame)
             key, first_side = {}, {}
-            new_pos = list(uniq2)
             new3 = list(uniq3)
             for k, lp in enumerate(loops):
                 for i, vid in enumerate(lp):
@@ -194,43 +198,96 @@ def _gouraud_surface(surface, h, leaves, values, sharp=(), vertex_add=None):
                             first_side[vid] = side
                             key[kk] = vid
                         else:
-                            key[kk] = len(new_pos)
-                            new_pos.append(uniq2[vid])
+                            key[kk] = len(new3)
                             new3.append(uniq3[vid])
                     lp[i] = key[kk]
-            uniq2, uniq3 = np.array(new_pos), np.array(new3)
+            uniq3 = np.array(new3)
     rows = np.concatenate([np.full(len(lp), k) for k, lp in enumerate(loops)])
     cols = np.concatenate([np.asarray(lp) for lp in loops])
-    w = h.area[leaves][rows]
-    acc = np.zeros((len(uniq2), values.shape[1]))
-    np.add.at(acc, cols, values[rows] * w[:, None])
-    wsum = np.bincount(cols, weights=w, minlength=len(uniq2))
-    vval = acc / np.maximum(wsum, 1e-300)[:, None]
-    if vertex_add is not None:
-        cacc = np.zeros((len(uniq2), 3))
-        np.add.at(cacc, cols, h.centroid[leaves][rows] * w[:, None])
-        vval = vval + vertex_add(uniq3, cacc / np.maximum(wsum, 1e-300)[:, None])
+    return SurfaceMesh(surface_index, np.asarray(leaves), uniq3, loops, corners, rows, cols)
 
-    # Triangulate: plain fans where a leaf has no T-vertex, centroid fans where it has
-    verts3 = [uniq3]
-    vals = [vval]
-    faces = []
-    nextra = len(uniq3)
-    cents, cvals = [], []
-    for k, lp in enumerate(loops):
-        if len(lp) == nv[k]:
+
+def fan_triangles(sm):
+    """Triangles of a :class:`SurfaceMesh`: a plain fan where a leaf has no T-vertex, a fan around
+    its centroid where it has.
+
+    Returns
+    -------
+    faces : (m, 3) int
+        Vertex ids; ids ``>= len(sm.points)`` are the centroids, in the order of ``centred``.
+    face_leaf : (m,) int
+        Leaf row of each triangle.
+    centred : (c,) int
+        Leaf rows fanned around their centroid.
+    """
+    faces, face_leaf, centred = [], [], []
+    U = len(sm.points)
+    for k, lp in enumerate(sm.loops):
+        if len(lp) == len(sm.corners[k]):
             faces.extend((lp[0], lp[i], lp[i + 1]) for i in range(1, len(lp) - 1))
+            face_leaf.extend([k] * (len(lp) - 2))
         else:
-            ci = nextra + len(cents)
-            corners = [int(corner_id[c]) for c in range(start[k], start[k] + nv[k])]
-            cents.append(uniq3[corners].mean(axis=0))
-            cvals.append(vval[corners].mean(axis=0))
+            ci = U + len(centred)
+            centred.append(k)
             faces.extend((ci, lp[i], lp[(i + 1) % len(lp)]) for i in range(len(lp)))
-    if cents:
-        verts3.append(np.array(cents))
-        vals.append(np.array(cvals))
-    return np.concatenate(verts3), np.array(faces, dtype=np.int64).reshape(-1, 3), np.concatenate(vals)
+            face_leaf.extend([k] * len(lp))
+    return (np.array(faces, dtype=np.int64).reshape(-1, 3), np.array(face_leaf, dtype=np.int64),
+            np.array(centred, dtype=np.int64))
 
+
+def surface_meshes(scene, h, leaves):
+    """:class:`SurfaceMesh` of every surface with leaves (contact lines kept sharp)."""
+    surf_of = h.surface[leaves]
+    return [surface_mesh(int(s), scene.surfaces[s], h, leaves[surf_of == s], contact_segments(scene, s))
+            for s in np.unique(surf_of)]
+
+
+def gouraud_mesh(scene, h, leaves, values, *, return_surface=False, vertex_add=None):
+    """Vertex-interpolated reconstruction without cracks at T-vertices: each vertex the
+    area-weighted mean of the leaves around it (on its side of a contact line).
+
+    Parameters
+    ----------
+    values : (len(leaves), c) float
+        Per-leaf values.
+    return_surface : bool
+        Also return the input surface of every vertex.
+    vertex_add : callable, optional
+        ``vertex_add(surface, points (n, 3), toward (n, 3)) -> (n, c)``: added to the vertex
+        values of a surface (``toward``: the area-weighted centroid of the leaves around each
+        vertex, on the vertex's side of a contact line).
+
+    Returns
+    -------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+    vertex_values : (n, c) float
+    surface : (n,) int, with ``return_surface``
+    """
+    values = np.asarray(values, dtype=float)
+    row_of = {int(e): k for k, e in enumerate(leaves)}
+    out_v, out_f, out_c, out_s = [], [], [], []
+    base = 0
+    for sm in surface_meshes(scene, h, leaves):
+        vals = values[[row_of[int(e)] for e in sm.leaves]]
+        w = h.area[sm.leaves][sm.rows]
+        acc = np.zeros((len(sm.points), vals.shape[1]))
+        np.add.at(acc, sm.cols, vals[sm.rows] * w[:, None])
+        vval = acc / np.maximum(np.bincount(sm.cols, weights=w, minlength=len(sm.points)), 1e-300)[:, None]
+        if vertex_add is not None:
+            vval = vval + vertex_add(sm.surface, sm.points, sm.toward(h))
+        faces, _, centred = fan_triangles(sm)
+        cpts = [sm.points[[sm.loops[k][i] for i in sm.corners[k]]].mean(axis=0) for k in centred]
+        cval = [vval[[sm.loops[k][i] for i in sm.corners[k]]].mean(axis=0) for k in centred]
+        v = np.concatenate([sm.points] + ([np.array(cpts)] if cpts else []))
+        c = np.concatenate([vval] + ([np.array(cval)] if cval else []))
+        out_v.append(v)
+        out_f.append(faces + base)
+        out_c.append(c)
+        out_s.append(np.full(len(v), sm.surface))
+        base += len(v)
+    res = np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c)
+    return res + (np.concatenate(out_s),) if return_surface else res
 
 
 def reconstruct(solution, display="gouraud") -> Reconstruction:
@@ -238,6 +295,10 @@ def reconstruct(solution, display="gouraud") -> Reconstruction:
     (with the solver's ``exact_direct`` option, exact direct lighting at the display's points)."""
     if display not in DISPLAYS:
         raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
+    if display in ("point", "quadratic"):
+        t0 = time.perf_counter()
+        v, f, c, n = point_mesh(solution, quadratic=display == "quadratic")
+        return Reconstruction(v, f, c, True, display, points=PointStats(points=n, time_s=time.perf_counter() - t0))
     if getattr(solution.options, "exact_direct", False):
         (v, f, c, per_vertex), st = _exact_direct_mesh(solution, display)
         return Reconstruction(v, f, c, per_vertex, display, st)
@@ -304,3 +365,132 @@ def _exact_direct_mesh(solution, display):
     return res, ExactDirectStats(points=int(count[0]), time_s=t, vertex_change=change)
 
 
+def point_mesh(solution, *, quadratic=False, subdivisions=QUADRATIC_SUBDIVISIONS):
+    """The ``point`` and ``quadratic`` displays: radiosity evaluated at the display's own points
+    (:mod:`radiosity.collocation`: exact direct light plus the links of each point's leaf and
+    its ancestors), a vertex on a contact line once per side.
+
+    ``quadratic``: the values at the triangles' edge midpoints are evaluated too and each
+    triangle is a P2 Lagrange element, rendered as ``subdivisions**2`` sub-triangles; triangles
+    sharing an edge share its three nodes (C0 within a surface), copies of a vertex on a contact
+    line do not (the step stays a step).
+
+    Returns
+    -------
+    vertices : (n, 3) float, lifted off their surfaces
+    faces : (m, 3) int
+    values : (n, 3) float
+    points : int
+        Points evaluated.
+    """
+    scene, h = solution.scene, solution.hierarchy
+    pv = solution_values(solution)
+    off = tol.ray_offset * scene.diagonal
+    out_v, out_f, out_c = [], [], []
+    base = 0
+    for sm in surface_meshes(scene, h, h.leaves):
+        fl = sm.first_leaf()
+        vd, vl = pv.parts(sm.points, sm.leaves[fl], toward=sm.toward(h))
+        faces, face_leaf, centred = fan_triangles(sm)
+        leaf_of = sm.leaves[fl]
+        if len(centred):
+            cpts = np.array([sm.points[[sm.loops[k][i] for i in sm.corners[k]]].mean(axis=0) for k in centred])
+            cd, cl = pv.parts(cpts, sm.leaves[centred], toward=h.centroid[sm.leaves[centred]])
+            pts = np.concatenate([sm.points, cpts])
+            vd, vl = np.concatenate([vd, cd]), np.concatenate([vl, cl])
+            leaf_of = np.concatenate([leaf_of, sm.leaves[centred]])
+        else:
+            pts = sm.points
+        vals = pv.radiosity(leaf_of, vd + vl)
+        if quadratic:
+            pts, faces, vals = _p2_triangles(pts, faces, vals, sm.leaves[face_leaf], pv, subdivisions)
+        out_v.append(pts + off * scene.surfaces[sm.surface].normal)
+        out_f.append(faces + base)
+        out_c.append(vals)
+        base += len(pts)
+    return np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c), pv.points_evaluated
+
+
+def p2_weights(k):
+    """Barycentric sub-grid of a triangle and its P2 shape functions.
+
+    Returns
+    -------
+    ij : (g, 2) int
+        Grid nodes ``(i, j)``, ``i + j <= k``: barycentric ``(1 - i/k - j/k, i/k, j/k)``.
+    shape : (g, 6) float
+        P2 shape functions at the nodes, for the nodes ``v0, v1, v2, m01, m12, m20``.
+    tris : (k * k, 3) int
+        Sub-triangles as rows of ``ij``, counter-clockwise like the triangle.
+    """
+    ij = np.array([(i, j) for j in range(k + 1) for i in range(k + 1 - j)])
+    index = {tuple(x): n for n, x in enumerate(ij.tolist())}
+    l1, l2 = ij[:, 0] / k, ij[:, 1] / k
+    l0 = 1.0 - l1 - l2
+    shape = np.stack([l0 * (2 * l0 - 1), l1 * (2 * l1 - 1), l2 * (2 * l2 - 1), 4 * l0 * l1, 4 * l1 * l2,
+                      4 * l2 * l0], axis=1)
+    tris = []
+    for j in range(k):
+        for i in range(k - j):
+            tris.append((index[i, j], index[i + 1, j], index[i, j + 1]))
+            if i + j <= k - 2:
+                tris.append((index[i + 1, j], index[i + 1, j + 1], index[i, j + 1]))
+    return ij, shape, np.array(tris)
+
+
+def _p2_triangles(pts, faces, vals, face_leaves, pv, k):
+    """Quadratic triangles (P2, nodes at the vertices and edge midpoints) as ``k**2`` linear
+    sub-triangles each; sub-vertices on an edge are shared by the triangles on both sides (both
+    parts of the radiosity are evaluated at the midpoints: the links' part curves too, as over a
+    ceiling lit only indirectly)."""
+    if k % 2:
+        raise ValueError(f"the quadratic display needs an even subdivision count, not {k}")
+    F = len(faces)
+    U = len(pts)
+    # edges: (v0 v1), (v1 v2), (v2 v0); unique by their sorted vertex ids
+    ea = faces[:, [0, 1, 2]].reshape(-1)
+    eb = faces[:, [1, 2, 0]].reshape(-1)
+    lo, hi = np.minimum(ea, eb), np.maximum(ea, eb)
+    keys, first, edge = np.unique(lo * (U + 1) + hi, return_index=True, return_inverse=True)
+    E = len(keys)
+    edge = edge.reshape(F, 3)
+    # midpoint values: each edge evaluated once, with the leaf of its first triangle, a hair's
+    # breadth towards that triangle's centroid (its side of a contact line)
+    fi = first // 3
+    mid = 0.5 * (pts[ea[first]] + pts[eb[first]])
+    mval = pv.values(mid, face_leaves[fi], toward=pts[faces[fi]].mean(axis=1))
+    ij, shape, tris = p2_weights(k)
+    g = len(ij)
+    # global ids of the grid nodes: corners are the triangle's vertices, edge nodes are shared
+    # by the edge's triangles (counted from its lower vertex id), interior nodes are the face's
+    i, j = ij[:, 0], ij[:, 1]
+    gid = np.empty((F, g), dtype=np.int64)
+    corner = {(0, 0): 0, (k, 0): 1, (0, k): 2}
+    interior = (i > 0) & (j > 0) & (i + j < k)
+    n_int = int(interior.sum())
+    base_e, base_i = U, U + E * (k - 1)
+    for n in range(g):
+        if (i[n], j[n]) in corner:
+            gid[:, n] = faces[:, corner[i[n], j[n]]]
+            continue
+        if interior[n]:
+            gid[:, n] = base_i + np.arange(F) * n_int + int(interior[:n].sum())
+            continue
+        # the edge and the parameter from its first vertex: j = 0 on v0-v1 (t = i), i + j = k on
+        # v1-v2 (t = j), i = 0 on v2-v0 (t = k - j)
+        e, t = (0, i[n]) if j[n] == 0 else ((1, j[n]) if i[n] + j[n] == k else (2, k - j[n]))
+        fwd = faces[:, e] < faces[:, (e + 1) % 3]
+        tt = np.where(fwd, t, k - t)
+        gid[:, n] = base_e + edge[:, e] * (k - 1) + tt - 1
+    total = base_i + F * n_int
+    # node values (P2) and positions (linear) from each face; a shared node gets the same value
+    # from both of its faces
+    vnode = np.concatenate([vals[faces], mval[edge]], axis=1)  # (F, 6, 3): v0 v1 v2 m01 m12 m20
+    out_val = np.empty((total, 3))
+    out_pos = np.empty((total, 3))
+    out_val[gid.reshape(-1)] = np.einsum("gn,fnc->fgc", shape, vnode).reshape(-1, 3)
+    l = np.stack([1.0 - (i + j) / k, i / k, j / k], axis=1)  # (g, 3)
+    out_pos[gid.reshape(-1)] = np.einsum("gv,fvc->fgc", l, pts[faces]).reshape(-1, 3)
+    out_pos[:U], out_val[:U] = pts, vals
+    sub = gid[:, tris].reshape(-1, 3)
+    return out_pos, sub, out_val

@@ -37,12 +37,17 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
+from .collocation import expand_sources, regather_rays, sampled_visibility
 from .formfactor import element_form_factors, quadrature
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
 from .tolerances import tol
 from .visibility import Visibility
+
+#: relative errors of the interpolation refinement are taken against the value plus this fraction
+#: of the scene's mean radiosity (so that near-black regions are not refined for nothing)
+INTERP_FLOOR = 0.05
 
 
 @dataclass
@@ -77,6 +82,23 @@ class SolveOptions:
     exact_direct: bool = option_field(
         False, "display direct lighting evaluated exactly at the display's points (the visible part of each "
         "emitter by backprojection, radiosity.direct) plus the hierarchical solution's indirect part")
+    var_eps: float = option_field(
+        0.0, "also refine a link while the spread of its source's radiosity (over the source's leaves) times "
+        "the form factor and the receiver's area exceeds bf_eps times this fraction of the emitted power "
+        "(0: off)", low=0.0)
+    contact_refine: bool = option_field(
+        True, "before linking, subdivide the leaves that a contact line crosses (where an occluder touches a "
+        "surface) down to the smallest area refined")
+    source_tau: float = option_field(
+        0.0, "in the last gather, a link's source is replaced by its children while its radius exceeds this "
+        "times its distance from the receiving leaf (0: never)", low=0.0)
+    interp_eps: float = option_field(
+        0.0, "refine a leaf while its area (as a fraction of the scene's) times the squared relative error of "
+        "the quadratic interpolant of its point values at its centre exceeds this (point collocation, "
+        "radiosity.collocation; 0: off)", low=0.0)
+    interp_a_eps: float = option_field(
+        1e-6, "smallest area refined for interpolation, as a fraction of the scene's total area",
+        low=0.0, low_open=True, high=1.0)
     leaf_gather: bool = option_field(
         True, "in the last solve each leaf evaluates every link on an ancestor with its own quadrature points "
         "(the link's visibility kept) instead of inheriting the receiver's mean through the push "
@@ -127,6 +149,10 @@ class Solution:
     #: (N, 3) the part of ``H`` gathered straight from the emitters' emission (leaves; with
     #: ``options.exact_direct`` only, else None)
     H_direct: np.ndarray = None
+    #: the shadow-ray tracer of the solve (the reconstruction traces more rays with it)
+    visibility: object = None
+    #: (N,) the exposed fraction of every node (the part not covered by a solid standing on it)
+    exposure: np.ndarray = None
 
 
 def facing(h, i, j):
@@ -146,11 +172,14 @@ def initial_pairs(h):
     return i[m], j[m]
 
 
-def _strata(m, R, rng):
-    """Jittered stratified samples in [0, 1)^2, ``(m, R, 2)``."""
-    k = int(math.ceil(math.sqrt(R)))
-    cells = np.stack(np.meshgrid(np.arange(k), np.arange(k), indexing="ij"), -1).reshape(-1, 2)[:R]
-    return (cells[None, :, :] + rng.random((m, R, 2))) / k
+def _crosses_interior(p2, points, rel=1e-6):
+    """Whether some of ``points`` (on segments through a convex polygon) lie strictly inside it, farther
+    than ``rel`` of its size from its edges."""
+    e = np.roll(p2, -1, axis=0) - p2
+    size = float(np.ptp(p2, axis=0).max())
+    nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
+    d = np.einsum("pk,ek->pe", points, nrm) - np.einsum("ek,ek->e", p2, nrm)[None]
+    return bool((d.min(axis=1) > rel * size).any())
 
 
 class _Solver:
@@ -173,6 +202,11 @@ class _Solver:
         self.B = self.E_s[self.h.surface[: self.h.n]].copy()
         self.evaluated = 0
         self._ops_key = self._ops = None  # operators() cache
+        from .discontinuities import contact_segments
+
+        self.contact_surfaces = [k for k in range(len(scene.surfaces)) if len(contact_segments(scene, k))]
+        self._exposure = np.zeros(0)  # exposure() per node, NaN: not known
+        self.dB = None  # spread() after the last solve
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
@@ -183,8 +217,8 @@ class _Solver:
         h, R = self.h, self.opt.rays_per_link
         # Shadow rays between stratified jittered points of both elements
         rng = np.random.default_rng([self.opt.seed, self.round, self.evaluated])
-        x = geo.sample_polygons(h.verts[i], _strata(len(i), R, rng))
-        u = _strata(len(i), R, rng)
+        x = geo.sample_polygons(h.verts[i], geo.stratified_samples(len(i), R, rng))
+        u = geo.stratified_samples(len(i), R, rng)
         u = np.take_along_axis(u, rng.permuted(np.tile(np.arange(R), (len(i), 1)), axis=1)[..., None]
                                .repeat(2, -1), axis=1)
         y = geo.sample_polygons(h.verts[j], u)
@@ -207,6 +241,7 @@ class _Solver:
         occ[ok] = self.vis.collect(pending)
         nok = ok.sum(axis=1)
         vis = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+        vis = self.uncover(vis, i, j)
         vis[(fij <= 0) & (fji <= 0)] = 0.0  # nothing to carry
         self.evaluated += len(i)
         return dict(i=i, j=j, fij=fij, fji=fji, vis=vis)
@@ -243,7 +278,36 @@ class _Solver:
             can_j = can_j & (h.n_children[j] > 0)
         pick_i = np.where(h.area[i] >= h.area[j], can_i, can_i & ~can_j)
         pick_j = ~pick_i & can_j
-        return np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
+        split = np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
+        if self.opt.var_eps > 0 and self.dB is not None:
+            # a source whose radiosity varies over it: its mean times the form factor misses the
+            # covariance of radiosity and kernel; the varying side is split
+            dB = self.extend(self.dB)
+            ej = dB[j] * g["fij"] * h.area[i] * vis
+            ei = dB[i] * g["fji"] * h.area[j] * vis
+            lim = self.bf_abs * self.opt.var_eps
+            var_j = (ej > lim) & (ej >= ei) & can_j
+            var_i = (ei > lim) & (ei > ej) & can_i
+            split = np.where(split >= 0, split, np.where(var_j, j, np.where(var_i, i, -1)))
+        return split
+
+    def extend(self, x):
+        """Per-node values padded with zeros for the nodes created since they were computed."""
+        if len(x) >= self.h.n:
+            return x
+        return np.concatenate([x, np.zeros(self.h.n - len(x))])
+
+    def spread(self):
+        """Per node, the spread (max - min, largest channel) of its leaves' radiosities."""
+        h = self.h
+        leaves = self.leaves
+        rows, anc = h.ancestors(leaves)
+        b = self.B_leaf.max(axis=1)[rows]
+        hi = np.full(h.n, -np.inf)
+        lo = np.full(h.n, np.inf)
+        np.maximum.at(hi, anc, b)
+        np.minimum.at(lo, anc, b)
+        return np.where(np.isfinite(hi), hi - lo, 0.0)
 
     def extend_B(self):
         """Give nodes created since the last solve their parent's radiosity."""
@@ -309,6 +373,198 @@ class _Solver:
         self.refine(ci, cj, f"{int(bad.sum())} links re-refined")
         return int(bad.sum())
 
+    # -- contact lines --------------------------------------------------------------------------
+    def refine_contacts(self):
+        """Subdivide the leaves that a contact line crosses (an occluder touching the surface: a D0
+        discontinuity) while they are larger than the smallest area refined (``a_eps``).
+
+        An element half under a box averages a lit and a covered part: as a source it then sends
+        too little light (its visible fraction and its mean radiosity both count the covered part),
+        and it shows a ramp where the image has a step. Meshes with edges on the contact lines
+        (``exact-dm``, ``approx-dm``) have no such leaf.
+
+        Returns
+        -------
+        int
+            Leaves subdivided.
+        """
+        from .discontinuities import clip_to_convex, contact_segments
+
+        h, scene = self.h, self.scene
+        segs = {k: geo.to_2d(cs.reshape(-1, 3), scene.surfaces[k].frame).reshape(-1, 2, 2)
+                for k in range(len(scene.surfaces)) if len(cs := contact_segments(scene, k))}
+        total = 0
+        while segs:
+            leaves = h.leaves
+            leaves = leaves[np.isin(h.surface[leaves], list(segs)) & h.refinable[leaves]
+                            & (h.area[leaves] > 4 * self.a_min)]
+            bad = []
+            for k, c2 in segs.items():
+                s = scene.surfaces[k]
+                for e in leaves[h.surface[leaves] == k]:
+                    p2 = geo.to_2d(h.verts[e, : h.nverts[e]], s.frame)
+                    lo, hi = clip_to_convex(c2[:, 0], c2[:, 1], p2)
+                    inside = hi - lo > 1e-9
+                    if not inside.any():
+                        continue
+                    # a crossing, not a segment along the leaf's boundary
+                    t = 0.5 * (lo[inside] + hi[inside])
+                    mid = c2[inside, 0] + t[:, None] * (c2[inside, 1] - c2[inside, 0])
+                    if geo.points_in_contour(mid, geo.remove_collinear_2d(p2)).any() and \
+                            _crosses_interior(p2, mid):
+                        bad.append(e)
+            if not bad:
+                break
+            h.subdivide(np.array(bad))
+            total += len(bad)
+        return total
+
+    def node_exposure(self):
+        """:meth:`exposure` of every node, ``(N,)`` (1 where no contact line is)."""
+        h = self.h
+        if not self.contact_surfaces:
+            return np.ones(h.n)
+        return self.exposure(np.arange(h.n))
+
+    def exposure_of_nodes(self):
+        """:meth:`exposure` of every leaf, then of every node as the area-weighted mean of its
+        leaves' (done once the contact lines are resolved: later nodes are leaves when first
+        asked, and inherit or measure theirs)."""
+        h = self.h
+        if not self.contact_surfaces:
+            return
+        leaves = h.leaves
+        e = self.exposure(leaves)
+        rows, anc = h.ancestors(leaves)
+        a = h.area[leaves]
+        num = np.bincount(anc, weights=(a * e)[rows], minlength=h.n)
+        den = np.bincount(anc, weights=a[rows], minlength=h.n)
+        self._exposure = np.where(den > 0, num / np.maximum(den, 1e-300), 1.0)
+
+    def exposure(self, leaves):
+        """The exposed fraction of each leaf's area, ``(len(leaves),)``: 1 but on surfaces with
+        contact lines, where a quadrature point whose every test direction (the normal and a ring
+        of directions 10 degrees above the surface) meets a back face lies inside a solid standing
+        on the surface (a covered region: it neither receives nor sends light)."""
+        h = self.h
+        ef = np.ones(len(leaves))
+        if not self.contact_surfaces:
+            return ef
+        if len(self._exposure) < h.n:
+            self._exposure = np.concatenate([self._exposure, np.full(h.n - len(self._exposure), np.nan)])
+        known = self._exposure[leaves]
+        todo = np.isnan(known) & np.isin(h.surface[leaves], self.contact_surfaces)
+        # children of a wholly exposed or wholly covered node are as their parent
+        par = h.parent[leaves]
+        pe = np.where(par >= 0, self._exposure[np.maximum(par, 0)], np.nan)
+        inherit = todo & ((pe == 0.0) | (pe == 1.0))
+        self._exposure[leaves[inherit]] = pe[inherit]
+        todo &= ~inherit
+        if todo.any():
+            ids = leaves[todo]
+            pts, wq = quadrature(h.verts[ids])
+            m, C, _ = pts.shape
+            n = h.normal[ids]
+            t1 = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+            t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+            t2 = np.cross(n, t1)
+            az = np.arange(8) * (np.pi / 4)
+            el = math.radians(10.0)
+            dirs = np.concatenate([n[:, None, :], (math.cos(el) * (np.cos(az)[None, :, None] * t1[:, None, :]
+                                                                     + np.sin(az)[None, :, None] * t2[:, None, :])
+                                                   + math.sin(el) * n[:, None, :])], axis=1)  # (m, 9, 3)
+            K = dirs.shape[1]
+            o = (pts + self.offset * n[:, None, :])[:, :, None, :].repeat(K, 2)
+            d = dirs[:, None, :, :].repeat(C, 1)
+            back = self.vis.backfacing(o.reshape(-1, 3), d.reshape(-1, 3)).reshape(m, C, K).all(axis=2)
+            self._exposure[ids] = (wq * ~back).sum(axis=1)
+        out = self._exposure[leaves]
+        return np.where(np.isnan(out), 1.0, out)
+
+    def uncover(self, vis, i, j):
+        """Visible fractions measured between whole elements ``i`` and ``j``, turned into those
+        between their exposed parts: the rays that start or end in a covered region are all
+        blocked, so the fraction is divided by the product of the two exposures (see
+        :meth:`exposure`; the exposed-area pull gives the sources' radiosity over the same part)."""
+        if not self.contact_surfaces:
+            return vis
+        e = self.exposure(i) * self.exposure(j)
+        return np.where(e > 0, np.minimum(vis / np.maximum(e, 1e-300), 1.0), 0.0)
+
+    # -- refinement for the reconstruction -------------------------------------------------------
+    def interp_refine(self):
+        """Subdivide the leaves whose point values a quadratic interpolant misses.
+
+        For each leaf (large enough to refine), the radiosity is evaluated at its corners, at the
+        midpoints of its edges and of its fan's diagonals, and at the centroids of its fan
+        triangles (:class:`radiosity.collocation.PointValues`: exact direct light and the links of
+        the leaf and its ancestors); the error of the P2 interpolant of each fan triangle at its
+        centroid, relative to the value there plus a floor (:data:`INTERP_FLOOR` of the scene's
+        mean radiosity), squared and weighted by the leaf's share of the scene's area, is compared
+        with ``interp_eps``. Repeated until no leaf fails; the new leaves have no links of their
+        own (their ancestors' links serve them).
+
+        Returns
+        -------
+        int
+            Leaves subdivided.
+        """
+        from .collocation import PointValues
+
+        h, opt = self.h, self.opt
+        a_min = opt.interp_a_eps * self.total_area
+        total = 0
+        lum = np.array([0.2126, 0.7152, 0.0722])
+        area_s = np.array([srf.area for srf in self.scene.surfaces])
+        recv = (self.E_s.max(axis=1) == 0)
+        for _ in range(16):
+            self.extend_B()
+            leaves = h.leaves
+            ok = h.refinable[leaves] & (h.area[leaves] > 4 * a_min)
+            if h.n >= opt.max_elements:
+                break
+            cand = leaves[ok]
+            if not len(cand):
+                break
+            B_surf = np.zeros(len(self.scene.surfaces))
+            lb = self.B[leaves] @ lum
+            np.add.at(B_surf, h.surface[leaves], lb * h.area[leaves])
+            floor = INTERP_FLOOR * float(B_surf[recv].sum() / max(area_s[recv].sum(), 1e-300))
+            pv = PointValues(self.scene, h, self.links, self.B, tau=opt.source_tau, visibility=self.vis,
+                             rays=regather_rays(opt.rays_per_link), seed=opt.seed, exposure=self.node_exposure())
+            err = np.zeros(len(cand))
+            for k in np.unique(h.nverts[cand]):
+                sel = np.nonzero(h.nverts[cand] == k)[0]
+                ids = cand[sel]
+                P = h.verts[ids, :k]  # (m, k, 3)
+                m = len(ids)
+                # nodes: corners, edge midpoints, diagonal midpoints (0, d), d = 2 .. k-2;
+                # test points: the centroids of the fan triangles (0, t, t + 1)
+                mids = 0.5 * (P + np.roll(P, -1, axis=1))
+                diag = 0.5 * (P[:, :1] + P[:, 2:k - 1]) if k > 3 else np.zeros((m, 0, 3))
+                cen = (P[:, :1] + P[:, 1:k - 1] + P[:, 2:k]) / 3.0
+                pts = np.concatenate([P, mids, diag, cen], axis=1)  # (m, q, 3)
+                q = pts.shape[1]
+                toward = np.repeat(h.centroid[ids], q, axis=0)
+                v = (pv.values(pts.reshape(-1, 3), np.repeat(ids, q), toward=toward) @ lum).reshape(m, q)
+                vc, vm, vd = v[:, :k], v[:, k:2 * k], v[:, 2 * k:2 * k + max(k - 3, 0)]
+                vt = v[:, 2 * k + max(k - 3, 0):]
+                for t in range(1, k - 1):
+                    # fan triangle (0, t, t+1): its three edges' midpoints
+                    m0t = vm[:, 0] if t == 1 else vd[:, t - 2]
+                    mt = vm[:, t]
+                    mt0 = vm[:, k - 1] if t == k - 2 else vd[:, t - 1]
+                    p2 = (-(vc[:, 0] + vc[:, t] + vc[:, t + 1]) + 4.0 * (m0t + mt + mt0)) / 9.0
+                    e = np.abs(vt[:, t - 1] - p2) / (np.abs(vt[:, t - 1]) + floor)
+                    err[sel] = np.maximum(err[sel], e)
+            bad = cand[(h.area[cand] / self.total_area) * err ** 2 > opt.interp_eps]
+            if not len(bad):
+                break
+            h.subdivide(bad)
+            total += len(bad)
+        self.extend_B()
+        return total
+
     # -- solve ----------------------------------------------------------------------------------
     def operators(self, leaf_gather=False):
         """``(leaves, gather, avg)`` of the current hierarchy and links (cached until they change).
@@ -324,10 +580,16 @@ class _Solver:
         leaves = h.leaves
         rows, anc = h.ancestors(leaves)
         L = len(leaves)
-        avg = sp.csr_matrix((h.area[leaves][rows] / h.area[anc], (anc, rows)), shape=(N, L))
+        # the pull weighs each leaf by its exposed area: a node's radiosity is the mean over the
+        # part of it that is not covered by a solid standing on it
+        w = h.area[leaves] * self.exposure(leaves)
+        wsum = np.bincount(anc, weights=w[rows], minlength=N)
+        avg = sp.csr_matrix((w[rows] / np.maximum(wsum[anc], 1e-300), (anc, rows)), shape=(N, L))
         lk = self.links
         recv, src = np.concatenate([lk.i, lk.j]), np.concatenate([lk.j, lk.i])
-        f = np.concatenate([lk.fij * lk.vis, lk.fji * lk.vis])
+        # the source's exposed part: the links' visibility is between exposed parts (uncover())
+        e = self.node_exposure()
+        f = np.concatenate([lk.fij * lk.vis * e[lk.j], lk.fji * lk.vis * e[lk.i]])
         g = sp.csr_matrix((f, (recv, src)), shape=(N, N))
         if leaf_gather:
             # links on the leaf itself keep their stored form factor; those on its ancestors are
@@ -355,6 +617,19 @@ class _Solver:
         pairs = (up @ vm).tocoo()
         keep = pairs.data > 1e-200
         lr, sc, v = pairs.row[keep], pairs.col[keep], pairs.data[keep]
+        rad = np.linalg.norm(h.verts[leaves] - h.centroid[leaves][:, None, :], axis=2).max(axis=1)
+        lr, sc, v, expanded = expand_sources(h, h.centroid[leaves], rad, lr, sc, v, self.opt.source_tau)
+        redo = expanded & (v > 1e-200) & (v < 1)
+        if redo.any():
+            # a partly visible link pushed down to parts of its source: each part's visibility
+            # from the leaf is measured again (where visibility and radiosity vary together over
+            # the source, the link's mean visibility times the parts' radiosities is biased)
+            R = regather_rays(self.opt.rays_per_link)
+            rng = np.random.default_rng([self.opt.seed, 0x5EED, self.round])
+            li = leaves[lr[redo]]
+            o = geo.sample_polygons(h.verts[li], geo.stratified_samples(len(li), R, rng))
+            v = v.copy()
+            v[redo] = self.uncover(sampled_visibility(self.vis, h, o, h.normal[li], sc[redo], R, rng), li, sc[redo])
         qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))
 
@@ -367,7 +642,7 @@ class _Solver:
         # numpy releases the GIL inside its loops: blocks on the cores this process may use
         with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
             list(pool.map(block, range(0, len(lr), 1 << 15)))
-        return sp.csr_matrix((f * np.clip(v, 0.0, 1.0), (lr, sc)), shape=(len(leaves), N))
+        return sp.csr_matrix((f * np.clip(v, 0.0, 1.0) * self.node_exposure()[sc], (lr, sc)), shape=(len(leaves), N))
 
     def solve(self, B_leaf=None, leaf_gather=False):
         h = self.h
@@ -394,6 +669,7 @@ class _Solver:
         self.H_leaf = H
         self.leaves = leaves
         self.B_leaf = B
+        self.dB = self.spread()
         return it, res
 
 
@@ -411,6 +687,9 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     opt = options or SolveOptions()
     s = _Solver(scene, mesh.hierarchy.copy(), opt, progress)
     t1 = time.perf_counter()
+    if opt.contact_refine:
+        s.refine_contacts()
+        s.exposure_of_nodes()
     i, j = initial_pairs(s.h)
     initial_links = len(i)
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
@@ -439,6 +718,19 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         # warm start: new leaves inherit their parent's radiosity
         s.extend_B()
         B_leaf = s.B[s.h.leaves]
+    interp_refined = 0
+    if opt.interp_eps > 0:
+        t3 = time.perf_counter()
+        interp_refined = s.interp_refine()
+        t_refine += time.perf_counter() - t3
+        if interp_refined:
+            # the new leaves gather through their ancestors' links
+            t2 = time.perf_counter()
+            it, res = s.solve(s.B[s.h.leaves])
+            t_solve += time.perf_counter() - t2
+            iterations += it
+            rounds.append(RoundStats(elements=int(len(s.leaves)), links=2 * len(s.links), iterations=it,
+                                     residual=res))
     if opt.leaf_gather:
         # the links are final: one more solve, gathering at the leaves, from the pushed solution
         t2 = time.perf_counter()
@@ -478,4 +770,5 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         lv, gather, avg = s.operators(opt.leaf_gather)
         H_direct = np.zeros((h.n, 3))
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
-    return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct)
+    return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
+                    exposure=s.node_exposure())

@@ -131,12 +131,21 @@ class ExactDirectStats(Record):
 
 
 @dataclass
+class PointStats(Record):
+    """Radiosity evaluated at the display's points (:mod:`radiosity.collocation`)."""
+
+    points: int
+    time_s: float
+
+
+@dataclass
 class DisplayStats(Record):
     display: str
     spp: int
     #: pixels with no finite render pass (shown black)
     nonfinite_pixels: int = 0
     exact_direct: ExactDirectStats | None = None
+    points: PointStats | None = None
 
 
 @dataclass

@@ -136,6 +136,24 @@ class Visibility:
         self.seconds += time.perf_counter() - t0
         return Pending(n, pieces)
 
+    def backfacing(self, origins, directions):
+        """Whether the first surface each ray meets shows it its back, ``(n,) bool`` (a ray that
+        meets nothing: False). Rays start at ``origins`` (already offset) along unit
+        ``directions``; all rays from inside a closed solid of one-sided polygons see backs."""
+        import drjit as dr
+
+        mi = self.mi
+        n = len(origins)
+        out = np.zeros(n, dtype=bool)
+        for s in range(0, n, BATCH):
+            o = np.ascontiguousarray(origins[s:s + BATCH], dtype=np.float32)
+            d = np.ascontiguousarray(directions[s:s + BATCH], dtype=np.float32)
+            ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
+            si = self.mscene.ray_intersect(ray)
+            back = si.is_valid() & (dr.dot(si.n, ray.d) > 0)
+            out[s:s + BATCH] = np.asarray(back.numpy(), dtype=bool)
+        return out
+
     def collect(self, pending):
         """The answer of :meth:`launch`, ``(n,) bool``."""
         t0 = time.perf_counter()

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import geometry as geo
+from ..discontinuities import clip_to_convex, contact_segments
 from ..options import Option
 from ..shadows import check_shadow, cluster_emitters, shadow, simplify
 from ..tolerances import tol
@@ -39,11 +40,65 @@ def _inside(points, contours):
     return inside
 
 
+#: penumbra regions are tested at up to this many points each
+PRUNE_SAMPLES = 32
+
+
+def prune_penumbra(scene, sh):
+    """Keep a region of the penumbra only where some point of it is partly lit.
+
+    The union of the umbras of several occluders misses the points hidden partly by one and
+    partly by another (the Vega room's blue light behind the corner of the ceiling and the window
+    wall): they come out as penumbra strips. Each connected region of penumbra less umbra is
+    tested at the centroids of its triangles (at most :data:`PRUNE_SAMPLES`) by the exactly visible
+    fraction of each emitter of the cluster (:func:`radiosity.direct.visible_fractions`): wholly
+    hidden everywhere, it joins the umbra; wholly visible everywhere, it leaves the penumbra.
+
+    Returns
+    -------
+    Shadow
+    """
+    import manifold3d
+
+    from ..direct import FRACTION_TOL, visible_fractions
+    from ..shadows import Shadow
+
+    only = sh.penumbra - sh.umbra
+    if only.is_empty():
+        return sh
+    pen, umb = sh.penumbra, sh.umbra
+    receiver = scene.surfaces[sh.receiver]
+    for comp in only.decompose():
+        polys = [np.asarray(c, dtype=float) for c in comp.to_polygons() if len(c) >= 3]
+        if not polys:
+            continue
+        tri = np.asarray(manifold3d.triangulate(polys), dtype=np.int64).reshape(-1, 3)
+        v = np.concatenate(polys)
+        if not len(tri):
+            continue
+        cen = v[tri].mean(axis=1)
+        area = np.abs(np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]))
+        cen = cen[np.argsort(-area)[:PRUNE_SAMPLES]]
+        X = sh.rf.to_3d(cen)
+        N = np.tile(receiver.normal, (len(X), 1))
+        R = np.full(len(X), sh.receiver)
+        fr = np.stack([visible_fractions(scene, e, X, N, R) for e in sh.emitters])  # (emitters, points)
+        fr = np.where(np.isnan(fr), 1.0, fr)  # an emitter behind the point's plane hides nothing of it
+        hidden = (fr <= FRACTION_TOL).all()
+        visible = (fr >= 1 - FRACTION_TOL).all()
+        if hidden:
+            umb = umb + comp
+        elif visible:
+            pen = pen - comp
+    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb ^ pen)
+
+
 def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, angle_deg=10.0,
-               hierarchy="tree", simplify_shadows=True):
+               hierarchy="tree", contacts=True, prune=True, simplify_shadows=True):
     clusters = cluster_emitters(scene)
     labels = {}
     trees = []
+    segments = {}
     for r, s in enumerate(scene.surfaces):
         frame = s.frame
         shadows = []
@@ -51,6 +106,8 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
             if r in cl:
                 continue
             sh = shadow(scene, r, list(cl))
+            if prune:
+                sh = prune_penumbra(scene, sh)
             if simplify_shadows:
                 sh = simplify(sh, merge=merge, angle_deg=angle_deg, surface=s)
             if tol.strict:
@@ -58,6 +115,17 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
             shadows.append((cl, sh))
         scale = geo.diameter(s.outer_2d())
         t = Tree(r, scale=scale)
+        # the mesh's discontinuity edges: contact lines (D0) and the shadows' contours (-1:
+        # approximate shadow boundaries)
+        cs = contact_segments(scene, r) if contacts else np.zeros((0, 2, 3))
+        c2 = geo.to_2d(cs.reshape(-1, 3), frame).reshape(-1, 2, 2)
+        tagged = [(c2, 0)]
+        for _, sh in shadows:
+            for w in ("penumbra", "umbra"):
+                for c in sh.contours(w, "2d"):
+                    tagged.append((np.stack([c, np.roll(c, -1, axis=0)], axis=1), -1))
+        sa = np.concatenate([x for x, _ in tagged])
+        segments[r] = (sa[:, 0], sa[:, 1], np.concatenate([np.full(len(x), d) for x, d in tagged]))
         # Triangulate each convex piece of the surface on its own (its outline and the shadow
         # contours inside it as constraints): the pieces are the roots of the tree, convex
         # groups of their triangles the next level, the triangles the leaves.
@@ -69,7 +137,13 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
                 for w in ("penumbra", "umbra"):
                     part = getattr(sh, w) ^ pcs
                     contours += [sh.rf.from_unit(np.asarray(c)) for c in part.to_polygons()]
-            segs = np.concatenate([np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours])
+            segs = [np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours]
+            if len(c2):
+                lo, hi = clip_to_convex(c2[:, 0], c2[:, 1], p2)
+                ok = (hi - lo) * np.linalg.norm(c2[:, 1] - c2[:, 0], axis=1) > tol.pslg_min * scale
+                d = c2[ok, 1] - c2[ok, 0]
+                segs.append(np.stack([c2[ok, 0] + lo[ok, None] * d, c2[ok, 0] + hi[ok, None] * d], axis=1))
+            segs = np.concatenate(segs)
 
             def regions(cen, shadows=shadows):
                 # region of each triangle: for every emitter cluster lit, penumbra or umbra
@@ -93,7 +167,8 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
     for code in h.region[leaves]:
         per_region[names.get(int(code), "none")] = per_region.get(names.get(int(code), "none"), 0) + 1
     return h, {"hierarchy": hierarchy, "region_names": names, "elements_per_region": per_region,
-               "clusters": [[scene.surfaces[e].name for e in cl] for cl in clusters]}
+               "clusters": [[scene.surfaces[e].name for e in cl] for cl in clusters],
+               "contact_segments": int(sum(int((v[2] == 0).sum()) for v in segments.values()))}, segments
 
 
 _DM_OPTIONS = (
@@ -103,6 +178,8 @@ _DM_OPTIONS = (
            low=0.0, high=90.0, high_open=True),
     Option("hierarchy", "tree", "tree: surfaces' convex pieces are roots over their triangles; flat: every triangle "
            "a root", choices=("flat", "tree")),
+    Option("contacts", True, "contact lines (where an occluder touches a surface: D0) as constraints"),
+    Option("prune", True, "keep a penumbra region only where some point of it is partly lit (exact visibility)"),
 )
 
 

@@ -15,8 +15,11 @@ import numpy as np
 from .. import geometry as geo
 from ..tolerances import tol
 
-#: Triangle stops inserting Steiner points past this many (a safety net)
-STEINER_LIMIT = 20000
+#: quality refinement inserts at most this many Steiner points per constraint vertex of a piece
+#: (at least STEINER_MIN): a thin face with no shadow on it keeps a handful of triangles instead of
+#: the thousands that the minimum angle would call for along its length
+STEINER_PER_VERTEX = 2
+STEINER_MIN = 8
 
 
 def split_segments(segs, eps):
@@ -216,7 +219,7 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
     verts, edges = split_segments(segs, tol.pslg_snap * scale)
     opts = "p"
     if quality:
-        opts += f"q{min_angle:g}S{STEINER_LIMIT}"
+        opts += f"q{min_angle:g}S{max(STEINER_MIN, STEINER_PER_VERTEX * len(verts))}"
         if max_area > 0:
             opts += f"a{max_area * area:.10g}"
     out = triangle.triangulate({"vertices": verts, "segments": edges}, opts)

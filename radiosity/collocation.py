@@ -1,0 +1,253 @@
+"""Radiosity evaluated at points of a solution (point collocation).
+
+The radiosity at a point ``x`` of a leaf ``l`` (surface ``s``, normal ``n``) is
+
+    B(x) = E_s + rho_s [ H_direct(x) + sum_{links (a, j), a = l or an ancestor of l} F(x -> j) V_aj B'_j ]
+
+with ``F(x -> j)`` the exact point-to-polygon form factor (Lambert's contour formula,
+:func:`radiosity.formfactor.point_to_polygons`) to the link's source element ``j``, ``V_aj``
+the link's visible fraction and ``B'_j`` the source's radiosity. With ``exact_direct``,
+``H_direct(x)`` is the exact direct irradiance of every emitter's visible part
+(:func:`radiosity.direct.direct_irradiance`, backprojection) and ``B'_j`` the source's
+radiosity less its own emission, so the emitters' light is counted once, exactly; without it,
+``H_direct = 0`` and ``B'_j = B_j``. The links of a leaf and its ancestors cover the scene
+once (the leaf gather's property), so no source is missed or counted twice.
+
+Everything is arrays: the points of a batch, their leaves, the pairs ``(point, source)`` from
+the leaves' ancestor chains, the form factors in blocks on all cores.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import geometry as geo
+from .direct import direct_irradiance
+from .formfactor import point_to_polygons
+from .tolerances import tol
+
+#: points per batch (bounds the memory of the (point, source) pairs)
+BATCH = 2048
+#: pairs per form-factor block evaluated on one thread
+BLOCK = 1 << 15
+
+
+def regather_rays(rays_per_link):
+    """Shadow rays per pair when a link's visibility is measured again for a part of its source
+    (a quarter of a link's, at least 4: there are many such pairs and their errors average out)."""
+    return max(4, int(rays_per_link) // 4)
+
+
+def node_radii(h):
+    """Per node, the largest distance from its centroid to its vertices, ``(N,)``."""
+    n = h.n
+    return np.linalg.norm(h.verts[:n] - h.centroid[:n, None, :], axis=2).max(axis=1)
+
+
+def expand_sources(h, x, rad, pr, sc, v, tau):
+    """Push ``(receiver, source)`` pairs down to the source's descendants while the source is
+    large seen from the receiver: a source ``j`` with children is replaced by them while its
+    radius exceeds ``tau`` times its distance from the receiver (less the receiver's own radius).
+
+    The link's visibility ``v`` goes to the descendants. Gathering from the descendants' own
+    radiosities then keeps the covariance of the source's radiosity and the kernel over it,
+    which the source's mean loses (where both peak together, as the walls' direct light and the
+    ceiling's kernel do near the top of the walls, the mean is too dark).
+
+    Parameters
+    ----------
+    x : (m, 3) float
+        Receiver points (centroids).
+    rad : (m,) float
+        Receiver radii (0 for points).
+    pr, sc, v : (k,) arrays
+        Pairs: receiver row, source node, visibility.
+    tau : float
+        0 or less: no expansion.
+
+    Returns
+    -------
+    pr, sc, v : the expanded pairs
+    expanded : (k',) bool
+        Whether the pair's source is a descendant of its link's source.
+    """
+    if tau <= 0:
+        return pr, sc, v, np.zeros(len(pr), dtype=bool)
+    R = node_radii(h)
+    out_pr, out_sc, out_v, out_e = [], [], [], []
+    level = 0
+    while len(pr):
+        d = np.linalg.norm(x[pr] - h.centroid[sc], axis=1) - rad[pr]
+        grow = (h.n_children[sc] > 0) & (R[sc] > tau * np.maximum(d, 1e-300))
+        out_pr.append(pr[~grow])
+        out_sc.append(sc[~grow])
+        out_v.append(v[~grow])
+        out_e.append(np.full(int((~grow).sum()), level > 0))
+        pr, sc, v = pr[grow], sc[grow], v[grow]
+        rep, kids = h.children(sc)
+        pr, sc, v = pr[rep], kids, v[rep]
+        level += 1
+    return np.concatenate(out_pr), np.concatenate(out_sc), np.concatenate(out_v), np.concatenate(out_e)
+
+
+def sampled_visibility(vis, h, origins, onormals, src, R, rng):
+    """Visible fractions from origins to stratified points of source nodes by shadow rays.
+
+    Parameters
+    ----------
+    vis : radiosity.visibility.Visibility
+    origins : (k, R, 3) float
+        Ray origins on the receivers (``R`` per pair).
+    onormals : (k, 3) float
+        The receivers' front normals.
+    src : (k,) int
+        Source nodes.
+
+    Returns
+    -------
+    (k,) float
+        The fraction of the rays that run front to front and reach the source; 0 where none can.
+    """
+    k = len(src)
+    if k == 0:
+        return np.zeros(0)
+    y = geo.sample_polygons(h.verts[src], geo.stratified_samples(k, R, rng))
+    d = y - origins
+    ok = (np.einsum("mrk,mk->mr", d, onormals) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[src]) < 0)
+    o = origins + vis.offset * onormals[:, None, :]
+    t = y + vis.offset * h.normal[src][:, None, :]
+    occ = np.ones(ok.shape, dtype=bool)
+    occ[ok] = vis.occluded(o[ok], t[ok])
+    nok = ok.sum(axis=1)
+    return np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+
+
+class PointValues:
+    """Evaluate a solution's radiosity at points.
+
+    Parameters
+    ----------
+    scene : Scene
+    hierarchy : Hierarchy
+    links : object with arrays ``i``, ``j``, ``vis`` (unordered element pairs)
+    B : (N, 3) float
+        Radiosity of every node.
+    exact_direct : bool
+        Direct light from the emitters by backprojection (else through the links).
+    """
+
+    def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
+                 seed=0, exposure=None):
+        self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
+        h = hierarchy
+        mats = [scene.material_of(s) for s in scene.surfaces]
+        self.rho_s = np.array([m.reflectance for m in mats])  # (S, 3)
+        self.E_s = np.array([math.pi * m.radiance for m in mats])  # (S, 3)
+        self.normals = np.array([s.normal for s in scene.surfaces])
+        N = h.n
+        recv = np.concatenate([links.i, links.j])
+        src = np.concatenate([links.j, links.i])
+        vis = np.concatenate([links.vis, links.vis])
+        # 1e-300 keeps the pattern of fully hidden links (they contribute nothing, but they are links)
+        self.R = sp.csr_matrix((np.clip(vis, 0.0, 1.0) + 1e-300, (recv, src)), shape=(N, N))
+        Bs = np.asarray(B, dtype=float)[:N]
+        self.Bsrc = Bs - self.E_s[h.surface[:N]] if self.exact_direct else Bs
+        self.points_evaluated = 0
+        self.tau = tau
+        #: each source's exposed fraction (the links' visibility is between exposed parts)
+        self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
+        self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
+
+    def indirect(self, points, leaves):
+        """The links' part ``sum F V B'`` at points of given leaves, ``(n, 3)``."""
+        h = self.h
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
+        out = np.zeros((len(points), 3))
+        workers = min(8, len(os.sched_getaffinity(0)))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            for s0 in range(0, len(points), BATCH):
+                sl = slice(s0, s0 + BATCH)
+                rows, anc = h.ancestors(leaves[sl])
+                m = len(leaves[sl])
+                up = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(m, h.n))
+                pairs = (up @ self.R).tocoo()
+                keep = pairs.data > 1e-200
+                pr, sc, v = pairs.row[keep], pairs.col[keep], np.minimum(pairs.data[keep], 1.0)
+                pr, sc, v, expanded = expand_sources(h, points[sl], np.zeros(m), pr, sc, v, self.tau)
+                x = points[sl][pr]
+                nrm = self.normals[h.surface[leaves[sl]][pr]]
+                redo = expanded & (v > 0) & (v < 1)
+                if self.vis is not None and redo.any():
+                    # a partly visible link's visibility, pushed down to a part of its source, is
+                    # measured again from the point (visibility and radiosity vary together)
+                    rng = np.random.default_rng([self.seed, 0x5EED, self.calls])
+                    self.calls += 1
+                    o = np.repeat(x[redo][:, None, :], self.rays, axis=1)
+                    v = v.copy()
+                    e = self.exposure[sc[redo]]
+                    # measured to the whole part: its covered share is blocked; between exposed parts:
+                    v[redo] = np.where(e > 0, np.minimum(
+                        sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.rays, rng) / np.maximum(e, 1e-300),
+                        1.0), 0.0)
+                f = np.empty(len(pr))
+
+                def block(a, x=x, nrm=nrm, sc=sc, f=f):
+                    b = slice(a, a + BLOCK)
+                    f[b] = point_to_polygons(x[b][:, None, :], nrm[b], h.verts[sc[b]])[:, 0]
+
+                list(pool.map(block, range(0, len(pr), BLOCK)))
+                w = f * v * self.exposure[sc]
+                for c in range(3):
+                    out[s0:s0 + m, c] = np.bincount(pr, weights=w * self.Bsrc[sc, c], minlength=m)
+        return out
+
+    def values(self, points, leaves, *, toward=None):
+        """Radiosity ``B(x)`` at points of given leaves, ``(n, 3)``.
+
+        ``toward``: ``(n, 3)`` points inside the elements around each point; every point is moved
+        towards its own by :attr:`~radiosity.tolerances.Tolerances.inset` of the scene diagonal
+        first, so that a vertex on a contact line gets the value of its own side, and a vertex on
+        a surface's edge sees the surfaces meeting it there from inside its own (at a point on a
+        source polygon's edge line, the contour formula loses that edge's term).
+        """
+        direct, links = self.parts(points, leaves, toward=toward)
+        return self.radiosity(leaves, direct + links)
+
+    def parts(self, points, leaves, *, toward=None, links=True):
+        """The two parts of the irradiance at points: exact direct, and through the links
+        (``links=False``: the direct part only, the links' part zero), ``-> (n, 3), (n, 3)``;
+        ``toward`` as in :meth:`values`."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
+        if toward is not None:
+            d = np.asarray(toward, dtype=float).reshape(-1, 3) - points
+            dl = np.linalg.norm(d, axis=1, keepdims=True)
+            step = np.minimum(dl, tol.inset * self.scene.diagonal)
+            points = points + np.where(dl > 0, d / np.maximum(dl, 1e-300), 0.0) * step
+        surf = self.h.surface[leaves]
+        H = self.indirect(points, leaves) if links else np.zeros((len(points), 3))
+        D = np.zeros((len(points), 3))
+        if self.exact_direct and len(points):
+            D = direct_irradiance(self.scene, points, self.normals[surf], surf)
+        self.points_evaluated += len(points)
+        return D, H
+
+    def radiosity(self, leaves, H):
+        """``E + rho H`` on the surfaces of given leaves."""
+        surf = self.h.surface[np.asarray(leaves, dtype=np.int64).reshape(-1)]
+        return self.E_s[surf] + self.rho_s[surf] * H
+
+
+def solution_values(solution, *, exact_direct=True):
+    """A :class:`PointValues` of a :class:`radiosity.solver.Solution` (its sources expanded as
+    in its final gather, ``options.source_tau``)."""
+    opt = solution.options
+    return PointValues(solution.scene, solution.hierarchy, solution.links, solution.B, exact_direct=exact_direct,
+                       tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
+                       seed=opt.seed, exposure=solution.exposure)
