@@ -49,7 +49,7 @@ def node_radii(h):
     return np.linalg.norm(h.verts[:n] - h.centroid[:n, None, :], axis=2).max(axis=1)
 
 
-def expand_sources(h, x, rad, pr, sc, v, tau):
+def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
     """Push ``(receiver, source)`` pairs down to the source's descendants while the source is
     large seen from the receiver: a source ``j`` with children is replaced by them while its
     radius exceeds ``tau`` times its distance from the receiver (less the receiver's own radius).
@@ -70,16 +70,22 @@ def expand_sources(h, x, rad, pr, sc, v, tau):
     tau : float
         0 or less: no expansion.
 
+    tag : (k,) array, optional
+        Carried along with each pair (then ``expanded`` is ``(expanded, tag)``).
+
     Returns
     -------
     pr, sc, v : the expanded pairs
     expanded : (k',) bool
         Whether the pair's source is a descendant of its link's source.
     """
+    has_tag = tag is not None
+    tag = np.zeros(len(pr), dtype=bool) if tag is None else np.asarray(tag)
     if tau <= 0:
-        return pr, sc, v, np.zeros(len(pr), dtype=bool)
+        e = np.zeros(len(pr), dtype=bool)
+        return pr, sc, v, ((e, tag) if has_tag else e)
     R = node_radii(h)
-    out_pr, out_sc, out_v, out_e = [], [], [], []
+    out_pr, out_sc, out_v, out_e, out_t = [], [], [], [], []
     level = 0
     while len(pr):
         d = np.linalg.norm(x[pr] - h.centroid[sc], axis=1) - rad[pr]
@@ -87,12 +93,22 @@ def expand_sources(h, x, rad, pr, sc, v, tau):
         out_pr.append(pr[~grow])
         out_sc.append(sc[~grow])
         out_v.append(v[~grow])
+        out_t.append(tag[~grow])
         out_e.append(np.full(int((~grow).sum()), level > 0))
-        pr, sc, v = pr[grow], sc[grow], v[grow]
+        pr, sc, v, tag = pr[grow], sc[grow], v[grow], tag[grow]
         rep, kids = h.children(sc)
-        pr, sc, v = pr[rep], kids, v[rep]
+        pr, sc, v, tag = pr[rep], kids, v[rep], tag[rep]
         level += 1
-    return np.concatenate(out_pr), np.concatenate(out_sc), np.concatenate(out_v), np.concatenate(out_e)
+    e = np.concatenate(out_e)
+    t = np.concatenate(out_t)
+    return np.concatenate(out_pr), np.concatenate(out_sc), np.concatenate(out_v), ((e, t) if has_tag else e)
+
+
+def node_samples(h, ids, R, rng):
+    """``R`` stratified points on each of the nodes ``ids``, computed once per distinct node,
+    ``-> (len(ids), R, 3)`` (the pairs of a gather share their nodes' points)."""
+    u, inv = np.unique(np.asarray(ids, dtype=np.int64), return_inverse=True)
+    return geo.sample_polygons(h.verts[u], geo.stratified_samples(len(u), R, rng))[inv]
 
 
 def sampled_visibility(vis, h, origins, onormals, src, R, rng):
@@ -106,7 +122,7 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     onormals : (k, 3) float
         The receivers' front normals.
     src : (k,) int
-        Source nodes.
+        Source nodes (their points: :func:`node_samples`).
 
     Returns
     -------
@@ -116,7 +132,7 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     k = len(src)
     if k == 0:
         return np.zeros(0)
-    y = geo.sample_polygons(h.verts[src], geo.stratified_samples(k, R, rng))
+    y = node_samples(h, src, R, rng)
     d = y - origins
     ok = (np.einsum("mrk,mk->mr", d, onormals) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[src]) < 0)
     o = origins + vis.offset * onormals[:, None, :]
@@ -142,7 +158,7 @@ class PointValues:
     """
 
     def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
-                 seed=0, exposure=None):
+                 seed=0, exposure=None, pairs=None):
         self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
         h = hierarchy
         mats = [scene.material_of(s) for s in scene.surfaces]
@@ -162,12 +178,52 @@ class PointValues:
         #: each source's exposed fraction (the links' visibility is between exposed parts)
         self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
         self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
+        self.pairs = None
+        if pairs is not None:
+            # every leaf's sources, from the solver's last gather: CSR rows by leaf
+            pl, lr, sc, w = pairs
+            order = np.argsort(lr, kind="stable")
+            self.row_of = np.full(N, -1)
+            self.row_of[pl] = np.arange(len(pl))
+            self.pairs = (np.searchsorted(lr[order], np.arange(len(pl) + 1)), sc[order], w[order])
+
+    def _gathered(self, points, leaves, pool):
+        """:meth:`indirect` from the solver's gather pairs of each point's leaf."""
+        h = self.h
+        indptr, src, w = self.pairs
+        out = np.zeros((len(points), 3))
+        rows = self.row_of[leaves]
+        if (rows < 0).any():
+            raise ValueError("a point's leaf is not a leaf of the solution's last gather")
+        for s0 in range(0, len(points), BATCH):
+            r = rows[s0:s0 + BATCH]
+            m = len(r)
+            cnt = indptr[r + 1] - indptr[r]
+            pr = np.repeat(np.arange(m), cnt)
+            k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(indptr[r], cnt)
+            sc, ww = src[k], w[k]
+            x = points[s0:s0 + m][pr]
+            nrm = self.normals[h.surface[leaves[s0:s0 + m]][pr]]
+            f = np.empty(len(pr))
+
+            def block(a, x=x, nrm=nrm, sc=sc, f=f):
+                b = slice(a, a + BLOCK)
+                f[b] = point_to_polygons(x[b][:, None, :], nrm[b], h.verts[sc[b]])[:, 0]
+
+            list(pool.map(block, range(0, len(pr), BLOCK)))
+            fw = f * ww
+            for c in range(3):
+                out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
+        return out
 
     def indirect(self, points, leaves):
         """The links' part ``sum F V B'`` at points of given leaves, ``(n, 3)``."""
         h = self.h
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
+        if self.pairs is not None:
+            with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
+                return self._gathered(points, leaves, pool)
         out = np.zeros((len(points), 3))
         workers = min(8, len(os.sched_getaffinity(0)))
         with ThreadPoolExecutor(max_workers=workers) as pool:
@@ -250,4 +306,4 @@ def solution_values(solution, *, exact_direct=True):
     opt = solution.options
     return PointValues(solution.scene, solution.hierarchy, solution.links, solution.B, exact_direct=exact_direct,
                        tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
-                       seed=opt.seed, exposure=solution.exposure)
+                       seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs)

@@ -403,7 +403,9 @@ def point_mesh(solution, *, quadratic=False, subdivisions=QUADRATIC_SUBDIVISIONS
             pts = sm.points
         vals = pv.radiosity(leaf_of, vd + vl)
         if quadratic:
-            pts, faces, vals = _p2_triangles(pts, faces, vals, sm.leaves[face_leaf], pv, subdivisions)
+            mean = None if solution.H_links is None else solution.H_links[sm.leaves[face_leaf]]
+            pts, faces, vals = _p2_triangles(pts, faces, vals, sm.leaves[face_leaf], pv, subdivisions, links=vl,
+                                             leaf_links=mean)
         out_v.append(pts + off * scene.surfaces[sm.surface].normal)
         out_f.append(faces + base)
         out_c.append(vals)
@@ -438,11 +440,17 @@ def p2_weights(k):
     return ij, shape, np.array(tris)
 
 
-def _p2_triangles(pts, faces, vals, face_leaves, pv, k):
+def _p2_triangles(pts, faces, vals, face_leaves, pv, k, links=None, leaf_links=None):
     """Quadratic triangles (P2, nodes at the vertices and edge midpoints) as ``k**2`` linear
-    sub-triangles each; sub-vertices on an edge are shared by the triangles on both sides (both
-    parts of the radiosity are evaluated at the midpoints: the links' part curves too, as over a
-    ceiling lit only indirectly)."""
+    sub-triangles each; sub-vertices on an edge are shared by the triangles on both sides.
+
+    At a midpoint the direct part is evaluated exactly. The links' part is evaluated there too,
+    unless its value at the vertices (``links``, ``(n, 3)``) and each triangle's leaf mean
+    (``leaf_links``, ``(m, 3)``: the solver's gather over the leaf) are given: then it is the
+    edge's mean plus the triangle's bubble, the offset that gives the P2 triangle the leaf's mean
+    (the mean of a P2 triangle is that of its midpoints), averaged over the edge's triangles. The
+    links' part curves (a ceiling lit only indirectly is brighter in the middle): its linear
+    interpolation would be too dark there, and the leaf means say by how much."""
     if k % 2:
         raise ValueError(f"the quadratic display needs an even subdivision count, not {k}")
     F = len(faces)
@@ -458,7 +466,16 @@ def _p2_triangles(pts, faces, vals, face_leaves, pv, k):
     # breadth towards that triangle's centroid (its side of a contact line)
     fi = first // 3
     mid = 0.5 * (pts[ea[first]] + pts[eb[first]])
-    mval = pv.values(mid, face_leaves[fi], toward=pts[faces[fi]].mean(axis=1))
+    if links is None or leaf_links is None:
+        mval = pv.values(mid, face_leaves[fi], toward=pts[faces[fi]].mean(axis=1))
+    else:
+        md, _ = pv.parts(mid, face_leaves[fi], toward=pts[faces[fi]].mean(axis=1), links=False)
+        bubble = leaf_links - links[faces].mean(axis=1)  # (F, 3)
+        cnt = np.bincount(edge.reshape(-1), minlength=E)
+        c = np.stack([np.bincount(edge.reshape(-1), weights=np.repeat(bubble[:, ch], 3), minlength=E)
+                      for ch in range(3)], axis=1) / np.maximum(cnt, 1)[:, None]
+        ml = 0.5 * (links[ea[first]] + links[eb[first]]) + c
+        mval = pv.radiosity(face_leaves[fi], md + ml)
     ij, shape, tris = p2_weights(k)
     g = len(ij)
     # global ids of the grid nodes: corners are the triangle's vertices, edge nodes are shared

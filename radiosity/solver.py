@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
-from .collocation import expand_sources, regather_rays, sampled_visibility
+from .collocation import expand_sources, node_samples, regather_rays, sampled_visibility
 from .formfactor import element_form_factors, quadrature
 from .options import check_fields, option_field
 from .progress import Progress
@@ -153,6 +153,14 @@ class Solution:
     visibility: object = None
     #: (N,) the exposed fraction of every node (the part not covered by a solid standing on it)
     exposure: np.ndarray = None
+    #: the last gather's pairs ``(leaves, leaf row, source, weight)``: every leaf's sources (the
+    #: links of the leaf and its ancestors, pushed down to parts), weight = visibility x the
+    #: source's exposure (the display's point values use them; None with the push)
+    gather_pairs: tuple = None
+    #: (N, 3) at the leaves, the mean irradiance of each leaf through its gather's links from the
+    #: sources' light less their emission (the part the display does not evaluate exactly; None
+    #: with the push)
+    H_links: np.ndarray = None
 
 
 def facing(h, i, j):
@@ -597,8 +605,7 @@ class _Solver:
             own = anc == leaves[rows]
             self_m = sp.csr_matrix((np.ones(int(own.sum())), (rows[own], anc[own])), shape=(L, N))
             up = sp.csr_matrix((np.ones(int((~own).sum())), (rows[~own], anc[~own])), shape=(L, N))
-            k = self_m @ g + self.leaf_gather_matrix(leaves, up, recv, src, np.concatenate([lk.vis, lk.vis]))
-            k = k.tocsr()
+            k = self.leaf_gather_matrix(leaves, self_m, up, g, recv, src, np.concatenate([lk.vis, lk.vis]))
             ops = leaves, (lambda x: k @ x), avg
         else:
             anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
@@ -606,19 +613,27 @@ class _Solver:
         self._ops_key, self._ops = key, ops
         return ops
 
-    def leaf_gather_matrix(self, leaves, up, recv, src, vis):
-        """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather` for the links on proper
-        ancestors: for every leaf and every link whose receiver is an ancestor ``up`` of the leaf,
-        the form factor from the leaf (its own quadrature points) to the link's source, times the
-        link's visibility."""
+    def leaf_gather_matrix(self, leaves, own, up, g, recv, src, vis):
+        """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather`.
+
+        For every leaf and every link on the leaf (``own``) or on a proper ancestor (``up``), the
+        link's source, pushed down to its parts while large seen from the leaf
+        (:func:`radiosity.collocation.expand_sources`), each part's visibility measured again when
+        the link was partly visible; the form factor from the leaf's own quadrature points to each
+        part, except for a link on the leaf left whole, which keeps its stored form factor (in
+        ``g``). The pairs are kept (:attr:`gather_pairs`) for the display's point values."""
         h = self.h
         N = h.n
         vm = sp.csr_matrix((vis + 1e-300, (recv, src)), shape=(N, N))  # keeps fully hidden links' pattern
-        pairs = (up @ vm).tocoo()
-        keep = pairs.data > 1e-200
-        lr, sc, v = pairs.row[keep], pairs.col[keep], pairs.data[keep]
+        parts = []
+        for m, is_own in ((own, True), (up, False)):
+            pairs = (m @ vm).tocoo()
+            keep = pairs.data > 1e-200
+            parts.append((pairs.row[keep], pairs.col[keep], pairs.data[keep], np.full(int(keep.sum()), is_own)))
+        lr, sc, v, is_own = (np.concatenate(x) for x in zip(*parts))
         rad = np.linalg.norm(h.verts[leaves] - h.centroid[leaves][:, None, :], axis=2).max(axis=1)
-        lr, sc, v, expanded = expand_sources(h, h.centroid[leaves], rad, lr, sc, v, self.opt.source_tau)
+        lr, sc, v, (expanded, is_own) = expand_sources(h, h.centroid[leaves], rad, lr, sc, v, self.opt.source_tau,
+                                                        tag=is_own)
         redo = expanded & (v > 1e-200) & (v < 1)
         if redo.any():
             # a partly visible link pushed down to parts of its source: each part's visibility
@@ -627,22 +642,28 @@ class _Solver:
             R = regather_rays(self.opt.rays_per_link)
             rng = np.random.default_rng([self.opt.seed, 0x5EED, self.round])
             li = leaves[lr[redo]]
-            o = geo.sample_polygons(h.verts[li], geo.stratified_samples(len(li), R, rng))
+            o = node_samples(h, li, R, rng)
             v = v.copy()
             v[redo] = self.uncover(sampled_visibility(self.vis, h, o, h.normal[li], sc[redo], R, rng), li, sc[redo])
+        e = self.node_exposure()
+        w = np.clip(v, 0.0, 1.0) * e[sc]
+        self.gather_pairs = (leaves, lr, sc, w)
+        stored = is_own & ~expanded
         qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))
+        f[stored] = np.asarray(g[leaves[lr[stored]], sc[stored]]).ravel()
+        todo = np.nonzero(~stored)[0]
 
         def block(a):
-            sl = slice(a, a + (1 << 15))
+            sl = todo[a:a + (1 << 15)]
             li = leaves[lr[sl]]
             f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]],
-                                         quad=(qp[lr[sl]], qw[lr[sl]]))
+                                         quad=(qp[lr[sl]], qw[lr[sl]])) * w[sl]
 
         # numpy releases the GIL inside its loops: blocks on the cores this process may use
         with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
-            list(pool.map(block, range(0, len(lr), 1 << 15)))
-        return sp.csr_matrix((f * np.clip(v, 0.0, 1.0) * self.node_exposure()[sc], (lr, sc)), shape=(len(leaves), N))
+            list(pool.map(block, range(0, len(todo), 1 << 15)))
+        return sp.csr_matrix((f, (lr, sc)), shape=(len(leaves), N))
 
     def solve(self, B_leaf=None, leaf_gather=False):
         h = self.h
@@ -764,6 +785,11 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         refine_s=t_refine, solve_s=t_solve, surfaces=surfaces)
     H = np.zeros((h.n, 3))
     H[leaves] = s.H_leaf
+    H_links = None
+    if opt.leaf_gather:
+        lv, gather, _ = s.operators(True)
+        H_links = np.zeros((h.n, 3))
+        H_links[lv] = gather(s.B - s.E_s[h.surface[: h.n]])
     H_direct = None
     if opt.exact_direct:
         # gathered from the emission alone: the hierarchical estimate of direct lighting
@@ -771,4 +797,5 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         H_direct = np.zeros((h.n, 3))
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
-                    exposure=s.node_exposure())
+                    exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if opt.leaf_gather
+                    else None, H_links=H_links)
