@@ -26,6 +26,10 @@ from .variants import Variant
 
 #: bf_eps factors of each variant's error curve (the default point is the variant's own bf_eps)
 DEFAULT_SWEEP = (10.0, 3.0)
+#: the display of the comparison, unless told otherwise (radiosity.reconstruct.DISPLAYS)
+DEFAULT_DISPLAY = "quadratic"
+#: shadow rays per link of the breakdown's visibility run (against the variant's own, 16 by default)
+BREAKDOWN_RAYS = 128
 #: path-tracing sample counts of the equal-time curve
 DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 
@@ -147,12 +151,18 @@ def solver_options(variant: Variant, *, seed=0, mitsuba_variant=None, **override
 
 
 def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, seed=0, mitsuba_variant=None,
-                display="gouraud", progress=False):
+                display=DEFAULT_DISPLAY, progress=False, breakdown=True):
     """Mesh, solve, render and score one variant; a failure is recorded, not raised.
 
     The variant is meshed once; its error curve's points (``sweep``: bf_eps factors; None: the
-    variant's own, ``sweep`` in the variants file, else :data:`DEFAULT_SWEEP`) and the drawing of
-    its mesh reuse that mesh.
+    variant's own, ``sweep`` in the variants file, else :data:`DEFAULT_SWEEP`), its breakdown and
+    the drawing of its mesh reuse that mesh.
+
+    ``breakdown``: what the visibility and the reconstruction each contribute, apart from the
+    mesh (``rec["breakdown"]``): the same solution shown by every display of
+    :data:`radiosity.reconstruct.DISPLAYS`, and the same mesh solved with
+    :data:`BREAKDOWN_RAYS` shadow rays per link (shown by ``display``); each scored by the
+    relMSE of the image and of the penumbra (and their bias-corrected values).
 
     Returns
     -------
@@ -209,6 +219,11 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
         rec["error"] = f"{type(e).__name__}: {e}"
         rec["traceback"] = traceback.format_exc(limit=8)
         return rec
+    if breakdown:
+        try:
+            rec["breakdown"] = _breakdown(ctx, res, opts, display, metrics, mitsuba_variant)
+        except Exception as e:  # the variant's own result stands; the breakdown says what failed
+            rec["breakdown"] = {"error": f"{type(e).__name__}: {e}"}
     rec["sweep"] = [_curve_point(opts.bf_eps, st, metrics)]
     if sweep is None:
         sweep = variant.sweep if variant.sweep is not None else DEFAULT_SWEEP
@@ -224,6 +239,40 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
     return rec
 
 
+def _short(metrics):
+    pen = metrics["penumbra"] or {}
+    return {"relmse": metrics["image"]["relmse"], "relmse_unbiased": metrics["image"].get("relmse_unbiased"),
+            "penumbra_relmse": pen.get("relmse", float("nan")),
+            "penumbra_relmse_unbiased": pen.get("relmse_unbiased", float("nan"))}
+
+
+def _breakdown(ctx, res, opts, display, metrics, mitsuba_variant):
+    """The breakdown of :func:`run_variant`: ``display`` (each display's scores, the same
+    solution) and ``rays`` (the rays per link -> scores with ``display``)."""
+    import dataclasses
+
+    from radiosity.pipeline import run
+    from radiosity.reconstruct import DISPLAYS, reconstruct
+    from radiosity.render import render_reconstruction
+
+    out = {"display": {}, "rays": {}, "main_display": display}
+    for d in DISPLAYS:
+        if d == display:
+            out["display"][d] = _short(metrics)
+            continue
+        img, _ = render_reconstruction(ctx.scene, reconstruct(res.solution, d), spp=16, seed=opts.seed,
+                                       variant=mitsuba_variant)
+        out["display"][d] = _short(score(ctx, img, full=False)[0])
+    out["rays"][str(opts.rays_per_link)] = _short(metrics)
+    if opts.rays_per_link != BREAKDOWN_RAYS:
+        r2 = run(ctx.scene, res.mesh, options=dataclasses.replace(opts, rays_per_link=BREAKDOWN_RAYS),
+                 display=display, progress=False)
+        out["rays"][str(BREAKDOWN_RAYS)] = dict(_short(score(ctx, r2.image, full=False)[0]),
+                                                elements=r2.stats.solve.elements, links=r2.stats.solve.links,
+                                                time_s=r2.stats.time_s.total)
+    return out
+
+
 def _curve_point(bf_eps, stats, metrics):
     pen = metrics["penumbra"] or {}
     return {"bf_eps": bf_eps, "elements": stats.solve.elements, "links": stats.solve.links,
@@ -236,18 +285,19 @@ def _curve_point(bf_eps, stats, metrics):
 def at_equal_elements(records, *, key="penumbra_relmse"):
     """Each variant's ``key`` against the uniform grid's at the same number of elements.
 
-    The baseline is the ``uniform`` variant with the same ``exact_direct`` setting (else the
-    plain one); its error curve over bf_eps is interpolated in log-log at the variant's
-    element count. Sets ``rec["vs_uniform"]`` = {``baseline``, ``elements``, ``uniform``,
+    The baseline is the ``uniform`` variant with the same solver settings but bf_eps (the same
+    visibility and reconstruction; else the plain one); its error curve over bf_eps is
+    interpolated in log-log at the variant's element count. Sets ``rec["vs_uniform"]`` = {``baseline``, ``elements``, ``uniform``,
     ``ratio`` (variant / uniform; below 1: the variant is better), ``inside`` (whether the
     count lies within the uniform curve's range, else the value is extrapolated)}.
     """
     ok = [r for r in records if r["status"] == "ok"]
     uniforms = [r for r in ok if r["mesher"] == "uniform" and not r["options"]]
+    def settings(rec):
+        return {k: v for k, v in rec["solver"].items() if k != "bf_eps"}
+
     for r in ok:
-        want = bool(r["solver"].get("exact_direct", False))
-        cands = [u for u in uniforms if bool(u["solver"].get("exact_direct", False)) == want] or \
-            [u for u in uniforms if not u["solver"].get("exact_direct", False)]
+        cands = [u for u in uniforms if settings(u) == settings(r)] or [u for u in uniforms if not settings(u)]
         if not cands:
             continue
         u = cands[0]
@@ -406,7 +456,7 @@ def versions():
 
 
 def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
-            display="gouraud", progress=True, variants_file=None, log=print):
+            display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=print, breakdown=True):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
 
     Returns
@@ -427,7 +477,7 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         log(f"[compare] variant {n + 1}/{len(variants)}: {v.name} ({v.label()})")
         t0 = time.perf_counter()
         rec = run_variant(ctx, v, out_dir=out_dir, sweep=sweep, seed=seed, mitsuba_variant=mitsuba_variant,
-                          display=display, progress=progress)
+                          display=display, progress=progress, breakdown=breakdown)
         if rec["status"] == "ok":
             m = rec["metrics"]
             log(f"[compare]   {rec['mesh']['elements']} elements, {rec['mesh']['links']} links, "

@@ -148,6 +148,37 @@ def per_emitter_rows(records):
     return header, rows
 
 
+def breakdown_rows(records):
+    """``(header, rows)`` of what each part contributes, per variant: the penumbra relMSE of the
+    same solution in every display, of the same mesh with more shadow rays, and against the
+    uniform grid at the same element count (the mesh's part)."""
+    ok = [r for r in records if r["status"] == "ok" and isinstance(r.get("breakdown"), dict)
+          and "display" in r["breakdown"]]
+    if not ok:
+        return [], []
+    displays = list(ok[0]["breakdown"]["display"])
+    rays = sorted({int(k) for r in ok for k in r["breakdown"]["rays"]})
+    main = ok[0]["breakdown"]["main_display"]
+    header = (["variant", "elements"] + [f"{d} display" for d in displays]
+              + [f"{n} rays/link ({main})" for n in rays] + ["/ uniform at equal elements"])
+    rows = []
+    for r in ok:
+        b = r["breakdown"]
+        cells = [r["name"], _fmt(r["mesh"]["elements"], "d")]
+        cells += [_fmt(b["display"][d]["penumbra_relmse"], ".3g") for d in displays]
+        cells += [_fmt(b["rays"].get(str(n), {}).get("penumbra_relmse"), ".3g") for n in rays]
+        vs = r.get("vs_uniform") or {}
+        cells.append(_fmt(vs.get("ratio"), ".2f") + ("" if vs.get("inside", True) else " (extrapolated)"))
+        rows.append(cells)
+    return header, rows
+
+
+BREAKDOWN_NOTE = ("Penumbra relMSE, per variant: the same solution shown by each display (the reconstruction's "
+                  "part), the same mesh solved with more shadow rays per link (the visibility's part), and the "
+                  "variant's error over the uniform grid's at the same element count with the same settings "
+                  "(the mesh's part; below 1 the mesh pays).")
+
+
 def markdown(data):
     """The metric table (and the equal-time finding) as Markdown."""
     header, rows = table_rows(data["variants"])
@@ -165,6 +196,11 @@ def markdown(data):
         lines += ["", "Per emitter (each cluster's own penumbra and umbra masks):", "",
                   "| " + " | ".join(eh) + " |", "|" + "---|" * len(eh)]
         lines += ["| " + " | ".join(r) + " |" for r in erows]
+    bh, brows = breakdown_rows(data["variants"])
+    if brows:
+        lines += ["", "What each part contributes. " + BREAKDOWN_NOTE, "",
+                  "| " + " | ".join(bh) + " |", "|" + "---|" * len(bh)]
+        lines += ["| " + " | ".join(r) + " |" for r in brows]
     lines += ["", "Formulas:", ""]
     lines += [f"- {k}: {v}" for k, v in data["formulas"].items()]
     lines += ["", *equal_elements_lines(data), "", *equal_time_lines(data)]
@@ -395,6 +431,12 @@ def html_page(data):
         parts.append("<h3>Per emitter</h3><table><thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in eh) +
                      "</tr></thead><tbody>")
         parts += ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in erows]
+        parts.append("</tbody></table>")
+    bh, brows = breakdown_rows(data["variants"])
+    if brows:
+        parts.append(f"<h3>What each part contributes</h3><p class='small'>{_e(BREAKDOWN_NOTE)}</p><table><thead><tr>"
+                     + "".join(f"<th>{_e(h)}</th>" for h in bh) + "</tr></thead><tbody>")
+        parts += ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in brows]
         parts.append("</tbody></table>")
     parts.append("<h2>Plots</h2><div class='plots'>"
                  "<p><img src='plots/error_vs_time.png' alt='error against time'></p>"

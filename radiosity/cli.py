@@ -153,7 +153,7 @@ def cmd_compare(args):
     out = args.out or Path("out") / f"compare-{s.name}"
     seed = 0 if args.seed is None else args.seed
     data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
-                   display=args.display, variants_file=vfile)
+                   display=args.display, variants_file=vfile, breakdown=args.breakdown)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
@@ -324,7 +324,9 @@ def build_parser():
                     help=f"initial mesh ({', '.join(mesher_names())}; default uniform)")
     sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
     _add_options(sp, _solver_schema())
-    sp.add_argument("--display", choices=DISPLAYS, default="gouraud")
+    sp.add_argument("--display", choices=DISPLAYS, default="quadratic",
+                    help="reconstruction: constant, gouraud, point (point collocation, exact direct light), "
+                         "quadratic (point collocation, P2 elements; default)")
     sp.add_argument("--spp", type=int, default=16, help="samples per pixel of the display render (antialiasing)")
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/SCENE-MESHER)")
     sp.set_defaults(func=cmd_solve)
@@ -351,7 +353,11 @@ def build_parser():
     sp.add_argument("--sweep", type=_positive_list(float), default=None, metavar="F,F,...",
                     help="bf_eps factors of every variant's error curve (default: each variant's own, else 10,3; "
                          "'' for none)")
-    sp.add_argument("--display", choices=DISPLAYS, default="gouraud")
+    sp.add_argument("--display", choices=DISPLAYS, default="quadratic",
+                    help="reconstruction of every variant (default quadratic)")
+    sp.add_argument("--breakdown", action=argparse.BooleanOptionalAction, default=True,
+                    help="per variant, the same solution in every display and the same mesh with 128 rays per "
+                         "link (what the reconstruction and the visibility contribute)")
     _add_options(sp, _solver_schema({"seed", "variant"}))
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
     sp.set_defaults(func=cmd_compare)

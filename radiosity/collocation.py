@@ -217,10 +217,14 @@ class PointValues:
         return out
 
     def indirect(self, points, leaves):
-        """The links' part ``sum F V B'`` at points of given leaves, ``(n, 3)``."""
-        h = self.h
+        """The links' part ``sum F V B'`` at points of given leaves, ``(n, 3)``; zero at points
+        of covered leaves (inside a solid standing on the surface: nothing reaches them)."""
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
+        return self._indirect(points, leaves) * (self.exposure[leaves] > 0)[:, None]
+
+    def _indirect(self, points, leaves):
+        h = self.h
         if self.pairs is not None:
             with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
                 return self._gathered(points, leaves, pool)

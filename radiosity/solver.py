@@ -82,15 +82,11 @@ class SolveOptions:
     exact_direct: bool = option_field(
         False, "display direct lighting evaluated exactly at the display's points (the visible part of each "
         "emitter by backprojection, radiosity.direct) plus the hierarchical solution's indirect part")
-    var_eps: float = option_field(
-        0.0, "also refine a link while the spread of its source's radiosity (over the source's leaves) times "
-        "the form factor and the receiver's area exceeds bf_eps times this fraction of the emitted power "
-        "(0: off)", low=0.0)
     contact_refine: bool = option_field(
         True, "before linking, subdivide the leaves that a contact line crosses (where an occluder touches a "
         "surface) down to the smallest area refined")
     source_tau: float = option_field(
-        0.0, "in the last gather, a link's source is replaced by its children while its radius exceeds this "
+        0.1, "in the last gather, a link's source is replaced by its children while its radius exceeds this "
         "times its distance from the receiving leaf (0: never)", low=0.0)
     interp_eps: float = option_field(
         0.0, "refine a leaf while its area (as a fraction of the scene's) times the squared relative error of "
@@ -214,7 +210,6 @@ class _Solver:
 
         self.contact_surfaces = [k for k in range(len(scene.surfaces)) if len(contact_segments(scene, k))]
         self._exposure = np.zeros(0)  # exposure() per node, NaN: not known
-        self.dB = None  # spread() after the last solve
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
@@ -286,36 +281,7 @@ class _Solver:
             can_j = can_j & (h.n_children[j] > 0)
         pick_i = np.where(h.area[i] >= h.area[j], can_i, can_i & ~can_j)
         pick_j = ~pick_i & can_j
-        split = np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
-        if self.opt.var_eps > 0 and self.dB is not None:
-            # a source whose radiosity varies over it: its mean times the form factor misses the
-            # covariance of radiosity and kernel; the varying side is split
-            dB = self.extend(self.dB)
-            ej = dB[j] * g["fij"] * h.area[i] * vis
-            ei = dB[i] * g["fji"] * h.area[j] * vis
-            lim = self.bf_abs * self.opt.var_eps
-            var_j = (ej > lim) & (ej >= ei) & can_j
-            var_i = (ei > lim) & (ei > ej) & can_i
-            split = np.where(split >= 0, split, np.where(var_j, j, np.where(var_i, i, -1)))
-        return split
-
-    def extend(self, x):
-        """Per-node values padded with zeros for the nodes created since they were computed."""
-        if len(x) >= self.h.n:
-            return x
-        return np.concatenate([x, np.zeros(self.h.n - len(x))])
-
-    def spread(self):
-        """Per node, the spread (max - min, largest channel) of its leaves' radiosities."""
-        h = self.h
-        leaves = self.leaves
-        rows, anc = h.ancestors(leaves)
-        b = self.B_leaf.max(axis=1)[rows]
-        hi = np.full(h.n, -np.inf)
-        lo = np.full(h.n, np.inf)
-        np.maximum.at(hi, anc, b)
-        np.minimum.at(lo, anc, b)
-        return np.where(np.isfinite(hi), hi - lo, 0.0)
+        return np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
 
     def extend_B(self):
         """Give nodes created since the last solve their parent's radiosity."""
@@ -634,11 +600,12 @@ class _Solver:
         rad = np.linalg.norm(h.verts[leaves] - h.centroid[leaves][:, None, :], axis=2).max(axis=1)
         lr, sc, v, (expanded, is_own) = expand_sources(h, h.centroid[leaves], rad, lr, sc, v, self.opt.source_tau,
                                                         tag=is_own)
-        redo = expanded & (v > 1e-200) & (v < 1)
+        redo = (expanded | ~is_own) & (v > 1e-200) & (v < 1)
         if redo.any():
-            # a partly visible link pushed down to parts of its source: each part's visibility
-            # from the leaf is measured again (where visibility and radiosity vary together over
-            # the source, the link's mean visibility times the parts' radiosities is biased)
+            # a partly visible link pushed down to the leaf (from an ancestor) or to parts of its
+            # source: each pair's visibility is measured again from the leaf, since visibility
+            # varies with radiosity over the source and across the receiver (a leaf in the umbra
+            # under an occluder sees less of the room than its ancestor's mean)
             R = regather_rays(self.opt.rays_per_link)
             rng = np.random.default_rng([self.opt.seed, 0x5EED, self.round])
             li = leaves[lr[redo]]
@@ -690,7 +657,6 @@ class _Solver:
         self.H_leaf = H
         self.leaves = leaves
         self.B_leaf = B
-        self.dB = self.spread()
         return it, res
 
 

@@ -120,3 +120,35 @@ def test_display_lifts_back_to_back_polygons_apart(solution):
     surf_of_face = h.surface[np.repeat(leaves, h.nverts[leaves] - 2)]
     assert np.all(ys[surf_of_face == top] > y_plane)
     assert np.all(ys[surf_of_face == solution.scene.surface_index("occluder_bottom")] < y_plane)
+
+
+def test_the_quadratic_interpolant_reproduces_a_quadratic_field_exactly():
+    """P2 triangles whose nodes (vertices and edge midpoints) carry a quadratic field f: every
+    sub-vertex of the rendered sub-triangles carries f at its position within 1e-12 of f's scale,
+    and a sub-vertex on an edge two triangles share is one vertex (C0, no crack)."""
+    from scipy.spatial import Delaunay
+
+    from radiosity.reconstruct import QUADRATIC_SUBDIVISIONS, _p2_triangles
+
+    rng = np.random.default_rng(2)
+    xy = rng.random((60, 2)) * [3.0, 2.0]
+    pts = np.c_[xy, np.zeros(len(xy))]
+    faces = Delaunay(xy).simplices
+
+    def f(p):
+        x, y = p[:, 0], p[:, 1]
+        v = 1.0 + 2 * x - 3 * y + 0.5 * x * x + x * y - 2 * y * y
+        return np.stack([v, 2 * v, -v], axis=1)
+
+    class Field:
+        def values(self, points, leaves, toward=None):
+            return f(np.asarray(points))
+
+    pos, sub, val = _p2_triangles(pts, faces, f(pts), np.zeros(len(faces), int), Field(), QUADRATIC_SUBDIVISIONS)
+    assert len(sub) == len(faces) * QUADRATIC_SUBDIVISIONS ** 2
+    np.testing.assert_allclose(val, f(pos), rtol=0, atol=1e-12 * np.abs(f(pts)).max())
+    assert len(np.unique(np.round(pos, 12), axis=0)) == len(pos)
+    # the field curves: the edges' midpoints are off their ends' mean (a linear interpolant
+    # would miss by this much)
+    mid = 0.5 * (pts[faces[:, 0]] + pts[faces[:, 1]])
+    assert np.abs(f(mid) - 0.5 * (f(pts[faces[:, 0]]) + f(pts[faces[:, 1]]))).max() > 1e-3

@@ -77,7 +77,8 @@ def prune_penumbra(scene, sh):
         if not len(tri):
             continue
         cen = v[tri].mean(axis=1)
-        area = np.abs(np.cross(v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]))
+        e1, e2 = v[tri[:, 1]] - v[tri[:, 0]], v[tri[:, 2]] - v[tri[:, 0]]
+        area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
         cen = cen[np.argsort(-area)[:PRUNE_SAMPLES]]
         X = sh.rf.to_3d(cen)
         N = np.tile(receiver.normal, (len(X), 1))

@@ -1,0 +1,211 @@
+"""Point collocation (radiosity.collocation): radiosity at the display's own points."""
+
+import math
+
+import numpy as np
+import pytest
+
+from radiosity.collocation import expand_sources, solution_values
+from radiosity.meshers import build_mesh
+from radiosity.reconstruct import point_mesh
+from radiosity.scene import parse_scene
+from radiosity.solver import SolveOptions, solve
+
+CAMERA = {"origin": [0.5, 0.5, -3.0], "target": [0.5, 0.5, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
+          "resolution": [16, 16]}
+
+
+def _corner_ff(a, b):
+    """Form factor from a point to the rectangle ``[0, a] x [0, b]`` in a parallel plane at unit
+    height, the point under the corner ``(0, 0)`` (odd in ``a`` and ``b``)."""
+    sa, sb = math.sqrt(1 + a * a), math.sqrt(1 + b * b)
+    return (a / sa * math.atan(b / sa) + b / sb * math.atan(a / sb)) / (2 * math.pi)
+
+
+def _rect_ff(px, pz, x0, x1, z0, z1, h):
+    return (_corner_ff((x1 - px) / h, (z1 - pz) / h) - _corner_ff((x0 - px) / h, (z1 - pz) / h)
+            - _corner_ff((x1 - px) / h, (z0 - pz) / h) + _corner_ff((x0 - px) / h, (z0 - pz) / h))
+
+
+def _floor_and_lamp(rho_lamp=0.0):
+    """A 4 x 4 floor (y = 0, facing up) under a 1 x 1 emitter at height 1 (facing down)."""
+    doc = {"camera": CAMERA,
+           "materials": {"white": {"reflectance": [0.6, 0.6, 0.6]},
+                         "lamp": {"reflectance": [rho_lamp] * 3, "radiance": [2.0, 2.0, 2.0]}},
+           "polygon": [{"name": "floor", "material": "white",
+                        "vertices": [[-2, 0, -2], [-2, 0, 2], [2, 0, 2], [2, 0, -2]]},
+                       {"name": "lamp", "material": "lamp",
+                        "vertices": [[-0.5, 1, -0.5], [0.5, 1, -0.5], [0.5, 1, 0.5], [-0.5, 1, 0.5]]}]}
+    return parse_scene(doc, "floor-and-lamp.toml")
+
+
+@pytest.mark.parametrize("exact_direct", [True, False])
+def test_a_point_facing_an_unoccluded_square_emitter_gets_exactly_E_F(exact_direct):
+    """Nothing occludes the lamp and the floor sees nothing else: at any floor point the
+    collocated radiosity is rho * pi L * F(x -> lamp), the parallel-rectangle closed form, within
+    1e-9 relative, whether the direct light comes by backprojection or through the links (the
+    point form factors of the links' sources add up to the lamp's exactly, and every ray is
+    unoccluded), and with no noise: two seeds give the same values."""
+    s = _floor_and_lamp()
+    rng = np.random.default_rng(3)
+    pts = np.c_[rng.uniform(-1.9, 1.9, 40), np.zeros(40), rng.uniform(-1.9, 1.9, 40)]
+    expect = np.array([0.6 * math.pi * 2.0 * _rect_ff(p[0], p[2], -0.5, 0.5, -0.5, 0.5, 1.0) for p in pts])
+    for seed in (0, 1):
+        sol = solve(s, build_mesh(s), SolveOptions(seed=seed), progress=False)
+        h = sol.hierarchy
+        floor = h.leaves[h.surface[h.leaves] == 0]
+        # each point's leaf: the floor leaf that holds it
+        owner = np.array([next(e for e in floor if _inside(h, e, p)) for p in pts])
+        pv = solution_values(sol, exact_direct=exact_direct)
+        got = pv.values(pts, owner)
+        np.testing.assert_allclose(got[:, 0], expect, rtol=1e-9)
+        assert np.all(got[:, 0] == got[:, 1])
+
+
+def _inside(h, e, p):
+    poly = h.verts[e, : h.nverts[e]][:, [0, 2]]
+    q = np.roll(poly, -1, axis=0)
+    cross = (q[:, 0] - poly[:, 0]) * (p[2] - poly[:, 1]) - (q[:, 1] - poly[:, 1]) * (p[0] - poly[:, 0])
+    return bool((cross >= -1e-12).all() or (cross <= 1e-12).all())
+
+
+def _leg_scene():
+    """A 0.2 x 1 x 0.2 leg (a box without its bottom face) standing on the floor under the lamp."""
+    doc = {"camera": CAMERA,
+           "materials": {"white": {"reflectance": [0.6, 0.6, 0.6]},
+                         "lamp": {"reflectance": [0.0] * 3, "radiance": [2.0, 2.0, 2.0]}},
+           "polygon": [{"name": "floor", "material": "white",
+                        "vertices": [[-2, 0, -2], [-2, 0, 2], [2, 0, 2], [2, 0, -2]]},
+                       {"name": "lamp", "material": "lamp",
+                        "vertices": [[-0.5, 2, -0.5], [0.5, 2, -0.5], [0.5, 2, 0.5], [-0.5, 2, 0.5]]}],
+           "box": [{"name": "leg", "material": "white", "center": [0.7, 0.5, 0.0], "size": [0.2, 1.0, 0.2],
+                    "faces": ["top", "left", "right", "front", "back"]}]}
+    return parse_scene(doc, "leg.toml")
+
+
+@pytest.mark.parametrize("mesher", ["exact-dm", "approx-dm-quality"])
+def test_a_leg_on_the_floor_keeps_the_full_step_at_its_contact_line(mesher):
+    """The leg's footprint edges are contact lines (D0): a display vertex on one is split into
+    two (along its edges, with Triangle's Steiner points), the copy under the leg gets nothing
+    (its point is inside the solid: no direct light, no links' part) and the copy outside the
+    value of a floor point 2e-4 outside it (beyond the triangulation's snapping, 1e-5 of the
+    floor's size; its leaf may be another), within 2 % of the largest value along the edges."""
+    s = _leg_scene()
+    sol = solve(s, build_mesh(s, mesher), SolveOptions(bf_eps=1e-3), progress=False)
+    v, f, c, _ = point_mesh(sol)
+    # vertices inside the footprint's edges (its corners have four sides)
+    dx, dz = np.abs(v[:, 0] - 0.7), np.abs(v[:, 2])
+    edge = ((np.abs(dx - 0.1) < 1e-4) & (dz < 0.1 - 1e-3)) | ((np.abs(dz - 0.1) < 1e-4) & (dx < 0.1 - 1e-3))
+    on = (np.abs(v[:, 1]) < 1e-3) & edge
+    assert on.sum() >= 4
+    key = np.round(v[on][:, [0, 2]], 6)
+    pos, inv = np.unique(key, axis=0, return_inverse=True)
+    pv = solution_values(sol)
+    h = sol.hierarchy
+    floor = h.leaves[h.surface[h.leaves] == s.surface_index("floor")]
+    checked = 0
+    scale = c[on, 0].max()
+    for k, (x, z) in enumerate(pos):
+        vals = c[on][inv == k, 0]
+        if len(vals) < 2:
+            continue
+        away = np.array([np.sign(x - 0.7) if abs(abs(x - 0.7) - 0.1) < 1e-4 else 0.0,
+                         np.sign(z) if abs(abs(z) - 0.1) < 1e-4 else 0.0])
+        assert np.abs(away).sum() == 1
+        out = np.array([[x + 2e-4 * away[0], 0.0, z + 2e-4 * away[1]]])
+        leaf = next(e for e in floor if _inside(h, e, out[0]))
+        ref = pv.values(out, [leaf])[0, 0]
+        assert vals.min() == 0.0
+        assert vals.max() == pytest.approx(ref, abs=0.02 * scale)
+        checked += 1
+    assert checked >= 2
+
+
+def test_sources_are_pushed_down_while_large_seen_from_the_receiver():
+    """expand_sources replaces a source by its children exactly while its radius exceeds tau
+    times the distance, and only sources with children: the expanded pairs' sources are no
+    larger than that, or leaves, and they cover the original sources' areas exactly."""
+    s = _floor_and_lamp()
+    h = build_mesh(s).hierarchy.copy()
+    for _ in range(4):
+        h.subdivide(h.leaves[h.surface[h.leaves] == 0])
+    floor_root = int(h.roots[h.surface[h.roots] == 0][0])
+    x = np.array([[0.0, 1.0, 0.0], [0.0, 50.0, 0.0]])
+    pr, sc, v, expanded = expand_sources(h, x, np.zeros(2), np.array([0, 1]), np.array([floor_root] * 2),
+                                         np.array([0.5, 0.5]), 0.25)
+    R = np.linalg.norm(h.verts[sc] - h.centroid[sc][:, None], axis=2).max(axis=1)
+    d = np.linalg.norm(x[pr] - h.centroid[sc], axis=1)
+    assert np.all((R <= 0.25 * d) | (h.n_children[sc] == 0))
+    for p in (0, 1):
+        assert h.area[sc[pr == p]].sum() == pytest.approx(h.area[floor_root], rel=1e-12)
+    assert (pr == 1).sum() == 1 and not expanded[pr == 1].any()  # far away: left whole
+    assert (pr == 0).sum() > 16 and expanded[pr == 0].all() and np.all(v == 0.5)
+
+
+def _cosine_directions(n, N, rng):
+    """``N`` cosine-distributed unit directions about unit normal ``n``, ``(N, 3)``."""
+    u1, u2 = rng.random(N), rng.random(N)
+    r, phi = np.sqrt(u1), 2 * np.pi * u2
+    t1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    return (r * np.cos(phi))[:, None] * t1 + (r * np.sin(phi))[:, None] * t2 + np.sqrt(1 - u1)[:, None] * n
+
+
+MC_RAYS = 8192
+
+
+def test_point_values_on_the_triangle_occluders_floor_match_a_many_ray_estimate(scene):
+    """At floor points of the triangle occluder (lit, in the penumbra, in the umbra), the
+    collocated radiosity equals E + rho (exact direct + a cosine-weighted estimate of the light
+    of what the point sees: 8192 rays, each taking the radiosity less emission of the leaf it
+    hits) within 3 standard errors of that estimate plus 1 % of the indirect part (the sources'
+    leaves are constant in both; the links' visibility is their pairs', the rays' their own)."""
+    from scipy.spatial import cKDTree
+
+    from radiosity.direct import direct_irradiance
+
+    s = scene("triangle-occluder")
+    sol = solve(s, build_mesh(s), progress=False)
+    h = sol.hierarchy
+    pv = solution_values(sol)
+    mi = sol.visibility.mi
+    floor = s.surface_index("floor")
+    leaves = h.leaves
+    B = sol.B
+    E = np.array([math.pi * s.material_of(x).radiance for x in s.surfaces])
+    trees = {k: (leaves[h.surface[leaves] == k], cKDTree(h.centroid[leaves[h.surface[leaves] == k]]))
+             for k in range(len(s.surfaces))}
+    normals = np.array([x.normal for x in s.surfaces])
+    origins = np.array([x.outer[0] for x in s.surfaces])
+    rng = np.random.default_rng(11)
+    for p in ([450.0, 0, 450.0], [300.0, 0, 150.0], [240.0, 0, 220.0], [120.0, 0, 420.0]):
+        x = np.array(p)
+        fl, tr = trees[floor]
+        leaf = fl[np.argmin([0 if _inside(h, e, x) else 1 for e in fl])]
+        got = pv.values(x[None], [leaf])[0]
+        d = _cosine_directions(normals[floor], MC_RAYS, rng)
+        o = np.repeat((x + sol.visibility.offset * normals[floor])[None], MC_RAYS, axis=0).astype(np.float32)
+        ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(*(d.astype(np.float32).T)))
+        si = sol.visibility.mscene.ray_intersect(ray)
+        hit = np.asarray(si.is_valid().numpy(), bool)
+        y = np.asarray(si.p.numpy())
+        y = y.T if y.shape[0] == 3 else y
+        # the surface hit: in whose plane the point lies and whose front faces the ray (the
+        # occluder is two polygons back to back: Embree may report either)
+        dist = np.abs(np.einsum("nk,sk->ns", y, normals) - (origins * normals).sum(1)[None])
+        facing = np.einsum("nk,sk->ns", d, normals) < 0
+        surf = np.argmin(np.where(facing, dist, np.inf), axis=1)
+        hit &= np.take_along_axis(dist, surf[:, None], 1)[:, 0] < 1e-3 * s.diagonal
+        samples = np.zeros((MC_RAYS, 3))
+        for k in np.unique(surf[hit]):
+            sel = hit & (surf == k)
+            lv, t = trees[k]
+            src = lv[t.query(y[sel])[1]]
+            samples[sel] = B[src] - E[k]
+        H_mc = samples.mean(axis=0)
+        err = samples.std(axis=0) / math.sqrt(MC_RAYS)
+        H_dir = direct_irradiance(s, x[None], normals[floor][None], [floor])[0]
+        rho = s.material_of(s.surfaces[floor]).reflectance
+        want = E[floor] + rho * (H_dir + H_mc)
+        assert np.all(np.abs(got - want) <= rho * (3 * err + 0.01 * H_mc)), (p, got, want, rho * err)
