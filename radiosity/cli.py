@@ -315,13 +315,13 @@ def build_parser():
     sp.add_argument("--spp", type=int, default=256)
     sp.set_defaults(func=cmd_export)
 
-    from .meshers import mesher_names
+    from .meshers import DEFAULT_MESHER, mesher_names
     from .reconstruct import DISPLAYS
 
     sp = sub.add_parser("solve", help="solve a scene with hierarchical radiosity and render it")
     sp.add_argument("scene")
-    sp.add_argument("--mesher", default="uniform", choices=mesher_names(), metavar="NAME",
-                    help=f"initial mesh ({', '.join(mesher_names())}; default uniform)")
+    sp.add_argument("--mesher", default=DEFAULT_MESHER, choices=mesher_names(), metavar="NAME",
+                    help=f"initial mesh ({', '.join(mesher_names())}; default {DEFAULT_MESHER})")
     sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
     _add_options(sp, _solver_schema())
     sp.add_argument("--display", choices=DISPLAYS, default="quadratic",
@@ -333,8 +333,8 @@ def build_parser():
 
     sp = sub.add_parser("mesh", help="draw each surface's initial mesh and its shadows (SVG, PNG, index.html)")
     sp.add_argument("scene")
-    sp.add_argument("--mesher", default="uniform", choices=mesher_names(), metavar="NAME",
-                    help=f"initial mesh ({', '.join(mesher_names())}; default uniform)")
+    sp.add_argument("--mesher", default=DEFAULT_MESHER, choices=mesher_names(), metavar="NAME",
+                    help=f"initial mesh ({', '.join(mesher_names())}; default {DEFAULT_MESHER})")
     sp.add_argument("--mesher-option", action="append", metavar="KEY=VALUE", help="an option of the mesher")
     sp.add_argument("--surface", default=None, metavar="NAME",
                     help="draw only this surface (default: every surface with a penumbra or several elements)")

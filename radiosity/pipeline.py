@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .io import tonemap, write_exr, write_json, write_ply, write_png
-from .meshers import MeshResult, build_mesh
+from .meshers import DEFAULT_MESHER, MeshResult, build_mesh
 from .reconstruct import Reconstruction, reconstruct
 from .render import render_reconstruction
 from .solver import Solution, SolveOptions, solve
@@ -30,7 +30,7 @@ class Result:
         return self.solution.mesh
 
 
-def run(scene, mesh="uniform", *, mesher_options=None, options=None, display="gouraud", spp=16,
+def run(scene, mesh=DEFAULT_MESHER, *, mesher_options=None, options=None, display="quadratic", spp=16,
         progress=True) -> Result:
     """Mesh (unless given a mesh), solve, reconstruct and render ``scene`` through its camera.
 

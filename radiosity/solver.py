@@ -440,7 +440,7 @@ class _Solver:
             m, C, _ = pts.shape
             n = h.normal[ids]
             t1 = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
-            t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+            t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
             t2 = np.cross(n, t1)
             az = np.arange(8) * (np.pi / 4)
             el = math.radians(10.0)
@@ -504,8 +504,9 @@ class _Solver:
             lb = self.B[leaves] @ lum
             np.add.at(B_surf, h.surface[leaves], lb * h.area[leaves])
             floor = INTERP_FLOOR * float(B_surf[recv].sum() / max(area_s[recv].sum(), 1e-300))
-            pv = PointValues(self.scene, h, self.links, self.B, tau=opt.source_tau, visibility=self.vis,
-                             rays=regather_rays(opt.rays_per_link), seed=opt.seed, exposure=self.node_exposure())
+            # the estimate needs the shape of the values, which the exact direct part gives: the
+            # links' part is taken as the links have it (no sources pushed down)
+            pv = PointValues(self.scene, h, self.links, self.B, exposure=self.node_exposure())
             err = np.zeros(len(cand))
             for k in np.unique(h.nverts[cand]):
                 sel = np.nonzero(h.nverts[cand] == k)[0]

@@ -94,7 +94,7 @@ def prune_penumbra(scene, sh):
     return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb ^ pen)
 
 
-def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, angle_deg=10.0,
+def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, angle_deg=0.0,
                hierarchy="tree", contacts=True, prune=True, simplify_shadows=True):
     clusters = cluster_emitters(scene)
     labels = {}
@@ -173,9 +173,10 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.01, a
 
 
 _DM_OPTIONS = (
-    Option("merge", 0.01, "simplification: merge shadow points closer than this fraction of the receiver size",
-           low=0.0, high=0.5),
-    Option("angle_deg", 10.0, "simplification: drop shadow vertices turning by less than this (degrees)",
+    Option("merge", 0.0, "simplification (the report's step 2; 0: none): merge shadow points closer than this "
+           "fraction of the receiver size and remove parts thinner than it (0.01 removes the Vega room's mullion "
+           "shadows, and the reconstruction then misses them)", low=0.0, high=0.5),
+    Option("angle_deg", 0.0, "simplification: drop shadow vertices turning by less than this (degrees; 0: none)",
            low=0.0, high=90.0, high_open=True),
     Option("hierarchy", "tree", "tree: surfaces' convex pieces are roots over their triangles; flat: every triangle "
            "a root", choices=("flat", "tree")),

@@ -52,6 +52,9 @@ class Mesher:
 
 
 MESHERS: dict[str, Mesher] = {}
+#: the mesher of ``radiosity solve`` and :func:`radiosity.pipeline.run` unless told otherwise: the
+#: full discontinuity mesh (the best penumbrae per element, and contact lines as edges)
+DEFAULT_MESHER = "exact-dm"
 
 
 def register(name, help, options=()):

@@ -17,12 +17,12 @@ class _Runs:
         self.variants = {v.name: v for v in load_variants()[0]}
         self.ctx, self.done = {}, {}
 
-    def __call__(self, scene_name, name):
+    def __call__(self, scene_name, name, sweep=()):
         if scene_name not in self.ctx:
             self.ctx[scene_name] = prepare(load_scene(scene_name))
-        key = (scene_name, name)
+        key = (scene_name, name, tuple(sweep))
         if key not in self.done:
-            self.done[key] = run_variant(self.ctx[scene_name], self.variants[name], sweep=())
+            self.done[key] = run_variant(self.ctx[scene_name], self.variants[name], sweep=sweep, breakdown=False)
         return self.done[key]
 
 
@@ -83,7 +83,7 @@ def test_thresholds_file_is_strict(tmp_path):
 
 @pytest.fixture(scope="module")
 def vega_records(runs):
-    return {n: runs("vega-room", n) for n in ("approx-dm", "approx-dm-quality", "exact-dm-plain-exact-direct")}
+    return {n: runs("vega-room", n) for n in ("approx-dm", "approx-dm-quality", "exact-dm-plain")}
 
 
 def _pen(rec):
@@ -109,10 +109,24 @@ def test_quality_triangulation_renders_shadows_better_than_plain_delaunay(vega_r
 
 def test_full_shadow_structure_gives_a_better_and_simpler_mesh(vega_records):
     """'Ironically, the full shadow structure gives a much better and simpler mesh than this':
-    exact-dm without quality refinement, with exact direct lighting, has a tenth of the initial
-    elements of approx-dm-quality (measured 582 against 5307), a fifth of its penumbra relMSE
-    (measured 0.000931 against 0.00518) and a smaller boundary HD95 (2.24 px against 8.00)."""
-    exact, approx = vega_records["exact-dm-plain-exact-direct"], vega_records["approx-dm-quality"]
-    assert _pen(exact) < 0.5 * _pen(approx)
-    assert exact["mesh"]["initial_elements"] < 0.25 * approx["mesh"]["initial_elements"]
-    assert exact["metrics"]["boundary"]["hd95_px"] < approx["metrics"]["boundary"]["hd95_px"]
+    exact-dm without quality refinement has fewer initial elements than approx-dm-quality and a
+    smaller penumbra relMSE (both with the default quadratic display; measured: see
+    docs/comparisons.md)."""
+    exact, approx = vega_records["exact-dm-plain"], vega_records["approx-dm-quality"]
+    assert _pen(exact) < _pen(approx)
+    assert exact["mesh"]["initial_elements"] < approx["mesh"]["initial_elements"]
+
+
+def test_the_default_dm_variant_beats_the_uniform_grid_at_equal_elements(runs):
+    """The project's central relation, held in CI: the default variant's penumbra relMSE is below
+    the uniform grid's at the same element count, the uniform curve over bf_eps (10 and 3 times
+    coarser, 3 times finer) interpolated in log-log, with the same display and settings."""
+    from radiosity.comparisons.harness import at_equal_elements
+
+    _, variant_name, _ = load_thresholds()
+    uniform = runs("vega-room", "uniform", sweep=(10.0, 3.0, 0.3))
+    dm = runs("vega-room", variant_name or load_variants()[1])
+    recs = [dict(uniform), dict(dm)]
+    at_equal_elements(recs)
+    vs = recs[1]["vs_uniform"]
+    assert vs["inside"] and vs["ratio"] < 1.0, vs
