@@ -46,10 +46,10 @@ def block_bias(reference, image, block=BLOCK):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("scene")
-    ap.add_argument("--mesher", default="uniform")
+    ap.add_argument("--mesher", default="exact-dm")
     ap.add_argument("--bf-eps", type=float, default=None)
     ap.add_argument("--seeds", default="0")
-    ap.add_argument("--display", default="gouraud")
+    ap.add_argument("--display", default="quadratic")
     ap.add_argument("--exact-direct", action="store_true")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="another solver setting (repeatable), parsed by its schema")

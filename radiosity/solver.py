@@ -38,13 +38,16 @@ import scipy.sparse as sp
 
 from . import geometry as geo
 from .collocation import expand_sources, node_samples, regather_rays, sampled_visibility
-from .formfactor import element_form_factors, quadrature
+from .formfactor import element_form_factors, point_to_polygons, quadrature
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
 from .tolerances import tol
 from .visibility import Visibility
 
+#: in the last gather, a leaf whose radius is below this fraction of its distance from a source
+#: takes the form factor at its centroid for its mean over its quadrature points
+FAR_LEAF = 0.05
 #: relative errors of the interpolation refinement are taken against the value plus this fraction
 #: of the scene's mean radiosity (so that near-black regions are not refined for nothing)
 INTERP_FLOOR = 0.05
@@ -620,7 +623,17 @@ class _Solver:
         qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))
         f[stored] = np.asarray(g[leaves[lr[stored]], sc[stored]]).ravel()
-        todo = np.nonzero(~stored)[0]
+        # a leaf far from the source (its radius under FAR_LEAF of the distance) takes the form
+        # factor at its centroid for its mean (the error is of the order of that ratio squared)
+        d = np.linalg.norm(h.centroid[leaves][lr] - h.centroid[sc], axis=1)
+        far = ~stored & (rad[lr] < FAR_LEAF * d)
+        todo = np.nonzero(~stored & ~far)[0]
+        todo_far = np.nonzero(far)[0]
+
+        def block_far(a):
+            sl = todo_far[a:a + (1 << 15)]
+            li = leaves[lr[sl]]
+            f[sl] = point_to_polygons(h.centroid[li][:, None, :], h.normal[li], h.verts[sc[sl]])[:, 0] * w[sl]
 
         def block(a):
             sl = todo[a:a + (1 << 15)]
@@ -631,6 +644,7 @@ class _Solver:
         # numpy releases the GIL inside its loops: blocks on the cores this process may use
         with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
             list(pool.map(block, range(0, len(todo), 1 << 15)))
+            list(pool.map(block_far, range(0, len(todo_far), 1 << 15)))
         return sp.csr_matrix((f, (lr, sc)), shape=(len(leaves), N))
 
     def solve(self, B_leaf=None, leaf_gather=False):
