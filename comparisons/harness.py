@@ -30,6 +30,10 @@ DEFAULT_SWEEP = (10.0, 3.0)
 DEFAULT_DISPLAY = "quadratic"
 #: shadow rays per link of the breakdown's visibility run (against the variant's own, 16 by default)
 BREAKDOWN_RAYS = 128
+#: how much of the breakdown to compute: nothing; every display of the variant's own solution
+#: (cheap: no new solve); also the same mesh solved with BREAKDOWN_RAYS rays per link
+BREAKDOWNS = ("none", "displays", "full")
+DEFAULT_BREAKDOWN = "displays"
 #: path-tracing sample counts of the equal-time curve
 DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 
@@ -151,18 +155,19 @@ def solver_options(variant: Variant, *, seed=0, mitsuba_variant=None, **override
 
 
 def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, seed=0, mitsuba_variant=None,
-                display=DEFAULT_DISPLAY, progress=False, breakdown=True):
+                display=DEFAULT_DISPLAY, progress=False, breakdown=DEFAULT_BREAKDOWN):
     """Mesh, solve, render and score one variant; a failure is recorded, not raised.
 
     The variant is meshed once; its error curve's points (``sweep``: bf_eps factors; None: the
     variant's own, ``sweep`` in the variants file, else :data:`DEFAULT_SWEEP`), its breakdown and
     the drawing of its mesh reuse that mesh.
 
-    ``breakdown``: what the visibility and the reconstruction each contribute, apart from the
-    mesh (``rec["breakdown"]``): the same solution shown by every display of
-    :data:`radiosity.reconstruct.DISPLAYS`, and the same mesh solved with
-    :data:`BREAKDOWN_RAYS` shadow rays per link (shown by ``display``); each scored by the
-    relMSE of the image and of the penumbra (and their bias-corrected values).
+    ``breakdown`` (one of :data:`BREAKDOWNS`): what the reconstruction and the visibility each
+    contribute, apart from the mesh (``rec["breakdown"]``): with ``"displays"``, the same
+    solution shown by every display of :data:`radiosity.reconstruct.DISPLAYS`; with ``"full"``,
+    also the same mesh solved with :data:`BREAKDOWN_RAYS` shadow rays per link (shown by
+    ``display``); each scored by the relMSE of the image and of the penumbra (and their
+    bias-corrected values).
 
     Returns
     -------
@@ -175,6 +180,8 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
     from radiosity.io import write_exr, write_json, write_png
     from radiosity.pipeline import run
 
+    if breakdown not in BREAKDOWNS:
+        raise ValueError(f"breakdown must be one of {', '.join(BREAKDOWNS)}, not {breakdown!r}")
     rec = {"name": variant.name, "mesher": variant.mesher, "options": dict(variant.options),
            "solver": dict(variant.solver), "description": variant.description, "status": "ok"}
     try:
@@ -219,9 +226,10 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
         rec["error"] = f"{type(e).__name__}: {e}"
         rec["traceback"] = traceback.format_exc(limit=8)
         return rec
-    if breakdown:
+    if breakdown != "none":
         try:
-            rec["breakdown"] = _breakdown(ctx, res, opts, display, metrics, mitsuba_variant)
+            rec["breakdown"] = _breakdown(ctx, res, opts, display, metrics, mitsuba_variant,
+                                          rays=breakdown == "full")
         except Exception as e:  # the variant's own result stands; the breakdown says what failed
             rec["breakdown"] = {"error": f"{type(e).__name__}: {e}"}
     rec["sweep"] = [_curve_point(opts.bf_eps, st, metrics)]
@@ -246,9 +254,10 @@ def _short(metrics):
             "penumbra_relmse_unbiased": pen.get("relmse_unbiased", float("nan"))}
 
 
-def _breakdown(ctx, res, opts, display, metrics, mitsuba_variant):
+def _breakdown(ctx, res, opts, display, metrics, mitsuba_variant, rays=True):
     """The breakdown of :func:`run_variant`: ``display`` (each display's scores, the same
-    solution) and ``rays`` (the rays per link -> scores with ``display``)."""
+    solution) and ``rays`` (the rays per link -> scores with ``display``; the variant's own
+    count only, unless ``rays``)."""
     import dataclasses
 
     from radiosity.pipeline import run
@@ -264,7 +273,7 @@ def _breakdown(ctx, res, opts, display, metrics, mitsuba_variant):
                                        variant=mitsuba_variant)
         out["display"][d] = _short(score(ctx, img, full=False)[0])
     out["rays"][str(opts.rays_per_link)] = _short(metrics)
-    if opts.rays_per_link != BREAKDOWN_RAYS:
+    if rays and opts.rays_per_link != BREAKDOWN_RAYS:
         r2 = run(ctx.scene, res.mesh, options=dataclasses.replace(opts, rays_per_link=BREAKDOWN_RAYS),
                  display=display, progress=False)
         out["rays"][str(BREAKDOWN_RAYS)] = dict(_short(score(ctx, r2.image, full=False)[0]),
@@ -456,7 +465,7 @@ def versions():
 
 
 def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
-            display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=print, breakdown=True):
+            display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=print, breakdown=DEFAULT_BREAKDOWN):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
 
     Returns

@@ -158,6 +158,8 @@ def breakdown_rows(records):
         return [], []
     displays = list(ok[0]["breakdown"]["display"])
     rays = sorted({int(k) for r in ok for k in r["breakdown"]["rays"]})
+    if len(rays) < 2:  # only the variants' own count: the main display's column says it
+        rays = []
     main = ok[0]["breakdown"]["main_display"]
     header = (["variant", "elements"] + [f"{d} display" for d in displays]
               + [f"{n} rays/link ({main})" for n in rays] + ["/ uniform at equal elements"])
@@ -174,9 +176,9 @@ def breakdown_rows(records):
 
 
 BREAKDOWN_NOTE = ("Penumbra relMSE, per variant: the same solution shown by each display (the reconstruction's "
-                  "part), the same mesh solved with more shadow rays per link (the visibility's part), and the "
-                  "variant's error over the uniform grid's at the same element count with the same settings "
-                  "(the mesh's part; below 1 the mesh pays).")
+                  "part), the same mesh solved with more shadow rays per link (the visibility's part; "
+                  "`radiosity compare --breakdown full`), and the variant's error over the uniform grid's at the "
+                  "same element count with the same settings (the mesh's part; below 1 the mesh pays).")
 
 
 def markdown(data):

@@ -316,6 +316,7 @@ def build_parser():
     sp.set_defaults(func=cmd_export)
 
     from .meshers import DEFAULT_MESHER, mesher_names
+    from .comparisons.harness import BREAKDOWN_RAYS, BREAKDOWNS, DEFAULT_BREAKDOWN
     from .reconstruct import DISPLAYS
 
     sp = sub.add_parser("solve", help="solve a scene with hierarchical radiosity and render it")
@@ -355,9 +356,10 @@ def build_parser():
                          "'' for none)")
     sp.add_argument("--display", choices=DISPLAYS, default="quadratic",
                     help="reconstruction of every variant (default quadratic)")
-    sp.add_argument("--breakdown", action=argparse.BooleanOptionalAction, default=True,
-                    help="per variant, the same solution in every display and the same mesh with 128 rays per "
-                         "link (what the reconstruction and the visibility contribute)")
+    sp.add_argument("--breakdown", choices=BREAKDOWNS, default=DEFAULT_BREAKDOWN,
+                    help="what the reconstruction and the visibility contribute, per variant: 'displays' (default) "
+                         "shows the same solution in every display; 'full' also solves the same mesh with "
+                         f"{BREAKDOWN_RAYS} rays per link; 'none' skips both")
     _add_options(sp, _solver_schema({"seed", "variant"}))
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
     sp.set_defaults(func=cmd_compare)

@@ -49,7 +49,7 @@ def node_radii(h):
     return np.linalg.norm(h.verts[:n] - h.centroid[:n, None, :], axis=2).max(axis=1)
 
 
-def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
+def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
     """Push ``(receiver, source)`` pairs down to the source's descendants while the source is
     large seen from the receiver: a source ``j`` with children is replaced by them while its
     radius exceeds ``tau`` times its distance from the receiver (less the receiver's own radius).
@@ -72,6 +72,10 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
 
     tag : (k,) array, optional
         Carried along with each pair (then ``expanded`` is ``(expanded, tag)``).
+    spread : (N,) float, optional
+        Per node, the relative spread of radiosity over its leaves (:func:`radiosity_spread`): a
+        source whose radiosity varies by no more than ``delta`` keeps its mean (its covariance
+        with the kernel is at most ``delta`` of its part).
 
     Returns
     -------
@@ -90,6 +94,8 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
     while len(pr):
         d = np.linalg.norm(x[pr] - h.centroid[sc], axis=1) - rad[pr]
         grow = (h.n_children[sc] > 0) & (R[sc] > tau * np.maximum(d, 1e-300))
+        if spread is not None:
+            grow &= spread[sc] > delta
         out_pr.append(pr[~grow])
         out_sc.append(sc[~grow])
         out_v.append(v[~grow])
@@ -102,6 +108,24 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
     e = np.concatenate(out_e)
     t = np.concatenate(out_t)
     return np.concatenate(out_pr), np.concatenate(out_sc), np.concatenate(out_v), ((e, t) if has_tag else e)
+
+
+def radiosity_spread(h, leaves, B_leaf):
+    """Per node, ``(max - min) / mean`` of its leaves' radiosity (the sum of the channels), ``(N,)``;
+    0 for leaves and for nodes that emit or receive nothing."""
+    rows, anc = h.ancestors(leaves)
+    b = np.asarray(B_leaf, dtype=float).sum(axis=1)[rows]
+    lo = np.full(h.n, np.inf)
+    hi = np.full(h.n, -np.inf)
+    np.minimum.at(lo, anc, b)
+    np.maximum.at(hi, anc, b)
+    w = h.area[leaves][rows]
+    mean = np.bincount(anc, weights=w * b, minlength=h.n) / np.maximum(np.bincount(anc, weights=w, minlength=h.n),
+                                                                        1e-300)
+    ok = np.isfinite(lo) & (mean > 0)
+    out = np.zeros(h.n)
+    out[ok] = (hi[ok] - lo[ok]) / mean[ok]
+    return out
 
 
 def node_samples(h, ids, R, rng):

@@ -37,7 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
-from .collocation import expand_sources, node_samples, regather_rays, sampled_visibility
+from .collocation import expand_sources, node_samples, radiosity_spread, regather_rays, sampled_visibility
 from .formfactor import element_form_factors, point_to_polygons, quadrature
 from .options import check_fields, option_field
 from .progress import Progress
@@ -48,6 +48,9 @@ from .visibility import Visibility
 #: in the last gather, a leaf whose radius is below this fraction of its distance from a source
 #: takes the form factor at its centroid for its mean over its quadrature points
 FAR_LEAF = 0.05
+#: the leaf gather keeps a source whole when its leaves' radiosity spreads by at most this
+#: fraction of its mean (pushing it down to its parts would change the gather by less)
+SOURCE_SPREAD = 0.05
 #: relative errors of the interpolation refinement are taken against the value plus this fraction
 #: of the scene's mean radiosity (so that near-black regions are not refined for nothing)
 INTERP_FLOOR = 0.05
@@ -99,9 +102,9 @@ class SolveOptions:
         1e-6, "smallest area refined for interpolation, as a fraction of the scene's total area",
         low=0.0, low_open=True, high=1.0)
     leaf_gather: bool = option_field(
-        True, "in the last solve each leaf evaluates every link on an ancestor with its own quadrature points "
-        "(the link's visibility kept) instead of inheriting the receiver's mean through the push "
-        "(False: the classic push)")
+        True, "in the last solve each leaf gathers every link on itself and its ancestors with its own quadrature "
+        "points (sources pushed down by source_tau, partly visible pairs' visibility measured again from the "
+        "leaf) instead of inheriting the receiver's mean through the push (False: the classic push)")
 
     def __post_init__(self):
         check_fields(self, "solver settings")
@@ -602,8 +605,10 @@ class _Solver:
             parts.append((pairs.row[keep], pairs.col[keep], pairs.data[keep], np.full(int(keep.sum()), is_own)))
         lr, sc, v, is_own = (np.concatenate(x) for x in zip(*parts))
         rad = np.linalg.norm(h.verts[leaves] - h.centroid[leaves][:, None, :], axis=2).max(axis=1)
+        # the previous solve says which sources vary enough for their parts to matter
+        spread = radiosity_spread(h, leaves, self.B[leaves]) if len(self.B) >= N else None
         lr, sc, v, (expanded, is_own) = expand_sources(h, h.centroid[leaves], rad, lr, sc, v, self.opt.source_tau,
-                                                        tag=is_own)
+                                                        tag=is_own, spread=spread, delta=SOURCE_SPREAD)
         redo = (expanded | ~is_own) & (v > 1e-200) & (v < 1)
         if redo.any():
             # a partly visible link pushed down to the leaf (from an ancestor) or to parts of its

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from radiosity.meshers import DEFAULT_MESHER
 from radiosity.pipeline import run
 from radiosity.solver import SolveOptions
 
@@ -35,7 +36,7 @@ def test_stats_contents(cornell):
     assert set(st) == {"scene", "scene_hash", "mesh", "solve", "display", "time_s", "memory"}
     assert set(st["time_s"]) == {"mesh", "refine", "solve", "reconstruct", "render", "total"}
     assert st["time_s"]["total"] >= sum(v for k, v in st["time_s"].items() if k != "total")
-    assert st["mesh"]["mesher"] == "uniform" and st["mesh"]["roots"] > 0 and "quality" in st["mesh"]
+    assert st["mesh"]["mesher"] == DEFAULT_MESHER and st["mesh"]["roots"] > 0 and "quality" in st["mesh"]
     sv = st["solve"]
     assert sv["residual"] < 1e-6 and sv["links"] > sv["elements"] > 0
     assert sum(s["elements"] for s in sv["surfaces"].values()) == sv["elements"]

@@ -190,19 +190,24 @@ def test_obstructed_parallel_squares():
 
 
 def test_cornell_box_matches_reference(cornell):
-    """Default settings, Gouraud display: each surface's interior-pixel mean (RGB sum) agrees with
-    the path-traced reference within 4 % on the room's walls, floor and ceiling and within 10 % on
-    every other surface seen by at least 1000 pixels (measured at seed 0: -2.8 % floor, -3.2 %
-    ceiling, -1.7 .. -2.2 % walls, -6.5 % on the tall block's dark side; seeds 1 and 2 within
-    0.1 % of these on the room and within 3.3 % on the room's worst surface)."""
+    """Default settings (exact-dm, the quadratic display): the image mean and each of the floor,
+    ceiling and walls (interior-pixel means, RGB sum) agree with the path-traced reference within
+    0.5 %, every other surface seen by at least 1000 pixels within 2 % (measured, seeds 0 / 1 / 2:
+    image mean -0.09 / -0.11 / -0.15 %, floor -0.06 / -0.00 / -0.07 %, ceiling -0.41 / -0.31 /
+    -0.36 %, walls -0.12 .. -0.30 %; the blocks' sides -0.87 .. +1.21 %; benchmarks/surfaces.py)."""
     scene, res, ref, labels = cornell
+    assert res.stats.mesh.mesher == "exact-dm" and res.stats.display.display == "quadratic"
+    mean_err = res.image.mean() / ref.image.mean() - 1
+    assert abs(mean_err) < 0.005, f"image mean {mean_err:+.4f}"
     r = surface_means(ref.image, labels)
     t = surface_means(res.image, labels)
     room = {"floor", "ceiling", "back_wall", "green_wall", "red_wall", "light"}
+    seen = set()
     for k, (rm, n) in r.items():
         if n < 1000:
             continue
         err = t[k][0].sum() / rm.sum() - 1
         name = scene.surfaces[k].name
-        assert abs(err) < (0.04 if name in room else 0.10), f"{name}: {err:+.3f}"
-
+        seen.add(name)
+        assert abs(err) < (0.005 if name in room else 0.02), f"{name}: {err:+.4f}"
+    assert room <= seen

@@ -10,9 +10,12 @@ from radiosity.comparisons.variants import VariantError, load_variants, parse_va
 def test_default_variants_cover_the_meshers_of_the_report():
     variants, default = load_variants()
     meshers = {v.mesher for v in variants}
-    assert {"uniform", "seed-split", "seed-split-umbra", "approx-dm", "approx-dm-quality"} <= meshers
+    assert {"uniform", "seed-split", "seed-split-umbra", "approx-dm", "approx-dm-quality", "exact-dm"} <= meshers
+    # the report's split meshers as it ran them: every piece a root
     hier = {(v.mesher, v.options.get("hierarchy")) for v in variants}
-    assert ("seed-split-umbra", "flat") in hier and ("seed-split-umbra", "tree") in hier
+    assert ("seed-split", "flat") in hier and ("seed-split-umbra", "flat") in hier
+    # exact-dm with and without quality refinement: the mesh's part against the triangulation's
+    assert {v.options.get("quality", True) for v in variants if v.mesher == "exact-dm"} == {True, False}
     assert default in {v.name for v in variants}
 
 

@@ -128,29 +128,26 @@ def test_approx_dm_quality_triangle_occluder(scene):
 
 
 def test_approx_dm_quality_vega_room(scene):
-    """approx-dm-quality on vega-room: triangles under 24.5 degrees occur only where Triangle
-    cannot help it, their shortest edge joining two input constraint segments that meet at
-    less than 25 degrees (simplified shadow edges running nearly parallel to a receiver's edge
-    or to each other, e.g. on the table legs, the floor and the back wall).
+    """approx-dm-quality on vega-room: Triangle's quality refinement, its Steiner points capped per
+    piece (radiosity.meshers.cdt.STEINER_PER_VERTEX), improves the shapes where shadows call for
+    vertices and leaves faces with no shadow on them a handful of triangles.
 
-    Measured: 5833 triangles, 119 (2.0 %) under 25 degrees, 75 under 5 degrees, smallest angle
-    0.195 degrees; all 113 under 24.5 degrees are excused as above. So the simpler criterion
-    (at most 1 % under 25 degrees, minimum above 5 degrees) does NOT hold on vega-room.
+    Measured: 976 triangles (approx-dm: 328), median radius ratio 0.533 (approx-dm: 0.296); the
+    table legs' faces 10 to 17 triangles each. Without the cap the unsimplified shadow contours
+    (their sharp input angles) drive the refinement to 128,219 triangles.
     """
     s = scene("vega-room")
-    h = build_mesh(s, "approx-dm-quality").hierarchy
+    plain, quality = build_mesh(s, "approx-dm"), build_mesh(s, "approx-dm-quality")
+    h = quality.hierarchy
     tri, amin = _leaf_triangle_min_angles(h)
     assert len(tri) == len(h.leaves)
-    bad = tri[amin < MIN_ANGLE - 0.5]
-    ok = _excused(s, h, bad, MIN_ANGLE)
-    print(f"\napprox-dm-quality on vega-room: {len(tri)} triangles, {(amin < MIN_ANGLE).sum()} under 25 deg "
-          f"({(amin < MIN_ANGLE).mean():.2%}), {(amin < 5).sum()} under 5 deg, min angle {amin.min():.3f}; "
-          f"{len(bad)} under 24.5 deg, {ok.sum()} of them at small input angles")
-    if not ok.all():
-        i = bad[~ok][0]
-        pytest.fail(f"{(~ok).sum()} skinny triangles away from small input angles, e.g. leaf {i} on "
-                    f"{s.surfaces[h.surface[i]].name}: {h.verts[i, :3].tolist()}")
-    assert (amin < 5).sum() > 0  # what was measured: the exception is needed
+    per_surface = np.bincount(h.surface[h.leaves], minlength=len(s.surfaces))
+    legs = {x.name: int(per_surface[k]) for k, x in enumerate(s.surfaces) if x.name.startswith("leg")}
+    print(f"\napprox-dm-quality on vega-room: {len(tri)} triangles, median radius ratio "
+          f"{quality.stats.quality['median_radius_ratio']:.3f}; legs {legs}")
+    assert len(legs) == 16 and max(legs.values()) <= 20, legs
+    assert len(tri) < 2000
+    assert quality.stats.quality["median_radius_ratio"] >= 1.5 * plain.stats.quality["median_radius_ratio"]
 
 
 def test_approx_dm_slivers_triangle_occluder(scene):
