@@ -128,6 +128,47 @@ def radiosity_spread(h, leaves, B_leaf):
     return out
 
 
+def kernel_gradient(x, nx, y, ny):
+    """Gradient in ``y`` of the point-to-point kernel ``cos+ cos+ / (pi r^2)``, ``(k, 3)``.
+
+    ``x, nx``: receiver points and normals, ``y, ny``: source points and normals, all ``(k, 3)``;
+    zero where either cosine is not positive."""
+    d = y - x
+    r2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
+    a = np.einsum("ij,ij->i", d, nx)
+    b = -np.einsum("ij,ij->i", d, ny)
+    ok = (a > 0) & (b > 0)
+    g = (nx * b[:, None] - ny * a[:, None]) / (math.pi * r2 * r2)[:, None] \
+        - (4.0 * a * b / (math.pi * r2 ** 3))[:, None] * d
+    return np.where(ok[:, None], g, 0.0)
+
+
+def moment_operator(h, leaves, weight):
+    """``(3 N, N)`` sparse matrix mapping node radiosities ``(N, c)`` to each node's first moment
+    of radiosity about its centroid, ``m_j = sum_l w_l (c_l - c_j) (B_l - B_j)`` over its leaves
+    ``l`` (``w``: the leaves' exposed areas, ``(L,)``); row ``3 j + axis``.
+
+    With the moment, a source whose radiosity varies linearly gathers ``B_j F + grad K . m_j``
+    exactly to first order in the kernel (:func:`kernel_gradient`): the covariance of the
+    source's radiosity and the kernel over it, which its mean alone loses."""
+    N = h.n
+    rows, anc = h.ancestors(leaves)
+    keep = anc != leaves[rows]
+    rows, anc = rows[keep], anc[keep]
+    dc = h.centroid[leaves][rows] - h.centroid[anc]  # (k, 3)
+    wl = np.asarray(weight, dtype=float)[rows]
+    r = (3 * anc[:, None] + np.arange(3)[None]).ravel()
+    c = np.repeat(leaves[rows], 3)
+    v = (wl[:, None] * dc).ravel()
+    # minus B_j times sum_l w_l (c_l - c_j): zero when c_j is the weighted centroid of its leaves
+    dsum = np.zeros((N, 3))
+    np.add.at(dsum, anc, wl[:, None] * dc)
+    rj = np.arange(3 * N)
+    cj = np.repeat(np.arange(N), 3)
+    return sp.csr_matrix((np.concatenate([v, -dsum.ravel()]), (np.concatenate([r, rj]), np.concatenate([c, cj]))),
+                         shape=(3 * N, N))
+
+
 def node_samples(h, ids, R, rng):
     """``R`` stratified points on each of the nodes ``ids``, computed once per distinct node,
     ``-> (len(ids), R, 3)`` (the pairs of a gather share their nodes' points)."""
@@ -182,7 +223,7 @@ class PointValues:
     """
 
     def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
-                 seed=0, exposure=None, pairs=None):
+                 seed=0, exposure=None, pairs=None, moments=False):
         self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
         h = hierarchy
         mats = [scene.material_of(s) for s in scene.surfaces]
@@ -203,6 +244,11 @@ class PointValues:
         self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
         self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
         self.pairs = None
+        #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
+        self.m1 = None
+        if moments:
+            lv = h.leaves
+            self.m1 = np.asarray(moment_operator(h, lv, h.area[lv] * self.exposure[lv]) @ self.Bsrc).reshape(N, 3, 3)
         if pairs is not None:
             # every leaf's sources, from the solver's last gather: CSR rows by leaf
             pl, lr, sc, w = pairs
@@ -238,6 +284,14 @@ class PointValues:
             fw = f * ww
             for c in range(3):
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
+            if self.m1 is not None:
+                # the sources' linear variation (as in the solver's last gather)
+                kids = h.n_children[sc] > 0
+                v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
+                gk = kernel_gradient(x[kids], nrm[kids], h.centroid[sc[kids]], h.normal[sc[kids]]) * v[:, None]
+                corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])
+                for c in range(3):
+                    out[s0:s0 + m, c] += np.bincount(pr[kids], weights=corr[:, c], minlength=m)
         return out
 
     def indirect(self, points, leaves):
@@ -334,4 +388,5 @@ def solution_values(solution, *, exact_direct=True):
     opt = solution.options
     return PointValues(solution.scene, solution.hierarchy, solution.links, solution.B, exact_direct=exact_direct,
                        tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
-                       seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs)
+                       seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs,
+                       moments=opt.source_moments and solution.gather_pairs is not None)

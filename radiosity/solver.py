@@ -37,7 +37,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
-from .collocation import expand_sources, node_samples, radiosity_spread, regather_rays, sampled_visibility
+from .collocation import (
+    expand_sources,
+    kernel_gradient,
+    moment_operator,
+    node_samples,
+    radiosity_spread,
+    regather_rays,
+    sampled_visibility,
+)
 from .formfactor import element_form_factors, point_to_polygons, quadrature
 from .options import check_fields, option_field
 from .progress import Progress
@@ -92,8 +100,11 @@ class SolveOptions:
         True, "before linking, subdivide the leaves that a contact line crosses (where an occluder touches a "
         "surface) down to the smallest area refined")
     source_tau: float = option_field(
-        0.1, "in the last gather, a link's source is replaced by its children while its radius exceeds this "
+        0.3, "in the last gather, a link's source is replaced by its children while its radius exceeds this "
         "times its distance from the receiving leaf (0: never)", low=0.0)
+    source_moments: bool = option_field(
+        True, "in the last gather, each source's linear variation of radiosity (its first moment over its "
+        "leaves) is gathered with the kernel's gradient, besides its mean")
     interp_eps: float = option_field(
         0.0, "refine a leaf while its area (as a fraction of the scene's) times the squared relative error of "
         "the quadratic interpolant of its point values at its centre exceeds this (point collocation, "
@@ -579,7 +590,11 @@ class _Solver:
             self_m = sp.csr_matrix((np.ones(int(own.sum())), (rows[own], anc[own])), shape=(L, N))
             up = sp.csr_matrix((np.ones(int((~own).sum())), (rows[~own], anc[~own])), shape=(L, N))
             k = self.leaf_gather_matrix(leaves, self_m, up, g, recv, src, np.concatenate([lk.vis, lk.vis]))
-            ops = leaves, (lambda x: k @ x), avg
+            if self.moments is not None:
+                C, M1 = self.moments
+                ops = leaves, (lambda x: k @ x + C @ (M1 @ x)), avg
+            else:
+                ops = leaves, (lambda x: k @ x), avg
         else:
             anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
             ops = leaves, (lambda x: anc_m @ (g @ x)), avg
@@ -624,6 +639,19 @@ class _Solver:
         e = self.node_exposure()
         w = np.clip(v, 0.0, 1.0) * e[sc]
         self.gather_pairs = (leaves, lr, sc, w)
+        self.moments = None
+        if self.opt.source_moments:
+            # each source's first moment of radiosity over its leaves, gathered with the kernel's
+            # gradient at the leaf's centroid (sources with no children have none)
+            kids = h.n_children[sc] > 0
+            pl, ps = lr[kids], sc[kids]
+            li = leaves[pl]
+            gk = kernel_gradient(h.centroid[li], h.normal[li], h.centroid[ps], h.normal[ps])
+            gk *= np.clip(v[kids], 0.0, 1.0)[:, None]
+            C = sp.csr_matrix((gk.ravel(), (np.repeat(pl, 3), (3 * ps[:, None] + np.arange(3)[None]).ravel())),
+                              shape=(len(leaves), 3 * N))
+            wl = h.area[leaves] * self.exposure(leaves)
+            self.moments = (C, moment_operator(h, leaves, wl))
         stored = is_own & ~expanded
         qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))

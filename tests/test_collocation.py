@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from radiosity.collocation import expand_sources, radiosity_spread, solution_values
+from radiosity.collocation import expand_sources, kernel_gradient, moment_operator, radiosity_spread, solution_values
+from radiosity.formfactor import point_to_polygons
 from radiosity.meshers import build_mesh
 from radiosity.reconstruct import point_mesh
 from radiosity.scene import parse_scene
@@ -166,6 +167,35 @@ def test_a_source_of_nearly_uniform_radiosity_stays_whole():
     assert list(sc) == [floor_root]
     pr, sc, _, _ = expand_sources(*args, spread=spread, delta=0.05)
     assert len(sc) > 1 and h.area[sc].sum() == pytest.approx(h.area[floor_root], rel=1e-12)
+
+
+def test_a_sources_first_moment_gathers_its_linear_variation():
+    """A source whose radiosity varies linearly across it: its mean's form factor plus the
+    kernel's gradient times its first moment (moment_operator, kernel_gradient) matches the sum
+    over its 256 parts with their own radiosities and exact form factors far closer than the mean
+    alone: measured 5.1 times closer at a point 1.2 source sizes from its centre (the kernel
+    curves there), 29 and 22 times at 1.8 and 2.1 sizes; asserted 4, 20 and 15 times."""
+    s = _floor_and_lamp()
+    h = build_mesh(s).hierarchy.copy()
+    lamp = int(h.roots[h.surface[h.roots] == 1][0])
+    for _ in range(4):
+        h.subdivide(h.leaves[h.surface[h.leaves] == 1])
+    leaves = h.leaves
+    parts = leaves[h.surface[leaves] == 1]
+    B = np.zeros((h.n, 3))
+    B[parts] = (1.0 + 0.8 * h.centroid[parts, 0] + 0.3 * h.centroid[parts, 2])[:, None] * [1.0, 0.5, 0.2]
+    B[lamp] = (h.area[parts, None] * B[parts]).sum(axis=0) / h.area[parts].sum()
+    m1 = np.asarray(moment_operator(h, leaves, h.area[leaves]) @ B).reshape(h.n, 3, 3)[lamp]
+    for x, need in (([0.7, 0.0, 0.2], 4.0), ([-1.5, 0.0, 0.4], 20.0), ([0.0, 0.0, 1.8], 15.0)):
+        x = np.array([x])
+        n = np.array([[0.0, 1.0, 0.0]])
+        exact = (point_to_polygons(np.repeat(x, len(parts), 0)[:, None], np.repeat(n, len(parts), 0),
+                                   h.verts[parts])[:, 0, None] * B[parts]).sum(axis=0)
+        mean = point_to_polygons(x[:, None], n, h.verts[[lamp]])[0, 0] * B[lamp]
+        grad = kernel_gradient(x, n, h.centroid[[lamp]], h.normal[[lamp]])[0]
+        with_moment = mean + grad @ m1
+        gain = np.abs(mean - exact).max() / np.abs(with_moment - exact).max()
+        assert gain > need, (x, exact, mean, with_moment)
 
 
 def _cosine_directions(n, N, rng):
