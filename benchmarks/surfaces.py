@@ -22,11 +22,11 @@ os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
 from radiosity.comparisons.metrics import surface_means  # noqa: E402
 from radiosity.meshers import build_mesh  # noqa: E402
+from radiosity.options import options_of  # noqa: E402
 from radiosity.pipeline import run  # noqa: E402
 from radiosity.references.render import load_reference  # noqa: E402
 from radiosity.render import surface_labels  # noqa: E402
 from radiosity.scene import load_scene  # noqa: E402
-from radiosity.options import options_of  # noqa: E402
 from radiosity.solver import SolveOptions  # noqa: E402
 
 BLOCK = 16

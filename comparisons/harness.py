@@ -296,9 +296,9 @@ def at_equal_elements(records, *, key="penumbra_relmse"):
 
     The baseline is the ``uniform`` variant with the same solver settings but bf_eps (the same
     visibility and reconstruction; else the plain one); its error curve over bf_eps is
-    interpolated in log-log at the variant's element count. Sets ``rec["vs_uniform"]`` = {``baseline``, ``elements``, ``uniform``,
-    ``ratio`` (variant / uniform; below 1: the variant is better), ``inside`` (whether the
-    count lies within the uniform curve's range, else the value is extrapolated)}.
+    interpolated in log-log at the variant's element count. Sets ``rec["vs_uniform"]`` =
+    {``baseline``, ``elements``, ``uniform``, ``ratio`` (variant / uniform; below 1: the variant
+    is better), ``inside`` (whether the count lies within the uniform curve's range, else the value is extrapolated)}.
     """
     ok = [r for r in records if r["status"] == "ok"]
     uniforms = [r for r in ok if r["mesher"] == "uniform" and not r["options"]]

@@ -315,8 +315,8 @@ def build_parser():
     sp.add_argument("--spp", type=int, default=256)
     sp.set_defaults(func=cmd_export)
 
-    from .meshers import DEFAULT_MESHER, mesher_names
     from .comparisons.harness import BREAKDOWN_RAYS, BREAKDOWNS, DEFAULT_BREAKDOWN
+    from .meshers import DEFAULT_MESHER, mesher_names
     from .reconstruct import DISPLAYS
 
     sp = sub.add_parser("solve", help="solve a scene with hierarchical radiosity and render it")
