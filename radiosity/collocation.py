@@ -143,6 +143,22 @@ def kernel_gradient(x, nx, y, ny):
     return np.where(ok[:, None], g, 0.0)
 
 
+#: a source's first moment is gathered only where its radius is at most this fraction of its distance
+#: from the receiving point (the kernel's first-order expansion about the source's centroid holds;
+#: nearer, the gradient grows as 1 / r^3 and the expansion overshoots)
+MOMENT_MAX_RATIO = 0.5
+
+
+def moment_applies(h, x, src, rad=0.0):
+    """Where the first-order expansion about source ``src``'s centroid holds for receivers at ``x``
+    (``(k, 3)``, radii ``rad``: scalar or ``(k,)``), ``(k,) bool``: the source's radius is at most
+    :data:`MOMENT_MAX_RATIO` times its distance less the receiver's radius."""
+    c = h.centroid[src]
+    rs = np.linalg.norm(h.verts[src] - c[:, None, :], axis=2).max(axis=1)
+    d = np.linalg.norm(x - c, axis=1) - rad
+    return rs <= MOMENT_MAX_RATIO * d
+
+
 def moment_operator(h, leaves, weight):
     """``(3 N, N)`` sparse matrix mapping node radiosities ``(N, c)`` to each node's first moment
     of radiosity about its centroid, ``m_j = sum_l w_l (c_l - c_j) (B_l - B_j)`` over its leaves
@@ -286,7 +302,7 @@ class PointValues:
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
             if self.m1 is not None:
                 # the sources' linear variation (as in the solver's last gather)
-                kids = h.n_children[sc] > 0
+                kids = (h.n_children[sc] > 0) & moment_applies(h, x, sc)
                 v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
                 gk = kernel_gradient(x[kids], nrm[kids], h.centroid[sc[kids]], h.normal[sc[kids]]) * v[:, None]
                 corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])

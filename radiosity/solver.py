@@ -40,6 +40,7 @@ from . import geometry as geo
 from .collocation import (
     expand_sources,
     kernel_gradient,
+    moment_applies,
     moment_operator,
     node_samples,
     radiosity_spread,
@@ -642,8 +643,9 @@ class _Solver:
         self.moments = None
         if self.opt.source_moments:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
-            # gradient at the leaf's centroid (sources with no children have none)
-            kids = h.n_children[sc] > 0
+            # gradient at the leaf's centroid (sources with no children have none; nor sources too near
+            # the leaf for the expansion, collocation.moment_applies)
+            kids = (h.n_children[sc] > 0) & moment_applies(h, h.centroid[leaves][lr], sc, rad[lr])
             pl, ps = lr[kids], sc[kids]
             li = leaves[pl]
             gk = kernel_gradient(h.centroid[li], h.normal[li], h.centroid[ps], h.normal[ps])

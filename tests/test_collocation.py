@@ -265,3 +265,23 @@ def test_point_values_on_the_triangle_occluders_floor_match_a_many_ray_estimate(
         rho = s.material_of(s.surfaces[floor]).reflectance
         want = E[floor] + rho * (H_dir + H_mc)
         assert np.all(np.abs(got - want) <= rho * (3 * err + 0.01 * H_mc)), (p, got, want, rho * err)
+
+
+@pytest.mark.parametrize("mesher", ["approx-dm", "exact-dm"])
+def test_no_point_value_exceeds_what_the_emitters_can_give(mesher):
+    """Vega room: every display value (point collocation with the sources' first moments) is at most
+    the largest emitted radiosity over (1 - the largest reflectance): H_i = sum_j F_ij B_j <= max B,
+    so max B <= E_max / (1 - rho_max). The first-order expansion of the kernel about a source's
+    centroid is applied only where the source is small against its distance from the point
+    (collocation.MOMENT_MAX_RATIO): applied at points next to a source, its gradient (1 / r^3) gave
+    approx-dm display values up to 3.5e5 at default settings, 42 times the bound (8,250)."""
+    from radiosity.pipeline import run
+    from radiosity.scene import load_scene
+
+    s = load_scene("vega-room")
+    res = run(s, mesher, options=SolveOptions(bf_eps=3e-4), display="quadratic", spp=1)
+    e_max = max(math.pi * float(s.material_of(x).radiance.max()) for x in s.surfaces)
+    rho_max = max(float(m.reflectance.max()) for m in s.materials.values())
+    bound = e_max / (1 - rho_max)
+    assert float(res.reconstruction.values.max()) <= bound
+    assert float(res.image.max()) <= bound / math.pi

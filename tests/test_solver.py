@@ -193,8 +193,8 @@ def test_cornell_box_matches_reference(cornell):
     """Default settings (exact-dm, the quadratic display): the image mean and each of the floor,
     ceiling and walls (interior-pixel means, RGB sum) agree with the path-traced reference within
     0.5 %, every other surface seen by at least 1000 pixels within 2 % (measured, seeds 0 / 1 / 2:
-    image mean -0.09 / -0.11 / -0.15 %, floor -0.06 / -0.00 / -0.07 %, ceiling -0.41 / -0.31 /
-    -0.36 %, walls -0.12 .. -0.30 %; the blocks' sides -0.87 .. +1.21 %; benchmarks/surfaces.py)."""
+    image mean -0.08 / -0.09 / -0.19 %, floor -0.01 / +0.07 / -0.11 %, ceiling -0.37 / -0.29 /
+    -0.47 %, walls -0.10 .. -0.34 %; the blocks' sides -0.91 .. +1.47 %; benchmarks/surfaces.py)."""
     scene, res, ref, labels = cornell
     assert res.stats.mesh.mesher == "exact-dm" and res.stats.display.display == "quadratic"
     mean_err = res.image.mean() / ref.image.mean() - 1
