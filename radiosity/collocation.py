@@ -149,13 +149,13 @@ def kernel_gradient(x, nx, y, ny):
 MOMENT_MAX_RATIO = 0.5
 
 
-def moment_applies(h, x, src, rad=0.0):
+def moment_applies(h, x, src, rad=0.0, radii=None):
     """Where the first-order expansion about source ``src``'s centroid holds for receivers at ``x``
     (``(k, 3)``, radii ``rad``: scalar or ``(k,)``), ``(k,) bool``: the source's radius is at most
-    :data:`MOMENT_MAX_RATIO` times its distance less the receiver's radius."""
-    c = h.centroid[src]
-    rs = np.linalg.norm(h.verts[src] - c[:, None, :], axis=2).max(axis=1)
-    d = np.linalg.norm(x - c, axis=1) - rad
+    :data:`MOMENT_MAX_RATIO` times its distance less the receiver's radius (``radii``: the nodes'
+    radii, :func:`node_radii`, computed when not given)."""
+    rs = (node_radii(h) if radii is None else radii)[src]
+    d = np.linalg.norm(x - h.centroid[src], axis=1) - rad
     return rs <= MOMENT_MAX_RATIO * d
 
 
@@ -260,6 +260,7 @@ class PointValues:
         self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
         self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
         self.pairs = None
+        self._radii = None  # the nodes' radii (node_radii), when first needed
         #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
         self.m1 = None
         if moments:
@@ -302,7 +303,9 @@ class PointValues:
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
             if self.m1 is not None:
                 # the sources' linear variation (as in the solver's last gather)
-                kids = (h.n_children[sc] > 0) & moment_applies(h, x, sc)
+                if self._radii is None:
+                    self._radii = node_radii(h)
+                kids = (h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii)
                 v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
                 gk = kernel_gradient(x[kids], nrm[kids], h.centroid[sc[kids]], h.normal[sc[kids]]) * v[:, None]
                 corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])

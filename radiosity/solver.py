@@ -42,6 +42,7 @@ from .collocation import (
     kernel_gradient,
     moment_applies,
     moment_operator,
+    node_radii,
     node_samples,
     radiosity_spread,
     regather_rays,
@@ -645,7 +646,8 @@ class _Solver:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
             # gradient at the leaf's centroid (sources with no children have none; nor sources too near
             # the leaf for the expansion, collocation.moment_applies)
-            kids = (h.n_children[sc] > 0) & moment_applies(h, h.centroid[leaves][lr], sc, rad[lr])
+            near_ok = moment_applies(h, h.centroid[leaves][lr], sc, rad[lr], radii=node_radii(h))
+            kids = (h.n_children[sc] > 0) & near_ok
             pl, ps = lr[kids], sc[kids]
             li = leaves[pl]
             gk = kernel_gradient(h.centroid[li], h.normal[li], h.centroid[ps], h.normal[ps])
