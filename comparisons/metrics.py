@@ -138,8 +138,18 @@ def flip_parameters(reference):
     import flip_evaluator as flip
 
     r = np.ascontiguousarray(np.asarray(reference, dtype=np.float32))
+    _check_flip_reference(r)
     _, _, params = flip.evaluate(r, r, "HDR")
     return {k: params[k] for k in ("startExposure", "stopExposure", "numExposures") if k in params}
+
+
+def _check_flip_reference(r):
+    """HDR-FLIP's exposure range comes from the reference's luminance: the library aborts the process on
+    an image with no positive finite pixel, so refuse one here."""
+    if not np.isfinite(r).all():
+        raise ValueError("the reference has non-finite pixels")
+    if not (r > 0).any():
+        raise ValueError("the reference is black (no positive pixel): HDR-FLIP needs a lit reference")
 
 
 def flip_map(reference, test, *, parameters=None):
@@ -149,6 +159,7 @@ def flip_map(reference, test, *, parameters=None):
     r, t, _ = _check(reference, test)
     params = dict(parameters) if parameters is not None else flip_parameters(r)
     r32 = np.ascontiguousarray(np.maximum(r, 0), dtype=np.float32)
+    _check_flip_reference(r32)
     t32 = np.ascontiguousarray(np.maximum(t, 0), dtype=np.float32)
     emap, _, _ = flip.evaluate(r32, t32, "HDR", applyMagma=False, parameters=params)
     emap = np.asarray(emap, dtype=np.float64)

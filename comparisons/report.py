@@ -9,6 +9,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -128,8 +129,11 @@ def table_rows(records):
 
 
 def _md_text(text):
-    """One line of text safe inside a Markdown table cell."""
-    return str(text).splitlines()[0].replace("|", "\\|") if str(text) else ""
+    """One line of text safe inside Markdown (and a table cell): HTML escaped (Markdown passes raw HTML
+    through), ``|`` and Markdown's emphasis and code characters escaped, control characters as ``?``."""
+    text = str(text).splitlines()[0] if str(text) else ""
+    text = html.escape("".join(c if c.isprintable() else "?" for c in text), quote=False)
+    return re.sub(r"([|*_`\\\[\]])", r"\\\1", text)
 
 
 def per_emitter_rows(records):
@@ -184,25 +188,25 @@ BREAKDOWN_NOTE = ("Penumbra relMSE, per variant: the same solution shown by each
 def markdown(data):
     """The metric table (and the equal-time finding) as Markdown."""
     header, rows = table_rows(data["variants"])
-    lines = [f"# {data['scene']}: meshing variants against the path-traced reference", "",
+    lines = [f"# {_md_text(data['scene'])}: meshing variants against the path-traced reference", "",
              f"Reference: {data['reference']['spp']} spp, {data['reference']['resolution']}; "
              f"scene hash {data['scene_hash']}. Best value per column in **bold**.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, cells, err in rows:
         if cells is None:
-            lines.append(f"| {name} | failed: {_md_text(err)} |" + " |" * (len(header) - 2))
+            lines.append(f"| {_md_text(name)} | failed: {_md_text(err)} |" + " |" * (len(header) - 2))
         else:
-            lines.append("| " + " | ".join([name] + [f"**{t}**" if b else t for t, b in cells]) + " |")
+            lines.append("| " + " | ".join([_md_text(name)] + [f"**{t}**" if b else t for t, b in cells]) + " |")
     eh, erows = per_emitter_rows(data["variants"])
     if erows:
         lines += ["", "Per emitter (each cluster's own penumbra and umbra masks):", "",
-                  "| " + " | ".join(eh) + " |", "|" + "---|" * len(eh)]
-        lines += ["| " + " | ".join(r) + " |" for r in erows]
+                  "| " + " | ".join([eh[0]] + [_md_text(x) for x in eh[1:]]) + " |", "|" + "---|" * len(eh)]
+        lines += ["| " + " | ".join([_md_text(r[0])] + r[1:]) + " |" for r in erows]
     bh, brows = breakdown_rows(data["variants"])
     if brows:
         lines += ["", "What each part contributes. " + BREAKDOWN_NOTE, "",
                   "| " + " | ".join(bh) + " |", "|" + "---|" * len(bh)]
-        lines += ["| " + " | ".join(r) + " |" for r in brows]
+        lines += ["| " + " | ".join([_md_text(r[0])] + r[1:]) + " |" for r in brows]
     lines += ["", "Formulas:", ""]
     lines += [f"- {k}: {v}" for k, v in data["formulas"].items()]
     lines += ["", *equal_elements_lines(data), "", *equal_time_lines(data)]
@@ -227,7 +231,8 @@ def equal_elements_lines(data):
         vs = r.get("vs_uniform")
         if r["status"] != "ok" or not vs or r["mesher"] == "uniform":
             continue
-        out.append(f"- {r['name']}: {vs['ratio']:.2f} x {vs['baseline']}'s at {vs['elements']} elements"
+        out.append(f"- {_md_text(r['name'])}: {vs['ratio']:.2f} x {_md_text(vs['baseline'])}'s at "
+                   f"{vs['elements']} elements"
                    f"{'' if vs['inside'] else ' (outside the uniform curve: extrapolated)'}")
     return out
 
@@ -248,7 +253,8 @@ def equal_time_lines(data):
     for r in data["variants"]:
         if r["status"] == "ok" and "equal_time" in r:
             et = r["equal_time"]["penumbra_relmse"]
-            out.append(f"- {r['name']}: {_fmt(et['spp'], '.0f')} spp, {_fmt(et['seconds'], '.3g')} s of path tracing"
+            out.append(f"- {_md_text(r['name'])}: {_fmt(et['spp'], '.0f')} spp, {_fmt(et['seconds'], '.3g')} s of "
+                       "path tracing"
                        f"{' (extrapolated)' if et['extrapolated'] else ''} against {r['time_s']['total']:.2f} s "
                        f"for the variant: {_fmt(et['speedup'], '.3g')} times faster")
     return out

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
+import signal
 import sys
 from pathlib import Path
 
@@ -31,7 +34,7 @@ def cmd_scenes(args):
 def cmd_check(args):
     from .scene import load_scene
 
-    s = load_scene(args.scene)
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     info = s.summary()
     if args.json:
         print(json.dumps(info, indent=2))
@@ -47,10 +50,19 @@ def cmd_check(args):
 
 
 def cmd_reference(args):
+    from .options import OptionError
     from .references.render import DEFAULT_PASSES, write_reference
     from .scene import load_scene
 
-    s = load_scene(args.scene)
+    for flag, v in (("--spp", args.spp), ("--passes", args.passes)):
+        _check_positive(flag, v)
+    if args.passes and args.spp % args.passes:
+        raise OptionError("reference", "--passes", f"must divide --spp ({args.spp} is not a multiple of {args.passes})")
+    if args.passes and args.spp // args.passes < 1:
+        raise OptionError("reference", "--passes", f"must be at most --spp ({args.spp})")
+    if args.until is not None and not 0 < args.until < 1:
+        raise OptionError("reference", "--until", f"must be in (0, 1), got {args.until}")
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     path, meta = write_reference(s, args.out, spp=args.spp, passes=args.passes or DEFAULT_PASSES, seed=args.seed,
                                  resolution=args.resolution, variant=args.variant, until=args.until)
     e = meta["rel_stderr"]
@@ -62,10 +74,13 @@ def cmd_reference(args):
 
 
 def cmd_export(args):
+    from .io import check_output
     from .mitsuba_scene import export_xml
     from .scene import load_scene
 
-    s = load_scene(args.scene)
+    _check_positive("--spp", args.spp)
+    check_output(args.mitsuba_xml, kind="file", suffix=".xml")
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     p = export_xml(s, args.mitsuba_xml, spp=args.spp)
     print(f"wrote {p} and its meshes in {p.parent / (p.stem + '_meshes')}")
     return 0
@@ -76,7 +91,7 @@ def cmd_preview(args):
     from .references.render import load_reference
     from .scene import load_scene
 
-    s = load_scene(args.scene)
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     ref = load_reference(s)
     e = ref.meta["rel_stderr"]
     print(f"{s.name}: reference {ref.path} (preview {ref.path.with_suffix('.png')}), "
@@ -85,14 +100,16 @@ def cmd_preview(args):
 
 
 def cmd_solve(args):
+    from .io import check_output
     from .pipeline import run, summary, write
     from .scene import load_scene
 
     opts = _solve_options(args)
     mopts = _mesher_options(args)
-    s = load_scene(args.scene)
+    _check_positive("--spp", args.spp)
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
+    out = check_output(args.out or Path("out") / f"{s.name}-{args.mesher}")
     res = run(s, args.mesher, mesher_options=mopts, options=opts, display=args.display, spp=args.spp)
-    out = args.out or Path("out") / f"{s.name}-{args.mesher}"
     write(res, out)
     print(summary(res.stats))
     print(f"wrote {out}/image.exr, image.png, mesh.ply, stats.json")
@@ -101,23 +118,31 @@ def cmd_solve(args):
 
 def cmd_mesh(args):
     """Draw each surface's initial mesh (the mesher's leaves) with its shadows, as SVG and PNG."""
-    from . import drawing
+    from .io import atomic_dir, check_output
     from .meshers import build_mesh
     from .scene import load_scene
     from .shadows import cluster_emitters
 
     mopts = _mesher_options(args)
-    s = load_scene(args.scene)
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     names = [x.name for x in s.surfaces]
     if args.surface is not None and args.surface not in names:
         raise SystemExit(f"radiosity: error: scene {s.name!r} has no surface {args.surface!r} "
                          f"(surfaces: {', '.join(names)})")
     if args.size < 16:
         raise SystemExit(f"radiosity: error: --size must be at least 16 pixels, got {args.size}")
+    final = check_output(args.out)
     res = build_mesh(s, args.mesher, **mopts)
     clusters = cluster_emitters(s)
     todo = [names.index(args.surface)] if args.surface is not None else range(len(s.surfaces))
-    out = Path(args.out)
+    with atomic_dir(final) as tmp:
+        _draw_meshes(s, res, clusters, todo, args, Path(tmp), final)
+    return 0
+
+
+def _draw_meshes(s, res, clusters, todo, args, out, final):
+    from . import drawing
+
     entries, taken = [], set()
     for r in todo:
         d = drawing.surface_drawing(s, res, r, clusters=clusters)
@@ -128,13 +153,12 @@ def cmd_mesh(args):
         drawing.write_svg(d, out / f"{stem}.svg", args.size)
         drawing.to_png(d, out / f"{stem}.png", args.size)
         angle = "-" if d["min_angle"] is None else f"{d['min_angle']:.1f} deg"
-        print(f"wrote {out / stem}.png (+ .svg): {d['surface']}, {d['n_elements']} elements, "
+        print(f"wrote {final / stem}.png (+ .svg): {d['surface']}, {d['n_elements']} elements, "
               f"smallest angle {angle}")
         entries.append((f"{stem}.png", " \u2014 ".join(d["title"])))
     if args.surface is None:
-        page = drawing.write_index(out / "index.html", entries, title=f"{s.name}: {args.mesher} meshes")
-        print(f"wrote {page} ({len(entries)} surfaces)")
-    return 0
+        drawing.write_index(out / "index.html", entries, title=f"{s.name}: {args.mesher} meshes")
+        print(f"wrote {final / 'index.html'} ({len(entries)} surfaces)")
 
 
 def cmd_compare(args):
@@ -142,15 +166,16 @@ def cmd_compare(args):
     from .comparisons.harness import DEFAULT_PT_SPP, compare
     from .comparisons.report import markdown
     from .comparisons.variants import DEFAULT_FILE, load_variants, select
+    from .io import check_output
     from .scene import load_scene
 
-    s = load_scene(args.scene)
+    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     vfile = args.variants or DEFAULT_FILE
     variants, _ = load_variants(vfile)
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
-    out = args.out or Path("out") / f"compare-{s.name}"
+    out = check_output(args.out or Path("out") / f"compare-{s.name}")
     seed = 0 if args.seed is None else args.seed
     data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
                    display=args.display, variants_file=vfile, breakdown=args.breakdown)
@@ -167,22 +192,17 @@ DIFF_METRICS = ("rmse", "relmse", "mape", "flip", "ssim")
 def cmd_diff(args):
     """Compare two images (like pbrt-v4's ``imgtool diff``)."""
     from .comparisons import metrics as M
-    from .io import read_exr, write_png
+    from .io import MissingLayerError, read_exr, write_png
 
-    try:
-        ref = read_exr(args.reference)
-        test = read_exr(args.test)
-    except KeyError as e:
-        raise SystemExit(f"radiosity: error: {e.args[0]}") from None
-    except RuntimeError as e:  # OpenEXR cannot read the file
-        raise SystemExit(f"radiosity: error: cannot read an EXR image: {e}") from None
+    ref = read_exr(args.reference)
+    test = read_exr(args.test)
     if ref.shape != test.shape:
         raise SystemExit(f"radiosity: error: {args.reference} is {ref.shape[1]}x{ref.shape[0]} but {args.test} is "
                          f"{test.shape[1]}x{test.shape[0]}")
     names = args.metric or list(DIFF_METRICS)
     try:
         variance = read_exr(args.reference, "variance.RGB")  # a reference of this project's store
-    except KeyError:
+    except MissingLayerError:
         variance = None
     try:
         params = M.flip_parameters(ref) if ("flip" in names or args.heatmap) else None
@@ -205,6 +225,13 @@ def cmd_diff(args):
         if args.heatmap:
             print(f"wrote {args.heatmap} (HDR-FLIP error map)")
     return 0
+
+
+def _check_positive(flag, value):
+    from .options import OptionError
+
+    if value is not None and value <= 0:
+        raise OptionError("command line", flag, f"must be a positive integer, got {value}")
 
 
 def _positive_list(kind):
@@ -284,6 +311,9 @@ def _mesher_options(args):
 
 def build_parser():
     p = argparse.ArgumentParser(prog="radiosity", description=__doc__)
+    p.add_argument("--allow-outside-files", action="store_true",
+                   help="let a scene's mesh files lie outside the scene file's folder (by default a scene may only "
+                        "read files under its own folder; also RADIOSITY_ALLOW_OUTSIDE_FILES=1)")
     sub = p.add_subparsers(dest="command", required=True)
 
     sp = sub.add_parser("scenes", help="list the built-in scenes")
@@ -380,23 +410,62 @@ def build_parser():
     return p
 
 
-def main(argv=None):
-    from .backend import BackendError
-    from .comparisons.variants import VariantError
-    from .options import OptionError
-    from .references.render import ReferenceError
-    from .scene import SceneError
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM arrived."""
 
-    args = build_parser().parse_args(argv)
+
+def _on_signal(signum, frame):
+    raise Interrupted(signal.Signals(signum).name)
+
+
+def main(argv=None):
+    """Run one command; returns its exit status (0 done, 1 a variant failed, 2 a named error,
+    130 interrupted by SIGINT or SIGTERM)."""
+    previous = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(ValueError):  # not the main thread
+            previous[sig] = signal.signal(sig, _on_signal)
     try:
-        return args.func(args)
-    except (SceneError, BackendError, VariantError, OptionError, ReferenceError, FileNotFoundError) as e:
-        print(f"radiosity: error: {e}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("radiosity: interrupted; every file written so far is complete (each is written whole or not at "
-              "all)", file=sys.stderr)
-        return 130
+        try:
+            from .backend import BackendError
+            from .comparisons.variants import VariantError
+            from .io import ImageError, OutputError
+            from .options import OptionError
+            from .references.render import ReferenceError
+            from .scene import SceneError
+            from .solver import SizeError
+
+            args = build_parser().parse_args(argv)
+            errors = (SceneError, BackendError, VariantError, OptionError, ReferenceError, ImageError, OutputError,
+                      SizeError, FileNotFoundError)
+            try:
+                return args.func(args)
+            except errors as e:
+                print(f"radiosity: error: {e}", file=sys.stderr)
+                return 2
+            except OSError as e:  # writing: a full disk, a folder removed meanwhile
+                print(f"radiosity: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
+                return 2
+        except KeyboardInterrupt as e:
+            why = e.args[0] if isinstance(e, Interrupted) and e.args else "SIGINT"
+            print(f"radiosity: interrupted ({why}); every output is complete or absent (each file and each "
+                  "solve's folder is written whole or not at all)", file=sys.stderr)
+            return 130
+    finally:
+        for sig, h in previous.items():
+            with contextlib.suppress(ValueError, TypeError):
+                signal.signal(sig, h)
+
+
+def entry():
+    """The console script: :func:`main`, then a hard exit (Mitsuba's and Dr.Jit's teardown after an
+    interruption can abort the process; every output is already complete or absent)."""
+    code = main()
+    if code == 130:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

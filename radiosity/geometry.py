@@ -102,13 +102,16 @@ def to_3d(points2d, frame):
     return o + p[..., :1] * u + p[..., 1:2] * v
 
 
-def _segments_cross(a0, a1, b0, b1):
+def _segments_cross(a0, a1, b0, b1, scale=None):
     """Whether 2D segments properly intersect or touch, batched over the
-    leading axes. Shared endpoints must be excluded by the caller."""
+    leading axes. Shared endpoints must be excluded by the caller. ``scale``
+    (the coordinates' magnitude, for the tolerance) defaults to the largest of ``a0``, ``b0``."""
     def orient(p, q, r):
         return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
 
-    scale = max(float(np.abs(a0).max(initial=0.0)), float(np.abs(b0).max(initial=0.0)), 1e-300)
+    if scale is None:
+        scale = max(float(np.abs(a0).max(initial=0.0)), float(np.abs(b0).max(initial=0.0)))
+    scale = max(scale, 1e-300)
     eps = (tol.merge * scale) ** 2
     d1 = orient(b0, b1, a0)
     d2 = orient(b0, b1, a1)
@@ -143,11 +146,22 @@ def contour_self_intersections(contour):
     p = np.asarray(contour, dtype=float)
     n = len(p)
     q = np.roll(p, -1, axis=0)
-    i, j = np.triu_indices(n, k=2)
-    keep = ~((i == 0) & (j == n - 1))
-    i, j = i[keep], j[keep]
-    hit = _segments_cross(p[i], q[i], p[j], q[j])
-    return [(int(a), int(b)) for a, b in zip(i[hit], j[hit])]
+    scale = float(np.abs(p).max(initial=0.0))
+    pad = max(1e-12, tol.merge * scale)  # as wide as the touch test's slack
+    lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
+    out = []
+    step = max(1, (1 << 20) // max(n, 1))  # edge rows per block: memory stays at a few MB for any n
+    for a in range(0, n, step):
+        i = np.arange(a, min(a + step, n))[:, None]
+        j = np.arange(n)[None, :]
+        # pairs i < j - 1 (not adjacent) whose bounding boxes overlap
+        cand = (j > i + 1) & ~((i == 0) & (j == n - 1))
+        cand &= np.all(lo[i] <= hi[j], axis=2) & np.all(hi[i] >= lo[j], axis=2)
+        ii, jj = np.nonzero(cand)
+        ii = ii + a
+        hit = _segments_cross(p[ii], q[ii], p[jj], q[jj], scale)
+        out += [(int(x), int(y)) for x, y in zip(ii[hit], jj[hit])]
+    return out
 
 
 def contours_intersect(a, b):

@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import tempfile
 from importlib import resources
 from pathlib import Path
@@ -45,6 +46,61 @@ def atomic_path(path):
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        raise
+
+
+class OutputError(ValueError):
+    """An output path cannot be written (checked before any work starts)."""
+
+
+def check_output(path, *, kind="folder", suffix=None):
+    """Check, before any work, that ``path`` can be written as a ``kind`` (``"folder"`` or ``"file"``).
+
+    Refuses a folder that is a file, a file that is a folder, a path under a file, a parent that cannot be
+    written, and a file of another ``suffix`` (e.g. ``".exr"``). Returns ``Path(path)``.
+    """
+    path = Path(path)
+    if suffix is not None and path.suffix.lower() != suffix:
+        raise OutputError(f"{path}: the output must be a {suffix} file (got {path.suffix or 'no suffix'!r})")
+    if path.exists() or path.is_symlink():
+        if kind == "folder" and not path.is_dir():
+            raise OutputError(f"{path}: exists and is not a folder")
+        if kind == "file" and not path.is_file():
+            raise OutputError(f"{path}: exists and is not a regular file")
+    parent = path.parent
+    while not parent.exists():
+        if parent.is_symlink():
+            raise OutputError(f"{path}: {parent} is a broken link")
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{path}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"{path}: cannot write in {parent}")
+    return path
+
+
+@contextlib.contextmanager
+def atomic_dir(path):
+    """Yield a temporary folder beside ``path``; on success it replaces ``path`` (an older run there is
+    removed), so the folder is at every moment the old run, the new run or absent, never a mixture."""
+    path = Path(path)
+    check_output(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
+    try:
+        yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        old = None
+        if path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
+            os.replace(path, old / "run")
+        os.replace(tmp, path)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
@@ -93,16 +149,44 @@ def write_exr(path, rgb, *, variance=None, header=None):
 
 def read_exr(path, layer="RGB"):
     """Read one RGB layer of an EXR as ``(h, w, 3) float32``."""
+
+    return read_exr_file(path, layer)[0]
+
+
+class ImageError(ValueError):
+    """An image file cannot be read (missing, not an EXR, truncated, corrupt, without the layer)."""
+
+
+class MissingLayerError(ImageError):
+    """The EXR has no layer of that name."""
+
+
+def read_exr_file(path, layer="RGB"):
+    """Read one RGB layer of an EXR and its header: ``((h, w, 3) float32, dict)``.
+
+    Raises :class:`ImageError` naming the file and the problem.
+    """
     import OpenEXR
 
     path = Path(path)
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no such image")
-    f = OpenEXR.File(str(path))
-    ch = f.channels()
-    if layer not in ch:
-        raise KeyError(f"{path}: no layer {layer!r} (has {', '.join(ch)})")
-    return np.asarray(ch[layer].pixels, dtype=np.float32)
+        raise ImageError(f"{path}: no such image")
+    if not path.is_file():
+        raise ImageError(f"{path}: not a regular file")
+    try:
+        f = OpenEXR.File(str(path))
+        ch = f.channels()
+        header = dict(f.header())
+        if layer not in ch:
+            raise MissingLayerError(f"{path}: no layer {layer!r} (has {', '.join(ch)})")
+        px = np.asarray(ch[layer].pixels, dtype=np.float32)
+    except ImageError:
+        raise
+    except Exception as e:  # OpenEXR raises RuntimeError, ValueError, ... on damaged files
+        raise ImageError(f"{path}: cannot read it as an EXR image ({type(e).__name__}: {e})") from None
+    if px.ndim != 3 or px.shape[2] != 3:
+        raise ImageError(f"{path}: layer {layer!r} has shape {px.shape}, not (h, w, 3)")
+    return px, header
 
 
 def tonemap(rgb, exposure=0.0):

@@ -17,6 +17,7 @@ import numpy as np
 from .io import atomic_path, write_ply
 
 FILTER = "box"
+NEAR_FRACTION = 1e-6  # near clip plane as a fraction of the far one
 
 
 def surface_triangles(scene):
@@ -29,13 +30,42 @@ def surface_triangles(scene):
     return [(s.name, *s.triangles()) for s in scene.surfaces]
 
 
-def sensor_dict(mi, camera, spp, resolution=None):
-    """The scene camera as a Mitsuba ``perspective`` sensor dictionary."""
+def clip_planes(camera, points):
+    """Near and far clip distances that keep every point in view, in the scene's own units.
+
+    Parameters
+    ----------
+    points : (n, 3) float
+        The scene's vertices (or its bounding box's corners).
+
+    Returns
+    -------
+    (near, far) float: ``far`` 1 % beyond the farthest point, ``near`` ``NEAR_FRACTION`` of it
+    (Mitsuba's defaults, 0.01 and 10,000, would cut a scene in millimetres or in kilometres).
+    """
+    far = 1.01 * float(np.max(np.linalg.norm(np.asarray(points, dtype=float) - camera.origin, axis=1)))
+    return far * NEAR_FRACTION, far
+
+
+def _vertices(scene):
+    return np.concatenate([s.outer for s in scene.surfaces])
+
+
+def sensor_dict(mi, camera, spp, resolution=None, points=None):
+    """The scene camera as a Mitsuba ``perspective`` sensor dictionary.
+
+    ``points`` (``(n, 3)``, the geometry in view) sets the clip planes (:func:`clip_planes`).
+    """
     w, h = resolution or camera.resolution
+    clip = {}
+    if points is not None:
+        near, far = clip_planes(camera, points)
+        clip = {"near_clip": near, "far_clip": far}
     return {
         "type": "perspective",
         "fov": float(camera.fov),
         "fov_axis": "x",
+        **clip,
         "to_world": mi.ScalarTransform4f().look_at(origin=camera.origin.tolist(), target=camera.target.tolist(),
                                                    up=camera.up.tolist()),
         "film": {"type": "hdrfilm", "width": int(w), "height": int(h), "rfilter": {"type": FILTER},
@@ -77,13 +107,13 @@ def diffuse(mi, rgb):
 def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None):
     """The scene for unbiased path tracing (diffuse BSDFs, area emitters, all bounces)."""
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": int(max_depth)},
-         "sensor": sensor_dict(mi, scene.camera, spp, resolution)}
-    for s, (name, v, f) in zip(scene.surfaces, surface_triangles(scene)):
+         "sensor": sensor_dict(mi, scene.camera, spp, resolution, points=_vertices(scene))}
+    for i, (s, (name, v, f)) in enumerate(zip(scene.surfaces, surface_triangles(scene))):
         m = scene.material_of(s)
         em = None
         if m.emissive:
             em = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": m.radiance.tolist()}})
-        d[_key(name)] = triangle_mesh(mi, name, v, f, bsdf=diffuse(mi, m.reflectance), emitter=em)
+        d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=diffuse(mi, m.reflectance), emitter=em)
     return mi.load_dict(d)
 
 
@@ -91,8 +121,8 @@ def geometry_scene(mi, scene):
     """Shapes only, for shadow rays (``scene.ray_test``)."""
     d = {"type": "scene"}
     black = diffuse(mi, [0.0, 0.0, 0.0])
-    for name, v, f in surface_triangles(scene):
-        d[_key(name)] = triangle_mesh(mi, name, v, f, bsdf=black)
+    for i, (name, v, f) in enumerate(surface_triangles(scene)):
+        d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=black)
     return mi.load_dict(d)
 
 
@@ -110,7 +140,7 @@ def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_ra
     mesh = triangle_mesh(mi, "solution", vertices, faces, bsdf=diffuse(mi, [0.0, 0.0, 0.0]), emitter=em,
                          attributes={name: values})
     return mi.load_dict({"type": "scene", "integrator": {"type": "path", "max_depth": 1},
-                         "sensor": sensor_dict(mi, camera, spp, resolution), "solution": mesh})
+                         "sensor": sensor_dict(mi, camera, spp, resolution, points=vertices), "solution": mesh})
 
 
 def render(mi, mscene, *, seed=0, spp=None):
@@ -123,8 +153,18 @@ def render(mi, mscene, *, seed=0, spp=None):
     return out[..., :3]
 
 
-def _key(name):
-    return "shape_" + "".join(c if c.isalnum() else "_" for c in name)
+def shape_id(index, name):
+    """The Mitsuba id of surface ``index``: unique by construction (the index comes first), readable
+    (the name follows, every character but ASCII letters and digits as ``_``)."""
+    return f"s{index:05d}_" + "".join(c if c.isascii() and c.isalnum() else "_" for c in name)
+
+
+def _comment(text):
+    """``text`` safe inside an XML comment: no ``--``, no markup, no control characters."""
+    text = "".join(c if c.isprintable() else "?" for c in str(text))
+    while "--" in text:
+        text = text.replace("--", "- -")
+    return text + " " if text.endswith("-") else text
 
 
 def export_xml(scene, path, *, spp=256):
@@ -136,17 +176,20 @@ def export_xml(scene, path, *, spp=256):
     path = Path(path)
     mesh_dir = path.parent / f"{path.stem}_meshes"
     c = scene.camera
+    near, far = clip_planes(c, _vertices(scene))
 
     def vec(a):
         return ", ".join(repr(float(x)) for x in a)
 
     lines = ['<?xml version="1.0" encoding="utf-8"?>',
-             f"<!-- {scene.name} (scene hash {scene.digest}), exported by radiosity -->",
+             f"<!-- {_comment(scene.name)} (scene hash {scene.digest}), exported by radiosity -->",
              '<scene version="3.0.0">',
              '    <integrator type="path"><integer name="max_depth" value="-1"/></integrator>',
              '    <sensor type="perspective">',
              f'        <float name="fov" value="{float(c.fov)!r}"/>',
              '        <string name="fov_axis" value="x"/>',
+             f'        <float name="near_clip" value="{near!r}"/>',
+             f'        <float name="far_clip" value="{far!r}"/>',
              '        <transform name="to_world">',
              f'            <lookat origin="{vec(c.origin)}" target="{vec(c.target)}" up="{vec(c.up)}"/>',
              '        </transform>',
@@ -158,12 +201,12 @@ def export_xml(scene, path, *, spp=256):
              f'            <rfilter type="{FILTER}"/>',
              '        </film>',
              '    </sensor>']
-    for s, (name, v, f) in zip(scene.surfaces, surface_triangles(scene)):
+    for i, (s, (name, v, f)) in enumerate(zip(scene.surfaces, surface_triangles(scene))):
         m = scene.material_of(s)
-        fname = f"{_key(name)[6:]}.ply"
+        fname = f"{shape_id(i, name)}.ply"
         write_ply(mesh_dir / fname, v, f)
         rel = os.path.relpath(mesh_dir / fname, path.parent)
-        lines += [f'    <shape type="ply" id={quoteattr(_key(name))}>',
+        lines += [f'    <shape type="ply" id={quoteattr(shape_id(i, name))}>',
                   f'        <string name="filename" value={quoteattr(rel)}/>',
                   '        <boolean name="face_normals" value="true"/>',
                   f'        <bsdf type="diffuse"><rgb name="reflectance" value="{vec(m.reflectance)}"/></bsdf>']

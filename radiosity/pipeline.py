@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import tonemap, write_exr, write_json, write_ply, write_png
+from .io import atomic_dir, tonemap, write_exr, write_json, write_ply, write_png
 from .meshers import DEFAULT_MESHER, MeshResult, build_mesh
 from .reconstruct import Reconstruction, reconstruct
 from .render import render_reconstruction
@@ -74,9 +74,17 @@ def run(scene, mesh=DEFAULT_MESHER, *, mesher_options=None, options=None, displa
 
 
 def write(result: Result, out_dir):
-    """Write ``image.exr``, ``image.png``, ``mesh.ply`` and ``stats.json`` into ``out_dir``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    """Write ``image.exr``, ``image.png``, ``mesh.ply`` and ``stats.json`` into ``out_dir``.
+
+    The folder is written whole: into a temporary folder beside it, renamed onto ``out_dir`` when every
+    file is written (an older run there is replaced), so it never mixes two runs.
+    """
+    with atomic_dir(out_dir) as tmp:
+        _write_files(result, Path(tmp))
+    return Path(out_dir)
+
+
+def _write_files(result, out):
     scene = result.solution.scene
     rec = result.reconstruction
     write_exr(out / "image.exr", result.image, header={"scene": scene.name, "scene_hash": scene.digest})
@@ -87,7 +95,6 @@ def write(result: Result, out_dir):
     else:
         write_ply(out / "mesh.ply", rec.vertices, rec.faces, face_colors=col)
     write_json(out / "stats.json", result.stats.to_json())
-    return out
 
 
 def summary(stats: RunStats) -> str:

@@ -11,8 +11,11 @@ See ``README.md`` ("Scene format") for every key.
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
+import os
+import stat
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +29,12 @@ from .tolerances import tol
 #: the built-in scenes (package data of ``radiosity.scenes``, the repository's ``scenes/``)
 SCENE_DIR = package_path("radiosity.scenes")
 BOX_FACES = ("top", "bottom", "left", "right", "front", "back")
+#: convex decomposition tries at most this many slab directions (a polygon's longest edges')
+SLAB_DIRECTIONS = 24
+MAX_SCENE_BYTES = 16 << 20  #: largest scene file read
+MAX_MESH_BYTES = 256 << 20  #: largest mesh file read
+#: mesh file formats read (each self-contained: no material libraries or buffers in other files)
+MESH_FORMATS = ("obj", "ply", "stl", "off", "glb")
 
 
 class SceneError(ValueError):
@@ -111,17 +120,18 @@ class Surface:
         if self._pieces is None:
             best = None
             contours = [self.outer] + list(self.holes)
-            for c in contours:
-                for e in np.roll(c, -1, axis=0) - c:
-                    frame = geo.plane_frame(self.normal, self.outer[0], e)
-                    pieces = geo.convex_pieces_2d(geo.to_2d(self.outer, frame),
-                                                  [geo.to_2d(h, frame) for h in self.holes])
-                    score = (len(pieces), -min(geo.min_angle_2d(p) for p in pieces))
-                    if best is None or score < best[0]:
-                        best = (score, frame, pieces)
-                    if len(pieces) == 1:
-                        break
-                if best[0][0] == 1:
+            edges = np.concatenate([np.roll(c, -1, axis=0) - c for c in contours])
+            if len(edges) > SLAB_DIRECTIONS:  # the longest edges' directions, in contour order
+                keep = np.sort(np.argsort(-np.linalg.norm(edges, axis=1), kind="stable")[:SLAB_DIRECTIONS])
+                edges = edges[keep]
+            for e in edges:
+                frame = geo.plane_frame(self.normal, self.outer[0], e)
+                pieces = geo.convex_pieces_2d(geo.to_2d(self.outer, frame),
+                                              [geo.to_2d(h, frame) for h in self.holes])
+                score = (len(pieces), -min(geo.min_angle_2d(p) for p in pieces))
+                if best is None or score < best[0]:
+                    best = (score, frame, pieces)
+                if len(pieces) == 1:
                     break
             _, frame, pieces = best
             self._pieces = [geo.to_3d(p, frame) for p in pieces]
@@ -239,8 +249,11 @@ def resolve_scene_path(name_or_path) -> Path:
                      f"no such scene file, and not a built-in scene (built-in: {', '.join(builtin_scenes())})")
 
 
-def load_scene(name_or_path) -> Scene:
+def load_scene(name_or_path, *, allow_outside=None) -> Scene:
     """Load and validate a scene by built-in name or path.
+
+    ``allow_outside``: mesh files may lie outside the scene file's folder (default: the environment
+    variable ``RADIOSITY_ALLOW_OUTSIDE_FILES`` set to 1; the command line's ``--allow-outside-files``).
 
     Raises
     ------
@@ -248,22 +261,61 @@ def load_scene(name_or_path) -> Scene:
         On any problem, naming the file, the object and the problem.
     """
     path = resolve_scene_path(name_or_path)
-    if not path.exists():
-        raise SceneError(path, None, "file not found")
+    text = read_text_file(path, MAX_SCENE_BYTES, "scene file")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise SceneError(path, None, f"not valid TOML: {e}") from None
-    return parse_scene(data, path)
+    except RecursionError:
+        raise SceneError(path, None, "not valid TOML: nested too deeply") from None
+    return parse_scene(data, path, allow_outside=allow_outside)
 
 
-def parse_scene(data: dict, path, name=None) -> Scene:
+def read_bytes_file(path, limit, what):
+    """The bytes of a regular file of at most ``limit`` bytes, or a :class:`SceneError` naming the problem
+    (missing, a directory or a device, unreadable, a symlink loop, too large)."""
+    path = Path(path)
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise SceneError(path, None, f"{what} not found") from None
+    except OSError as e:  # a symlink loop, a name too long, no permission on a folder
+        raise SceneError(path, None, f"cannot open the {what}: {e.strerror or e}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a directory" if stat.S_ISDIR(st.st_mode) else "not a regular file (a device, a pipe or a socket)"
+        raise SceneError(path, None, f"the {what} is {kind}")
+    if st.st_size > limit:
+        raise SceneError(path, None, f"the {what} is {st.st_size:,} bytes, over the limit of {limit:,}")
+    try:
+        with open(path, "rb") as f:
+            data = f.read(limit + 1)
+    except OSError as e:
+        raise SceneError(path, None, f"cannot read the {what}: {e.strerror or e}") from None
+    if len(data) > limit:
+        raise SceneError(path, None, f"the {what} is over the limit of {limit:,} bytes")
+    return data
+
+
+def read_text_file(path, limit, what):
+    """A UTF-8 text file (see :func:`read_bytes_file`)."""
+    data = read_bytes_file(path, limit, what)
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data[:e.start].count(b"\n") + 1
+        raise SceneError(path, None, f"the {what} is not UTF-8 text (byte {e.start}, line {line})") from None
+
+
+def parse_scene(data: dict, path, name=None, *, allow_outside=None) -> Scene:
     """Validate a parsed scene dictionary (the TOML document) into a :class:`Scene`.
 
-    ``path`` is used in error messages and to resolve mesh files.
+    ``path`` is used in error messages and to resolve mesh files (under its folder unless
+    ``allow_outside``, see :func:`load_scene`).
     """
     path = Path(path)
-    p = _Parser(path)
+    if allow_outside is None:
+        allow_outside = os.environ.get("RADIOSITY_ALLOW_OUTSIDE_FILES", "") not in ("", "0")
+    p = _Parser(path, allow_outside)
     p.keys(data, None, required={"camera"}, optional={"description", "materials", "polygon", "box", "mesh"})
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -293,6 +345,8 @@ def parse_scene(data: dict, path, name=None) -> Scene:
         p.fail(None, "the scene has no polygons")
     if not any(materials[s.material].emissive for s in surfaces):
         p.fail(None, "the scene has no emitter (no surface has a material with positive radiance)")
+    p.check_range(surfaces)
+    p.check_overlaps(surfaces)
 
     scene = Scene(name=name or path.stem, path=path, description=description, materials=materials,
                   surfaces=surfaces, camera=camera)
@@ -315,8 +369,9 @@ def scene_hash(scene: Scene) -> str:
 
 
 class _Parser:
-    def __init__(self, path):
+    def __init__(self, path, allow_outside=False):
         self.path = path
+        self.allow_outside = allow_outside
 
     def fail(self, obj, problem):
         raise SceneError(self.path, obj, problem)
@@ -331,6 +386,56 @@ class _Parser:
         for k in required:
             if k not in table:
                 self.fail(obj, f"missing key {k!r}")
+
+    def check_range(self, surfaces):
+        """Refuse a scene that float32 (the shadow rays, the renderer) cannot hold."""
+        pts = np.concatenate([s.outer for s in surfaces])
+        diag = float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0)))
+        far = float(np.abs(pts).max())
+        if diag < tol.size_abs_min or far > tol.size_abs_max:
+            self.fail(None, f"the scene's size ({diag:.3g}) or its farthest coordinate ({far:.3g}) is outside "
+                            f"[{tol.size_abs_min:g}, {tol.size_abs_max:g}], which float32 rays cannot hold: "
+                            "rescale the scene")
+        step = far * 2.0 ** -23
+        if tol.ray_offset * diag < tol.float32_ulps * step:
+            self.fail(None, f"the scene ({diag:.4g} across) lies {far:.4g} from the origin: float32 rays cannot "
+                            f"resolve its shadows there (the ray offset {tol.ray_offset * diag:.3g} is under "
+                            f"{tol.float32_ulps:g} float32 steps of {step:.3g}); translate it nearer the origin "
+                            f"(within {tol.ray_offset * diag / (tol.float32_ulps * 2.0 ** -23):.4g})")
+
+    def check_overlaps(self, surfaces):
+        """Refuse two surfaces that face the same way in one plane and overlap: their energy would count
+        twice (a surface lying on another facing the other way, like a box standing on the floor, is
+        allowed)."""
+        if len(surfaces) < 2:
+            return
+        info = []
+        for s in surfaces:
+            av = geo.area_vector(s.outer)
+            n = av / np.linalg.norm(av)
+            info.append((n, float(n @ s.outer[0]), s.outer.min(axis=0), s.outer.max(axis=0),
+                         geo.diameter(s.outer)))
+        normals = np.array([x[0] for x in info])
+        lo = np.array([x[2] for x in info])
+        hi = np.array([x[3] for x in info])
+        for i, s in enumerate(surfaces):
+            n, d, _, _, diam = info[i]
+            j = np.arange(i + 1, len(surfaces))
+            pad = tol.planarity * diam
+            cand = j[(normals[j] @ n > 1 - 1e-9)
+                     & np.all(lo[j] <= hi[i] + pad, axis=1) & np.all(hi[j] >= lo[i] - pad, axis=1)]
+            for k in cand:
+                t = surfaces[k]
+                if np.abs(t.outer @ n - d).max() > tol.planarity * max(diam, info[k][4]):
+                    continue
+                frame = geo.plane_frame(n, s.outer[0], s.outer[1] - s.outer[0])
+                o2 = geo.to_2d(s.outer, frame).min(axis=0)
+                a = (_section(s, frame, o2, diam) ^ _section(t, frame, o2, diam)).area() * diam * diam
+                if a > tol.area_overlap * min(s.area, t.area):
+                    self.fail(f"surfaces {s.name!r} and {t.name!r}",
+                              f"overlap in one plane, facing the same way (over {a:.4g}, "
+                              f"{100 * a / min(s.area, t.area):.3g} % of the smaller): their light would count "
+                              "twice; remove one or cut it")
 
     def array_of_tables(self, data, key):
         v = data.get(key, [])
@@ -477,22 +582,54 @@ class _Parser:
         self.keys(t, obj, required={"name", "material", "file"}, optional={"scale", "translate"})
         name = self.name(obj, t)
         mat = self.check_material(obj, t, materials)
-        if not isinstance(t["file"], str):
-            self.fail(obj, "'file' must be a string")
-        f = (self.path.parent / t["file"]).resolve()
-        if not f.exists():
-            self.fail(obj, f"mesh file not found: {f}")
+        if not isinstance(t["file"], str) or not t["file"]:
+            self.fail(obj, "'file' must be a non-empty string")
+        f = self.mesh_file(obj, t["file"])
         scale = self.number(obj, "scale", t.get("scale", 1.0))
+        if scale <= 0:
+            self.fail(obj, f"'scale' must be positive, got {scale}")
         translate = self.vector(obj, "translate", t.get("translate", [0.0, 0.0, 0.0]))
         try:
-            polys = mesh_polygons(f)
+            data = read_bytes_file(f, MAX_MESH_BYTES, "mesh file")
+        except SceneError as e:
+            self.fail(obj, e.problem)
+        try:
+            polys = mesh_polygons(data, f.suffix[1:].lower())
         except Exception as e:  # trimesh raises many kinds
-            self.fail(obj, f"cannot read mesh file {f}: {e}")
+            self.fail(obj, f"cannot read mesh file {f}: {type(e).__name__}: {e}")
+        if not polys:
+            self.fail(obj, f"mesh file {f} has no triangles")
         out = []
         for k, (outer, holes) in enumerate(polys):
             out.append(self.make_surface(f"{obj} facet {k}", f"{name}.{k}", mat, outer * scale + translate,
                                          [h * scale + translate for h in holes], "mesh"))
         return out
+
+
+    def mesh_file(self, obj, name):
+        """The mesh file ``name`` (relative to the scene file's folder), checked: a known format, and under
+        the scene's folder unless allowed otherwise."""
+        base = self.path.parent.resolve()
+        try:
+            f = (base / name).resolve()
+        except (OSError, RuntimeError) as e:  # a symlink loop
+            self.fail(obj, f"cannot resolve mesh file {name!r}: {e}")
+        if not self.allow_outside and not f.is_relative_to(base):
+            self.fail(obj, f"mesh file {name!r} lies outside the scene's folder {base} (it resolves to {f}); "
+                           "pass --allow-outside-files (or set RADIOSITY_ALLOW_OUTSIDE_FILES=1) to read it")
+        if f.suffix[1:].lower() not in MESH_FORMATS:
+            self.fail(obj, f"mesh file {name!r}: format {f.suffix or '(none)'!r} is not read "
+                           f"(formats: {', '.join(MESH_FORMATS)}; each self-contained)")
+        return f
+
+
+def _section(surf, frame, origin, unit):
+    """A surface as a manifold3d ``CrossSection`` in ``frame``, shifted by ``origin`` and in units of
+    ``unit`` (the polygon algebra's grid is absolute)."""
+    import manifold3d
+
+    contours = [geo.to_2d(surf.outer, frame)] + [geo.to_2d(h, frame) for h in surf.holes]
+    return manifold3d.CrossSection([(c - origin) / unit for c in contours], manifold3d.FillRule.EvenOdd)
 
 
 def box_faces(center, size, rotate_y_deg=0.0):
@@ -520,8 +657,12 @@ def box_faces(center, size, rotate_y_deg=0.0):
     return {f: c + (np.array(v, dtype=float) * h) @ rot.T for f, v in corner.items()}
 
 
-def mesh_polygons(path):
-    """Planar polygons (with holes) of a triangle mesh file, coplanar neighbours merged.
+def mesh_polygons(data, file_type):
+    """Planar polygons (with holes) of a triangle mesh file's bytes, coplanar neighbours merged.
+
+    ``file_type`` is one of :data:`MESH_FORMATS`. The bytes are parsed with no access to other files
+    (an OBJ's material library is not read). Text formats are decoded as UTF-8, else Latin-1 (OBJ
+    comments in other encodings are common).
 
     Adjacent coplanar triangles (trimesh's facets) are merged by a 2D polygon
     union in their common plane; every other triangle stays a polygon of its own.
@@ -533,7 +674,14 @@ def mesh_polygons(path):
     import manifold3d
     import trimesh
 
-    mesh = trimesh.load(path, force="mesh", process=True)
+    if file_type in ("obj", "off"):
+        try:
+            data.decode("utf-8")
+        except UnicodeDecodeError:
+            data = data.decode("latin-1").encode("utf-8")
+    mesh = trimesh.load(io.BytesIO(data), file_type=file_type, force="mesh", process=True)
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        return []
     tris = mesh.triangles
     groups = [np.asarray(f) for f in mesh.facets]
     in_facet = np.zeros(len(tris), dtype=bool)

@@ -185,12 +185,54 @@ def facing(h, i, j):
 
 
 def initial_pairs(h):
-    """All facing pairs of roots, ``-> (i, j)`` with ``i < j``."""
+    """All facing pairs of roots, ``-> (i, j)`` with ``i < j`` (tested in blocks: the memory held is
+    that of the pairs found, not of every pair)."""
     r = h.roots
-    a, b = np.triu_indices(len(r), k=1)
-    i, j = r[a], r[b]
-    m = facing(h, i, j)
-    return i[m], j[m]
+    n = len(r)
+    out_i, out_j = [], []
+    step = max(1, (1 << 21) // max(n, 1))
+    for a0 in range(0, n, step):
+        a = np.arange(a0, min(a0 + step, n))
+        aa, bb = np.nonzero(np.arange(n)[None, :] > a[:, None])
+        i, j = r[a[aa]], r[bb]
+        m = facing(h, i, j)
+        out_i.append(i[m])
+        out_j.append(j[m])
+    if not out_i:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(out_i), np.concatenate(out_j)
+
+
+class SizeError(RuntimeError):
+    """A solve would need more memory than the machine has (said before the work starts)."""
+
+
+#: memory that one initial link takes while it is evaluated and refined (measured on the Vega room:
+#: peak resident memory of the solve over its links, rounded up)
+BYTES_PER_LINK = 4096
+
+
+def available_memory():
+    """Bytes of memory available to this process (``MemAvailable``; None where unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_initial_links(scene, n_links, n_roots):
+    """Raise :class:`SizeError` when ``n_links`` initial links would not fit in available memory."""
+    need = n_links * BYTES_PER_LINK
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
+                        f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
+                        f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available (the hierarchy links "
+                        "every facing pair of pieces: merge small polygons or split the scene)")
 
 
 def _crosses_interior(p2, points, rel=1e-6):
@@ -727,6 +769,7 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         s.exposure_of_nodes()
     i, j = initial_pairs(s.h)
     initial_links = len(i)
+    check_initial_links(scene, initial_links, len(s.h.roots))
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
     s.set_captured_power(first)
     s.refine(i, j, "initial", evaluated=first)

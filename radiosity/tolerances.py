@@ -65,6 +65,16 @@ class Tolerances:
     sliver_area: float = 1e-7
     #: Display mesh corners closer than this fraction of their surface's size are one vertex.
     display_merge: float = 1e-7
+    #: Shadow rays are traced in float32: a scene's offset off its surfaces (``ray_offset`` times
+    #: the diagonal) must span at least this many float32 steps at its largest coordinate.
+    float32_ulps: float = 4.0
+    #: Smallest and largest scene diagonal and coordinate magnitude (absolute): their squares stay
+    #: inside float32's normal range with a factor 1e8 to spare.
+    size_abs_min: float = 1e-15
+    size_abs_max: float = 1.8e15
+    #: Two coplanar surfaces facing the same way overlap when their common part exceeds this
+    #: fraction of the smaller one's area.
+    area_overlap: float = 1e-6
     #: Expensive invariant checks.
     strict: bool = os.environ.get("RADIOSITY_STRICT", "") not in ("", "0")
 

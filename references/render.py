@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from radiosity import backend
-from radiosity.io import package_path, read_exr, tonemap, write_exr, write_json, write_png
+from radiosity.io import check_output, package_path, tonemap, write_exr, write_json, write_png
 from radiosity.mitsuba_scene import path_scene, render
 from radiosity.progress import Progress
 
@@ -165,6 +165,17 @@ def standard_errors(mean, variance):
     return out
 
 
+def default_reference_path(scene):
+    """Where ``radiosity reference`` writes by default: the committed store for a built-in scene (its
+    own file), ``out/references/<scene>.exr`` for any other scene file."""
+    from radiosity.scene import SCENE_DIR
+
+    builtin = SCENE_DIR / f"{scene.name}.toml"
+    if builtin.exists() and Path(scene.path).resolve() == builtin.resolve():
+        return STORE / f"{scene.name}.exr"
+    return Path("out") / "references" / f"{scene.name}.exr"
+
+
 def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES, seed=DEFAULT_SEED,
                     resolution=None, variant=None, progress=True, until=None):
     """Render and store a reference (EXR with variance, JSON sidecar, PNG preview).
@@ -174,7 +185,7 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
     the outputs are written, each whole, only when the render has finished (then the checkpoint
     goes). ``until``: see :func:`render_passes`.
     """
-    path = Path(path) if path else STORE / f"{scene.name}.exr"
+    path = check_output(Path(path) if path else default_reference_path(scene), kind="file", suffix=".exr")
     mi = backend.mitsuba(variant)
     ck = checkpoint_path(path)
     mean, var, seconds, done = render_passes(scene, spp=spp, passes=passes, seed=seed, resolution=resolution,
@@ -197,8 +208,10 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
         "rel_stderr": standard_errors(mean, var),
         "regenerate": regenerate_command(scene.name, spp, seed, passes, until),
     }
-    write_exr(path, mean, variance=var, header={"scene": scene.name, "scene_hash": scene.digest, "spp": per * done})
+    # the preview first, then the image and its sidecar: an interruption between the last two leaves an
+    # EXR whose header (scene hash, spp) disagrees with the sidecar, which load_reference refuses
     write_png(path.with_suffix(".png"), tonemap(mean))
+    write_exr(path, mean, variance=var, header={"scene": scene.name, "scene_hash": scene.digest, "spp": per * done})
     write_json(path.with_suffix(".json"), meta)
     ck.unlink(missing_ok=True)
     return path, meta
@@ -215,15 +228,45 @@ def load_reference(scene, path=None, *, check_hash=True) -> Reference:
     """
     import json
 
+    from radiosity.io import ImageError, read_exr_file
+
     path = Path(path) if path else STORE / f"{scene.name}.exr"
     side = path.with_suffix(".json")
     if not path.exists() or not side.exists():
         raise ReferenceError(f"no reference for scene {scene.name!r} at {path}; "
                              f"render it with: {regenerate_command(scene.name)}")
-    meta = json.loads(side.read_text())
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ReferenceError(f"reference sidecar {side} is unreadable or corrupt ({e}); "
+                             f"regenerate it with: {regenerate_command(scene.name)}") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("scene_hash"), str) \
+            or not isinstance(meta.get("resolution"), list):
+        raise ReferenceError(f"reference sidecar {side} lacks its scene hash or resolution; "
+                             f"regenerate it with: {regenerate_command(scene.name)}")
     if check_hash and meta.get("scene_hash") != scene.digest:
         raise ReferenceError(
             f"reference {path} is stale: it was rendered from scene hash {meta.get('scene_hash')}, "
             f"the scene file {scene.path} now hashes to {scene.digest}; "
             f"regenerate it with: {meta.get('regenerate') or regenerate_command(scene.name)}")
-    return Reference(read_exr(path), read_exr(path, "variance.RGB"), meta, path)
+    try:
+        image, header = read_exr_file(path)
+        variance, _ = read_exr_file(path, "variance.RGB")
+    except ImageError as e:
+        raise ReferenceError(f"reference {e}; regenerate it with: {regenerate_command(scene.name)}") from None
+    # the EXR's own header must agree with its sidecar: a file swapped for another scene's, or an EXR and
+    # a sidecar from different renders, are refused
+    for key, want in (("scene_hash", meta["scene_hash"]), ("spp", meta.get("spp"))):
+        got = header.get(key)
+        if want is not None and (got is None or str(got) != str(want)):
+            raise ReferenceError(f"reference {path}: its header's {key} is {got!r} but its sidecar {side} says "
+                                 f"{want!r} (files from different renders); regenerate it with: "
+                                 f"{regenerate_command(scene.name)}")
+    h, w = image.shape[:2]
+    if [w, h] != list(meta["resolution"]) or variance.shape != image.shape:
+        raise ReferenceError(f"reference {path} is {w}x{h}, its sidecar says {meta['resolution']}")
+    if not np.isfinite(image).all():
+        raise ReferenceError(f"reference {path} has non-finite pixels")
+    if not (image > 0).any():
+        raise ReferenceError(f"reference {path} is black: no pixel receives light")
+    return Reference(image, variance, meta, path)

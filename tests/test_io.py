@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from radiosity.io import atomic_path, package_path, read_exr, write_exr
+from radiosity.io import MissingLayerError, atomic_path, package_path, read_exr, write_exr
 
 
 def test_package_data_is_found_through_the_package():
@@ -28,5 +28,5 @@ def test_exr_round_trip_is_exact(tmp_path):
     write_exr(tmp_path / "a.exr", img, variance=var, header={"scene": "x"})
     assert np.array_equal(read_exr(tmp_path / "a.exr"), img)
     assert np.allclose(read_exr(tmp_path / "a.exr", "variance.RGB"), var, rtol=1e-3)  # half precision
-    with pytest.raises(KeyError, match="no layer 'depth'"):
+    with pytest.raises(MissingLayerError, match="no layer 'depth'"):
         read_exr(tmp_path / "a.exr", "depth")

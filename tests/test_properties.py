@@ -1,0 +1,199 @@
+"""Property-based tests (hypothesis): generated scene documents to the parser (a valid scene or the
+project's scene error, never another exception), generated polygons to the polygon algebra and to
+the meshers (no exception, area invariants). The default run draws about 1,000 cases in all; the
+``slow`` run ten times as many. Runs are derandomised: the same cases every time."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from radiosity import geometry as geo
+from radiosity.meshers import build_mesh
+from radiosity.meshers.tree import split_convex
+from radiosity.scene import SceneError, parse_scene
+
+#: examples per test in the default run (990 in all); the slow run takes SLOW times as many (10,890)
+N_SCENES, N_POLYGONS, N_MESHES = 500, 400, 90
+SLOW = 11
+
+
+def _settings(n):
+    return settings(max_examples=n, deadline=None, derandomize=True, database=None,
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+
+
+# -- scene documents ---------------------------------------------------------------------------------------------
+
+finite = st.floats(-10, 10, allow_nan=False)
+anyfloat = st.floats(allow_nan=True, allow_infinity=True)
+scalar = st.one_of(st.integers(-5, 5), anyfloat, finite, st.booleans(), st.text(max_size=6))
+value = st.recursive(scalar, lambda c: st.one_of(st.lists(c, max_size=5), st.dictionaries(st.text(max_size=6), c,
+                                                                                          max_size=4)), max_leaves=12)
+point = st.one_of(st.lists(finite, min_size=3, max_size=3), value)
+polygon_doc = st.fixed_dictionaries(
+    {"name": st.one_of(st.sampled_from(["a", "b", "a.1", "a_1", ""]), value),
+     "material": st.one_of(st.sampled_from(["w", "l", "x"]), value),
+     "vertices": st.one_of(st.lists(point, min_size=0, max_size=7), value)},
+    optional={"holes": st.lists(st.lists(point, max_size=5), max_size=2), "bogus": value})
+box_doc = st.fixed_dictionaries(
+    {"name": st.sampled_from(["bx", "a"]), "material": st.sampled_from(["w", "l"]),
+     "center": point, "size": st.one_of(st.lists(st.floats(-1, 2), min_size=3, max_size=3), value)},
+    optional={"rotate_y": st.one_of(finite, value), "faces": st.one_of(st.lists(
+        st.sampled_from(["top", "bottom", "left", "right", "front", "back", "side"]), max_size=7), value)})
+camera_doc = st.fixed_dictionaries(
+    {"origin": point, "target": point, "up": point, "fov": st.one_of(st.floats(-10, 200), value),
+     "resolution": st.one_of(st.lists(st.integers(-2, 64), min_size=2, max_size=2), value)},
+    optional={"near": value})
+material_doc = st.fixed_dictionaries(
+    {"reflectance": st.one_of(st.lists(st.floats(-0.5, 1.5), min_size=3, max_size=3), value)},
+    optional={"radiance": st.one_of(st.lists(st.floats(-1, 5), min_size=3, max_size=3), value), "gloss": value})
+scene_doc = st.fixed_dictionaries(
+    {"camera": st.one_of(camera_doc, value)},
+    optional={"materials": st.one_of(st.dictionaries(st.sampled_from(["w", "l", "m"]), material_doc, max_size=3),
+                                     value),
+              "polygon": st.one_of(st.lists(polygon_doc, max_size=4), value),
+              "box": st.one_of(st.lists(box_doc, max_size=2), value),
+              "description": value, "extra": value})
+
+
+def _check_scene_doc(doc):
+    try:
+        s = parse_scene(doc, "generated.toml")
+    except SceneError as e:
+        assert str(e).startswith("generated.toml: ") and e.problem
+        return
+    assert s.surfaces and s.emitters
+    for x in s.surfaces:
+        assert x.area > 0 and np.isfinite(x.outer).all()
+
+
+@_settings(N_SCENES)
+@given(scene_doc)
+def test_generated_scene_documents_parse_or_raise_a_scene_error(doc):
+    _check_scene_doc(doc)
+
+
+@pytest.mark.slow
+@_settings(N_SCENES * SLOW)
+@given(scene_doc)
+def test_generated_scene_documents_parse_or_raise_a_scene_error_slow(doc):
+    _check_scene_doc(doc)
+
+
+# -- polygons ------------------------------------------------------------------------------------------------------
+
+@st.composite
+def star_polygons(draw, max_vertices=24, hole=None):
+    """A simple polygon (star-shaped about the origin, counter-clockwise) and maybe a hole inside its
+    kernel: ``(outer (n, 2), holes list of (k, 2))``."""
+    n = draw(st.integers(3, max_vertices))
+    gaps = np.array(draw(st.lists(st.floats(0.05, 1.0), min_size=n, max_size=n)))
+    ang = np.cumsum(gaps) / gaps.sum() * 2 * math.pi
+    r = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
+    outer = np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1)
+    scale = draw(st.sampled_from([1e-3, 1.0, 1e3]))
+    holes = []
+    with_hole = draw(st.booleans()) if hole is None else hole
+    if with_hole and np.all(np.diff(ang) < math.pi):  # a small square around the origin, inside the kernel
+        k = 0.05 * r.min()
+        holes = [np.array([[-k, -k], [-k, k], [k, k], [k, -k]])]
+    return outer * scale, [h * scale for h in holes]
+
+
+def _area(outer, holes):
+    return geo.signed_area_2d(outer) - sum(abs(geo.signed_area_2d(h)) for h in holes)
+
+
+def _check_polygon_algebra(poly, data):
+    outer, holes = poly
+    if geo.contour_self_intersections(outer):
+        return  # star-shaped polygons with nearly equal angles may touch; the parser refuses those
+    a = _area(outer, holes)
+    pieces = geo.convex_pieces_2d(outer, holes)
+    assert sum(geo.signed_area_2d(p) for p in pieces) == pytest.approx(a, rel=1e-9)
+    for p in pieces:
+        assert geo.is_convex_2d(p) and geo.signed_area_2d(p) > 0
+    # clipping and splitting a convex piece keep its area
+    p = max(pieces, key=geo.signed_area_2d)
+    size = geo.diameter(p)
+    t = data.draw(st.floats(0, 2 * math.pi))
+    c = p.mean(axis=0) + size * 0.3 * data.draw(st.floats(-1, 1)) * np.array([math.cos(t), math.sin(t)])
+    nrm = np.array([math.cos(t), math.sin(t)])
+    inside, outside = geo.clip_convex(p, c, nrm), geo.clip_convex(p, c, -nrm)
+    parts = sum(geo.signed_area_2d(q) for q in (inside, outside) if len(q) >= 3)
+    assert parts == pytest.approx(geo.signed_area_2d(p), rel=1e-9, abs=1e-12 * size * size)
+    cut = split_convex(p, c, c + np.array([-nrm[1], nrm[0]]))
+    if cut is not None:
+        assert sum(geo.signed_area_2d(q) for q in cut) == pytest.approx(geo.signed_area_2d(p), rel=1e-9)
+
+
+@_settings(N_POLYGONS)
+@given(star_polygons(), st.data())
+def test_generated_polygons_keep_their_area_through_the_polygon_algebra(poly, data):
+    _check_polygon_algebra(poly, data)
+
+
+@pytest.mark.slow
+@_settings(N_POLYGONS * SLOW)
+@given(star_polygons(max_vertices=60), st.data())
+def test_generated_polygons_keep_their_area_through_the_polygon_algebra_slow(poly, data):
+    _check_polygon_algebra(poly, data)
+
+
+# -- meshers -------------------------------------------------------------------------------------------------------
+
+def _scene_with_floor(outer, holes, occ):
+    """The generated polygon as a floor (y = 0, facing up) under a lamp, a triangle occluder between."""
+    span = float(np.ptp(outer, axis=0).max())
+    to3 = lambda c: [[float(x), 0.0, float(-y)] for x, y in c]  # noqa: E731  (x, y) -> (x, 0, -y): faces +y
+    h = 0.6 * span
+    lamp = [[-0.1 * span, h, -0.1 * span], [0.1 * span, h, -0.1 * span], [0.1 * span, h, 0.1 * span],
+            [-0.1 * span, h, 0.1 * span]]
+    tri = [[(occ[0] - 0.2) * span, occ[1] * h, -0.1 * span], [(occ[0] + 0.2) * span, occ[1] * h, -0.1 * span],
+           [occ[0] * span, occ[1] * h, 0.2 * span]]
+    doc = {"camera": {"origin": [0.0, 0.5 * span, -2.0 * span], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0],
+                      "fov": 60.0, "resolution": [16, 16]},
+           "materials": {"w": {"reflectance": [0.5, 0.5, 0.5]},
+                         "l": {"reflectance": [0.0, 0.0, 0.0], "radiance": [1.0, 1.0, 1.0]}},
+           "polygon": [{"name": "floor", "material": "w", "vertices": to3(outer),
+                        "holes": [to3(x) for x in holes]},
+                       {"name": "occluder", "material": "w", "vertices": tri},
+                       {"name": "occluder_back", "material": "w", "vertices": tri[::-1]},
+                       {"name": "lamp", "material": "l", "vertices": lamp}]}
+    return parse_scene(doc, "generated.toml")
+
+
+def _check_mesher(poly, occ, mesher):
+    outer, holes = poly
+    try:
+        s = _scene_with_floor(outer, holes, occ)
+    except SceneError:
+        return  # a touching contour, refused by the parser
+    m = build_mesh(s, mesher)
+    h = m.hierarchy
+    leaves = h.leaves
+    for k, surf in enumerate(s.surfaces):
+        a = h.area[leaves[h.surface[leaves] == k]].sum()
+        assert a == pytest.approx(surf.area, rel=1e-6), (mesher, surf.name)
+
+
+MESHERS = ["uniform", "seed-split", "approx-dm", "approx-dm-quality", "exact-dm", "exact-dm-plain"]
+occluders = st.tuples(st.floats(-0.3, 0.3), st.floats(0.2, 0.8))
+
+
+@pytest.mark.parametrize("mesher", MESHERS)
+@_settings(N_MESHES // len(MESHERS))
+@given(star_polygons(max_vertices=12), occluders)
+def test_generated_floors_mesh_without_error_and_keep_their_area(mesher, poly, occ):
+    _check_mesher(poly, occ, mesher)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("mesher", MESHERS)
+@_settings(N_MESHES * SLOW // len(MESHERS))
+@given(star_polygons(max_vertices=16), occluders)
+def test_generated_floors_mesh_without_error_and_keep_their_area_slow(mesher, poly, occ):
+    _check_mesher(poly, occ, mesher)
