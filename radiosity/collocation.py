@@ -143,6 +143,22 @@ def kernel_gradient(x, nx, y, ny):
     return np.where(ok[:, None], g, 0.0)
 
 
+#: a source's first moment is gathered only where its radius is at most this fraction of its distance
+#: from the receiving point (the kernel's first-order expansion about the source's centroid holds;
+#: nearer, the gradient grows as 1 / r^3 and the expansion overshoots)
+MOMENT_MAX_RATIO = 0.5
+
+
+def moment_applies(h, x, src, rad=0.0, radii=None):
+    """Where the first-order expansion about source ``src``'s centroid holds for receivers at ``x``
+    (``(k, 3)``, radii ``rad``: scalar or ``(k,)``), ``(k,) bool``: the source's radius is at most
+    :data:`MOMENT_MAX_RATIO` times its distance less the receiver's radius (``radii``: the nodes'
+    radii, :func:`node_radii`, computed when not given)."""
+    rs = (node_radii(h) if radii is None else radii)[src]
+    d = np.linalg.norm(x - h.centroid[src], axis=1) - rad
+    return rs <= MOMENT_MAX_RATIO * d
+
+
 def moment_operator(h, leaves, weight):
     """``(3 N, N)`` sparse matrix mapping node radiosities ``(N, c)`` to each node's first moment
     of radiosity about its centroid, ``m_j = sum_l w_l (c_l - c_j) (B_l - B_j)`` over its leaves
@@ -244,6 +260,7 @@ class PointValues:
         self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
         self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
         self.pairs = None
+        self._radii = None  # the nodes' radii (node_radii), when first needed
         #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
         self.m1 = None
         if moments:
@@ -286,7 +303,9 @@ class PointValues:
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
             if self.m1 is not None:
                 # the sources' linear variation (as in the solver's last gather)
-                kids = h.n_children[sc] > 0
+                if self._radii is None:
+                    self._radii = node_radii(h)
+                kids = (h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii)
                 v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
                 gk = kernel_gradient(x[kids], nrm[kids], h.centroid[sc[kids]], h.normal[sc[kids]]) * v[:, None]
                 corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])

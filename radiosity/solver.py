@@ -40,7 +40,9 @@ from . import geometry as geo
 from .collocation import (
     expand_sources,
     kernel_gradient,
+    moment_applies,
     moment_operator,
+    node_radii,
     node_samples,
     radiosity_spread,
     regather_rays,
@@ -684,8 +686,10 @@ class _Solver:
         self.moments = None
         if self.opt.source_moments:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
-            # gradient at the leaf's centroid (sources with no children have none)
-            kids = h.n_children[sc] > 0
+            # gradient at the leaf's centroid (sources with no children have none; nor sources too near
+            # the leaf for the expansion, collocation.moment_applies)
+            near_ok = moment_applies(h, h.centroid[leaves][lr], sc, rad[lr], radii=node_radii(h))
+            kids = (h.n_children[sc] > 0) & near_ok
             pl, ps = lr[kids], sc[kids]
             li = leaves[pl]
             gk = kernel_gradient(h.centroid[li], h.normal[li], h.centroid[ps], h.normal[ps])
