@@ -192,12 +192,12 @@ DIFF_METRICS = ("rmse", "relmse", "mape", "flip", "ssim")
 def cmd_diff(args):
     """Compare two images (like pbrt-v4's ``imgtool diff``)."""
     from .comparisons import metrics as M
-    from .io import MissingLayerError, read_exr, write_png
+    from .io import ImageError, MissingLayerError, read_exr, write_png
 
     ref = read_exr(args.reference)
     test = read_exr(args.test)
     if ref.shape != test.shape:
-        raise SystemExit(f"radiosity: error: {args.reference} is {ref.shape[1]}x{ref.shape[0]} but {args.test} is "
+        raise ImageError(f"{args.reference} is {ref.shape[1]}x{ref.shape[0]} but {args.test} is "
                          f"{test.shape[1]}x{test.shape[0]}")
     names = args.metric or list(DIFF_METRICS)
     try:
@@ -215,8 +215,8 @@ def cmd_diff(args):
         if args.heatmap:
             _, col = M.flip_map(ref, test, parameters=params)
             write_png(args.heatmap, col)
-    except ValueError as e:  # non-finite pixels
-        raise SystemExit(f"radiosity: error: {args.reference} against {args.test}: {e}") from None
+    except ValueError as e:  # non-finite pixels, a black reference
+        raise ImageError(f"{args.reference} against {args.test}: {e}") from None
     if args.json:
         print(json.dumps(out, indent=2))
     else:

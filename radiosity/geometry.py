@@ -55,10 +55,50 @@ def signed_area_2d(contour):
 
 
 def diameter(points):
-    """Largest pairwise distance of a small point set, ``(n, d) -> float``."""
+    """Largest pairwise distance of a point set, ``(n, d) -> float`` (in blocks: memory stays at a
+    few MB for any n)."""
     p = np.asarray(points, dtype=float)
-    d = p[:, None, :] - p[None, :, :]
-    return float(np.sqrt((d * d).sum(-1)).max()) if len(p) else 0.0
+    if not len(p):
+        return 0.0
+    if len(p) > 512 and p.shape[1] in (2, 3):
+        # a large planar set (a polygon of many vertices): rotating calipers over its convex hull in
+        # its plane, O(n log n)
+        c = p - p.mean(axis=0)
+        _, sv, vt = np.linalg.svd(c, full_matrices=False)
+        if p.shape[1] == 2 or sv[2] <= 1e-9 * sv[0]:
+            from scipy.spatial import ConvexHull
+
+            q = c @ vt[:2].T
+            try:
+                hull = q[ConvexHull(q).vertices]
+            except Exception:  # collinear points
+                hull = None
+            if hull is not None:
+                return _convex_diameter_2d(hull)
+    best = 0.0
+    step = max(1, (1 << 18) // len(p))
+    for a in range(0, len(p), step):
+        d = p[a:a + step, None, :] - p[None, :, :]
+        best = max(best, float((d * d).sum(-1).max()))
+    return math.sqrt(best)
+
+
+def _convex_diameter_2d(P):
+    """Diameter of a convex polygon ``(h, 2)`` (counter-clockwise) by rotating calipers."""
+    h = len(P)
+    if h < 3:
+        return float(np.linalg.norm(P[0] - P[-1]))
+
+    def area2(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+
+    best, j = 0.0, 1
+    for i in range(h):
+        ni = (i + 1) % h
+        while area2(P[i], P[ni], P[(j + 1) % h]) > area2(P[i], P[ni], P[j]):
+            j = (j + 1) % h
+        best = max(best, float(np.hypot(*(P[i] - P[j]))), float(np.hypot(*(P[ni] - P[j]))))
+    return best
 
 
 def plane_frame(normal, origin, first_edge=None):
@@ -149,19 +189,30 @@ def contour_self_intersections(contour):
     scale = float(np.abs(p).max(initial=0.0))
     pad = max(1e-12, tol.merge * scale)  # as wide as the touch test's slack
     lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
-    out = []
-    step = max(1, (1 << 20) // max(n, 1))  # edge rows per block: memory stays at a few MB for any n
+    # sweep along x: edges sorted by their smallest x; edge i can only meet the edges after it in
+    # that order whose smallest x is at most its largest x
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo_s = lo[order, 0]
+    reach = np.searchsorted(lo_s, hi[order, 0], side="right")  # (n,) end of each edge's x-window
+    found = []
+    step = 256
     for a in range(0, n, step):
-        i = np.arange(a, min(a + step, n))[:, None]
-        j = np.arange(n)[None, :]
-        # pairs i < j - 1 (not adjacent) whose bounding boxes overlap
-        cand = (j > i + 1) & ~((i == 0) & (j == n - 1))
-        cand &= np.all(lo[i] <= hi[j], axis=2) & np.all(hi[i] >= lo[j], axis=2)
+        b = min(a + step, n)
+        end = int(reach[a:b].max(initial=b))
+        if end <= a + 1:
+            continue
+        ip = np.arange(a, b)[:, None]
+        jp = np.arange(a + 1, end)[None, :]
+        cand = (jp > ip) & (jp < reach[a:b, None])
         ii, jj = np.nonzero(cand)
-        ii = ii + a
-        hit = _segments_cross(p[ii], q[ii], p[jj], q[jj], scale)
-        out += [(int(x), int(y)) for x, y in zip(ii[hit], jj[hit])]
-    return out
+        ei, ej = order[ip[ii, 0]], order[jp[0, jj]]
+        i, j = np.minimum(ei, ej), np.maximum(ei, ej)
+        keep = (j > i + 1) & ~((i == 0) & (j == n - 1))
+        keep &= np.all(lo[i] <= hi[j], axis=1) & np.all(hi[i] >= lo[j], axis=1)
+        i, j = i[keep], j[keep]
+        hit = _segments_cross(p[i], q[i], p[j], q[j], scale)
+        found += list(zip(i[hit].tolist(), j[hit].tolist()))
+    return sorted(found)
 
 
 def contours_intersect(a, b):

@@ -31,6 +31,7 @@ SCENE_DIR = package_path("radiosity.scenes")
 BOX_FACES = ("top", "bottom", "left", "right", "front", "back")
 #: convex decomposition tries at most this many slab directions (a polygon's longest edges')
 SLAB_DIRECTIONS = 24
+MAX_POLYGON_VERTICES = 50_000  #: vertices of one polygon, holes included
 MAX_SCENE_BYTES = 16 << 20  #: largest scene file read
 MAX_MESH_BYTES = 256 << 20  #: largest mesh file read
 #: mesh file formats read (each self-contained: no material libraries or buffers in other files)
@@ -511,6 +512,10 @@ class _Parser:
         """Validate one polygon with holes and build its :class:`Surface`."""
         if len(outer) < 3:
             self.fail(obj, f"fewer than 3 vertices ({len(outer)})")
+        nv = len(outer) + sum(len(h) for h in holes)
+        if nv > MAX_POLYGON_VERTICES:
+            self.fail(obj, f"{nv:,} vertices, over the limit of {MAX_POLYGON_VERTICES:,} per polygon (its checks and "
+                           "its convex decomposition would take minutes and gigabytes): split it")
         for h, hole in enumerate(holes):
             if len(hole) < 3:
                 self.fail(obj, f"hole {h} has fewer than 3 vertices ({len(hole)})")

@@ -209,8 +209,9 @@ class SizeError(RuntimeError):
     """A solve would need more memory than the machine has (said before the work starts)."""
 
 
-#: memory that one initial link takes while it is evaluated and refined (measured on the Vega room:
-#: peak resident memory of the solve over its links, rounded up)
+#: memory per initial link, for the up-front estimate: the Vega room's uniform solve grows by 194 MB
+#: over its 95,886 links (about 2 kB each, `radiosity compare`'s memory column); doubled for the
+#: temporaries of evaluating a batch
 BYTES_PER_LINK = 4096
 
 
@@ -766,14 +767,15 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     options : SolveOptions, optional
     """
     opt = options or SolveOptions()
-    s = _Solver(scene, mesh.hierarchy.copy(), opt, progress)
     t1 = time.perf_counter()
+    h = mesh.hierarchy.copy()
+    i, j = initial_pairs(h)  # of the roots, which contact refinement keeps
+    initial_links = len(i)
+    check_initial_links(scene, initial_links, len(h.roots))
+    s = _Solver(scene, h, opt, progress)
     if opt.contact_refine:
         s.refine_contacts()
         s.exposure_of_nodes()
-    i, j = initial_pairs(s.h)
-    initial_links = len(i)
-    check_initial_links(scene, initial_links, len(s.h.roots))
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
     s.set_captured_power(first)
     s.refine(i, j, "initial", evaluated=first)

@@ -63,6 +63,7 @@ def _scaled(name, factor, shift=(0.0, 0.0, 0.0)):
     doc["camera"]["target"] = f(doc["camera"]["target"])
     for t in doc.get("polygon", []):
         t["vertices"] = [f(p) for p in t["vertices"]]
+        t["holes"] = [[f(p) for p in h] for h in t.get("holes", [])]
     for t in doc.get("box", []):
         t["center"] = f(t["center"])
         t["size"] = [x * factor for x in t["size"]]
@@ -425,21 +426,22 @@ def test_names_are_escaped_in_the_report_and_the_export(tmp_path):
 
 def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
     """A 10,000-vertex convex polygon is validated, and a 2,000-vertex non-convex one (a comb)
-    validated and cut into convex pieces covering its area, each within a minute (they took
-    38 s and an out-of-memory kill, and about 40 minutes)."""
+    validated and cut into convex pieces covering its area, each within 20 s (measured: about 1 s
+    each; they took 38 s and an out-of-memory kill, and about 40 minutes); one of 50,001 vertices is
+    refused with the limit."""
     t = np.linspace(0, 2 * np.pi, 10000, endpoint=False)
     circle = np.stack([np.cos(t), np.zeros_like(t), -np.sin(t)], axis=1)
     doc = _doc()
     doc["polygon"][0]["vertices"] = circle.tolist()
     t0 = time.perf_counter()
     s = parse_scene(doc, "circle.toml")
-    assert time.perf_counter() - t0 < 60
+    assert time.perf_counter() - t0 < 20
     teeth = 500
     xs = np.linspace(-1, 1, 2 * teeth + 1)
     top = []
     for k in range(teeth):
         top += [[xs[2 * k], 0, 0.9], [xs[2 * k + 1], 0, 0.9], [xs[2 * k + 1], 0, 0.0], [xs[2 * k + 2], 0, 0.0]]
-    comb = [[1, 0, -1], [-1, 0, -1]] + top[::-1]
+    comb = [[-1, 0, -1], [1, 0, -1]] + top[::-1]
     doc["polygon"][0]["vertices"] = comb
     t0 = time.perf_counter()
     try:
@@ -448,23 +450,28 @@ def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
         doc["polygon"][0]["vertices"] = comb[::-1]
         s = parse_scene(doc, "comb.toml")
     pieces = s.surfaces[0].convex_pieces()
-    assert time.perf_counter() - t0 < 60
+    assert time.perf_counter() - t0 < 20
     from radiosity import geometry as geo
 
     area = sum(float(np.linalg.norm(geo.area_vector(p))) for p in pieces)
     assert area == pytest.approx(s.surfaces[0].area, rel=1e-9)
     assert len(s.surfaces[0].outer) >= 2000
+    t = np.linspace(0, 2 * np.pi, 50001, endpoint=False)
+    doc["polygon"][0]["vertices"] = np.stack([np.cos(t), np.zeros_like(t), -np.sin(t)], axis=1).tolist()
+    with pytest.raises(SceneError, match="50,001 vertices, over the limit of 50,000"):
+        parse_scene(doc, "huge.toml")
 
 
 def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     """The initial links are counted (in blocks of bounded memory) and their memory estimated before
-    they are evaluated: with 1 GiB available, 10,000 facing pieces (5e7 pairs) are refused."""
+    they are evaluated: with 1 GiB available, 3,600 facing pieces (3.2e6 facing pairs, about 12 GiB)
+    are refused."""
     from radiosity import solver
     from radiosity.meshers import build_mesh
 
     doc = _doc()
     tiles = []
-    n = 100
+    n = 60
     for i in range(n):
         for k in range(n):
             x, z = -1 + 2 * i / n, -1 + 2 * k / n

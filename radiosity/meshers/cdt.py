@@ -187,6 +187,10 @@ def convex_groups(v, f, max_vertices=8):
     return out
 
 
+#: pieces whose constraints Triangle refused (triangulated by their outline alone), this process
+REFUSED = [0]
+
+
 def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_area=0.0, hierarchy="tree",
               regions=None):
     """Constrained Delaunay triangulation of one convex piece of a surface, added to its tree.
@@ -212,8 +216,10 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
     (t, 3, 2) float
         The triangles.
     """
-    import triangle
+    from .triangle_guard import TriangleCrash, triangulate
 
+    if abs(geo.signed_area_2d(p2)) <= tol.area * scale * scale:
+        return np.zeros((0, 3, 2))  # a crumb of the polygon algebra (area ~1e-17 of the surface): nothing to mesh
     # snap: vertices closer than tol.pslg_snap of the surface's size are one (near-duplicates
     # would make quality refinement insert points without end)
     verts, edges = split_segments(segs, tol.pslg_snap * scale)
@@ -222,8 +228,22 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
         opts += f"q{min_angle:g}S{max(STEINER_MIN, STEINER_PER_VERTEX * len(verts))}"
         if max_area > 0:
             opts += f"a{max_area * area:.10g}"
-    out = triangle.triangulate({"vertices": verts, "segments": edges}, opts)
+    try:
+        out = triangulate({"vertices": verts, "segments": edges}, opts)
+    except TriangleCrash:  # quality refinement crashed on every try: the plain constrained triangulation
+        out = triangulate({"vertices": verts, "segments": edges}, "p")
+    except ValueError:
+        # Triangle refused the constraints (segments meeting at near-coincident points it cannot
+        # resolve): the piece is triangulated by its outline alone, and counted
+        REFUSED[0] += 1
+        n = len(p2)
+        out = triangulate({"vertices": p2, "segments": np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)},
+                          opts)
     tv, tf = out["vertices"], ccw(out["vertices"], out["triangles"])
+    # degenerate triangles (three nearly collinear constraint points) carry no area worth an element
+    e1, e2 = tv[tf[:, 1]] - tv[tf[:, 0]], tv[tf[:, 2]] - tv[tf[:, 0]]
+    a2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    tf = tf[a2 > 2e-10 * abs(geo.signed_area_2d(p2))]
     tris = tv[tf]  # (t, 3, 2)
     region = regions(tris.mean(axis=1)) if regions is not None else [-1] * len(tris)
     if hierarchy == "tree":
