@@ -1,13 +1,13 @@
 """Shewchuk's Triangle behind a process boundary: a crash inside it is an error, not the end of the run.
 
-Triangle's quality refinement can crash the process (a segmentation fault) on rare inputs; which
-ones depends on the last bits of the coordinates (a piece that crashes at one scale triangulates at
-another). Every call goes to one worker process kept for the session, which imports only numpy and
-triangle; the answer is the same as in-process (same library, same input). When the worker dies,
-(or does not answer within ``TIMEOUT_S``: Triangle can also loop without end), it is restarted and the input tried again scaled about its centre by ``1 + 2^-30 k`` (k = 1, 2, 3:
-a relative move of 1e-9, far below the meshers' snapping of 1e-5, undone on the output); when all
-tries crash, :class:`TriangleCrash` is raised (the meshers then triangulate without quality
-refinement).
+Triangle's quality refinement can crash the process (a segmentation fault) or loop without end on
+rare inputs, and it misbehaves on coordinates of 1e-3 and below. Every call goes to one worker
+process kept for the session, which imports only numpy and triangle, on the input centred and
+scaled to a unit box (the output mapped back, the input vertices exactly). When the worker dies or
+does not answer within ``TIMEOUT_S``, it is restarted and the input tried again scaled about its
+centre by ``1 + 2^-30 k`` (k = 1, 2, 3: a relative move of 1e-9, far below the meshers' snapping of
+1e-5); when all tries fail, :class:`TriangleCrash` is raised (the meshers then triangulate without
+quality refinement).
 """
 
 from __future__ import annotations
