@@ -414,7 +414,11 @@ class Interrupted(KeyboardInterrupt):
     """SIGINT or SIGTERM arrived."""
 
 
+_INTERRUPTED = []  # the signals received by this process's main()
+
+
 def _on_signal(signum, frame):
+    _INTERRUPTED.append(signal.Signals(signum).name)
     raise Interrupted(signal.Signals(signum).name)
 
 
@@ -422,6 +426,7 @@ def main(argv=None):
     """Run one command; returns its exit status (0 done, 1 a variant failed, 2 a named error,
     130 interrupted by SIGINT or SIGTERM)."""
     previous = {}
+    _INTERRUPTED.clear()
     for sig in (signal.SIGINT, signal.SIGTERM):
         with contextlib.suppress(ValueError):  # not the main thread
             previous[sig] = signal.signal(sig, _on_signal)
@@ -430,10 +435,10 @@ def main(argv=None):
             from .backend import BackendError
             from .comparisons.variants import VariantError
             from .io import ImageError, OutputError
+            from .limits import SizeError
             from .options import OptionError
             from .references.render import ReferenceError
             from .scene import SceneError
-            from .solver import SizeError
 
             args = build_parser().parse_args(argv)
             errors = (SceneError, BackendError, VariantError, OptionError, ReferenceError, ImageError, OutputError,
@@ -446,8 +451,12 @@ def main(argv=None):
             except OSError as e:  # writing: a full disk, a folder removed meanwhile
                 print(f"radiosity: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
                 return 2
-        except KeyboardInterrupt as e:
-            why = e.args[0] if isinstance(e, Interrupted) and e.args else "SIGINT"
+        except BaseException as e:
+            # a signal inside an extension module (Mitsuba's import, say) can surface as another
+            # exception (SystemError: "returned a result with an exception set")
+            if not (isinstance(e, KeyboardInterrupt) or _INTERRUPTED):
+                raise
+            why = e.args[0] if isinstance(e, Interrupted) and e.args else (_INTERRUPTED or ["SIGINT"])[-1]
             print(f"radiosity: interrupted ({why}); every output is complete or absent (each file and each "
                   "solve's folder is written whole or not at all)", file=sys.stderr)
             return 130

@@ -620,3 +620,11 @@ def remove_collinear_pts(p):
     return p
 
 
+def crosses_convex_interior(p2, points, rel=1e-6):
+    """Whether some of ``points`` (on segments through a convex polygon) lie strictly inside it, farther
+    than ``rel`` of its size from its edges."""
+    e = np.roll(p2, -1, axis=0) - p2
+    size = float(np.ptp(p2, axis=0).max())
+    nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
+    d = np.einsum("pk,ek->pe", points, nrm) - np.einsum("ek,ek->e", p2, nrm)[None]
+    return bool((d.min(axis=1) > rel * size).any())

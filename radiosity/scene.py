@@ -597,7 +597,7 @@ class _Parser:
         try:
             data = read_bytes_file(f, MAX_MESH_BYTES, "mesh file")
         except SceneError as e:
-            self.fail(obj, e.problem)
+            self.fail(obj, f"{e.problem}: {f}")
         try:
             polys = mesh_polygons(data, f.suffix[1:].lower())
         except Exception as e:  # trimesh raises many kinds

@@ -49,10 +49,10 @@ from .collocation import (
     sampled_visibility,
 )
 from .formfactor import element_form_factors, point_to_polygons, quadrature
+from .limits import check_initial_links, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
-from .tolerances import tol
 from .visibility import Visibility
 
 #: in the last gather, a leaf whose radius is below this fraction of its distance from a source
@@ -176,76 +176,6 @@ class Solution:
     #: sources' light less their emission (the part the display does not evaluate exactly; None
     #: with the push)
     H_links: np.ndarray = None
-
-
-def facing(h, i, j):
-    """Whether elements ``i`` and ``j`` have parts strictly in front of each other, ``(m,) bool``."""
-    eps = tol.facing * np.sqrt(np.maximum(h.area[i], h.area[j]))
-    di = np.einsum("mvk,mk->mv", h.verts[j] - h.centroid[i][:, None, :], h.normal[i]).max(axis=1)
-    dj = np.einsum("mvk,mk->mv", h.verts[i] - h.centroid[j][:, None, :], h.normal[j]).max(axis=1)
-    return (di > eps) & (dj > eps) & (h.surface[i] != h.surface[j])
-
-
-def initial_pairs(h):
-    """All facing pairs of roots, ``-> (i, j)`` with ``i < j`` (tested in blocks: the memory held is
-    that of the pairs found, not of every pair)."""
-    r = h.roots
-    n = len(r)
-    out_i, out_j = [], []
-    step = max(1, (1 << 21) // max(n, 1))
-    for a0 in range(0, n, step):
-        a = np.arange(a0, min(a0 + step, n))
-        aa, bb = np.nonzero(np.arange(n)[None, :] > a[:, None])
-        i, j = r[a[aa]], r[bb]
-        m = facing(h, i, j)
-        out_i.append(i[m])
-        out_j.append(j[m])
-    if not out_i:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    return np.concatenate(out_i), np.concatenate(out_j)
-
-
-class SizeError(RuntimeError):
-    """A solve would need more memory than the machine has (said before the work starts)."""
-
-
-#: memory per initial link, for the up-front estimate: the Vega room's uniform solve grows by 194 MB
-#: over its 95,886 links (about 2 kB each, `radiosity compare`'s memory column); doubled for the
-#: temporaries of evaluating a batch
-BYTES_PER_LINK = 4096
-
-
-def available_memory():
-    """Bytes of memory available to this process (``MemAvailable``; None where unknown)."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return None
-
-
-def check_initial_links(scene, n_links, n_roots):
-    """Raise :class:`SizeError` when ``n_links`` initial links would not fit in available memory."""
-    need = n_links * BYTES_PER_LINK
-    have = available_memory()
-    if have is not None and need > 0.8 * have:
-        raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
-                        f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
-                        f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available (the hierarchy links "
-                        "every facing pair of pieces: merge small polygons or split the scene)")
-
-
-def _crosses_interior(p2, points, rel=1e-6):
-    """Whether some of ``points`` (on segments through a convex polygon) lie strictly inside it, farther
-    than ``rel`` of its size from its edges."""
-    e = np.roll(p2, -1, axis=0) - p2
-    size = float(np.ptp(p2, axis=0).max())
-    nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
-    d = np.einsum("pk,ek->pe", points, nrm) - np.einsum("ek,ek->e", p2, nrm)[None]
-    return bool((d.min(axis=1) > rel * size).any())
 
 
 class _Solver:
@@ -447,7 +377,7 @@ class _Solver:
                     t = 0.5 * (lo[inside] + hi[inside])
                     mid = c2[inside, 0] + t[:, None] * (c2[inside, 1] - c2[inside, 0])
                     if geo.points_in_contour(mid, geo.remove_collinear_2d(p2)).any() and \
-                            _crosses_interior(p2, mid):
+                            geo.crosses_convex_interior(p2, mid):
                         bad.append(e)
             if not bad:
                 break

@@ -97,7 +97,7 @@ def test_diff_of_two_images(tmp_path, capsys):
     assert out["relmse"] == pytest.approx(0.01 / 0.26, rel=1e-4)
     assert (tmp_path / "h.png").stat().st_size > 0
     write_exr(tmp_path / "small.exr", r[:16])
-    with pytest.raises(SystemExit, match="48x32 but .* is 48x16"):
-        main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "small.exr")])
+    assert main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "small.exr")]) == 2
+    assert "48x32 but" in capsys.readouterr().err
     assert main(["diff", str(tmp_path / "r.exr"), str(tmp_path / "missing.exr")]) == 2
     assert "missing.exr: no such image" in capsys.readouterr().err

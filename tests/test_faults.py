@@ -15,7 +15,7 @@ import pytest
 from radiosity.io import read_exr_file
 
 SOLVE = ["solve", "triangle-occluder", "--bf-eps", "1e-3", "--spp", "1"]
-REFERENCE = ["reference", "triangle-occluder", "--spp", "8", "--passes", "4", "--resolution", "64x48"]
+REFERENCE = ["reference", "triangle-occluder", "--spp", "512", "--passes", "16", "--resolution", "128x96"]
 
 
 def _run_and_interrupt(argv, delay, sig, cwd):
@@ -88,7 +88,7 @@ def _solve_faults(tmp_path, n, seed):
 
 def _reference_faults(tmp_path, n, seed):
     outcomes = []
-    for k, (delay, sig) in enumerate(_interruptions(n, seed, 10.0)):
+    for k, (delay, sig) in enumerate(_interruptions(n, seed, 4.0)):
         path = tmp_path / f"ref{k}.exr"
         code, err = _run_and_interrupt(REFERENCE + ["--out", str(path)], delay, sig, tmp_path)
         assert code in (0, 130), (code, err)

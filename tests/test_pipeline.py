@@ -41,7 +41,7 @@ def test_stats_contents(cornell):
     assert sv["residual"] < 1e-6 and sv["links"] > sv["elements"] > 0
     assert sum(s["elements"] for s in sv["surfaces"].values()) == sv["elements"]
     total = sum(s["area"] for s in sv["surfaces"].values())
-    assert total == pytest.approx(scene.total_area, rel=1e-9)
+    assert total == pytest.approx(scene.total_area, rel=1e-8)  # degenerate triangles (1e-10 of a piece) are dropped
     m = st["memory"]
     assert m["run_peak_rss_mb"] >= m["start_rss_mb"] > 0 and m["run_increase_mb"] == pytest.approx(
         m["run_peak_rss_mb"] - m["start_rss_mb"])

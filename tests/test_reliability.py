@@ -466,7 +466,7 @@ def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     """The initial links are counted (in blocks of bounded memory) and their memory estimated before
     they are evaluated: with 1 GiB available, 3,600 facing pieces (3.2e6 facing pairs, about 12 GiB)
     are refused."""
-    from radiosity import solver
+    from radiosity import limits, solver
     from radiosity.meshers import build_mesh
 
     doc = _doc()
@@ -482,8 +482,8 @@ def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
         t["vertices"] = [[p[0], 2.0, p[2]] for p in t["vertices"][::-1]]
     doc["polygon"] += tiles[n * n // 2:]
     s = parse_scene(doc, "tiles.toml")
-    monkeypatch.setattr(solver, "available_memory", lambda: 1 << 30)
-    with pytest.raises(solver.SizeError, match=r"initial links, which need about .* GiB; 1.0 GiB is available"):
+    monkeypatch.setattr(limits, "available_memory", lambda: 1 << 30)
+    with pytest.raises(limits.SizeError, match=r"initial links, which need about .* GiB; 1.0 GiB is available"):
         solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(), progress=False)
 
 

@@ -1,0 +1,69 @@
+"""The initial links and the resource limits said before the work: which roots face each other (the
+solver links every such pair), and the memory that needs against what the machine has."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .tolerances import tol
+
+
+def facing(h, i, j):
+    """Whether elements ``i`` and ``j`` have parts strictly in front of each other, ``(m,) bool``."""
+    eps = tol.facing * np.sqrt(np.maximum(h.area[i], h.area[j]))
+    di = np.einsum("mvk,mk->mv", h.verts[j] - h.centroid[i][:, None, :], h.normal[i]).max(axis=1)
+    dj = np.einsum("mvk,mk->mv", h.verts[i] - h.centroid[j][:, None, :], h.normal[j]).max(axis=1)
+    return (di > eps) & (dj > eps) & (h.surface[i] != h.surface[j])
+
+
+def initial_pairs(h):
+    """All facing pairs of roots, ``-> (i, j)`` with ``i < j`` (tested in blocks: the memory held is
+    that of the pairs found, not of every pair)."""
+    r = h.roots
+    n = len(r)
+    out_i, out_j = [], []
+    step = max(1, (1 << 21) // max(n, 1))
+    for a0 in range(0, n, step):
+        a = np.arange(a0, min(a0 + step, n))
+        aa, bb = np.nonzero(np.arange(n)[None, :] > a[:, None])
+        i, j = r[a[aa]], r[bb]
+        m = facing(h, i, j)
+        out_i.append(i[m])
+        out_j.append(j[m])
+    if not out_i:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    return np.concatenate(out_i), np.concatenate(out_j)
+
+
+
+class SizeError(RuntimeError):
+    """A solve would need more memory than the machine has (said before the work starts)."""
+
+
+#: memory per initial link, for the up-front estimate: the Vega room's uniform solve grows by 194 MB
+#: over its 95,886 links (about 2 kB each, `radiosity compare`'s memory column); doubled for the
+#: temporaries of evaluating a batch
+BYTES_PER_LINK = 4096
+
+
+def available_memory():
+    """Bytes of memory available to this process (``MemAvailable``; None where unknown)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_initial_links(scene, n_links, n_roots):
+    """Raise :class:`SizeError` when ``n_links`` initial links would not fit in available memory."""
+    need = n_links * BYTES_PER_LINK
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
+                        f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
+                        f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available (the hierarchy links "
+                        "every facing pair of pieces: merge small polygons or split the scene)")
