@@ -94,6 +94,8 @@ def star_polygons(draw, max_vertices=24, hole=None, scales=(1e-3, 1.0, 1e3)):
     ang = np.cumsum(gaps) / gaps.sum() * 2 * math.pi
     r = np.array(draw(st.lists(st.floats(0.3, 1.0), min_size=n, max_size=n)))
     outer = np.stack([r * np.cos(ang), r * np.sin(ang)], axis=1)
+    if geo.signed_area_2d(outer) < 0:  # a gap over half a turn can make it clockwise
+        outer = outer[::-1].copy()
     scale = draw(st.sampled_from(list(scales)))
     holes = []
     with_hole = draw(st.booleans()) if hole is None else hole
