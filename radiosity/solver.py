@@ -49,10 +49,10 @@ from .collocation import (
     sampled_visibility,
 )
 from .formfactor import element_form_factors, point_to_polygons, quadrature
+from .limits import check_initial_links, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
-from .tolerances import tol
 from .visibility import Visibility
 
 #: in the last gather, a leaf whose radius is below this fraction of its distance from a source
@@ -176,33 +176,6 @@ class Solution:
     #: sources' light less their emission (the part the display does not evaluate exactly; None
     #: with the push)
     H_links: np.ndarray = None
-
-
-def facing(h, i, j):
-    """Whether elements ``i`` and ``j`` have parts strictly in front of each other, ``(m,) bool``."""
-    eps = tol.facing * np.sqrt(np.maximum(h.area[i], h.area[j]))
-    di = np.einsum("mvk,mk->mv", h.verts[j] - h.centroid[i][:, None, :], h.normal[i]).max(axis=1)
-    dj = np.einsum("mvk,mk->mv", h.verts[i] - h.centroid[j][:, None, :], h.normal[j]).max(axis=1)
-    return (di > eps) & (dj > eps) & (h.surface[i] != h.surface[j])
-
-
-def initial_pairs(h):
-    """All facing pairs of roots, ``-> (i, j)`` with ``i < j``."""
-    r = h.roots
-    a, b = np.triu_indices(len(r), k=1)
-    i, j = r[a], r[b]
-    m = facing(h, i, j)
-    return i[m], j[m]
-
-
-def _crosses_interior(p2, points, rel=1e-6):
-    """Whether some of ``points`` (on segments through a convex polygon) lie strictly inside it, farther
-    than ``rel`` of its size from its edges."""
-    e = np.roll(p2, -1, axis=0) - p2
-    size = float(np.ptp(p2, axis=0).max())
-    nrm = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.maximum(np.linalg.norm(e, axis=1), 1e-300)[:, None]
-    d = np.einsum("pk,ek->pe", points, nrm) - np.einsum("ek,ek->e", p2, nrm)[None]
-    return bool((d.min(axis=1) > rel * size).any())
 
 
 class _Solver:
@@ -404,7 +377,7 @@ class _Solver:
                     t = 0.5 * (lo[inside] + hi[inside])
                     mid = c2[inside, 0] + t[:, None] * (c2[inside, 1] - c2[inside, 0])
                     if geo.points_in_contour(mid, geo.remove_collinear_2d(p2)).any() and \
-                            _crosses_interior(p2, mid):
+                            geo.crosses_convex_interior(p2, mid):
                         bad.append(e)
             if not bad:
                 break
@@ -724,13 +697,15 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     options : SolveOptions, optional
     """
     opt = options or SolveOptions()
-    s = _Solver(scene, mesh.hierarchy.copy(), opt, progress)
     t1 = time.perf_counter()
+    h = mesh.hierarchy.copy()
+    i, j = initial_pairs(h)  # of the roots, which contact refinement keeps
+    initial_links = len(i)
+    check_initial_links(scene, initial_links, len(h.roots))
+    s = _Solver(scene, h, opt, progress)
     if opt.contact_refine:
         s.refine_contacts()
         s.exposure_of_nodes()
-    i, j = initial_pairs(s.h)
-    initial_links = len(i)
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
     s.set_captured_power(first)
     s.refine(i, j, "initial", evaluated=first)
