@@ -2,12 +2,12 @@
 
 Triangle's quality refinement can crash the process (a segmentation fault) or loop without end on
 rare inputs, and it misbehaves on coordinates of 1e-3 and below. Every call goes to one worker
-process kept for the session, which imports only numpy and triangle, on the input centred and
-scaled to a unit box (the output mapped back, the input vertices exactly). When the worker dies or
-does not answer within ``TIMEOUT_S``, it is restarted and the input tried again scaled about its
-centre by ``1 + 2^-30 k`` (k = 1, 2, 3: a relative move of 1e-9, far below the meshers' snapping of
-1e-5); when all tries fail, :class:`TriangleCrash` is raised (the meshers then triangulate without
-quality refinement).
+process kept for the session, which imports only numpy and triangle; an input of extent outside
+[1, 1e4] is centred and scaled to a unit box (the output mapped back, the input vertices exactly).
+When the worker dies or does not answer within ``TIMEOUT_S``, it is restarted and the input tried
+again scaled about its centre by ``1 + 2^-30 k`` (k = 1, 2, 3: a relative move of 1e-9, far below
+the meshers' snapping of 1e-5); when all tries fail, :class:`TriangleCrash` is raised (the meshers
+then triangulate without quality refinement).
 """
 
 from __future__ import annotations
@@ -118,17 +118,23 @@ def triangulate(pslg, opts):
     if not len(v):
         raise ValueError("Triangle needs vertices")
     # Triangle is not scale-invariant (its quality refinement misbehaves on coordinates of 1e-3 and
-    # below): it works on the input centred and scaled to a unit box, the output mapped back
-    c = 0.5 * (v.min(axis=0) + v.max(axis=0))
-    unit = float(np.ptp(v, axis=0).max()) or 1.0
+    # below): an input whose extent lies outside [1, 1e4] is centred and scaled to a unit box, the
+    # output mapped back (inside that range it is passed as it is: the same meshes as in-process)
+    ext = float(np.ptp(v, axis=0).max())
+    if 1.0 <= ext <= 1e4:
+        c, unit = np.zeros(2), 1.0
+    else:
+        c, unit = 0.5 * (v.min(axis=0) + v.max(axis=0)), (ext or 1.0)
     opts = _scale_area_switch(opts, unit)
     with _worker.lock:
         for k in range(RETRIES + 1):
             f = (1.0 + k * 2.0 ** -30) / unit
-            out = _worker.call(dict(pslg, vertices=(v - c) * f), opts)
+            cc = c if k == 0 else 0.5 * (v.min(axis=0) + v.max(axis=0))  # retries scale about the centre
+            out = _worker.call(pslg if (k == 0 and unit == 1.0) else dict(pslg, vertices=(v - cc) * f), opts)
             if out is not None:
-                out = dict(out, vertices=c + np.asarray(out["vertices"]) / f)
-                out["vertices"][: len(v)] = v  # the input vertices exactly
+                if k or unit != 1.0:
+                    out = dict(out, vertices=cc + np.asarray(out["vertices"]) / f)
+                    out["vertices"][: len(v)] = v  # the input vertices exactly
                 return out
     raise TriangleCrash(f"Triangle crashed {RETRIES + 1} times on a piece of {len(v)} vertices (switches {opts!r})")
 
