@@ -25,7 +25,7 @@ import numpy as np
 #: perturbed retries after a crash
 RETRIES = 3
 #: seconds one triangulation may take before the worker is taken for hung
-TIMEOUT_S = 5.0
+TIMEOUT_S = 30.0
 
 _WORKER = r"""
 import os, pickle, struct, sys
@@ -35,6 +35,8 @@ import triangle
 out = os.fdopen(os.dup(1), "wb")
 os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
 inp = sys.stdin.buffer
+out.write(b"R")  # ready: the imports are done
+out.flush()
 while True:
     head = inp.read(8)
     if len(head) < 8:
@@ -63,6 +65,8 @@ class _Worker:
     def _start(self):
         self.proc = subprocess.Popen([sys.executable, "-c", _WORKER], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      stderr=subprocess.DEVNULL)
+        if self.proc.stdout.read(1) != b"R":  # its start-up (imports) is not timed: a loaded machine is slow
+            raise RuntimeError("the Triangle worker process did not start")
 
     def close(self):
         if self.proc is not None:
