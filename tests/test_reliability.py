@@ -240,7 +240,7 @@ def test_the_variants_file_checks_values_by_the_same_schema(tmp_path):
                       ('bf_eps = nan', "bf_eps"), ('seed = 1.5', "seed")):
         f = tmp_path / "v.toml"
         f.write_text(f'[[variant]]\nname = "u"\nmesher = "uniform"\n[variant.solver]\n{bad}\n')
-        with pytest.raises((VariantError, Exception), match=name):
+        with pytest.raises(VariantError, match=name):
             load_variants(f)
 
 
