@@ -147,7 +147,7 @@ def test_surface_names_that_sanitise_alike_stay_apart():
 
 # -- geometry that double-counts ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("case", ["coincident", "patch", "patch_in_hole_edge", "mesh_on_polygon"])
+@pytest.mark.parametrize("case", ["coincident", "patch", "partial", "mesh_on_polygon"])
 def test_geometry_that_counts_twice_is_refused(case, tmp_path):
     doc = _doc()
     floor = doc["polygon"][0]
@@ -156,7 +156,7 @@ def test_geometry_that_counts_twice_is_refused(case, tmp_path):
     elif case == "patch":
         doc["polygon"].append({"name": "patch", "material": "w",
                                "vertices": [[-0.5, 0, -0.5], [-0.5, 0, 0.5], [0.5, 0, 0.5], [0.5, 0, -0.5]]})
-    elif case == "patch_in_hole_edge":  # overlapping the floor only partly
+    elif case == "partial":  # overlapping the floor only partly
         doc["polygon"].append({"name": "patch", "material": "w",
                                "vertices": [[0.5, 0, -0.2], [0.5, 0, 0.2], [1.5, 0, 0.2], [1.5, 0, -0.2]]})
     else:
