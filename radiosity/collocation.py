@@ -216,10 +216,12 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     y = node_samples(h, src, R, rng)
     d = y - origins
     ok = (np.einsum("mrk,mk->mr", d, onormals) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[src]) < 0)
+    del d
     o = origins + vis.offset * onormals[:, None, :]
-    t = y + vis.offset * h.normal[src][:, None, :]
-    occ = np.ones(ok.shape, dtype=bool)
-    occ[ok] = vis.occluded(o[ok], t[ok])
+    y += vis.offset * h.normal[src][:, None, :]
+    # every ray is traced (nearly all run front to front, and selecting them costs more than
+    # tracing the rest); those that do not are counted as blocked
+    occ = vis.occluded(o.reshape(-1, 3), y.reshape(-1, 3)).reshape(ok.shape)
     nok = ok.sum(axis=1)
     return np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
 

@@ -95,6 +95,8 @@ class _Backprojection:
         from scipy.spatial import ConvexHull
 
         self.uhull = uo[ConvexHull(uo).vertices]  # counter-clockwise
+        self.hull3 = self.rf.to_3d(self.uhull)  # (H, 3)
+        self.centre = self.hull3.mean(axis=0)
         #: visible contours below this area (unit frame) are numerical slivers
         self.min_area = tol.sliver_area * self.region.area()
         P, _, owner, pn = scene.convex_piece_arrays()
@@ -117,6 +119,15 @@ class _Backprojection:
         dist = np.einsum("imk,mk->im", X[:, None, :] - self.p0[None], self.pn)
         cand &= np.abs(dist) > eps
         ii, kk = np.nonzero(cand)
+        # the shaft from each point over the emitter's hull is the intersection of the half-spaces
+        # bounded by the planes through the point and each hull edge: a piece wholly outside one
+        # of them (by more than eps) cannot hide any of the emitter (the cheap test before clipping)
+        sn = np.cross(self.hull3[None] - X[:, None], np.roll(self.hull3, -1, axis=0)[None] - X[:, None])
+        sn /= np.maximum(np.linalg.norm(sn, axis=2, keepdims=True), 1e-300)  # (n, H, 3)
+        sn *= np.sign(np.einsum("nhk,nhk->nh", self.centre[None, None] - X[:, None], sn))[..., None]
+        d = np.einsum("mwk,mhk->mwh", self.P[kk] - X[ii][:, None], sn[ii])
+        inside = ~np.any(np.all(d < -eps, axis=1), axis=1)
+        ii, kk = ii[inside], kk[inside]
         if len(ii) == 0:
             return ii, kk, np.zeros((0, 3, 2))
         poly = self.P[kk]

@@ -386,29 +386,34 @@ def point_mesh(solution, *, quadratic=False, subdivisions=QUADRATIC_SUBDIVISIONS
     scene, h = solution.scene, solution.hierarchy
     pv = solution_values(solution)
     off = tol.ray_offset * scene.diagonal
-    out_v, out_f, out_c = [], [], []
-    base = 0
+    # every surface's points first, evaluated in one batch (the per-call set-up of the exact
+    # direct part and of the links' gather is paid once, not once per surface)
+    parts = []
     for sm in surface_meshes(scene, h, h.leaves):
         fl = sm.first_leaf()
-        vd, vl = pv.parts(sm.points, sm.leaves[fl], toward=sm.toward(h))
         faces, face_leaf, centred = fan_triangles(sm)
-        leaf_of = sm.leaves[fl]
+        pts, leaf_of, toward = sm.points, sm.leaves[fl], sm.toward(h)
         if len(centred):
             cpts = np.array([sm.points[[sm.loops[k][i] for i in sm.corners[k]]].mean(axis=0) for k in centred])
-            cd, cl = pv.parts(cpts, sm.leaves[centred], toward=h.centroid[sm.leaves[centred]])
-            pts = np.concatenate([sm.points, cpts])
-            vd, vl = np.concatenate([vd, cd]), np.concatenate([vl, cl])
+            pts = np.concatenate([pts, cpts])
             leaf_of = np.concatenate([leaf_of, sm.leaves[centred]])
-        else:
-            pts = sm.points
-        vals = pv.radiosity(leaf_of, vd + vl)
-        if quadratic:
-            mean = None if solution.H_links is None else solution.H_links[sm.leaves[face_leaf]]
-            pts, faces, vals = _p2_triangles(pts, faces, vals, sm.leaves[face_leaf], pv, subdivisions, links=vl,
-                                             leaf_links=mean)
-        out_v.append(pts + off * scene.surfaces[sm.surface].normal)
+            toward = np.concatenate([toward, h.centroid[sm.leaves[centred]]])
+        parts.append((sm, pts, faces, sm.leaves[face_leaf], leaf_of, toward))
+    cut = np.cumsum([len(p[1]) for p in parts])[:-1]
+    vd, vl = pv.parts(np.concatenate([p[1] for p in parts]), np.concatenate([p[4] for p in parts]),
+                      toward=np.concatenate([p[5] for p in parts]))
+    vd, vl = np.split(vd, cut), np.split(vl, cut)
+    vals = [pv.radiosity(p[4], d + l) for p, d, l in zip(parts, vd, vl)]
+    meshes = [(p[1], p[2], v) for p, v in zip(parts, vals)]
+    if quadratic:
+        leaf_links = [None if solution.H_links is None else solution.H_links[p[3]] for p in parts]
+        meshes = _p2_batch(meshes, [p[3] for p in parts], pv, subdivisions, links=vl, leaf_links=leaf_links)
+    out_v, out_f, out_c = [], [], []
+    base = 0
+    for p, (pts, faces, v) in zip(parts, meshes):
+        out_v.append(pts + off * scene.surfaces[p[0].surface].normal)
         out_f.append(faces + base)
-        out_c.append(vals)
+        out_c.append(v)
         base += len(pts)
     return np.concatenate(out_v), np.concatenate(out_f), np.concatenate(out_c), pv.points_evaluated
 
@@ -451,31 +456,69 @@ def _p2_triangles(pts, faces, vals, face_leaves, pv, k, links=None, leaf_links=N
     (the mean of a P2 triangle is that of its midpoints), averaged over the edge's triangles. The
     links' part curves (a ceiling lit only indirectly is brighter in the middle): its linear
     interpolation would be too dark there, and the leaf means say by how much."""
-    if k % 2:
-        raise ValueError(f"the quadratic display needs an even subdivision count, not {k}")
-    F = len(faces)
+    return _p2_batch([(pts, faces, vals)], [face_leaves], pv, k, links=None if links is None else [links],
+                     leaf_links=None if leaf_links is None else [leaf_links])[0]
+
+
+def _p2_edges(pts, faces):
+    """The unique edges of triangles: ``(F, 3)`` edge ids of (v0 v1), (v1 v2), (v2 v0), each
+    edge's first occurrence (a flat index into them), and the edges' two end points ``(E,)``."""
     U = len(pts)
-    # edges: (v0 v1), (v1 v2), (v2 v0); unique by their sorted vertex ids
     ea = faces[:, [0, 1, 2]].reshape(-1)
     eb = faces[:, [1, 2, 0]].reshape(-1)
     lo, hi = np.minimum(ea, eb), np.maximum(ea, eb)
-    keys, first, edge = np.unique(lo * (U + 1) + hi, return_index=True, return_inverse=True)
-    E = len(keys)
-    edge = edge.reshape(F, 3)
+    _, first, edge = np.unique(lo * (U + 1) + hi, return_index=True, return_inverse=True)
+    return edge.reshape(len(faces), 3), first, ea[first], eb[first]
+
+
+def _p2_batch(meshes, face_leaves, pv, k, links=None, leaf_links=None):
+    """:func:`_p2_triangles` of several meshes ``[(pts, faces, vals)]``, their midpoints evaluated
+    in one call; ``face_leaves``, ``links`` and ``leaf_links`` are lists with one entry per mesh
+    (an entry of ``leaf_links`` may be None: its links' part is evaluated at the midpoints)."""
+    if k % 2:
+        raise ValueError(f"the quadratic display needs an even subdivision count, not {k}")
     # midpoint values: each edge evaluated once, with the leaf of its first triangle, a hair's
     # breadth towards that triangle's centroid (its side of a contact line)
-    fi = first // 3
-    mid = 0.5 * (pts[ea[first]] + pts[eb[first]])
-    if links is None or leaf_links is None:
-        mval = pv.values(mid, face_leaves[fi], toward=pts[faces[fi]].mean(axis=1))
-    else:
-        md, _ = pv.parts(mid, face_leaves[fi], toward=pts[faces[fi]].mean(axis=1), links=False)
-        bubble = leaf_links - links[faces].mean(axis=1)  # (F, 3)
-        cnt = np.bincount(edge.reshape(-1), minlength=E)
-        c = np.stack([np.bincount(edge.reshape(-1), weights=np.repeat(bubble[:, ch], 3), minlength=E)
-                      for ch in range(3)], axis=1) / np.maximum(cnt, 1)[:, None]
-        ml = 0.5 * (links[ea[first]] + links[eb[first]]) + c
-        mval = pv.radiosity(face_leaves[fi], md + ml)
+    edges = [_p2_edges(pts, faces) for pts, faces, _ in meshes]
+    mid, mleaf, mtoward = [], [], []
+    for (pts, faces, _), fl, (_, first, ea, eb) in zip(meshes, face_leaves, edges):
+        fi = first // 3
+        mid.append(0.5 * (pts[ea] + pts[eb]))
+        mleaf.append(fl[fi])
+        mtoward.append(pts[faces[fi]].mean(axis=1))
+    n = len(meshes)
+    lk = [None] * n if links is None else links
+    ll = [None] * n if leaf_links is None else leaf_links
+    bubbled = [lk[i] is not None and ll[i] is not None for i in range(n)]
+    cut = np.cumsum([len(m) for m in mid])[:-1]
+    P, L, T = np.concatenate(mid), np.concatenate(mleaf), np.concatenate(mtoward)
+    full = np.repeat(np.array([not b for b in bubbled]), [len(m) for m in mid])
+    mval = np.zeros((len(P), 3))
+    if full.any():
+        mval[full] = pv.values(P[full], L[full], toward=T[full])
+    if (~full).any():
+        md, _ = pv.parts(P[~full], L[~full], toward=T[~full], links=False)
+        mval[~full] = md  # the links' part is added per mesh below
+    mval = np.split(mval, cut)
+    out = []
+    for i, (pts, faces, vals) in enumerate(meshes):
+        edge, first, ea, eb = edges[i]
+        mv = mval[i]
+        if bubbled[i]:
+            E = len(first)
+            bubble = ll[i] - lk[i][faces].mean(axis=1)  # (F, 3)
+            cnt = np.bincount(edge.reshape(-1), minlength=E)
+            c = np.stack([np.bincount(edge.reshape(-1), weights=np.repeat(bubble[:, ch], 3), minlength=E)
+                          for ch in range(3)], axis=1) / np.maximum(cnt, 1)[:, None]
+            ml = 0.5 * (lk[i][ea] + lk[i][eb]) + c
+            mv = pv.radiosity(mleaf[i], mv + ml)
+        out.append(_p2_assemble(pts, faces, vals, edge, mv, k))
+    return out
+
+
+def _p2_assemble(pts, faces, vals, edge, mval, k):
+    """The P2 triangles' sub-grid from the node values at vertices and edge midpoints."""
+    F, U, E = len(faces), len(pts), len(mval)
     ij, shape, tris = p2_weights(k)
     g = len(ij)
     # global ids of the grid nodes: corners are the triangle's vertices, edge nodes are shared
