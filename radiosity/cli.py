@@ -86,6 +86,28 @@ def cmd_export(args):
     return 0
 
 
+def cmd_import(args):
+    from .importer import import_scene, to_toml
+    from .io import atomic_path, check_output
+    from .scene import SceneError, load_scene, parse_scene
+
+    check_output(args.out, kind="file", suffix=".toml")
+    allow = args.allow_outside_files or os.environ.get("RADIOSITY_ALLOW_OUTSIDE_FILES", "") not in ("", "0")
+    data, notes = import_scene(args.file, allow_outside=allow)
+    scene = parse_scene(data, args.file)  # every check before anything is written
+    text = to_toml(data, header=f"Imported from {Path(args.file).name} by radiosity import.")
+    with atomic_path(args.out) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
+    back = load_scene(args.out)
+    if back.digest != scene.digest:
+        raise SceneError(args.out, None, f"written scene hash {back.digest} differs from the import's {scene.digest}")
+    for n in notes:
+        print(f"note: {n}", file=sys.stderr)
+    print(f"wrote {args.out}: {len(scene.surfaces)} polygons, {len(scene.materials)} materials, "
+          f"{len(scene.emitters)} emitter(s), hash {scene.digest}")
+    return 0
+
+
 def cmd_preview(args):
     """Print where the committed reference preview of a scene is, checking it is current."""
     from .references.render import load_reference
@@ -339,6 +361,11 @@ def build_parser():
     sp.add_argument("--out", type=Path, default=None, help="output EXR (default references/store/SCENE.exr)")
     sp.set_defaults(func=cmd_reference)
 
+    sp = sub.add_parser("import", help="convert a Mitsuba 3 XML or an OBJ (+MTL) scene into a scene file")
+    sp.add_argument("file", type=Path, help="a .xml (Mitsuba 3) or .obj file")
+    sp.add_argument("--out", type=Path, required=True, help="the scene file to write (.toml)")
+    sp.set_defaults(func=cmd_import)
+
     sp = sub.add_parser("export", help="write the scene as a Mitsuba XML file")
     sp.add_argument("scene")
     sp.add_argument("--mitsuba-xml", type=Path, required=True, metavar="PATH")
@@ -425,8 +452,21 @@ def _on_signal(signum, frame):
 def main(argv=None):
     """Run one command; returns its exit status (0 done, 1 a variant failed, 2 a named error,
     130 interrupted by SIGINT or SIGTERM)."""
+    import warnings
+
+    from .importer import ImportNote
+
     previous = {}
     _INTERRUPTED.clear()
+    shown = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, ImportNote):
+            print(f"radiosity: note: {message}", file=sys.stderr)
+        else:
+            shown(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
     for sig in (signal.SIGINT, signal.SIGTERM):
         with contextlib.suppress(ValueError):  # not the main thread
             previous[sig] = signal.signal(sig, _on_signal)
@@ -461,6 +501,7 @@ def main(argv=None):
                   "solve's folder is written whole or not at all)", file=sys.stderr)
             return 130
     finally:
+        warnings.showwarning = shown
         for sig, h in previous.items():
             with contextlib.suppress(ValueError, TypeError):
                 signal.signal(sig, h)

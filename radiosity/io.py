@@ -210,23 +210,25 @@ def write_png(path, image):
         iio.imwrite(tmp, img, extension=".png")
 
 
-def write_ply(path, vertices, faces, *, colors=None, face_colors=None):
+def write_ply(path, vertices, faces, *, colors=None, face_colors=None, double=False):
     """Binary little-endian PLY of a triangle mesh.
 
     Parameters
     ----------
     vertices : (n, 3) float
+        Written as float32, or float64 with ``double`` (exact coordinates).
     faces : (m, 3) int
     colors : (n, 3) uint8, optional
         Per-vertex colours.
     face_colors : (m, 3) uint8, optional
         Per-face colours.
     """
-    v = np.asarray(vertices, dtype=np.float32)
+    v = np.asarray(vertices, dtype=np.float64 if double else np.float32)
     f = np.asarray(faces, dtype=np.int32)
+    kind, code = ("double", "<f8") if double else ("float", "<f4")
     head = ["ply", "format binary_little_endian 1.0", f"element vertex {len(v)}",
-            "property float x", "property float y", "property float z"]
-    vdt = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+            f"property {kind} x", f"property {kind} y", f"property {kind} z"]
+    vdt = [("x", code), ("y", code), ("z", code)]
     if colors is not None:
         head += ["property uchar red", "property uchar green", "property uchar blue"]
         vdt += [("r", "u1"), ("g", "u1"), ("b", "u1")]

@@ -159,6 +159,12 @@ def shape_id(index, name):
     return f"s{index:05d}_" + "".join(c if c.isascii() and c.isalnum() else "_" for c in name)
 
 
+def xml_id(kind, index, name):
+    """The id of an exported shape (``kind`` ``"s"``) or BSDF (``"m"``): unique by its index, the
+    exact name after a space (Mitsuba takes any string as an id; XML attributes escape it)."""
+    return f"{kind}{index:05d} {name}"
+
+
 def _comment(text):
     """``text`` safe inside an XML comment: no ``--``, no markup, no control characters."""
     text = "".join(c if c.isprintable() else "?" for c in str(text))
@@ -201,15 +207,23 @@ def export_xml(scene, path, *, spp=256):
              f'            <rfilter type="{FILTER}"/>',
              '        </film>',
              '    </sensor>']
-    for i, (s, (name, v, f)) in enumerate(zip(scene.surfaces, surface_triangles(scene))):
+    # ids carry the exact names after an index that keeps them unique (radiosity.importer reads
+    # them back); a material is one diffuse BSDF, its radiance an area emitter on each shape
+    mat_ids = {}
+    for k, (mname, m) in enumerate(scene.materials.items()):
+        mat_ids[mname] = xml_id("m", k, mname)
+        lines.append(f'    <bsdf type="diffuse" id={quoteattr(mat_ids[mname])}><rgb name="reflectance" '
+                     f'value="{vec(m.reflectance)}"/></bsdf>')
+    for i, s in enumerate(scene.surfaces):
         m = scene.material_of(s)
-        fname = f"{shape_id(i, name)}.ply"
-        write_ply(mesh_dir / fname, v, f)
+        fname = f"{shape_id(i, s.name)}.ply"
+        v, f = s.loop_triangles()
+        write_ply(mesh_dir / fname, v, f, double=True)
         rel = os.path.relpath(mesh_dir / fname, path.parent)
-        lines += [f'    <shape type="ply" id={quoteattr(shape_id(i, name))}>',
+        lines += [f'    <shape type="ply" id={quoteattr(xml_id("s", i, s.name))}>',
                   f'        <string name="filename" value={quoteattr(rel)}/>',
                   '        <boolean name="face_normals" value="true"/>',
-                  f'        <bsdf type="diffuse"><rgb name="reflectance" value="{vec(m.reflectance)}"/></bsdf>']
+                  f'        <ref id={quoteattr(mat_ids[s.material])}/>']
         if m.emissive:
             lines.append(f'        <emitter type="area"><rgb name="radiance" value="{vec(m.radiance)}"/></emitter>')
         lines.append("    </shape>")

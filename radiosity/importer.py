@@ -1,0 +1,720 @@
+"""Scenes from other formats: Mitsuba 3 XML and OBJ (with its MTL), as this project's scene data.
+
+:func:`import_scene` turns a file into the dictionary that :func:`radiosity.scene.parse_scene`
+validates (the TOML document's structure: ``camera``, ``materials``, ``[[polygon]]``), plus notes
+naming everything the file holds that the solver does not use. Anything that would change the
+scene and cannot be represented is an error naming the file, the element and the problem; nothing
+is dropped without a note.
+
+Mitsuba XML: ``rectangle``, ``cube``, ``obj`` and ``ply`` shapes with ``to_world`` transforms;
+``diffuse`` BSDFs (``twosided`` gives each polygon a back-facing twin); ``area`` emitters; the
+``perspective`` sensor and its film. Files written by :func:`radiosity.mitsuba_scene.export_xml`
+come back with the same scene hash (their ids carry the names, their PLY files the contours).
+
+OBJ: faces are polygons (n-gons kept whole); ``usemtl`` picks the MTL material, whose ``Kd`` is
+the reflectance and ``Ke`` the radiance. An OBJ has no camera: one is placed looking along +z at
+the middle of the scene's bounds (edit ``[camera]`` in the written TOML).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from . import geometry as geo
+from .scenefiles import (
+    MAX_MESH_BYTES,
+    MAX_SCENE_BYTES,
+    SceneError,
+    box_faces,
+    mesh_polygons,
+    read_bytes_file,
+    read_text_file,
+)
+
+
+class ImportNote(UserWarning):
+    """Something an imported file holds that the scene does not keep (a note, not an error)."""
+
+
+#: file suffixes read as scenes besides TOML
+FORMATS = (".xml", ".obj")
+#: XML elements with no meaning for the solver: accepted with a note
+_IGNORED_XML = {"integrator": "the solver computes the light transport itself",
+                "sampler": "the renderer's own sampling is used",
+                "rfilter": "the renderer's own pixel filter is used"}
+#: film and sensor properties with no meaning for the solver's images
+_IGNORED_PROPS = {"near_clip", "far_clip", "pixel_format", "component_format", "file_format", "banner",
+                  "sample_border", "high_quality_edges", "shutter_open", "shutter_close"}
+_ID = re.compile(r"^[sm]\d{5} (.+)$", re.S)
+#: OBJ statements the solver has no use for (texture coordinates, normals, smoothing groups...)
+_OBJ_IGNORED = {"vt", "vn", "vp", "s", "mg", "lod", "usemap", "maplib", "shadow_obj", "trace_obj"}
+_MTL_USED = {"newmtl", "kd", "ke"}
+
+
+def import_scene(path, *, allow_outside=False):
+    """The scene data of a Mitsuba XML or OBJ file.
+
+    ``allow_outside``: files it refers to (meshes, material libraries) may lie outside its folder.
+
+    Returns
+    -------
+    data : dict
+        For :func:`radiosity.scene.parse_scene`.
+    notes : list of str
+        What the file holds that the scene does not keep, and why.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".xml":
+        return _XmlImport(path, allow_outside).run()
+    if suffix == ".obj":
+        return _obj_scene(path, allow_outside)
+    raise SceneError(path, None, f"not an importable format {path.suffix!r} (formats: {', '.join(FORMATS)})")
+
+
+# ----------------------------------------------------------------------------
+# Writing the data as TOML
+# ----------------------------------------------------------------------------
+
+def _toml_value(v):
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        x = float(v)
+        if not math.isfinite(x):
+            raise ValueError(f"non-finite number {x} in a scene")
+        return repr(x)
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} as TOML")
+
+
+def to_toml(data, header=None):
+    """The scene data as a TOML document (the keys of the scene format; floats exact)."""
+    lines = [f"# {line}" for line in (header or "").splitlines()]
+    if "description" in data:
+        lines.append(f"description = {_toml_value(data['description'])}")
+    lines += ["", "[camera]"] + [f"{k} = {_toml_value(v)}" for k, v in data["camera"].items()]
+    for name, m in data.get("materials", {}).items():
+        lines += ["", f"[materials.{_toml_value(name)}]"] + [f"{k} = {_toml_value(v)}" for k, v in m.items()]
+    for p in data.get("polygon", []):
+        lines += ["", "[[polygon]]"] + [f"{k} = {_toml_value(v)}" for k, v in p.items()]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+# ----------------------------------------------------------------------------
+# Triangle meshes back to polygons
+# ----------------------------------------------------------------------------
+
+def mesh_loops(vertices, faces, normal):
+    """The contours of a set of coplanar triangles, by their topology: ``[(outer, holes)]`` with
+    exact vertex coordinates, or None where the boundary is not a set of simple loops.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    faces : (m, 3) int
+        Counter-clockwise seen from the front (``normal``).
+
+    Each contour starts at its lowest vertex index and the holes come in the order of their lowest
+    index: triangles on :meth:`radiosity.scene.Surface.loop_triangles` give back the surface.
+    """
+    f = np.asarray(faces, dtype=np.int64)
+    a, b = f.reshape(-1), np.roll(f, -1, axis=1).reshape(-1)
+    n = len(vertices) + 1
+    fwd, rev = a * n + b, b * n + a
+    if len(np.unique(fwd)) < len(fwd):
+        return None  # an edge used twice the same way: not an oriented surface
+    boundary = ~np.isin(fwd, rev)
+    nxt = {}
+    for u, w in zip(a[boundary].tolist(), b[boundary].tolist()):
+        if u in nxt:
+            return None  # two boundary edges leave one vertex
+        nxt[u] = w
+    loops = []
+    while nxt:
+        start = min(nxt)
+        loop = [start]
+        cur = nxt.pop(start)
+        while cur != start:
+            if cur not in nxt:
+                return None
+            loop.append(cur)
+            cur = nxt.pop(cur)
+        loops.append(loop)
+    V = np.asarray(vertices, dtype=float)
+    frame = geo.plane_frame(np.asarray(normal, dtype=float), V[loops[0][0]])
+    areas = [geo.signed_area_2d(geo.to_2d(V[lp], frame)) for lp in loops]
+    outers = [i for i, x in enumerate(areas) if x > 0]
+    if len(outers) != 1:
+        return None
+    holes = [V[lp] for i, lp in enumerate(loops) if i != outers[0]]
+    return [(V[loops[outers[0]]], holes)]
+
+
+def triangle_polygons(vertices, faces):
+    """Planar polygons of a triangle mesh: coplanar neighbours merged into one polygon (with holes)
+    by their shared edges, exact coordinates kept, ``-> [(outer (k, 3), holes)]``. A group whose
+    boundary is not a set of simple loops is merged by a polygon union instead."""
+    import trimesh
+
+    V = np.asarray(vertices, dtype=float)
+    F = np.asarray(faces, dtype=np.int64)
+    # identical vertices welded, the first of each kept (its index orders the contours)
+    _, first, inv = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty(len(first), dtype=np.int64)
+    rank[order] = np.arange(len(first))
+    W, F = V[first[order]], rank[inv.reshape(-1)][F]
+    tm = trimesh.Trimesh(W, F, process=False)
+    groups = [np.asarray(g) for g in tm.facets]
+    grouped = np.zeros(len(F), dtype=bool)
+    for g in groups:
+        grouped[g] = True
+    groups += [np.array([k]) for k in np.nonzero(~grouped)[0]]
+    groups.sort(key=lambda g: int(g.min()))
+    out = []
+    for g in groups:
+        normal = geo.area_vector(W[F[g[0]]])
+        loops = mesh_loops(W, F[g], normal)
+        if loops is None:
+            buf = trimesh.Trimesh(W, F[g], process=False).export(file_type="ply")
+            loops = mesh_polygons(buf, "ply")
+        out.extend(loops)
+    return out
+
+
+# ----------------------------------------------------------------------------
+# OBJ and MTL
+# ----------------------------------------------------------------------------
+
+def _read_near(base_path, name, allow_outside, what, limit):
+    base = base_path.parent.resolve()
+    try:
+        f = (base / name).resolve()
+    except (OSError, RuntimeError) as e:
+        raise SceneError(base_path, what, f"cannot resolve {name!r}: {e}") from None
+    if not allow_outside and not f.is_relative_to(base):
+        raise SceneError(base_path, what, f"{name!r} lies outside the file's folder {base}; pass "
+                                          "--allow-outside-files (or set RADIOSITY_ALLOW_OUTSIDE_FILES=1)")
+    return f, read_bytes_file(f, limit, what)
+
+
+def _decode(data):
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def read_obj(path, data, *, with_materials=True):
+    """Faces of an OBJ file as polygons.
+
+    Returns
+    -------
+    polygons : list of (name, material or None, (k, 3) float)
+        ``name``: the object (``o``, else ``g``) and the face's number in it.
+    libraries : list of str
+        ``mtllib`` file names.
+    notes : list of str
+    """
+    verts, polys, libs, ignored = [], [], [], {}
+    obj, mat, count = "mesh", None, {}
+    for ln, raw in enumerate(_decode(data).splitlines(), 1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        key, *rest = line.split()
+        where = f"line {ln}"
+        if key == "v":
+            try:
+                verts.append([float(x) for x in rest[:3]])
+            except ValueError:
+                raise SceneError(path, where, f"a vertex needs three numbers: {raw.strip()!r}") from None
+            if len(rest) < 3:
+                raise SceneError(path, where, f"a vertex needs three numbers: {raw.strip()!r}")
+        elif key == "f":
+            idx = []
+            for tok in rest:
+                try:
+                    k = int(tok.split("/")[0])
+                except ValueError:
+                    raise SceneError(path, where, f"bad face index {tok!r}") from None
+                k = k - 1 if k > 0 else len(verts) + k
+                if not 0 <= k < len(verts):
+                    raise SceneError(path, where, f"face index {tok!r} refers to no vertex ({len(verts)} so far)")
+                idx.append(k)
+            if len(idx) < 3:
+                raise SceneError(path, where, f"a face needs at least 3 vertices, got {len(idx)}")
+            n = count.get(obj, 0)
+            count[obj] = n + 1
+            polys.append((f"{obj}.{n}", mat, np.array([verts[k] for k in idx])))
+        elif key in ("o", "g"):
+            obj = " ".join(rest) or "mesh"
+        elif key == "usemtl":
+            mat = " ".join(rest)
+        elif key == "mtllib":
+            libs.extend(rest)
+        elif key in _OBJ_IGNORED:
+            ignored[key] = ignored.get(key, 0) + 1
+        else:
+            raise SceneError(path, where, f"OBJ statement {key!r} is not read (polygon faces only: "
+                                          "v, f, o, g, usemtl, mtllib)")
+    notes = [f"{path.name}: ignored {n} '{k}' statement(s) (texture coordinates, normals and smoothing "
+             "do not enter a flat-polygon solution)" for k, n in sorted(ignored.items())]
+    if not with_materials and (libs or any(p[1] for p in polys)):
+        notes.append(f"{path.name}: usemtl/mtllib ignored (the XML shape's BSDF applies)")
+    return polys, libs, notes
+
+
+def read_mtl(path, data):
+    """``{name: {"reflectance": [...], "radiance": [...]}}`` of an MTL file, and notes."""
+    mats, ignored, cur = {}, {}, None
+    for ln, raw in enumerate(_decode(data).splitlines(), 1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        key, *rest = line.split()
+        k = key.lower()
+        if k == "newmtl":
+            cur = " ".join(rest)
+            mats[cur] = {"reflectance": [0.5, 0.5, 0.5]}
+            continue
+        if cur is None:
+            raise SceneError(path, f"line {ln}", f"{key!r} before any newmtl")
+        if k in ("kd", "ke"):
+            try:
+                rgb = [float(x) for x in rest[:3]]
+            except ValueError:
+                raise SceneError(path, f"material {cur!r}", f"{key} needs numbers: {raw.strip()!r}") from None
+            if len(rgb) == 1:
+                rgb = rgb * 3
+            if len(rgb) != 3:
+                raise SceneError(path, f"material {cur!r}", f"{key} needs one or three numbers")
+            mats[cur]["reflectance" if k == "kd" else "radiance"] = rgb
+        else:
+            ignored.setdefault(key, []).append(cur)
+    notes = [f"{path.name}: '{k}' ignored (the solver's surfaces are diffuse: only Kd and Ke are read) in "
+             f"{', '.join(sorted(set(v))[:5])}{' ...' if len(set(v)) > 5 else ''}" for k, v in sorted(ignored.items())]
+    return mats, notes
+
+
+def default_camera(points):
+    """A camera looking along +z at the middle of the points' bounds, all of them in view."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    c = 0.5 * (lo + hi)
+    half = 0.5 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1e-9)
+    fov = 40.0
+    d = 1.15 * half / math.tan(math.radians(fov / 2))
+    origin = [float(c[0]), float(c[1]), float(lo[2]) - d]
+    return {"origin": origin, "target": [float(x) for x in c], "up": [0.0, 1.0, 0.0], "fov": fov,
+            "resolution": [512, 512]}
+
+
+def _obj_scene(path, allow_outside):
+    data = read_bytes_file(path, MAX_SCENE_BYTES * 16, "OBJ file")
+    polys, libs, notes = read_obj(path, data)
+    if not polys:
+        raise SceneError(path, None, "no faces")
+    mats = {}
+    for lib in libs:
+        f, b = _read_near(path, lib, allow_outside, f"material library {lib!r}", MAX_SCENE_BYTES)
+        m, n = read_mtl(f, b)
+        mats.update(m)
+        notes += n
+    used = []
+    for _, m, _ in polys:
+        if m is not None and m not in mats:
+            raise SceneError(path, f"material {m!r}", "used (usemtl) but defined in no material library "
+                                                     f"({', '.join(libs) or 'none given'})")
+        if m not in used:
+            used.append(m)
+    materials = {}
+    for m in used:
+        if m is None:
+            materials["default"] = {"reflectance": [0.5, 0.5, 0.5]}
+            notes.append(f"{path.name}: faces before any usemtl get material 'default' (reflectance 0.5)")
+        else:
+            materials[m] = mats[m]
+    if "default" in mats and None in used:
+        raise SceneError(path, "material 'default'", "defined in the library and also needed for faces with no usemtl")
+    pts = np.concatenate([p for _, _, p in polys])
+    notes.append(f"{path.name}: an OBJ has no camera: looking along +z at the middle of its bounds")
+    return {"description": f"Imported from {path.name}.", "camera": default_camera(pts), "materials": materials,
+            "polygon": [{"name": n, "material": m if m is not None else "default", "vertices": p.tolist()}
+                        for n, m, p in polys]}, notes
+
+
+# ----------------------------------------------------------------------------
+# Mitsuba XML
+# ----------------------------------------------------------------------------
+
+def _rotation(axis, deg):
+    a = np.asarray(axis, dtype=float)
+    a = a / np.linalg.norm(a)
+    t = math.radians(deg)
+    c, s = math.cos(t), math.sin(t)
+    x, y, z = a
+    R = np.array([[c + x * x * (1 - c), x * y * (1 - c) - z * s, x * z * (1 - c) + y * s],
+                  [y * x * (1 - c) + z * s, c + y * y * (1 - c), y * z * (1 - c) - x * s],
+                  [z * x * (1 - c) - y * s, z * y * (1 - c) + x * s, c + z * z * (1 - c)]])
+    M = np.eye(4)
+    M[:3, :3] = R
+    return M
+
+
+def lookat(origin, target, up):
+    """Mitsuba's ``lookat`` matrix ``(4, 4)``: columns left, up, direction, origin."""
+    o, t, u = (np.asarray(x, dtype=float) for x in (origin, target, up))
+    d = t - o
+    d /= np.linalg.norm(d)
+    left = np.cross(u, d)
+    left /= np.linalg.norm(left)
+    nu = np.cross(d, left)
+    M = np.eye(4)
+    M[:3, 0], M[:3, 1], M[:3, 2], M[:3, 3] = left, nu, d, o
+    return M
+
+
+class _XmlImport:
+    def __init__(self, path, allow_outside):
+        self.path, self.allow_outside = path, allow_outside
+        self.notes, self.defaults = [], {}
+        self.bsdfs = {}  # id -> (reflectance, twosided)
+
+    def fail(self, el, problem):
+        raise SceneError(self.path, self.where(el), problem)
+
+    def where(self, el):
+        if el is None:
+            return None
+        ident = el.get("id") or el.get("name")
+        return f"<{el.tag} type={el.get('type')!r}{f' id={ident!r}' if ident else ''}>"
+
+    def attr(self, el, key, default=None):
+        v = el.get(key)
+        if v is None:
+            if default is None:
+                self.fail(el, f"needs the attribute {key!r}")
+            return default
+        for name, val in self.defaults.items():
+            v = v.replace(f"${name}", val)
+        if "$" in v:
+            self.fail(el, f"{key}={v!r} names a parameter with no <default>")
+        return v
+
+    def numbers(self, el, key="value", n=None):
+        """The numbers of an attribute (commas or spaces between); with ``n``: one or ``n`` of them."""
+        try:
+            xs = [float(x) for x in self.attr(el, key).replace(",", " ").split()]
+        except ValueError:
+            self.fail(el, f"{key}={el.get(key)!r} is not a list of numbers")
+        if n is not None and len(xs) not in (1, n):
+            self.fail(el, f"{key} needs 1 or {n} numbers, got {len(xs)}")
+        return xs
+
+    def vec3(self, el):
+        if el.get("value") is not None:
+            xs = self.numbers(el, n=3)
+            return xs * 3 if len(xs) == 1 else xs
+        return [float(self.attr(el, k, "0")) for k in "xyz"]
+
+    def run(self):
+        text = read_text_file(self.path, MAX_SCENE_BYTES, "scene file")
+        try:
+            root = ET.fromstring(text)
+        except ET.ParseError as e:
+            raise SceneError(self.path, None, f"not valid XML: {e}") from None
+        if root.tag != "scene":
+            self.fail(root, "the root element must be <scene>")
+        camera, polygons, order = None, [], []
+        for el in root:
+            if el.tag == "default":
+                self.defaults[self.attr(el, "name")] = self.attr(el, "value")
+            elif el.tag in _IGNORED_XML:
+                self.notes.append(f"<{el.tag} type={el.get('type')!r}> ignored: {_IGNORED_XML[el.tag]}")
+            elif el.tag == "bsdf":
+                ident = el.get("id")
+                if ident is None:
+                    self.fail(el, "a top-level BSDF needs an id")
+                self.bsdfs[ident] = self.bsdf(el)
+                order.append(ident)
+            elif el.tag == "sensor":
+                if camera is not None:
+                    self.fail(el, "a second sensor (one camera per scene)")
+                camera = self.sensor(el)
+            elif el.tag == "shape":
+                polygons.append(self.shape(el, len(polygons)))
+            elif el.tag == "emitter":
+                self.fail(el, f"emitter {el.get('type')!r} is not supported: light comes from area emitters on "
+                              "shapes only")
+            else:
+                self.fail(el, f"<{el.tag}> is not read (shapes, diffuse BSDFs, area emitters, a perspective "
+                              "sensor)")
+        if camera is None:
+            self.fail(root, "no <sensor>: the scene needs a camera")
+        return self.assemble(camera, polygons, order)
+
+    def assemble(self, camera, shapes, order):
+        """Materials (one per BSDF and radiance: a BSDF used with two radiances makes two) and
+        polygons (a two-sided BSDF gives each a back-facing twin that does not emit)."""
+        zero = (0.0, 0.0, 0.0)
+        used = {}  # bsdf id -> radiances in the order of first use
+        refl = {}
+        for _, (bid, r), radiance, _, twosided in shapes:
+            refl[bid] = r
+            rs = used.setdefault(bid, [])
+            for rad in [tuple(radiance)] + ([zero] if twosided else []):
+                if rad not in rs:
+                    rs.append(rad)
+        names, materials = {}, {}
+        for bid in order + [b for b in used if b not in order]:
+            m = _ID.match(bid)
+            base = m.group(1) if m else bid
+            rs = used.get(bid, [zero])
+            rs = sorted(rs, key=lambda r: r != zero)  # stable: the non-emitting one keeps the name
+            for k, rad in enumerate(rs):
+                name = base if k == 0 else f"{base}.emitter{k}"
+                if name in materials:
+                    self.fail(None, f"two BSDFs would both be material {name!r}: give them distinct ids")
+                names[bid, rad] = name
+                materials[name] = {"reflectance": list(refl.get(bid, self.bsdfs.get(bid, ([0.5] * 3,))[0]))}
+                if any(rad):
+                    materials[name]["radiance"] = list(rad)
+        polys = []
+        for name, (bid, _), radiance, loops, twosided in shapes:
+            mname = names[bid, tuple(radiance)]
+            for k, (outer, holes) in enumerate(loops):
+                pname = name if len(loops) == 1 else f"{name}.{k}"
+                sides = [(pname, mname, outer, holes)]
+                if twosided:
+                    sides.append((f"{pname}.back", names[bid, zero], outer[::-1], [h[::-1] for h in holes]))
+                for pn, mn, o, hs in sides:
+                    p = {"name": pn, "material": mn, "vertices": o.tolist()}
+                    if hs:
+                        p["holes"] = [h.tolist() for h in hs]
+                    polys.append(p)
+        return {"description": f"Imported from {self.path.name}.", "camera": camera, "materials": materials,
+                "polygon": polys}, self.notes
+
+    # -- elements ---------------------------------------------------------------------------------
+    def rgb(self, el):
+        if el.tag == "rgb":
+            xs = self.numbers(el, n=3)
+            return xs * 3 if len(xs) == 1 else xs
+        if el.tag == "float":
+            return [float(self.attr(el, "value"))] * 3
+        if el.tag == "spectrum":
+            xs = self.numbers(el)
+            if len(xs) != 1:
+                self.fail(el, "only a constant spectrum (one value) is read: give an <rgb>")
+            return xs * 3
+        self.fail(el, f"a colour must be <rgb>, <float> or a constant <spectrum>, not <{el.tag}>")
+
+    def bsdf(self, el):
+        """``(reflectance, twosided)`` of a diffuse or two-sided diffuse BSDF."""
+        t = el.get("type")
+        if t == "twosided":
+            inner = [c for c in el if c.tag == "bsdf"]
+            if len(inner) != 1 or any(c.tag != "bsdf" for c in el):
+                self.fail(el, "a two-sided BSDF is read with exactly one nested BSDF (the same on both sides)")
+            refl, _ = self.bsdf(inner[0])
+            return refl, True
+        if t != "diffuse":
+            self.fail(el, f"BSDF {t!r} is not supported: the solver's surfaces are diffuse")
+        refl = [0.5, 0.5, 0.5]  # Mitsuba's default
+        for c in el:
+            if c.get("name") == "reflectance":
+                refl = self.rgb(c)
+            else:
+                self.fail(c, f"property {c.get('name')!r} of a diffuse BSDF is not read (a texture is not "
+                             "supported: give an <rgb>)")
+        return refl, False
+
+    def transform(self, el):
+        M = np.eye(4)
+        for op in el:
+            if op.tag == "translate":
+                T = np.eye(4)
+                T[:3, 3] = self.vec3(op)
+            elif op.tag == "scale":
+                sc = self.vec3(op) if op.get("value") is not None else [float(self.attr(op, k, "1")) for k in "xyz"]
+                T = np.diag(sc + [1.0])
+            elif op.tag == "rotate":
+                axis = self.vec3(op) if op.get("value") is not None else [float(self.attr(op, k, "0")) for k in "xyz"]
+                if np.linalg.norm(axis) == 0:
+                    self.fail(op, "a rotation needs a non-zero axis")
+                T = _rotation(axis, float(self.attr(op, "angle")))
+            elif op.tag == "matrix":
+                xs = self.numbers(op)
+                if len(xs) == 9:
+                    T = np.eye(4)
+                    T[:3, :3] = np.reshape(xs, (3, 3))
+                elif len(xs) == 16:
+                    T = np.reshape(xs, (4, 4))
+                else:
+                    self.fail(op, f"a matrix needs 9 or 16 numbers, got {len(xs)}")
+            elif op.tag == "lookat":
+                T = lookat(*(self.point(op, k, d) for k, d in (("origin", None), ("target", None), ("up", "0 1 0"))))
+            else:
+                self.fail(op, f"transform <{op.tag}> is not read")
+            M = T @ M
+        if not np.all(np.isfinite(M)):
+            self.fail(el, "non-finite transform")
+        return M
+
+    def sensor(self, el):
+        if el.get("type") != "perspective":
+            self.fail(el, f"sensor {el.get('type')!r} is not supported (perspective only)")
+        fov, axis, M, res = None, "x", np.eye(4), [768, 576]
+        for c in el:
+            n = c.get("name")
+            if c.tag == "transform" and n == "to_world":
+                M = self.transform(c)
+            elif n == "fov":
+                fov = float(self.attr(c, "value"))
+            elif n == "fov_axis":
+                axis = self.attr(c, "value")
+            elif c.tag == "film":
+                res = self.film(c)
+            elif c.tag == "sampler" or n in _IGNORED_PROPS:
+                self.notes.append(f"sensor: <{c.tag}{f' name={n!r}' if n else ''}> ignored")
+            else:
+                self.fail(c, f"sensor property {n or c.tag!r} is not read (fov, fov_axis, to_world, film)")
+        if fov is None:
+            self.fail(el, "the sensor needs a 'fov' (focal_length is not read)")
+        w, h = res
+        t = math.tan(math.radians(fov) / 2)
+        if axis == "y" or (axis == "smaller" and h < w) or (axis == "larger" and h > w):
+            t *= w / h
+        elif axis == "diagonal":
+            t *= w / math.hypot(w, h)
+        elif axis not in ("x", "smaller", "larger"):
+            self.fail(el, f"fov_axis {axis!r} is not one of x, y, diagonal, smaller, larger")
+        fov_x = fov if t == math.tan(math.radians(fov) / 2) else math.degrees(2 * math.atan(t))
+        cam = {"fov": fov_x, "resolution": [int(w), int(h)]}
+        tw = [c for c in el if c.tag == "transform" and c.get("name") == "to_world"]
+        ops = list(tw[0]) if tw else []
+        if len(ops) == 1 and ops[0].tag == "lookat":
+            # a lookat as it stands (its target and up as given, not normalised)
+            op = ops[0]
+            cam.update({k: self.point(op, k, d) for k, d in (("origin", None), ("target", None), ("up", "0 1 0"))})
+            return cam
+        L = M[:3, :3]
+        if np.linalg.det(L) <= 0:
+            self.fail(el, "the sensor's to_world mirrors the image (negative determinant): not representable as "
+                          "origin, target and up")
+        origin = M[:3, 3]
+        cam.update(origin=origin.tolist(), target=(origin + L[:, 2] / np.linalg.norm(L[:, 2])).tolist(),
+                   up=(L[:, 1] / np.linalg.norm(L[:, 1])).tolist())
+        return cam
+
+    def point(self, el, key, default):
+        xs = [float(x) for x in self.attr(el, key, default).replace(",", " ").split()]
+        if len(xs) != 3:
+            self.fail(el, f"{key} needs three numbers")
+        return xs
+
+    def film(self, el):
+        w, h = 768, 576
+        for c in el:
+            n = c.get("name")
+            if n == "width":
+                w = int(self.attr(c, "value"))
+            elif n == "height":
+                h = int(self.attr(c, "value"))
+            elif c.tag == "rfilter" or n in _IGNORED_PROPS:
+                self.notes.append(f"film: <{c.tag}{f' name={n!r}' if n else ''}> ignored")
+            else:
+                self.fail(c, f"film property {n or c.tag!r} is not read (width, height)")
+        return [w, h]
+
+    def shape(self, el, index):
+        t = el.get("type")
+        name = el.get("id")
+        name = (_ID.match(name).group(1) if _ID.match(name) else name) if name else f"{t}{index}"
+        M, bsdf, radiance, flip, filename = np.eye(4), None, [0.0, 0.0, 0.0], False, None
+        for c in el:
+            n = c.get("name")
+            if c.tag == "transform" and n == "to_world":
+                M = self.transform(c)
+            elif c.tag == "bsdf":
+                refl, two = self.bsdf(c)
+                bsdf = (f"{name}.bsdf" if c.get("id") is None else c.get("id"), refl, two)
+            elif c.tag == "ref":
+                bid = self.attr(c, "id")
+                if bid not in self.bsdfs:
+                    self.fail(c, f"refers to {bid!r}, which is no BSDF defined before it")
+                bsdf = (bid, *self.bsdfs[bid])
+            elif c.tag == "emitter":
+                if c.get("type") != "area":
+                    self.fail(c, f"emitter {c.get('type')!r} on a shape is not supported (area only)")
+                rad = [x for x in c if x.get("name") == "radiance"]
+                if len(rad) != 1 or len(c) != 1:
+                    self.fail(c, "an area emitter is read with one property, 'radiance'")
+                radiance = self.rgb(rad[0])
+            elif n == "filename" and t in ("obj", "ply"):
+                filename = self.attr(c, "value")
+            elif n == "flip_normals":
+                flip = self.attr(c, "value") == "true"
+            elif n == "face_normals":
+                pass  # the solver's polygons are flat
+            else:
+                self.fail(c, f"shape property {n or c.tag!r} is not read")
+        if bsdf is None:
+            bsdf = ("default", [0.5, 0.5, 0.5], False)
+            self.bsdfs.setdefault("default", ([0.5, 0.5, 0.5], False))
+            self.notes.append(f"shape {name!r}: no BSDF, so Mitsuba's default (diffuse 0.5)")
+        if t == "rectangle":
+            loops = [(np.array([[-1.0, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]), [])]
+        elif t == "cube":
+            loops = [(v, []) for v in box_faces([0.0, 0.0, 0.0], [2.0, 2.0, 2.0]).values()]
+        elif t in ("obj", "ply"):
+            if filename is None:
+                self.fail(el, "needs a 'filename'")
+            loops = self.mesh(el, t, filename)
+        else:
+            self.fail(el, f"shape {t!r} is not supported (rectangle, cube, obj, ply)")
+        if not np.allclose(M, np.eye(4)):
+            if np.linalg.det(M[:3, :3]) == 0:
+                self.fail(el, "singular to_world transform")
+            # points by M; a mirroring transform reverses the winding, which keeps the front outside
+            mirror = np.linalg.det(M[:3, :3]) < 0
+
+            def tr(p):
+                q = p @ M[:3, :3].T + M[:3, 3]
+                return q[::-1] if mirror else q
+
+            loops = [(tr(o), [tr(h) for h in hs]) for o, hs in loops]
+        if flip:
+            loops = [(o[::-1], [h[::-1] for h in hs]) for o, hs in loops]
+        bid, refl, two = bsdf
+        return name, (bid, refl), radiance, loops, two
+
+    def mesh(self, el, t, filename):
+        f, data = _read_near(self.path, filename, self.allow_outside, f"mesh file {filename!r}", MAX_MESH_BYTES)
+        if t == "obj":
+            polys, _, notes = read_obj(f, data, with_materials=False)
+            self.notes += notes
+            return [(p, []) for _, _, p in polys]
+        import io
+
+        import trimesh
+
+        try:
+            m = trimesh.load(io.BytesIO(data), file_type="ply", force="mesh", process=False)
+        except Exception as e:  # trimesh raises many kinds
+            self.fail(el, f"cannot read {f}: {type(e).__name__}: {e}")
+        if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
+            self.fail(el, f"{f} has no faces")
+        return triangle_polygons(np.asarray(m.vertices, dtype=float), np.asarray(m.faces))

@@ -1,0 +1,197 @@
+"""Scene import: Mitsuba 3 XML and OBJ with MTL become scenes; export then import is the identity."""
+
+import math
+
+import numpy as np
+import pytest
+
+from radiosity.cli import main
+from radiosity.importer import import_scene, mesh_loops
+from radiosity.mitsuba_scene import export_xml
+from radiosity.scene import SceneError, builtin_scenes, load_scene, parse_scene
+
+
+@pytest.mark.parametrize("name", builtin_scenes())
+def test_export_then_import_gives_the_same_scene_hash(tmp_path, name):
+    """Every built-in scene, written as Mitsuba XML (PLY per surface) and read back, has the same
+    scene hash: names, materials, contours (vertex order and holes) and camera exact."""
+    s = load_scene(name)
+    xml = export_xml(s, tmp_path / f"{name}.xml", spp=4)
+    data, _ = import_scene(xml)
+    assert parse_scene(data, xml).digest == s.digest
+    # and through the command, which writes a TOML scene file
+    out = tmp_path / f"{name}.toml"
+    assert main(["import", str(xml), "--out", str(out)]) == 0
+    assert load_scene(out).digest == s.digest
+
+
+XML = """<?xml version="1.0"?>
+<scene version="3.0.0">
+  <default name="res" value="40"/>
+  <integrator type="path"/>
+  <bsdf type="diffuse" id="grey"><rgb name="reflectance" value="0.5, 0.4, 0.3"/></bsdf>
+  <bsdf type="twosided" id="card"><bsdf type="diffuse"><float name="reflectance" value="0.6"/></bsdf></bsdf>
+  <sensor type="perspective">
+    <float name="fov" value="30"/>
+    <string name="fov_axis" value="y"/>
+    <transform name="to_world"><lookat origin="0, 1, -6" target="0, 1, 0" up="0, 1, 0"/></transform>
+    <film type="hdrfilm"><integer name="width" value="$res"/><integer name="height" value="20"/></film>
+  </sensor>
+  <shape type="rectangle" id="floor">
+    <transform name="to_world">
+      <scale x="3" y="2"/><rotate x="1" angle="-90"/><translate y="0"/>
+    </transform>
+    <ref id="grey"/>
+  </shape>
+  <shape type="cube" id="block">
+    <transform name="to_world">
+      <scale value="0.25"/><rotate y="1" angle="30"/><translate value="0.5 0.25 0.5"/>
+    </transform>
+    <ref id="grey"/>
+  </shape>
+  <shape type="rectangle" id="card">
+    <transform name="to_world"><scale value="0.3"/><translate x="-1" y="0.8"/></transform>
+    <ref id="card"/>
+  </shape>
+  <shape type="rectangle" id="lamp">
+    <transform name="to_world"><scale value="0.2"/><rotate x="1" angle="90"/><translate y="2"/></transform>
+    <bsdf type="diffuse"><rgb name="reflectance" value="0.7"/></bsdf>
+    <emitter type="area"><rgb name="radiance" value="10, 9, 8"/></emitter>
+  </shape>
+</scene>
+"""
+
+
+def test_a_mitsuba_scene_imports_with_its_transforms_materials_and_camera(tmp_path):
+    """Transforms (scale, rotate, translate, composed in order), a two-sided BSDF (a back-facing
+    twin), an area emitter and a y-axis field of view give the polygons, normals, areas and camera
+    they must (to 1e-12)."""
+    f = tmp_path / "s.xml"
+    f.write_text(XML)
+    data, notes = import_scene(f)
+    s = parse_scene(data, f)
+    by = {x.name: x for x in s.surfaces}
+    # the floor: a 6 x 4 rectangle rotated to face +y
+    assert by["floor"].area == pytest.approx(24.0, rel=1e-12)
+    np.testing.assert_allclose(by["floor"].normal, [0, 1, 0], atol=1e-12)
+    # the cube: six faces of 0.5 x 0.5, outward, centred on (0.5, 0.25, 0.5)
+    faces = [x for x in s.surfaces if x.name.startswith("block.")]
+    assert len(faces) == 6
+    assert sum(x.area for x in faces) == pytest.approx(6 * 0.25, rel=1e-12)
+    for x in faces:
+        assert (x.outer.mean(axis=0) - [0.5, 0.25, 0.5]) @ x.normal == pytest.approx(0.25, rel=1e-12)
+    # two-sided: the card and its twin facing the other way, of the same material and no light
+    assert by["card.back"].normal @ by["card"].normal == pytest.approx(-1.0, abs=1e-12)
+    assert by["card"].material == by["card.back"].material == "card"
+    assert s.materials["card"].reflectance.tolist() == [0.6, 0.6, 0.6]
+    # the lamp: emits downwards, radiance as given
+    assert s.surface_index("lamp") in s.emitters
+    np.testing.assert_allclose(by["lamp"].normal, [0, -1, 0], atol=1e-12)
+    assert s.material_of(by["lamp"]).radiance.tolist() == [10, 9, 8]
+    # the camera: fov along y converted to the horizontal one, resolution with the default substituted
+    assert s.camera.resolution == (40, 20)
+    assert s.camera.fov == pytest.approx(math.degrees(2 * math.atan(math.tan(math.radians(15)) * 2)), rel=1e-12)
+    np.testing.assert_allclose(s.camera.target, [0, 1, 0])
+    assert any("integrator" in n for n in notes)
+
+
+@pytest.mark.parametrize("change, match", [
+    (('<shape type="cube" id="block">', '<shape type="sphere" id="block">'), "shape 'sphere' is not supported"),
+    (('<bsdf type="diffuse" id="grey">', '<bsdf type="conductor" id="grey">'), "BSDF 'conductor' is not supported"),
+    (('<integrator type="path"/>', '<emitter type="point"/>'), "emitter 'point' is not supported"),
+    (('<ref id="grey"/>\n  </shape>\n  <shape type="cube"', '<ref id="nothing"/>\n  </shape>\n  <shape type="cube"'),
+     "no BSDF defined"),
+    (('<float name="fov" value="30"/>', '<float name="fov" value="30"/><float name="aperture" value="1"/>'),
+     "sensor property 'aperture'"),
+    (('value="$res"', 'value="$width"'), "no <default>"),
+    (('<film type="hdrfilm">', '<film type="hdrfilm"><integer name="crop_width" value="4"/>'), "crop_width"),
+])
+def test_what_a_mitsuba_scene_holds_that_cannot_be_kept_is_an_error_naming_it(tmp_path, change, match):
+    f = tmp_path / "s.xml"
+    f.write_text(XML.replace(*change, 1))
+    with pytest.raises(SceneError, match=match) as e:
+        load_scene(f)
+    assert str(f) in str(e.value)
+
+
+OBJ = """# two quads and a triangle
+mtllib room.mtl
+v 0 0 0
+v 2 0 0
+v 2 0 2
+v 0 0 2
+v 0.5 1.5 0.5
+v 1.5 1.5 0.5
+v 1.5 1.5 1.5
+v 0.5 1.5 1.5
+vn 0 1 0
+vt 0 0
+o floor
+usemtl white
+f 1//1 4//1 3//1 2//1
+o light
+usemtl lamp
+f 5 6 7 8
+o shard
+usemtl white
+f -8 -7 -3
+"""
+MTL = """newmtl white
+Kd 0.8 0.7 0.6
+Ks 0.5 0.5 0.5
+Ns 10
+newmtl lamp
+Kd 0.5 0.5 0.5
+Ke 4 4 4
+"""
+
+
+def test_an_obj_with_its_mtl_imports_as_polygons_with_kd_and_ke(tmp_path):
+    """n-gons stay whole, usemtl picks the MTL material (Kd reflectance, Ke radiance), negative
+    indices count back; what is not read (Ks, Ns, vn, vt) is noted, never silent."""
+    (tmp_path / "room.obj").write_text(OBJ)
+    (tmp_path / "room.mtl").write_text(MTL)
+    data, notes = import_scene(tmp_path / "room.obj")
+    s = parse_scene(data, tmp_path / "room.obj")
+    by = {x.name: x for x in s.surfaces}
+    assert sorted(by) == ["floor.0", "light.0", "shard.0"]
+    assert by["floor.0"].area == pytest.approx(4.0, rel=1e-12)
+    np.testing.assert_allclose(by["floor.0"].normal, [0, 1, 0], atol=1e-12)
+    np.testing.assert_allclose(by["light.0"].normal, [0, -1, 0], atol=1e-12)
+    assert by["shard.0"].area == pytest.approx(math.sqrt(10) / 2, rel=1e-12)  # half |(2,0,0) x (1.5,1.5,0.5)|
+    assert s.materials["white"].reflectance.tolist() == [0.8, 0.7, 0.6]
+    assert s.material_of(by["light.0"]).radiance.tolist() == [4, 4, 4]
+    joined = " ".join(notes)
+    for word in ("Ks", "Ns", "'vn'", "'vt'", "camera"):
+        assert word in joined
+    # the scene's camera sees all of it
+    assert s.camera.target[2] == pytest.approx(1.0)
+
+
+def test_an_obj_statement_it_cannot_read_is_an_error_with_its_line(tmp_path):
+    (tmp_path / "a.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 0 1\ncurv 0 1 1 2\nf 1 2 3\n")
+    with pytest.raises(SceneError, match=r"line 4.*'curv'"):
+        import_scene(tmp_path / "a.obj")
+
+
+def test_mesh_loops_recovers_a_polygon_with_a_hole_from_its_triangles():
+    """The contours of a triangulated square with a square hole: one outer loop, one hole, exact
+    vertices, the outer counter-clockwise and the hole clockwise seen from the front."""
+    from radiosity.scene import Surface
+
+    outer = np.array([[0.0, 0, 0], [4, 0, 0], [4, 4, 0], [0, 4, 0]])
+    hole = np.array([[1.0, 1, 0], [1, 3, 0], [3, 3, 0], [3, 1, 0]])
+    s = Surface("x", "m", outer, [hole], "polygon")
+    v, f = s.loop_triangles()
+    assert len(v) == 8
+    (o, hs), = mesh_loops(v, f, s.normal)
+    np.testing.assert_array_equal(o, outer)
+    np.testing.assert_array_equal(hs[0], hole)
+
+
+def test_names_with_control_characters_are_refused():
+    doc = {"camera": {"origin": [0, 0, -3], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 40, "resolution": [8, 8]},
+           "materials": {"w": {"reflectance": [0.5, 0.5, 0.5], "radiance": [1, 1, 1]}},
+           "polygon": [{"name": "a\u0001b", "material": "w", "vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0]]}]}
+    with pytest.raises(SceneError, match="control characters"):
+        parse_scene(doc, "x.toml")
