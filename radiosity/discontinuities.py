@@ -723,22 +723,50 @@ def contact_segments(scene, k):
     Returns
     -------
     (m, 2, 3) float
+        In the order of the other surfaces, then of their contours and edges.
     """
-    s = scene.surfaces[k]
+    return contact_lines(scene)[k]
+
+
+def contact_lines(scene):
+    """:func:`contact_segments` of every surface, found once per scene (cached on it) through a
+    k-d tree of the edges' midpoints: a surface tests only the edges whose midpoint lies in its
+    bounding sphere, so the search grows as ``n log n`` with the surfaces, not ``n**2``.
+
+    Returns
+    -------
+    list of (m, 2, 3) float, one per surface
+    """
+    if scene._contacts is not None:
+        return scene._contacts
+    from scipy.spatial import cKDTree
+
     eps = tol.contact * scene.diagonal
-    out = []
-    o2 = s.outer_2d()
-    holes = s.holes_2d()
+    a, b, owner = [], [], []
     for j, t in enumerate(scene.surfaces):
-        if j == k or abs(abs(float(t.normal @ s.normal)) - 1) < 1e-9:
-            continue  # parallel surfaces touch along no edge of theirs on this one
         for c in [t.outer] + list(t.holes):
-            a, b = c, np.roll(c, -1, axis=0)
-            da, db = (a - s.outer[0]) @ s.normal, (b - s.outer[0]) @ s.normal
-            for i in np.nonzero((np.abs(da) < eps) & (np.abs(db) < eps))[0]:
-                mid = geo.to_2d(0.5 * (a[i] + b[i])[None], s.frame)
-                inside = geo.points_in_contour(mid, o2)[0] and \
-                    not any(geo.points_in_contour(mid, hh)[0] for hh in holes)
-                if inside:
-                    out.append((a[i], b[i]))
-    return np.array(out).reshape(-1, 2, 3)
+            a.append(c)
+            b.append(np.roll(c, -1, axis=0))
+            owner.append(np.full(len(c), j))
+    a, b, owner = np.concatenate(a), np.concatenate(b), np.concatenate(owner)
+    normals = np.array([t.normal for t in scene.surfaces])
+    tree = cKDTree(0.5 * (a + b))
+    out = []
+    for k, s in enumerate(scene.surfaces):
+        pts = np.concatenate([s.outer] + list(s.holes))
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        radius = float(np.linalg.norm(pts - centre, axis=1).max()) + eps
+        cand = np.sort(np.asarray(tree.query_ball_point(centre, radius), dtype=np.int64))
+        # parallel surfaces touch along no edge of theirs on this one
+        cand = cand[(owner[cand] != k) & (np.abs(np.abs(normals[owner[cand]] @ s.normal) - 1) >= 1e-9)]
+        da, db = (a[cand] - s.outer[0]) @ s.normal, (b[cand] - s.outer[0]) @ s.normal
+        cand = cand[(np.abs(da) < eps) & (np.abs(db) < eps)]
+        if len(cand):
+            mid = geo.to_2d(0.5 * (a[cand] + b[cand]), s.frame)
+            inside = geo.points_in_contour(mid, s.outer_2d())
+            for hh in s.holes_2d():
+                inside &= ~geo.points_in_contour(mid, hh)
+            cand = cand[inside]
+        out.append(np.stack([a[cand], b[cand]], axis=1).reshape(-1, 2, 3))
+    scene._contacts = out
+    return out

@@ -221,7 +221,33 @@ def contours_intersect(a, b):
     b = np.asarray(b, dtype=float)
     a1 = np.roll(a, -1, axis=0)
     b1 = np.roll(b, -1, axis=0)
-    return bool(_segments_cross(a[:, None], a1[:, None], b[None, :], b1[None, :]).any())
+    if len(a) * len(b) <= 1 << 16:
+        return bool(_segments_cross(a[:, None], a1[:, None], b[None, :], b1[None, :]).any())
+    # many edges: a sweep along x (as in contour_self_intersections), only pairs whose padded
+    # boxes meet are tested
+    scale = max(float(np.abs(a).max(initial=0.0)), float(np.abs(b).max(initial=0.0)))
+    pad = tol.merge * scale + 1e-12
+    p, q = np.concatenate([a, b]), np.concatenate([a1, b1])
+    side = np.r_[np.zeros(len(a), bool), np.ones(len(b), bool)]
+    lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
+    order = np.argsort(lo[:, 0], kind="stable")
+    lo_s = lo[order, 0]
+    reach = np.searchsorted(lo_s, hi[order, 0], side="right")
+    n, step = len(p), 256
+    for s0 in range(0, n, step):
+        s1 = min(s0 + step, n)
+        end = int(reach[s0:s1].max(initial=s1))
+        if end <= s0 + 1:
+            continue
+        ip = np.arange(s0, s1)[:, None]
+        jp = np.arange(s0 + 1, end)[None, :]
+        ii, jj = np.nonzero((jp > ip) & (jp < reach[s0:s1, None]))
+        i, j = order[ip[ii, 0]], order[jp[0, jj]]
+        keep = (side[i] != side[j]) & np.all(lo[i] <= hi[j], axis=1) & np.all(hi[i] >= lo[j], axis=1)
+        i, j = i[keep], j[keep]
+        if len(i) and _segments_cross(p[i], q[i], p[j], q[j], scale).any():
+            return True
+    return False
 
 
 def points_in_contour(points, contour):
@@ -364,6 +390,76 @@ def convex_pieces_2d(outer, holes=()):
             keep.append(3)
         poly = poly[keep]
         if len(poly) >= 3 and signed_area_2d(poly) > tol.area * scale * scale:
+            out.append(poly)
+    return out
+
+
+def convex_pieces_hm(outer, holes=()):
+    """Convex pieces of a 2D polygon with holes by Hertel and Mehlhorn's method: a triangulation
+    on the contours' own vertices (manifold3d's), then every diagonal whose removal leaves both
+    its ends convex is removed, in one pass (at most four times the fewest convex pieces). Each
+    removal is a constant-time splice of a half-edge structure, so the whole is as fast as the
+    triangulation, ``O(n log n)``, where :func:`convex_pieces_2d`'s slabs are ``O(n**2)``.
+
+    Parameters
+    ----------
+    outer : (n, 2) float
+        Counter-clockwise.
+    holes : sequence of (k, 2) float
+        Clockwise.
+
+    Returns
+    -------
+    list of (k, 2) float
+        Counter-clockwise convex pieces, on the input vertices (no vertex added).
+    """
+    import manifold3d
+
+    contours = [np.asarray(outer, dtype=float)] + [np.asarray(h, dtype=float) for h in holes]
+    P = np.concatenate(contours)
+    tris = np.asarray(manifold3d.triangulate(contours), dtype=np.int64)
+    if len(tris) == 0:
+        return []
+    n = len(P)
+    # half-edges of the triangles: 3 t + c runs tris[t, c] -> tris[t, c + 1]
+    src = tris.reshape(-1)
+    dst = np.roll(tris, -1, axis=1).reshape(-1)
+    H = len(src)
+    nxt = (np.arange(H) // 3) * 3 + (np.arange(H) % 3 + 1) % 3
+    prv = (np.arange(H) // 3) * 3 + (np.arange(H) % 3 + 2) % 3
+    key = {int(k): h for h, k in enumerate((src * n + dst).tolist())}
+    twin = np.array([key.get(int(d) * n + int(s_), -1) for s_, d in zip(src.tolist(), dst.tolist())])
+    alive = np.ones(H, dtype=bool)
+    def convex_at(h_in, h_out):
+        # the turn at the shared vertex, its sine down to rounding (straight counts as convex)
+        a, b, c = P[src[h_in]], P[dst[h_in]], P[dst[h_out]]
+        cr = (b[0] - a[0]) * (c[1] - b[1]) - (b[1] - a[1]) * (c[0] - b[0])
+        return cr >= -1e-12 * math.hypot(*(b - a)) * math.hypot(*(c - b))
+
+    for h in range(H):
+        t = twin[h]
+        if t < h or not alive[h]:
+            continue  # each diagonal once (boundary edges have no twin)
+        # removing h (u -> v) and t (v -> u): at u the merged face runs prv[h] then nxt[t], at v
+        # prv[t] then nxt[h]
+        if convex_at(prv[h], nxt[t]) and convex_at(prv[t], nxt[h]):
+            a, b, c, d = prv[h], nxt[t], prv[t], nxt[h]
+            nxt[a], prv[b] = b, a
+            nxt[c], prv[d] = d, c
+            alive[h] = alive[t] = False
+    out = []
+    seen = ~alive
+    for h in range(H):
+        if seen[h]:
+            continue
+        loop = []
+        g = h
+        while not seen[g]:
+            seen[g] = True
+            loop.append(src[g])
+            g = nxt[g]
+        poly = P[loop]
+        if len(poly) >= 3 and signed_area_2d(poly) > 0:
             out.append(poly)
     return out
 

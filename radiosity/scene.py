@@ -39,6 +39,8 @@ SCENE_DIR = package_path("radiosity.scenes")
 BOX_FACES = ("top", "bottom", "left", "right", "front", "back")
 #: convex decomposition tries at most this many slab directions (a polygon's longest edges')
 SLAB_DIRECTIONS = 24
+#: polygons of more vertices are cut into convex pieces by Hertel and Mehlhorn's method
+HM_VERTICES = 64
 MAX_POLYGON_VERTICES = 50_000  #: vertices of one polygon, holes included
 
 
@@ -113,6 +115,12 @@ class Surface:
         of the polygon's edges as the one giving the fewest pieces, and among
         those the largest smallest angle.
         """
+        if self._pieces is None and len(self.outer) + sum(len(h) for h in self.holes) > HM_VERTICES:
+            # many vertices: one Hertel-Mehlhorn decomposition (O(n log n)) instead of slabs
+            # (O(n^2) per direction tried)
+            frame = self.frame
+            pieces = geo.convex_pieces_hm(geo.to_2d(self.outer, frame), [geo.to_2d(h, frame) for h in self.holes])
+            self._pieces = [geo.to_3d(p, frame) for p in pieces]
         if self._pieces is None:
             best = None
             contours = [self.outer] + list(self.holes)
@@ -178,6 +186,7 @@ class Scene:
     camera: Camera
     digest: str = ""
     _piece_arrays: tuple = field(init=False, default=None, repr=False, compare=False)
+    _contacts: list = field(init=False, default=None, repr=False, compare=False)
 
     def material_of(self, surface) -> Material:
         return self.materials[surface.material]
@@ -410,19 +419,27 @@ class _Parser:
         normals = np.array([x[0] for x in info])
         lo = np.array([x[2] for x in info])
         hi = np.array([x[3] for x in info])
-        for i, s in enumerate(surfaces):
-            n, d, _, _, diam = info[i]
-            j = np.arange(i + 1, len(surfaces))
-            pad = tol.planarity * diam
+        diam = np.array([x[4] for x in info])
+        # sweep along x: of two surfaces whose boxes meet, the one starting later starts within the
+        # other's x-extent (padded by the largest tolerance): each surface is tested against those
+        # after it in the order of their starts, up to its own end, found by bisection
+        pad_max = tol.planarity * float(diam.max())
+        order = np.argsort(lo[:, 0], kind="stable")
+        starts = lo[order, 0]
+        for p, i in enumerate(order):
+            s = surfaces[i]
+            n, d, _, _, dm = info[i]
+            j = np.sort(order[p + 1:np.searchsorted(starts, hi[i, 0] + pad_max, side="right")])
+            pad = tol.planarity * np.maximum(dm, diam[j])[:, None]
             cand = j[(normals[j] @ n > 1 - 1e-9)
                      & np.all(lo[j] <= hi[i] + pad, axis=1) & np.all(hi[j] >= lo[i] - pad, axis=1)]
             for k in cand:
                 t = surfaces[k]
-                if np.abs(t.outer @ n - d).max() > tol.planarity * max(diam, info[k][4]):
+                if np.abs(t.outer @ n - d).max() > tol.planarity * max(dm, info[k][4]):
                     continue
                 frame = geo.plane_frame(n, s.outer[0], s.outer[1] - s.outer[0])
                 o2 = geo.to_2d(s.outer, frame).min(axis=0)
-                a = (_section(s, frame, o2, diam) ^ _section(t, frame, o2, diam)).area() * diam * diam
+                a = (_section(s, frame, o2, dm) ^ _section(t, frame, o2, dm)).area() * dm * dm
                 if a > tol.area_overlap * min(s.area, t.area):
                     self.fail(f"surfaces {s.name!r} and {t.name!r}",
                               f"overlap in one plane, facing the same way (over {a:.4g}, "
@@ -536,7 +553,8 @@ class _Parser:
             h2 = geo.to_2d(hole, frame)
             if geo.contour_self_intersections(h2):
                 self.fail(obj, f"hole {h} is a self-intersecting contour")
-            if geo.contours_intersect(o2, h2) or not geo.points_in_contour(h2, o2).all():
+            # contours that do not meet: one vertex of the hole tells on which side it all lies
+            if geo.contours_intersect(o2, h2) or not geo.points_in_contour(h2[:1], o2).all():
                 self.fail(obj, f"hole {h} is not strictly inside the polygon")
             for g, other in enumerate(h2s):
                 if geo.contours_intersect(other, h2) or geo.points_in_contour(h2[:1], other).any() \

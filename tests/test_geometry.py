@@ -107,3 +107,29 @@ def test_convex_pieces_2d_cut_through_vertices():
         gap = np.abs(p[:, 0][:, None] - xs[None, :]).min(axis=1)
         assert gap.max() <= 1e-12 * 220, p
     assert sum(geo.signed_area_2d(p) for p in pieces) == pytest.approx(6784.0, rel=1e-12)
+
+
+def test_hertel_mehlhorn_pieces_are_convex_cover_the_area_and_are_few():
+    """A comb (r reflex vertices) and an annulus: every piece convex and counter-clockwise, on the
+    input's vertices only, the areas summing to the polygon's within 1e-12; the comb in at most
+    2 r + 4 pieces (Hertel and Mehlhorn: at most four times the fewest, which is at least r / 2 + 1)."""
+    teeth = 300
+    xs = np.linspace(-1, 1, 2 * teeth + 1)
+    top = []
+    for k in range(teeth):
+        top += [[xs[2 * k], 0.9], [xs[2 * k + 1], 0.9], [xs[2 * k + 1], 0.0], [xs[2 * k + 2], 0.0]]
+    comb = np.array([[-1.0, -1.0], [1.0, -1.0]] + top[::-1])
+    assert geo.signed_area_2d(comb) > 0
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    ring = (np.c_[np.cos(t), np.sin(t)], [0.4 * np.c_[np.cos(t), -np.sin(t)]])
+    for outer, holes in ((comb, []), ring):
+        pieces = geo.convex_pieces_hm(outer, holes)
+        verts = {tuple(v) for c in [outer] + holes for v in c}
+        for p in pieces:
+            assert geo.signed_area_2d(p) > 0 and geo.is_convex_2d(p)
+            assert all(tuple(v) in verts for v in p)
+        area = geo.signed_area_2d(outer) + sum(geo.signed_area_2d(h) for h in holes)
+        assert sum(geo.signed_area_2d(p) for p in pieces) == pytest.approx(area, rel=1e-12)
+    e = np.roll(comb, -1, axis=0) - comb
+    reflex = int(((e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]) < 0).sum())
+    assert len(geo.convex_pieces_hm(comb)) <= 2 * reflex + 4

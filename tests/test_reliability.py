@@ -425,10 +425,10 @@ def test_names_are_escaped_in_the_report_and_the_export(tmp_path):
 # -- sizes ---------------------------------------------------------------------------------------------------
 
 def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
-    """A 10,000-vertex convex polygon is validated, and a 2,000-vertex non-convex one (a comb)
+    """A 10,000-vertex convex polygon is validated, and a 20,000-vertex non-convex one (a comb)
     validated and cut into convex pieces covering its area, each within 20 s (measured: about 1 s
-    each; they took 38 s and an out-of-memory kill, and about 40 minutes); one of 50,001 vertices is
-    refused with the limit."""
+    and 3 s; at 2,000 teeth vertices they once took 38 s and an out-of-memory kill, and about 40
+    minutes); one of 50,001 vertices is refused with the limit."""
     t = np.linspace(0, 2 * np.pi, 10000, endpoint=False)
     circle = np.stack([np.cos(t), np.zeros_like(t), -np.sin(t)], axis=1)
     doc = _doc()
@@ -436,7 +436,7 @@ def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
     t0 = time.perf_counter()
     s = parse_scene(doc, "circle.toml")
     assert time.perf_counter() - t0 < 20
-    teeth = 500
+    teeth = 5000
     xs = np.linspace(-1, 1, 2 * teeth + 1)
     top = []
     for k in range(teeth):
@@ -455,7 +455,8 @@ def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
 
     area = sum(float(np.linalg.norm(geo.area_vector(p))) for p in pieces)
     assert area == pytest.approx(s.surfaces[0].area, rel=1e-9)
-    assert len(s.surfaces[0].outer) >= 2000
+    assert len(s.surfaces[0].outer) >= 20000
+    assert all(geo.is_convex_2d(geo.to_2d(p, s.surfaces[0].frame)) for p in pieces)
     t = np.linspace(0, 2 * np.pi, 50001, endpoint=False)
     doc["polygon"][0]["vertices"] = np.stack([np.cos(t), np.zeros_like(t), -np.sin(t)], axis=1).tolist()
     with pytest.raises(SceneError, match="50,001 vertices, over the limit of 50,000"):

@@ -1,0 +1,139 @@
+"""Scaling benchmark: time, peak memory and links against polygon count.
+
+    .venv/bin/python benchmarks/scaling.py [--boxes 4,16,64,...] [--mesher uniform] [--timeout S]
+        [--json PATH]
+
+The scene: a 10 m x 3 m x 10 m room lit by one 1 m square ceiling light, with ``n`` boxes
+(five faces each: they stand on the floor) in a jittered grid on its floor, so a scene has
+``7 + 5 n`` polygons. Each size runs in its own process (``--one N``) at default settings
+through the whole pipeline (mesh, solve, quadratic display, render at 128 x 128), under a
+wall-clock limit; the sizes go up until one is refused (the solver's up-front memory check),
+runs out of time, or is killed. Prints one row per size and the fitted exponent of links (and
+of time) against polygons over the sizes that finished.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+os.environ.setdefault("RADIOSITY_PROGRESS", "0")
+
+ROOM = (10000.0, 3000.0, 10000.0)  # x, y (up), z in mm
+
+
+def room_with_boxes(n, seed=0):
+    """The scene data (for :func:`radiosity.scene.parse_scene`) of the room with ``n`` boxes."""
+    rng = np.random.default_rng(seed)
+    X, Y, Z = ROOM
+    walls = [
+        ("floor", [[X, 0, 0], [0, 0, 0], [0, 0, Z], [X, 0, Z]]),
+        ("ceiling", [[X, Y, 0], [X, Y, Z], [0, Y, Z], [0, Y, 0]]),
+        ("back", [[X, 0, Z], [0, 0, Z], [0, Y, Z], [X, Y, Z]]),
+        ("front", [[0, 0, 0], [X, 0, 0], [X, Y, 0], [0, Y, 0]]),
+        ("left", [[0, 0, Z], [0, 0, 0], [0, Y, 0], [0, Y, Z]]),
+        ("right", [[X, 0, 0], [X, 0, Z], [X, Y, Z], [X, Y, 0]]),
+    ]
+    c, h = X / 2, 500.0
+    light = [[c + h, Y - 1, c - h], [c + h, Y - 1, c + h], [c - h, Y - 1, c + h], [c - h, Y - 1, c - h]]
+    polys = [{"name": k, "material": "white", "vertices": v} for k, v in walls]
+    polys.append({"name": "light", "material": "lamp", "vertices": light})
+    boxes = []
+    g = max(1, math.ceil(math.sqrt(n)))
+    cell = 0.9 * X / g
+    for k in range(n):
+        i, j = divmod(k, g)
+        size = rng.uniform(0.25, 0.6, 3) * cell * np.array([1.0, 0.0, 1.0])
+        size += np.array([0, 1, 0]) * rng.uniform(200, 900)  # the height
+        cx = 0.05 * X + (i + 0.5) * cell + rng.uniform(-0.1, 0.1) * cell
+        cz = 0.05 * Z + (j + 0.5) * cell + rng.uniform(-0.1, 0.1) * cell
+        boxes.append({"name": f"box{k}", "material": "grey", "center": [cx, size[1] / 2, cz], "size": size.tolist(),
+                      "rotate_y": float(rng.uniform(0, 90)), "faces": ["top", "left", "right", "front", "back"]})
+    return {"camera": {"origin": [X / 2, 1600.0, -6000.0], "target": [X / 2, 800.0, Z / 2], "up": [0, 1, 0],
+                       "fov": 60.0, "resolution": [128, 128]},
+            "materials": {"white": {"reflectance": [0.7, 0.7, 0.7]}, "grey": {"reflectance": [0.5, 0.45, 0.4]},
+                          "lamp": {"reflectance": [0.7, 0.7, 0.7], "radiance": [20.0, 20.0, 20.0]}},
+            "polygon": polys, "box": boxes}
+
+
+def one(n, mesher):
+    """Run one size; prints one JSON line."""
+    from radiosity.limits import SizeError
+    from radiosity.pipeline import run
+    from radiosity.scene import parse_scene
+    from radiosity.stats import MemoryMeter
+
+    meter = MemoryMeter()
+    t0 = time.perf_counter()
+    scene = parse_scene(room_with_boxes(n), f"room-{n}-boxes.toml")
+    t_load = time.perf_counter() - t0
+    row = {"boxes": n, "polygons": len(scene.surfaces), "load_s": round(t_load, 2)}
+    try:
+        r = run(scene, mesher, progress=False)
+    except SizeError as e:
+        row.update(status="refused", reason=str(e), total_s=round(time.perf_counter() - t0, 1))
+        print(json.dumps(row), flush=True)
+        return
+    st = r.stats
+    row.update(status="ok", elements=st.solve.elements, links=st.solve.links,
+               initial_links=getattr(st.solve, "initial_links", None), total_s=round(time.perf_counter() - t0, 1),
+               peak_mb=round(meter.stats().run_peak_rss_mb))
+    print(json.dumps(row), flush=True)
+
+
+def fit(x, y):
+    """Slope of log y over log x."""
+    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--boxes", default="4,16,32,64,128,256")
+    ap.add_argument("--mesher", default="uniform")
+    ap.add_argument("--timeout", type=float, default=300.0)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.one is not None:
+        one(args.one, args.mesher)
+        return
+    rows = []
+    print(f"{'boxes':>6} {'polygons':>8} {'elements':>9} {'links':>10} {'time s':>8} {'peak MB':>8}  status")
+    for n in (int(x) for x in args.boxes.split(",")):
+        cmd = [sys.executable, __file__, "--one", str(n), "--mesher", args.mesher]
+        t0 = time.perf_counter()
+        try:
+            p = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout)
+            lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+            row = json.loads(lines[-1]) if lines else {
+                "boxes": n, "polygons": 7 + 5 * n, "status": f"failed (exit {p.returncode}): {p.stderr.strip()[-200:]}"}
+        except subprocess.TimeoutExpired:
+            row = {"boxes": n, "polygons": 7 + 5 * n, "status": f"over {args.timeout:.0f} s",
+                   "total_s": round(time.perf_counter() - t0, 1)}
+        rows.append(row)
+        print(f"{row['boxes']:>6} {row['polygons']:>8} {row.get('elements', ''):>9} {row.get('links', ''):>10} "
+              f"{row.get('total_s', ''):>8} {row.get('peak_mb', ''):>8}  {row['status']}", flush=True)
+        if row["status"] != "ok":
+            if "reason" in row:
+                print(f"        {row['reason']}")
+            break
+    ok = [r for r in rows if r["status"] == "ok"]
+    if len(ok) >= 3:
+        P = [r["polygons"] for r in ok]
+        e_links, e_time = fit(P, [r["links"] for r in ok]), fit(P, [r["total_s"] for r in ok])
+        print(f"fitted exponents over {P[0]}..{P[-1]} polygons: links ~ polygons^{e_links:.2f}, "
+              f"time ~ polygons^{e_time:.2f}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
