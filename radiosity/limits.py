@@ -36,6 +36,13 @@ def initial_pairs(h):
 
 
 
+#: the solver evaluates candidate links in blocks of this many pairs (each holds its rays' end
+#: points and its quadrature, a few kB)
+EVAL_BLOCK = 1 << 17
+#: the last gather measures visibility again in blocks of this many pairs when it has more
+REGATHER_BLOCK = 1 << 21
+
+
 class SizeError(RuntimeError):
     """A solve would need more memory than the machine has (said before the work starts)."""
 

@@ -49,7 +49,7 @@ from .collocation import (
     sampled_visibility,
 )
 from .formfactor import element_form_factors, point_to_polygons, quadrature
-from .limits import check_initial_links, facing, initial_pairs
+from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
@@ -205,10 +205,14 @@ class _Solver:
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
-        """Form factors both ways and visible fractions of pairs ``(i, j)``.
+        """Form factors both ways and visible fractions of pairs ``(i, j)``, in blocks of
+        :data:`~radiosity.limits.EVAL_BLOCK` pairs (the memory held is that of one block)."""
+        parts = [self._evaluate(i[a:a + EVAL_BLOCK], j[a:a + EVAL_BLOCK]) for a in range(0, max(len(i), 1), EVAL_BLOCK)]
+        return parts[0] if len(parts) == 1 else {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
-        The shadow rays are launched first; the form factors are computed while they trace.
-        """
+    def _evaluate(self, i, j):
+        """:meth:`evaluate` of one block. The shadow rays are launched first; the form factors
+        are computed while they trace."""
         h, R = self.h, self.opt.rays_per_link
         # Shadow rays between stratified jittered points of both elements
         rng = np.random.default_rng([self.opt.seed, self.round, self.evaluated])
@@ -607,10 +611,11 @@ class _Solver:
             # under an occluder sees less of the room than its ancestor's mean)
             R = regather_rays(self.opt.rays_per_link)
             rng = np.random.default_rng([self.opt.seed, 0x5EED, self.round])
-            li = leaves[lr[redo]]
-            o = node_samples(h, li, R, rng)
-            v = v.copy()
-            v[redo] = self.uncover(sampled_visibility(self.vis, h, o, h.normal[li], sc[redo], R, rng), li, sc[redo])
+            v, todo = v.copy(), np.nonzero(redo)[0]
+            for k in (todo[a:a + REGATHER_BLOCK] for a in range(0, len(todo), REGATHER_BLOCK)):
+                li = leaves[lr[k]]
+                o = node_samples(h, li, R, rng)
+                v[k] = self.uncover(sampled_visibility(self.vis, h, o, h.normal[li], sc[k], R, rng), li, sc[k])
         e = self.node_exposure()
         w = np.clip(v, 0.0, 1.0) * e[sc]
         self.gather_pairs = (leaves, lr, sc, w)
