@@ -1,0 +1,62 @@
+"""The passes over all surfaces that large scenes need sub-quadratic (contact lines through a k-d
+tree, the coplanar-overlap check by a sweep) give the answers of the all-pairs ones."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from radiosity import geometry as geo
+from radiosity.discontinuities import contact_lines
+from radiosity.scene import SceneError, parse_scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from scaling import room_with_boxes  # noqa: E402
+
+
+def _brute_contacts(scene, k, eps):
+    s = scene.surfaces[k]
+    out = []
+    for j, t in enumerate(scene.surfaces):
+        if j == k or abs(abs(float(t.normal @ s.normal)) - 1) < 1e-9:
+            continue
+        for c in [t.outer] + list(t.holes):
+            for a, b in zip(c, np.roll(c, -1, axis=0)):
+                if abs((a - s.outer[0]) @ s.normal) < eps and abs((b - s.outer[0]) @ s.normal) < eps:
+                    mid = geo.to_2d(0.5 * (a + b)[None], s.frame)
+                    if geo.points_in_contour(mid, s.outer_2d())[0]:
+                        out.append((a, b))
+    return np.array(out).reshape(-1, 2, 3)
+
+
+def test_contact_lines_of_boxes_on_a_floor_are_their_bottom_edges():
+    """64 five-faced boxes standing on a floor: the floor's contact lines inside it are the 4 bottom
+    edges of each box (256; the walls' feet lie on its rim), and every surface's lines equal the
+    all-pairs search's, in the same order."""
+    from radiosity.tolerances import tol
+
+    scene = parse_scene(room_with_boxes(64), "room.toml")
+    lines = contact_lines(scene)
+    floor = scene.surface_index("floor")
+    mid = 0.5 * (lines[floor][:, 0] + lines[floor][:, 1])
+    inside = np.all((mid[:, [0, 2]] > 1.0) & (mid[:, [0, 2]] < 9999.0), axis=1)  # off the walls' feet
+    assert int(inside.sum()) == 4 * 64
+    np.testing.assert_allclose(lines[floor][..., 1], 0.0, atol=1e-9)
+    eps = tol.contact * scene.diagonal
+    for k in range(len(scene.surfaces)):
+        np.testing.assert_array_equal(lines[k], _brute_contacts(scene, k, eps))
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_an_overlap_is_found_whichever_of_the_two_starts_first(flip):
+    """Two coplanar same-facing squares overlapping by a quarter, among many apart: refused, whether
+    the one listed first starts left or right of the other (the sweep pairs them either way)."""
+    doc = room_with_boxes(4)
+    a = [[1000.0, 1500, 1], [2000, 1500, 1], [2000, 2500, 1], [1000, 2500, 1]]
+    b = [[1500.0, 2000, 1], [2500, 2000, 1], [2500, 3000 - 100, 1], [1500, 3000 - 100, 1]]
+    first, second = (b, a) if flip else (a, b)
+    doc["polygon"] += [{"name": "p", "material": "white", "vertices": first},
+                       {"name": "q", "material": "white", "vertices": second}]
+    with pytest.raises(SceneError, match="overlap in one plane"):
+        parse_scene(doc, "room.toml")
