@@ -219,9 +219,12 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     del d
     o = origins + vis.offset * onormals[:, None, :]
     y += vis.offset * h.normal[src][:, None, :]
-    # every ray is traced (nearly all run front to front, and selecting them costs more than
-    # tracing the rest); those that do not are counted as blocked
-    occ = vis.occluded(o.reshape(-1, 3), y.reshape(-1, 3)).reshape(ok.shape)
+    # the rays that run front to front, picked by flat index (a boolean mask over (k, R, 3) costs
+    # several times more); the others are blocked
+    sel = np.flatnonzero(ok)
+    occ = np.ones(ok.size, dtype=bool)
+    occ[sel] = vis.occluded(np.take(o.reshape(-1, 3), sel, axis=0), np.take(y.reshape(-1, 3), sel, axis=0))
+    occ = occ.reshape(ok.shape)
     nok = ok.sum(axis=1)
     return np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
 

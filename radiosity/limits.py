@@ -47,10 +47,11 @@ class SizeError(RuntimeError):
     """A solve would need more memory than the machine has (said before the work starts)."""
 
 
-#: memory per initial link, for the up-front estimate: the Vega room's uniform solve grows by 194 MB
-#: over its 95,886 links (about 2 kB each, `radiosity compare`'s memory column); doubled for the
-#: temporaries of evaluating a batch
-BYTES_PER_LINK = 4096
+#: memory per initial link, for the up-front estimate: `benchmarks/scaling.py` measures about 430 B
+#: per link, everything included (the peak resident set over the 27-polygon scene's, 2,976 MB
+#: against 495 MB for 6.0 million links at 5,007 polygons); with a margin of 2.4 for the
+#: refinement's growth and its temporaries
+BYTES_PER_LINK = 1024
 
 
 def available_memory():
