@@ -10,6 +10,8 @@ import signal
 import sys
 from pathlib import Path
 
+from .interrupts import Interrupted, deliver
+
 
 def _resolution(text):
     try:
@@ -437,31 +439,25 @@ def build_parser():
     return p
 
 
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM arrived."""
-
-
 _INTERRUPTED = []  # the signals received by this process's main()
 
 
 def _on_signal(signum, frame):
     _INTERRUPTED.append(signal.Signals(signum).name)
-    raise Interrupted(signal.Signals(signum).name)
+    deliver(signal.Signals(signum).name)
 
 
-def main(argv=None):
+def main(argv=None, _restore_signals=True):
     """Run one command; returns its exit status (0 done, 1 a variant failed, 2 a named error,
     130 interrupted by SIGINT or SIGTERM)."""
     import warnings
 
-    from .importer import ImportNote
-
     previous = {}
     _INTERRUPTED.clear()
-    shown = warnings.showwarning
+    shown = warnings.showwarning  # (no import here: the signal handlers must come early)
 
     def show(message, category, filename, lineno, file=None, line=None):
-        if issubclass(category, ImportNote):
+        if category.__name__ == "ImportNote":  # radiosity.importer's notes, said plainly
             print(f"radiosity: note: {message}", file=sys.stderr)
         else:
             shown(message, category, filename, lineno, file, line)
@@ -486,9 +482,13 @@ def main(argv=None):
             try:
                 return args.func(args)
             except errors as e:
+                if _INTERRUPTED:
+                    raise  # a signal broke what failed (Mitsuba's start-up, say): an interruption
                 print(f"radiosity: error: {e}", file=sys.stderr)
                 return 2
             except OSError as e:  # writing: a full disk, a folder removed meanwhile
+                if _INTERRUPTED:
+                    raise
                 print(f"radiosity: error: {e.filename or ''}: {e.strerror or e}", file=sys.stderr)
                 return 2
         except BaseException as e:
@@ -502,20 +502,27 @@ def main(argv=None):
             return 130
     finally:
         warnings.showwarning = shown
-        for sig, h in previous.items():
+        for sig, h in previous.items() if _restore_signals else ():
             with contextlib.suppress(ValueError, TypeError):
                 signal.signal(sig, h)
 
 
 def entry():
-    """The console script: :func:`main`, then a hard exit (Mitsuba's and Dr.Jit's teardown after an
-    interruption can abort the process; every output is already complete or absent)."""
-    code = main()
-    if code == 130:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
-    sys.exit(code)
+    """The console script: :func:`main`, then a hard exit. Every output is already complete or
+    absent by then; Mitsuba's and Dr.Jit's teardown takes time (a signal during it would kill the
+    process with no word) and, after an interruption, can abort it. A signal that arrives once
+    the command has returned changes nothing but the status (130)."""
+    try:
+        code = main(_restore_signals=False)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+    except Interrupted:
+        code = 130
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 if __name__ == "__main__":

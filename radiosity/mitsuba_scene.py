@@ -14,6 +14,7 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from .interrupts import native
 from .io import atomic_path, write_ply
 
 FILTER = "box"
@@ -114,7 +115,8 @@ def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None):
         if m.emissive:
             em = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": m.radiance.tolist()}})
         d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=diffuse(mi, m.reflectance), emitter=em)
-    return mi.load_dict(d)
+    with native():
+        return mi.load_dict(d)
 
 
 def geometry_scene(mi, scene):
@@ -123,7 +125,8 @@ def geometry_scene(mi, scene):
     black = diffuse(mi, [0.0, 0.0, 0.0])
     for i, (name, v, f) in enumerate(surface_triangles(scene)):
         d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=black)
-    return mi.load_dict(d)
+    with native():
+        return mi.load_dict(d)
 
 
 def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_radiance=None, spp=16,
@@ -147,9 +150,10 @@ def render(mi, mscene, *, seed=0, spp=None):
     """Render synchronously, ``-> (h, w, 3) float32``."""
     import drjit as dr
 
-    img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0)
-    out = np.array(img, dtype=np.float32)
-    dr.sync_thread()
+    with native():  # a signal waits for the pass (radiosity.interrupts)
+        img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0)
+        out = np.array(img, dtype=np.float32)
+        dr.sync_thread()
     return out[..., :3]
 
 

@@ -60,3 +60,36 @@ def test_an_overlap_is_found_whichever_of_the_two_starts_first(flip):
                        {"name": "q", "material": "white", "vertices": second}]
     with pytest.raises(SceneError, match="overlap in one plane"):
         parse_scene(doc, "room.toml")
+
+
+@pytest.mark.slow
+def test_a_closed_box_of_a_thousand_polygons_gives_the_closed_form():
+    """A closed unit cube whose faces are each 13 x 13 small squares (1,014 polygons, all facing
+    inward, uniform reflectance 0.5 and emission): B = E / (1 - rho) on every leaf within 0.5 %,
+    at default settings, through the same path as any scene of that size."""
+    import math
+
+    from radiosity.meshers import build_mesh
+    from radiosity.solver import solve
+
+    n = 13
+    t = np.linspace(-0.5, 0.5, n + 1)
+    faces = []
+    for axis in range(3):
+        for side in (-0.5, 0.5):
+            for a in range(n):
+                for b in range(n):
+                    q = np.array([[t[a], t[b]], [t[a + 1], t[b]], [t[a + 1], t[b + 1]], [t[a], t[b + 1]]])
+                    v = np.insert(q, axis, side, axis=1)
+                    # inward: the normal points to the centre
+                    if (np.cross(v[1] - v[0], v[2] - v[0]) @ -v.mean(axis=0)) < 0:
+                        v = v[::-1]
+                    faces.append({"name": f"f{axis}{side > 0:d}.{a}.{b}", "material": "m", "vertices": v.tolist()})
+    assert len(faces) == 6 * n * n
+    doc = {"camera": {"origin": [0.0, 0.0, -0.45], "target": [0.0, 0.0, 0.0], "up": [0.0, 1.0, 0.0], "fov": 90.0,
+                      "resolution": [32, 32]},
+           "materials": {"m": {"reflectance": [0.5] * 3, "radiance": [1.0] * 3}}, "polygon": faces}
+    box = parse_scene(doc, "box-1014.toml")
+    sol = solve(box, build_mesh(box), progress=False)
+    b = sol.B[sol.hierarchy.leaves] / (math.pi / (1 - 0.5))
+    assert np.abs(b - 1).max() < 5e-3
