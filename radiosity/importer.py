@@ -685,11 +685,16 @@ class _XmlImport:
             loops = self.mesh(el, t, filename)
         else:
             self.fail(el, f"shape {t!r} is not supported (rectangle, cube, obj, ply)")
-        if not np.allclose(M, np.eye(4)):
-            if np.linalg.det(M[:3, :3]) == 0:
+        if not np.array_equal(M, np.eye(4)):
+            det = np.linalg.det(M[:3, :3])
+            if det == 0:
                 self.fail(el, "singular to_world transform")
-            # points by M; a mirroring transform reverses the winding, which keeps the front outside
-            mirror = np.linalg.det(M[:3, :3]) < 0
+            mirror = det < 0
+            if mirror and t != "rectangle":
+                self.fail(el, "a mirroring to_world on a mesh or cube is not read (which side faces out is "
+                              "ambiguous): mirror the mesh file instead")
+            # points by M; a rectangle's normal is transformed as a normal, so under a mirror its
+            # front follows the reversed winding
 
             def tr(p):
                 q = p @ M[:3, :3].T + M[:3, 3]

@@ -195,3 +195,20 @@ def test_names_with_control_characters_are_refused():
            "polygon": [{"name": "a\u0001b", "material": "w", "vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0]]}]}
     with pytest.raises(SceneError, match="control characters"):
         parse_scene(doc, "x.toml")
+
+
+@pytest.mark.parametrize("scale, normal", [('x="-1"', [0, 0, 1]), ('z="-1"', [0, 0, -1])])
+def test_a_mirrored_rectangle_faces_where_mitsuba_says(tmp_path, scale, normal):
+    """A rectangle under a mirroring scale keeps Mitsuba's front (its normal is transformed as a
+    normal: a mirror in x leaves it +z, one in z turns it to -z); a mirrored cube is refused."""
+    f = tmp_path / "s.xml"
+    xml = XML.replace('<transform name="to_world"><scale value="0.3"/><translate x="-1" y="0.8"/></transform>',
+                      f'<transform name="to_world"><scale value="0.3"/><scale {scale}/><translate x="-1" y="0.8"/>'
+                      '</transform>')
+    assert xml != XML
+    f.write_text(xml)
+    s = load_scene(f)
+    np.testing.assert_allclose(s.surfaces[s.surface_index("card")].normal, normal, atol=1e-12)
+    f.write_text(XML.replace('<scale value="0.25"/>', '<scale value="0.25"/><scale y="-1"/>'))
+    with pytest.raises(SceneError, match="mirroring"):
+        load_scene(f)
