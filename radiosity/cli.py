@@ -104,7 +104,7 @@ def cmd_import(args):
     if back.digest != scene.digest:
         raise SceneError(args.out, None, f"written scene hash {back.digest} differs from the import's {scene.digest}")
     for n in notes:
-        print(f"note: {n}", file=sys.stderr)
+        print(f"radiosity: note: {n}", file=sys.stderr)
     print(f"wrote {args.out}: {len(scene.surfaces)} polygons, {len(scene.materials)} materials, "
           f"{len(scene.emitters)} emitter(s), hash {scene.digest}")
     return 0
