@@ -212,3 +212,15 @@ def test_generated_floors_mesh_without_error_and_keep_their_area(mesher, poly, o
 @given(star_polygons(max_vertices=16, scales=MESH_SCALES), occluders)
 def test_generated_floors_mesh_without_error_and_keep_their_area_slow(mesher, poly, occ):
     _check_mesher(poly, occ, mesher)
+
+
+def test_a_floor_triangle_gives_no_triangles_for_still_meshes_whole():
+    """A floor the slow run found (exact-dm): Triangle returned no triangles for a piece with its
+    constraints; the piece is then meshed by its outline, and the mesh keeps the floor's area."""
+    poly = (np.array([[2.69047417e-01, 2.61224974e-01], [-2.02540157e-01, 2.21308574e-01],
+                      [-7.42956794e-01, 6.69339378e-01], [-6.90963175e-01, -7.22889958e-01],
+                      [7.02194015e-01, -7.11985649e-01], [8.25527502e-01, -5.64361890e-01],
+                      [9.18313233e-01, -3.95854528e-01], [9.52129802e-01, -3.05694031e-01],
+                      [9.73116818e-01, -2.30312091e-01], [9.88145545e-01, -1.53519975e-01],
+                      [9.97031982e-01, -7.69884906e-02], [1.0, -2.44929360e-16]]), [])
+    _check_mesher(poly, (0.0, 0.5), ("exact-dm", {}))

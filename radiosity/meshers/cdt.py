@@ -233,12 +233,20 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
     except TriangleCrash:  # quality refinement crashed on every try: the plain constrained triangulation
         out = triangulate({"vertices": verts, "segments": edges}, "p")
     except ValueError:
+        out = None
+    if out is None or len(out.get("triangles", ())) == 0:
         # Triangle refused the constraints (segments meeting at near-coincident points it cannot
-        # resolve): the piece is triangulated by its outline alone, and counted
+        # resolve) or gave no triangle at all: the piece is triangulated by its outline alone
+        # (plainly, once quality refinement failed too), and counted
         REFUSED[0] += 1
         n = len(p2)
-        out = triangulate({"vertices": p2, "segments": np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)},
-                          opts)
+        outline = {"vertices": p2, "segments": np.stack([np.arange(n), (np.arange(n) + 1) % n], axis=1)}
+        try:
+            out = triangulate(outline, opts)
+        except (TriangleCrash, ValueError):
+            out = {}
+        if len(out.get("triangles", ())) == 0:
+            out = triangulate(outline, "p")
     tv, tf = out["vertices"], ccw(out["vertices"], out["triangles"])
     # degenerate triangles (three nearly collinear constraint points) carry no area worth an element
     e1, e2 = tv[tf[:, 1]] - tv[tf[:, 0]], tv[tf[:, 2]] - tv[tf[:, 0]]
