@@ -171,6 +171,26 @@ def _segments_cross(a0, a1, b0, b1, scale=None):
     return proper | touch
 
 
+def _box_pairs(lo, hi, step=256):
+    """The pairs of 2D boxes ``(n, 2)`` that meet, by a sweep along x: boxes sorted by their
+    smallest x, box ``i`` can only meet those after it in that order whose smallest x is at most
+    its largest x. Yields ``(i, j)`` index arrays a block of ``step`` boxes at a time."""
+    n = len(lo)
+    order = np.argsort(lo[:, 0], kind="stable")
+    reach = np.searchsorted(lo[order, 0], hi[order, 0], side="right")  # (n,) end of each x-window
+    for a in range(0, n, step):
+        b = min(a + step, n)
+        end = int(reach[a:b].max(initial=b))
+        if end <= a + 1:
+            continue
+        ip = np.arange(a, b)[:, None]
+        jp = np.arange(a + 1, end)[None, :]
+        ii, jj = np.nonzero((jp > ip) & (jp < reach[a:b, None]))
+        i, j = order[ip[ii, 0]], order[jp[0, jj]]
+        meet = np.all(lo[i] <= hi[j], axis=1) & np.all(hi[i] >= lo[j], axis=1)
+        yield i[meet], j[meet]
+
+
 def contour_self_intersections(contour):
     """Pairs of non-adjacent edges of a 2D contour that intersect or touch.
 
@@ -189,26 +209,10 @@ def contour_self_intersections(contour):
     scale = float(np.abs(p).max(initial=0.0))
     pad = max(1e-12, tol.merge * scale)  # as wide as the touch test's slack
     lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
-    # sweep along x: edges sorted by their smallest x; edge i can only meet the edges after it in
-    # that order whose smallest x is at most its largest x
-    order = np.argsort(lo[:, 0], kind="stable")
-    lo_s = lo[order, 0]
-    reach = np.searchsorted(lo_s, hi[order, 0], side="right")  # (n,) end of each edge's x-window
     found = []
-    step = 256
-    for a in range(0, n, step):
-        b = min(a + step, n)
-        end = int(reach[a:b].max(initial=b))
-        if end <= a + 1:
-            continue
-        ip = np.arange(a, b)[:, None]
-        jp = np.arange(a + 1, end)[None, :]
-        cand = (jp > ip) & (jp < reach[a:b, None])
-        ii, jj = np.nonzero(cand)
-        ei, ej = order[ip[ii, 0]], order[jp[0, jj]]
+    for ei, ej in _box_pairs(lo, hi):
         i, j = np.minimum(ei, ej), np.maximum(ei, ej)
         keep = (j > i + 1) & ~((i == 0) & (j == n - 1))
-        keep &= np.all(lo[i] <= hi[j], axis=1) & np.all(hi[i] >= lo[j], axis=1)
         i, j = i[keep], j[keep]
         hit = _segments_cross(p[i], q[i], p[j], q[j], scale)
         found += list(zip(i[hit].tolist(), j[hit].tolist()))
@@ -223,29 +227,14 @@ def contours_intersect(a, b):
     b1 = np.roll(b, -1, axis=0)
     if len(a) * len(b) <= 1 << 16:
         return bool(_segments_cross(a[:, None], a1[:, None], b[None, :], b1[None, :]).any())
-    # many edges: a sweep along x (as in contour_self_intersections), only pairs whose padded
-    # boxes meet are tested
+    # many edges: only pairs whose padded boxes meet are tested (a sweep, _box_pairs)
     scale = max(float(np.abs(a).max(initial=0.0)), float(np.abs(b).max(initial=0.0)))
     pad = tol.merge * scale + 1e-12
     p, q = np.concatenate([a, b]), np.concatenate([a1, b1])
     side = np.r_[np.zeros(len(a), bool), np.ones(len(b), bool)]
-    lo, hi = np.minimum(p, q) - pad, np.maximum(p, q) + pad
-    order = np.argsort(lo[:, 0], kind="stable")
-    lo_s = lo[order, 0]
-    reach = np.searchsorted(lo_s, hi[order, 0], side="right")
-    n, step = len(p), 256
-    for s0 in range(0, n, step):
-        s1 = min(s0 + step, n)
-        end = int(reach[s0:s1].max(initial=s1))
-        if end <= s0 + 1:
-            continue
-        ip = np.arange(s0, s1)[:, None]
-        jp = np.arange(s0 + 1, end)[None, :]
-        ii, jj = np.nonzero((jp > ip) & (jp < reach[s0:s1, None]))
-        i, j = order[ip[ii, 0]], order[jp[0, jj]]
-        keep = (side[i] != side[j]) & np.all(lo[i] <= hi[j], axis=1) & np.all(hi[i] >= lo[j], axis=1)
-        i, j = i[keep], j[keep]
-        if len(i) and _segments_cross(p[i], q[i], p[j], q[j], scale).any():
+    for i, j in _box_pairs(np.minimum(p, q) - pad, np.maximum(p, q) + pad):
+        keep = side[i] != side[j]
+        if keep.any() and _segments_cross(p[i[keep]], q[i[keep]], p[j[keep]], q[j[keep]], scale).any():
             return True
     return False
 

@@ -133,3 +133,20 @@ def test_hertel_mehlhorn_pieces_are_convex_cover_the_area_and_are_few():
     e = np.roll(comb, -1, axis=0) - comb
     reflex = int(((e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]) < 0).sum())
     assert len(geo.convex_pieces_hm(comb)) <= 2 * reflex + 4
+
+
+def test_contours_intersect_by_sweep_agrees_with_all_pairs():
+    """Contours of 400 and 300 edges (past the all-pairs size): the sweep's answer is the all-pairs
+    test's on 30 random pairs, crossing and not."""
+    rng = np.random.default_rng(0)
+    answers = []
+    for _ in range(30):
+        t = np.sort(rng.uniform(0, 2 * np.pi, 400))
+        a = (1 + 0.3 * rng.random(400))[:, None] * np.c_[np.cos(t), np.sin(t)]
+        t2 = np.sort(rng.uniform(0, 2 * np.pi, 300))
+        b = rng.uniform(-0.5, 0.5, 2) + rng.uniform(0.2, 1.4) * np.c_[np.cos(t2), np.sin(t2)]
+        a1, b1 = np.roll(a, -1, axis=0), np.roll(b, -1, axis=0)
+        brute = bool(geo._segments_cross(a[:, None], a1[:, None], b[None], b1[None]).any())
+        assert geo.contours_intersect(a, b) == brute
+        answers.append(brute)
+    assert any(answers) and not all(answers)
