@@ -488,7 +488,8 @@ class _XmlImport:
                 if name in materials:
                     self.fail(None, f"two BSDFs would both be material {name!r}: give them distinct ids")
                 names[bid, rad] = name
-                materials[name] = {"reflectance": list(refl.get(bid, self.bsdfs.get(bid, ([0.5] * 3,))[0]))}
+                # a top-level BSDF no shape uses keeps its own reflectance
+                materials[name] = {"reflectance": list(refl[bid] if bid in refl else self.bsdfs[bid][0])}
                 if any(rad):
                     materials[name]["radiance"] = list(rad)
         polys = []
