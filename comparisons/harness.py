@@ -60,8 +60,9 @@ class Context:
         return self.reference.image
 
 
-def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Context:
-    """Load the reference (a clear error when missing or stale) and build the masks."""
+def prepare(scene, *, reference=None, variant=None, draw_surface=None, warm=True) -> Context:
+    """Load the reference (a clear error when missing or stale) and build the masks; ``warm``:
+    also compile the solver's kernels in this process (:func:`warm_up`)."""
     from radiosity.references.render import load_reference
     from radiosity.render import surface_labels
 
@@ -84,7 +85,8 @@ def prepare(scene, *, reference=None, variant=None, draw_surface=None) -> Contex
     if draw_surface is None:
         counts = np.bincount(labels[pen & (labels >= 0)], minlength=len(scene.surfaces))
         draw_surface = int(np.argmax(counts)) if counts.any() else 0
-    warm_up(scene, variant)
+    if warm:
+        warm_up(scene, variant)
     return Context(scene, ref, labels, masks, M.flip_parameters(ref.image), exclude, region, ref_edges,
                    int(draw_surface), time.perf_counter() - t0)
 
@@ -344,7 +346,7 @@ def _draw_mesh(ctx, mesh, path):
 # ----------------------------------------------------------------------------
 
 def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False,
-                       repeats=2, repeat_below_s=2.0):
+                       repeats=2, repeat_below_s=2.0, denoise=False):
     """Time Mitsuba path tracing of the scene at each sample count and score it.
 
     Seeds differ from the reference's, so the errors are those of independent images. A
@@ -352,45 +354,141 @@ def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mits
     takes under ``repeat_below_s`` seconds is rendered ``repeats`` times and timed by the
     fastest (a busy machine only slows a render down, and short renders suffer most).
 
+    ``denoise``: the competitor a renderer would use today instead: the same renders (same
+    seeds: the same noisy colours) denoised by Intel Open Image Denoise (:mod:`pyoidn`, HDR)
+    with albedo and normal images from a first-hit pass at the same spp (prefiltered by OIDN
+    itself); a point's time is the render's, the auxiliary pass's and the denoiser's.
+
+    The points are those of :func:`path_tracing_points` (which a comparison runs as separate
+    tasks, a sample count each), put together by :func:`path_tracing_assemble`.
+
     Returns
     -------
     dict
         ``points``: list of {``spp``, ``seconds``, ``relmse``, ``penumbra_relmse``, their
         bias-corrected values ``relmse_unbiased`` and ``penumbra_relmse_unbiased``, ``flip``};
-        ``fit`` (see :func:`fit_curve`); ``compile_s``; ``reference_relvar`` (the reference's
-        own relative variance over the image and over the penumbra).
+        with ``denoise`` also ``render_s`` and ``denoise_s`` per point; ``fit`` (see
+        :func:`fit_curve`; for the denoised curve only its time model is meaningful, its errors
+        are interpolated by :func:`equal_time`); ``compile_s``; ``reference_relvar`` (the
+        reference's own relative variance over the image and over the penumbra); ``denoised``.
     """
-    from radiosity import backend
-    from radiosity.mitsuba_scene import path_scene, render
-    from radiosity.progress import Progress
+    pts, compile_s = path_tracing_points(ctx, spp_list, range(len(spp_list)), seed=seed,
+                                         mitsuba_variant=mitsuba_variant, progress=progress, repeats=repeats,
+                                         repeat_below_s=repeat_below_s, denoise=denoise)
+    return path_tracing_assemble(ctx, pts, compile_s, denoise)
 
+
+_pt_scenes = {}
+
+
+def _pt_scene(ctx, mitsuba_variant, denoise, seed):
+    """The Mitsuba scene (and AOV integrator) of ``ctx``, loaded and compiled once per process:
+    ``-> (mi, mscene, integrator, oidn, compile_s)``; ``compile_s`` is the first render's time
+    (kernels compiled), 0 when it was done before."""
+    from radiosity import backend
+    from radiosity.mitsuba_scene import aov_integrator, path_scene, render
+
+    key = (ctx.scene.digest, mitsuba_variant, bool(denoise))
+    if key in _pt_scenes:
+        return (*_pt_scenes[key], 0.0)
     mi = backend.mitsuba(mitsuba_variant)
     ms = path_scene(mi, ctx.scene, 1)
+    integrator = aov_integrator(mi) if denoise else None
+    oidn = _oidn() if denoise else None
     t0 = time.perf_counter()
-    render(mi, ms, seed=seed - 1, spp=1)
-    compile_s = time.perf_counter() - t0
+    first = render(mi, ms, seed=seed - 1, spp=1)
+    if denoise:
+        _denoise(oidn, first, render(mi, ms, seed=seed - 1, spp=1, integrator=integrator))
+    _pt_scenes[key] = (mi, ms, integrator, oidn)
+    return mi, ms, integrator, oidn, time.perf_counter() - t0
+
+
+def path_tracing_points(ctx: Context, spp_list, indices, *, seed=1000, mitsuba_variant=None, progress=False,
+                        repeats=2, repeat_below_s=2.0, denoise=False):
+    """The points of :func:`path_tracing_curve` for ``spp_list[k]``, ``k`` in ``indices`` (sample
+    count ``k`` renders with seed ``seed + k``, so a point is the same whichever task computes
+    it): ``-> (points, compile_s)``."""
+    from radiosity.mitsuba_scene import render
+    from radiosity.progress import Progress
+
+    mi, ms, integrator, oidn, compile_s = _pt_scene(ctx, mitsuba_variant, denoise, seed)
     pts = []
     pen = ctx.masks.any_penumbra
     var = ctx.reference.variance
-    with Progress("path tracing", len(spp_list), enabled=None if progress else False) as bar:
-        for k, spp in enumerate(spp_list):
-            sec = math.inf
+    name = "path tracing + OIDN" if denoise else "path tracing"
+    indices = list(indices)
+    with Progress(name, len(indices), enabled=None if progress else False) as bar:
+        for n, k in enumerate(indices):
+            spp = int(spp_list[k])
+            best = (math.inf, 0.0, 0.0)
             for _rep in range(max(1, repeats)):
                 t0 = time.perf_counter()
-                img = render(mi, ms, seed=seed + k, spp=int(spp))
-                sec = min(sec, time.perf_counter() - t0)
-                if sec >= repeat_below_s:
+                img = render(mi, ms, seed=seed + k, spp=spp)
+                t1 = time.perf_counter()
+                if denoise:
+                    img = _denoise(oidn, img, render(mi, ms, seed=seed + k, spp=spp, integrator=integrator))
+                t2 = time.perf_counter()
+                if t2 - t0 < best[0]:
+                    best = (t2 - t0, t1 - t0, t2 - t1)  # total, colour render, AOV pass + denoiser
+                if best[0] >= repeat_below_s:
                     break
-            pts.append({"spp": int(spp), "seconds": sec, "relmse": M.relmse(ctx.image, img),
-                        "relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var),
-                        "penumbra_relmse": M.relmse(ctx.image, img, mask=pen) if pen is not None else float("nan"),
-                        "penumbra_relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var, mask=pen)
-                        if pen is not None else float("nan"),
-                        "flip": M.flip(ctx.image, img, parameters=ctx.flip_params)})
-            bar.update(k + 1, f"{spp} spp")
+            pt = {"spp": spp, "seconds": best[0], "relmse": M.relmse(ctx.image, img),
+                  "relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var),
+                  "penumbra_relmse": M.relmse(ctx.image, img, mask=pen) if pen is not None else float("nan"),
+                  "penumbra_relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var, mask=pen)
+                  if pen is not None else float("nan"),
+                  "flip": M.flip(ctx.image, img, parameters=ctx.flip_params)}
+            if denoise:
+                pt.update(render_s=best[1], denoise_s=best[2])
+            pts.append(pt)
+            bar.update(n + 1, f"{spp} spp")
+    return pts, compile_s
+
+
+def path_tracing_assemble(ctx: Context, points, compile_s, denoise):
+    """The curve of :func:`path_tracing_curve` from its points (any order)."""
+    pen = ctx.masks.any_penumbra
+    var = ctx.reference.variance
+    pts = sorted(points, key=lambda p: p["spp"])
     relvar = {"image": M.reference_relvar(ctx.image, var),
               "penumbra": M.reference_relvar(ctx.image, var, mask=pen) if pen is not None else float("nan")}
-    return {"points": pts, "compile_s": compile_s, "fit": fit_curve(pts), "reference_relvar": relvar}
+    out = {"points": pts, "compile_s": compile_s, "fit": fit_curve(pts), "reference_relvar": relvar,
+           "denoised": bool(denoise)}
+    if denoise:
+        out["denoiser"] = f"Intel Open Image Denoise through pyoidn {_version('pyoidn')} (RT filter, HDR, " \
+                          "quality high; albedo and normal from a first-hit pass at the same spp)"
+    return out
+
+
+class DenoiserError(RuntimeError):
+    """No working OIDN binding."""
+
+
+def _oidn():
+    try:
+        import pyoidn
+    except ImportError as e:
+        raise DenoiserError(f"denoised path tracing needs the pyoidn package (Intel Open Image Denoise): {e}; "
+                            "install it with: pip install pyoidn") from None
+    return pyoidn
+
+
+def _denoise(oidn, color, aux):
+    """``color`` (h, w, 3) denoised with ``aux`` (h, w, 6), albedo and normal of
+    :func:`radiosity.mitsuba_scene.aov_integrator`."""
+    c = np.ascontiguousarray(color[..., 0:3], dtype=np.float32)
+    albedo = np.ascontiguousarray(np.clip(aux[..., 0:3], 0.0, 1.0), dtype=np.float32)
+    normal = np.ascontiguousarray(np.clip(aux[..., 3:6], -1.0, 1.0), dtype=np.float32)
+    return np.asarray(oidn.denoise(np.maximum(c, 0.0), albedo, normal, hdr=True), dtype=np.float32)
+
+
+def _version(pkg):
+    import importlib.metadata as md
+
+    try:
+        return md.version(pkg)
+    except md.PackageNotFoundError:
+        return None
 
 
 def fit_curve(points):
@@ -440,6 +538,8 @@ def equal_time(curve, key, value):
     ``extrapolated`` says whether that count lies outside the measured ones; a value at or
     below zero (within the reference's noise) needs unbounded time.
     """
+    if curve.get("denoised"):
+        return _equal_time_measured(curve, key, value)
     fit = curve["fit"].get(key)
     tm = curve["fit"].get("time")
     if fit is None or tm is None or not math.isfinite(value):
@@ -451,12 +551,42 @@ def equal_time(curve, key, value):
     return {"seconds": tm["a"] + tm["b"] * n, "spp": n, "extrapolated": not (min(spps) <= n <= max(spps))}
 
 
+def _equal_time_measured(curve, key, value):
+    """:func:`equal_time` for a curve without a model (denoised path tracing: its error does not fall
+    as 1 / spp): the time where the measured points' bias-corrected error, interpolated log-log in
+    seconds, first falls to ``value``. Past the last point it is extrapolated along the last
+    segment (``extrapolated``; unbounded when that segment does not descend); a ``value`` above the
+    first point's error is reached by the first point's time, at most (``extrapolated`` too)."""
+    pts = sorted((p["seconds"], p["spp"], p.get(key + "_unbiased", math.nan)) for p in curve["points"])
+    pts = [p for p in pts if math.isfinite(p[2])]
+    nan = {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True}
+    if not pts or not math.isfinite(value):
+        return nan
+    if value <= 0:
+        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
+    if pts[0][2] <= value:
+        return {"seconds": pts[0][0], "spp": pts[0][1], "extrapolated": True}
+    for (t0, n0, e0), (t1, n1, e1) in zip(pts, pts[1:]):
+        if e1 <= value < e0 and e1 > 0:
+            f = math.log(e0 / value) / math.log(e0 / e1)
+            return {"seconds": math.exp(math.log(t0) + f * math.log(t1 / t0)),
+                    "spp": math.exp(math.log(n0) + f * math.log(n1 / n0)), "extrapolated": False}
+    if len(pts) < 2:
+        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
+    (t0, n0, e0), (t1, n1, e1) = pts[-2], pts[-1]
+    if not (0 < e1 < e0):
+        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
+    f = math.log(e0 / value) / math.log(e0 / e1)
+    return {"seconds": math.exp(math.log(t0) + f * math.log(t1 / t0)),
+            "spp": math.exp(math.log(n0) + f * math.log(n1 / n0)), "extrapolated": True}
+
+
 def versions():
     import importlib.metadata as md
 
     out = {"python": sys.version.split()[0], "platform": platform.platform()}
     for pkg in ("radiosity", "mitsuba", "drjit", "numpy", "scipy", "manifold3d", "triangle", "scikit-image",
-                "flip-evaluator", "matplotlib"):
+                "flip-evaluator", "matplotlib", "dask", "distributed", "pyoidn"):
         try:
             out[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
@@ -464,9 +594,98 @@ def versions():
     return out
 
 
+# ----------------------------------------------------------------------------
+# Tasks (run on the executor's workers)
+# ----------------------------------------------------------------------------
+
+_warm = set()
+
+
+def _warm_once(ctx, mitsuba_variant):
+    """:func:`warm_up` once per worker process, scene and Mitsuba variant (not in any task's time)."""
+    key = (ctx.scene.digest, mitsuba_variant)
+    if key not in _warm:
+        warm_up(ctx.scene, mitsuba_variant)
+        _warm.add(key)
+
+
+def variant_task(ctx, variant, kwargs):
+    """:func:`run_variant` on a worker: ``-> (record, files)``, ``files`` the bytes of the
+    variant's output files by their path under the report folder (written by the client, so
+    that workers need no shared file system)."""
+    import tempfile
+
+    _warm_once(ctx, kwargs.get("mitsuba_variant"))
+    with tempfile.TemporaryDirectory(prefix="radiosity-variant-") as tmp:
+        rec = run_variant(ctx, variant, out_dir=tmp, **kwargs)
+        files = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(Path(tmp).rglob("*")) if p.is_file()}
+    return rec, files
+
+
+def path_tracing_task(ctx, spp_list, indices, kwargs):
+    """:func:`path_tracing_points` on a worker (its kernels compiled once per process)."""
+    return path_tracing_points(ctx, spp_list, indices, **kwargs)
+
+
+def _write_files(out_dir, files):
+    from radiosity.io import atomic_path
+
+    for rel, data in files.items():
+        path = Path(out_dir) / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            Path(tmp).write_bytes(data)
+
+
+def _previous_costs(out_dir):
+    """Task key -> seconds it took in the report already in ``out_dir`` (the order of this run)."""
+    import json
+
+    try:
+        old = json.loads((Path(out_dir) / "report.json").read_text(encoding="utf-8"))
+        return {k: float(v) for k, v in (old.get("executor") or {}).get("task_seconds", {}).items()}
+    except (OSError, ValueError, TypeError, AttributeError):
+        return {}
+
+
+def _task_info(outcome):
+    return {"host": outcome.host, "cores": outcome.cores, "shared_cores": outcome.shared, "wall_s": outcome.wall_s}
+
+
+def _failed_record(variant, outcome):
+    return {"name": variant.name, "mesher": variant.mesher, "options": dict(variant.options),
+            "solver": dict(variant.solver), "description": variant.description, "status": "failed",
+            "error": outcome.error, "traceback": outcome.traceback, "task": _task_info(outcome)}
+
+
+def _say(message):
+    print(message, flush=True)
+
+
+def _log_record(log, rec, wall):
+    if rec["status"] == "ok":
+        m = rec["metrics"]
+        log(f"[compare]   {rec['name']}: {rec['mesh']['elements']} elements, {rec['mesh']['links']} links, "
+            f"relMSE {m['image']['relmse']:.3g}, "
+            f"penumbra relMSE {(m['penumbra'] or {}).get('relmse', math.nan):.3g}, "
+            f"FLIP {m['image']['flip']:.3g}, {wall:.1f} s")
+    else:
+        log(f"[compare]   {rec['name']}: failed: {rec['error']}")
+
+
 def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
-            display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=print, breakdown=DEFAULT_BREAKDOWN):
+            display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=None, breakdown=DEFAULT_BREAKDOWN,
+            executor=None, reference=None, denoise=True):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
+
+    Every variant and each path-tracing curve (plain, and denoised unless ``denoise`` is False)
+    is a task of ``executor`` (an entered :class:`comparisons.executor.Executor`; None: in this
+    process, one after another). The metrics do not depend on the executor; the timings are
+    those of each task on its worker's cores (the report says how many). A task that fails, or
+    whose worker dies, is a failed row of the report; the report is written whatever happens.
+
+    ``reference``: a :class:`radiosity.references.render.Reference` to score against instead
+    of the committed one (:func:`load_user_reference`).
 
     Returns
     -------
@@ -476,55 +695,103 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
     from radiosity import backend
 
     from . import report
+    from .executor import Executor, Task
 
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
+    log = log or _say
+    ex = Executor(workers=0) if executor is None else executor
     log(f"[compare] {scene.name}: loading the reference and rendering shadow masks")
-    ctx = prepare(scene, variant=mitsuba_variant)
-    records = []
-    for n, v in enumerate(variants):
-        log(f"[compare] variant {n + 1}/{len(variants)}: {v.name} ({v.label()})")
-        t0 = time.perf_counter()
-        rec = run_variant(ctx, v, out_dir=out_dir, sweep=sweep, seed=seed, mitsuba_variant=mitsuba_variant,
-                          display=display, progress=progress, breakdown=breakdown)
-        if rec["status"] == "ok":
-            m = rec["metrics"]
-            log(f"[compare]   {rec['mesh']['elements']} elements, {rec['mesh']['links']} links, "
-                f"relMSE {m['image']['relmse']:.3g}, "
-                f"penumbra relMSE {(m['penumbra'] or {}).get('relmse', math.nan):.3g}, "
-                f"FLIP {m['image']['flip']:.3g}, {time.perf_counter() - t0:.1f} s")
+    ctx = prepare(scene, reference=reference, variant=mitsuba_variant, warm=ex.local)
+    costs = _previous_costs(out_dir)
+    log(f"[compare] {len(variants)} variants{' and path tracing' if pt_spp else ''} on {ex.describe()}")
+    shared = ex.share(ctx)
+    kw = dict(sweep=sweep, seed=seed, mitsuba_variant=mitsuba_variant, display=display, breakdown=breakdown,
+              progress=progress and ex.local)
+    tasks = [Task(f"variant:{v.name}", variant_task, (shared, v, kw), cost=costs.get(f"variant:{v.name}", 10.0))
+             for v in variants]
+    pt_kinds = [("path_tracing", False)] + ([("path_tracing_denoised", True)] if denoise else []) if pt_spp else []
+    spp_list = list(pt_spp or [])
+    for name, dn in pt_kinds:
+        # one task per sample count: the long renders spread over the workers
+        for k, n in enumerate(spp_list):
+            tasks.append(Task(f"pt:{name}:{n}", path_tracing_task,
+                              (shared, spp_list, [k], dict(mitsuba_variant=mitsuba_variant, denoise=dn)),
+                              cost=costs.get(f"pt:{name}:{n}", 0.3 * n)))
+    by_key = {f"variant:{v.name}": v for v in variants}
+
+    def done(o):
+        if o.key in by_key:
+            if o.ok:
+                _log_record(log, o.value[0], o.wall_s or math.nan)
+            else:
+                log(f"[compare]   {by_key[o.key].name}: failed: {o.error}")
         else:
-            log(f"[compare]   failed: {rec['error']}")
-        records.append(rec)
+            kind, n = o.key[3:].rsplit(":", 1)
+            what = f"{kind.replace('_', ' ')} at {n} spp"
+            log(f"[compare]   {what}: failed: {o.error}" if not o.ok else f"[compare]   {what}: {o.wall_s:.1f} s")
+
+    outcomes = ex.run(tasks, label="compare", progress=None if progress and not ex.local else False, on_done=done)
+    records = []
+    points, pt_errors, compile_s = {}, {}, {}
+    for t, o in zip(tasks, outcomes):
+        if t.key in by_key:
+            if o.ok:
+                rec, files = o.value
+                _write_files(out_dir, files)
+                rec["task"] = _task_info(o)
+            else:
+                rec = _failed_record(by_key[t.key], o)
+            records.append(rec)
+            continue
+        kind, n = t.key[3:].rsplit(":", 1)
+        if o.ok:
+            points.setdefault(kind, []).extend(o.value[0])
+            compile_s[kind] = max(compile_s.get(kind, 0.0), o.value[1])
+        else:
+            pt_errors.setdefault(kind, []).append(f"{n} spp: {o.error}")
+    curves = {}
+    for kind, dn in pt_kinds:
+        if len(points.get(kind, [])) >= 2:  # a curve with a missing point still stands; the report says so
+            curves[kind] = path_tracing_assemble(ctx, points[kind], compile_s[kind], dn)
+    pt_errors = {k: "; ".join(v) for k, v in pt_errors.items()}
     at_equal_elements(records)
-    curve, pt_error = None, None
-    if pt_spp:
-        log(f"[compare] timing path tracing at {', '.join(map(str, pt_spp))} spp")
-        try:
-            curve = path_tracing_curve(ctx, pt_spp, mitsuba_variant=mitsuba_variant, progress=progress)
-        except Exception as e:  # the variants' results stand; the report says what failed
-            pt_error = f"{type(e).__name__}: {e}"
-            log(f"[compare]   path tracing failed: {pt_error}")
-        for rec in records if curve else ():
-            if rec["status"] != "ok":
+    curve = curves.get("path_tracing")
+    dcurve = curves.get("path_tracing_denoised")
+    for rec in records:
+        if rec["status"] != "ok":
+            continue
+        for field, c in (("equal_time", curve), ("equal_time_denoised", dcurve)):
+            if c is None:
                 continue
-            rec["equal_time"] = {}
+            rec[field] = {}
             for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra")):
-                et = equal_time(curve, key, (rec["metrics"][where] or {}).get("relmse_unbiased", math.nan))
+                et = equal_time(c, key, (rec["metrics"][where] or {}).get("relmse_unbiased", math.nan))
                 sec = et["seconds"]
                 et["speedup"] = sec / rec["time_s"]["total"] if math.isfinite(sec) else sec
-                rec["equal_time"][key] = et
+                rec[field][key] = et
     ref = ctx.reference
+    cores = sorted({o.cores for o in outcomes if o.cores})
     data = {
         "scene": scene.name,
         "scene_hash": scene.digest,
         "reference": {"path": str(ref.path), "spp": ref.meta.get("spp"), "resolution": ref.meta.get("resolution"),
-                      "rel_stderr": ref.meta.get("rel_stderr"), "render_time_s": ref.meta.get("render_time_s")},
+                      "rel_stderr": ref.meta.get("rel_stderr"), "render_time_s": ref.meta.get("render_time_s"),
+                      "scene_hash": ref.meta.get("scene_hash"),
+                      "hash_checked": ref.meta.get("hash_checked", True),
+                      "committed": ref.meta.get("committed", reference is None)},
         "settings": {"seed": seed, "display": display,
                      "sweep_factors": None if sweep is None else list(sweep), "pt_spp": list(pt_spp or []),
+                     "denoise": bool(denoise and pt_spp),
                      "mitsuba_variant": mitsuba_variant or backend.DEFAULT_VARIANT,
                      "variants_file": str(variants_file) if variants_file else None,
                      "flip_parameters": ctx.flip_params},
+        "executor": {"where": ex.describe(), "workers": None if ex.local else len(ex.placement),
+                     "cores_per_task": cores,
+                     "timing": "each task timed by the wall clock on its worker's own cores (disjoint per worker "
+                               "on each machine), one task per worker at a time",
+                     "task_seconds": {o.key: o.wall_s for o in outcomes if o.ok and o.wall_s is not None},
+                     "failed_tasks": {o.key: o.error for o in outcomes if not o.ok}},
         "formulas": M.FORMULAS,
         "masks": {"method": ctx.masks.method, "note": ctx.masks.note, "emitters": ctx.masks.summary(),
                   "penumbra_pixels": int(ctx.masks.any_penumbra.sum()) if ctx.masks.penumbra else 0,
@@ -534,7 +801,9 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         "versions": versions(),
         "variants": records,
         "path_tracing": curve,
-        "path_tracing_error": pt_error,
+        "path_tracing_error": pt_errors.get("path_tracing"),
+        "path_tracing_denoised": dcurve,
+        "path_tracing_denoised_error": pt_errors.get("path_tracing_denoised"),
         "time_s": {"prepare": ctx.seconds, "total": time.perf_counter() - t_start},
     }
     report.write_report(data, ctx, out_dir)

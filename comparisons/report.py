@@ -24,6 +24,13 @@ def _equal_time(rec):
     return et.get("speedup"), bool(et.get("extrapolated"))
 
 
+def _equal_time_denoised(rec):
+    et = get(rec, ("equal_time_denoised", "penumbra_relmse"))
+    if not et:
+        return None, False
+    return et.get("speedup"), bool(et.get("extrapolated"))
+
+
 def _hd95(rec):
     b = get(rec, ("metrics", "boundary"))
     if not b:
@@ -58,6 +65,7 @@ COLUMNS = [
     ("time_mesh", "mesh s", ("time_s", "mesh"), "min", ".2f"),
     ("time_total", "total s", ("time_s", "total"), "min", ".2f"),
     ("pt_speedup", "speed-up over path tracing (penumbra)", _equal_time, "max", ".3g"),
+    ("dn_speedup", "speed-up over denoised path tracing (penumbra)", _equal_time_denoised, "max", ".3g"),
     ("mem", "memory +MB", ("memory", "run_increase_mb"), "min", ".0f"),
 ]
 
@@ -122,7 +130,7 @@ def table_rows(records):
         cells = []
         for key, _, where, better, f in COLUMNS:
             v, flag = cell_value(r, where)
-            text = _fmt(v, f) + (" (extr.)" if flag and key == "pt_speedup" else " (none)" if flag else "")
+            text = _fmt(v, f) + (" (extr.)" if flag and key.endswith("_speedup") else " (none)" if flag else "")
             cells.append((text, better is not None and not flag and _finite(v) and key in best and v == best[key]))
         rows.append((r["name"], cells, None))
     return header, rows
@@ -185,12 +193,24 @@ BREAKDOWN_NOTE = ("Penumbra relMSE, per variant: the same solution shown by each
                   "same element count with the same settings (the mesh's part; below 1 the mesh pays).")
 
 
+def reference_note(data):
+    """What the reference is, and whether its scene hash was checked."""
+    ref = data["reference"]
+    if ref.get("committed", True):
+        return "the committed reference, its scene hash checked"
+    if ref.get("hash_checked"):
+        return f"a user's reference ({ref['path']}), its sidecar's scene hash checked"
+    return (f"a user's reference ({ref['path']}) with no scene hash beside it (no sidecar JSON naming one): "
+            "NOT checked against the scene")
+
+
 def markdown(data):
     """The metric table (and the equal-time finding) as Markdown."""
     header, rows = table_rows(data["variants"])
     lines = [f"# {_md_text(data['scene'])}: meshing variants against the path-traced reference", "",
              f"Reference: {data['reference']['spp']} spp, {data['reference']['resolution']}; "
-             f"scene hash {data['scene_hash']}. Best value per column in **bold**.", "",
+             f"scene hash {data['scene_hash']}; {_md_text(reference_note(data))}. Best value per column in **bold**.",
+             "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, cells, err in rows:
         if cells is None:
@@ -209,10 +229,16 @@ def markdown(data):
         lines += ["| " + " | ".join([_md_text(r[0])] + r[1:]) + " |" for r in brows]
     lines += ["", "Formulas:", ""]
     lines += [f"- {k}: {v}" for k, v in data["formulas"].items()]
-    lines += ["", *equal_elements_lines(data), "", *equal_time_lines(data)]
-    pt = data.get("path_tracing")
-    if pt:
-        lines += ["", "Path tracing (Mitsuba, same camera), error against time:", "",
+    lines += ["", *equal_elements_lines(data), "", *equal_time_lines(data), "", *equal_time_denoised_lines(data)]
+    if data.get("executor"):
+        lines += ["", executor_line(data)]
+    for key, title in (("path_tracing", "Path tracing (Mitsuba, same camera), error against time:"),
+                       ("path_tracing_denoised", "Denoised path tracing (the same renders, OIDN), error "
+                                                 "against time:")):
+        pt = data.get(key)
+        if not pt:
+            continue
+        lines += ["", title, "",
                   "| spp | seconds | relMSE | relMSE \u2212 var(ref) | penumbra relMSE "
                   "| penumbra relMSE \u2212 var(ref) "
                   "| HDR-FLIP |", "|---|---|---|---|---|---|---|"]
@@ -235,6 +261,43 @@ def equal_elements_lines(data):
                    f"{vs['elements']} elements"
                    f"{'' if vs['inside'] else ' (outside the uniform curve: extrapolated)'}")
     return out
+
+
+def equal_time_denoised_lines(data):
+    pt = data.get("path_tracing_denoised")
+    if not pt:
+        err = data.get("path_tracing_denoised_error")
+        if not data["settings"].get("denoise"):
+            return ["Denoised path tracing was left out (--no-denoise)."]
+        return [f"Denoised path tracing was not timed{': ' + err if err else ''}."]
+    out = [f"Equal time against denoised path tracing ({pt.get('denoiser', 'OIDN')}): the same renders, "
+           "denoised; a point's time is the render's, the albedo and normal pass's and the denoiser's. Its error does "
+           "not fall as 1 / spp (the denoiser trades noise for bias), so the time to reach each variant's penumbra "
+           "relMSE (the reference's noise removed) is interpolated between the measured points, log-log "
+           "(extrapolated past the last point along its last segment):", ""]
+    if data.get("path_tracing_denoised_error"):
+        out[0] += f" Some points failed: {data['path_tracing_denoised_error']}."
+    for r in data["variants"]:
+        if r["status"] == "ok" and "equal_time_denoised" in r:
+            et = r["equal_time_denoised"]["penumbra_relmse"]
+            out.append(f"- {_md_text(r['name'])}: {_fmt(et['spp'], '.0f')} spp, {_fmt(et['seconds'], '.3g')} s of "
+                       "denoised path tracing"
+                       f"{' (extrapolated)' if et['extrapolated'] else ''} against {r['time_s']['total']:.2f} s "
+                       f"for the variant: {_fmt(et['speedup'], '.3g')} times faster")
+    return out
+
+
+def executor_line(data):
+    ex = data.get("executor")
+    if not ex:
+        return ""
+    cores = ex.get("cores_per_task") or []
+    line = (f"Tasks ran on: {ex['where']}. Every time in this report is a task's wall clock on its own "
+            f"{'/'.join(map(str, cores)) or '?'} core(s) (each machine's cores split among its workers, one task "
+            "per worker at a time), so tasks that ran side by side do not slow each other's figures.")
+    if ex.get("failed_tasks"):
+        line += " Failed tasks: " + "; ".join(f"{k}: {v}" for k, v in ex["failed_tasks"].items()) + "."
+    return line
 
 
 def equal_time_lines(data):
@@ -309,7 +372,8 @@ def _error_axes(fig, axes, path, xlabel, title):
         ax.set_ylabel("relMSE")
         ax.set_title(f"{title}: {what}")
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    if axes[1].get_legend_handles_labels()[0]:
+        axes[1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     _save(fig, path)
 
 
@@ -333,6 +397,10 @@ def plot_error_vs_time(data, path):
             for p in pt["points"]:
                 ax.annotate(f"{p['spp']}", (p["seconds"], p[key]), fontsize=6, xytext=(3, 3),
                             textcoords="offset points")
+        dn = data.get("path_tracing_denoised")
+        if dn:
+            ax.plot([p["seconds"] for p in dn["points"]], [p[key] for p in dn["points"]], "s-", color="0.45",
+                    label="path tracing + OIDN", ms=4)
         _variant_curves(ax, data, "time_s", key)
     _error_axes(fig, axes, path, "seconds (solve + render; path tracing: render)", "error against time")
 
@@ -355,7 +423,8 @@ def plot_slivers(data, path):
     ax.set_xlabel("smallest angle of an initial-mesh element (degrees)")
     ax.set_ylabel("elements")
     ax.set_title("sliver histogram of each mesher's initial mesh")
-    ax.legend(fontsize=7, ncol=2)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, ncol=2)
     _save(fig, path)
 
 
@@ -417,7 +486,8 @@ def html_page(data):
              f"<h1>{_e(data['scene'])}: meshing variants against the path-traced reference</h1>",
              f"<p class='small'>Reference <code>{_e(Path(data['reference']['path']).name)}</code>: "
              f"{_e(data['reference']['spp'])} spp, {_e(data['reference']['resolution'])}, scene hash "
-             f"<code>{_e(data['scene_hash'])}</code>. Shadow masks ({_e(data['masks']['method'])}"
+             f"<code>{_e(data['scene_hash'])}</code>; {_e(reference_note(data))}. "
+             f"Shadow masks ({_e(data['masks']['method'])}"
              f"{'; ' + _e(data['masks']['note']) if data['masks'].get('note') else ''}): "
              f"{data['masks']['penumbra_pixels']} penumbra and {data['masks']['umbra_pixels']} umbra pixels; "
              "the mesh drawings show surface "
@@ -459,6 +529,12 @@ def html_page(data):
     parts.append(f"<p>{_e(lines[0])}</p><ul>")
     parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
     parts.append("</ul>")
+    lines = equal_time_denoised_lines(data)
+    parts.append(f"<p>{_e(lines[0])}</p><ul>")
+    parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
+    parts.append("</ul>")
+    if data.get("executor"):
+        parts.append(f"<p class='small'>{_e(executor_line(data))}</p>")
     if pt:
         parts.append(f"<p class='small'>Path-tracing kernels compile once in {pt['compile_s']:.2f} s (not counted; "
                      f"the solver's are compiled by a warm-up solve before the first variant).</p>")

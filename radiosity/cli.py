@@ -185,12 +185,25 @@ def _draw_meshes(s, res, clusters, todo, args, out, final):
         print(f"wrote {final / 'index.html'} ({len(entries)} surfaces)")
 
 
+def executor_from(args):
+    """The :class:`~radiosity.comparisons.executor.Executor` of ``--workers`` / ``--scheduler``."""
+    from .comparisons.executor import Executor
+
+    _check_nonnegative("--workers", args.workers)
+    if args.workers is not None and args.scheduler:
+        from .options import OptionError
+
+        raise OptionError("command line", "--workers", "give either --workers or --scheduler, not both")
+    return Executor(workers=args.workers, scheduler=args.scheduler)
+
+
 def cmd_compare(args):
     """Solve a scene with every variant, score each against the reference, write the report."""
     from .comparisons.harness import DEFAULT_PT_SPP, compare
     from .comparisons.report import markdown
     from .comparisons.variants import DEFAULT_FILE, load_variants, select
     from .io import check_output
+    from .references.render import load_user_reference
     from .scene import load_scene
 
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
@@ -198,16 +211,34 @@ def cmd_compare(args):
     variants, _ = load_variants(vfile)
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
+    ref = load_user_reference(s, args.reference) if args.reference else None
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
     out = check_output(args.out or Path("out") / f"compare-{s.name}")
     seed = 0 if args.seed is None else args.seed
-    data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
-                   display=args.display, variants_file=vfile, breakdown=args.breakdown)
+    with executor_from(args) as ex:
+        data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
+                       display=args.display, variants_file=vfile, breakdown=args.breakdown, executor=ex,
+                       reference=ref, denoise=not args.no_denoise)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
           f"{data['time_s']['total']:.1f} s)" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
     return 1 if failed else 0
+
+
+def cmd_sweep(args):
+    """Run a sweep spec: scenes x variants x solver settings x seeds, cached; write the table and summary."""
+    from .comparisons.sweep import DEFAULT_CACHE, load_spec, run_sweep
+    from .io import check_output
+
+    spec = load_spec(args.spec, allow_outside=args.allow_outside_files or None)
+    out = check_output(args.out or Path("out") / f"sweep-{spec.name}")
+    with executor_from(args) as ex:
+        res = run_sweep(spec, out, executor=ex, cache_dir=args.cache or DEFAULT_CACHE, mitsuba_variant=args.variant)
+    print(f"wrote {out}/results.parquet (and .csv), summary.md, summary.html: {len(res['rows'])} rows; "
+          f"{res['computed']} task(s) computed, {res['cached']} from the cache"
+          + (f"; {res['failed']} FAILED" if res["failed"] else ""))
+    return 1 if res["failed"] else 0
 
 
 DIFF_METRICS = ("rmse", "relmse", "mape", "flip", "ssim")
@@ -249,6 +280,13 @@ def cmd_diff(args):
         if args.heatmap:
             print(f"wrote {args.heatmap} (HDR-FLIP error map)")
     return 0
+
+
+def _check_nonnegative(flag, value):
+    from .options import OptionError
+
+    if value is not None and value < 0:
+        raise OptionError("command line", flag, f"must be 0 (in this process) or more, got {value}")
 
 
 def _check_positive(flag, value):
@@ -331,6 +369,14 @@ def _mesher_options(args):
             raise OptionError(where, k, "is given twice")
         out[k] = m.option(k).parse(v, where)
     return mesher_options(m.name, out, where)
+
+
+def _add_executor_flags(sp):
+    sp.add_argument("--workers", type=int, default=None, metavar="N",
+                    help="worker processes of the local Dask cluster (default: the usable cores; 0: run in this "
+                         "process, no cluster)")
+    sp.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on an existing Dask cluster instead (e.g. tcp://host:8786)")
 
 
 def build_parser():
@@ -419,9 +465,25 @@ def build_parser():
                     help="what the reconstruction and the visibility contribute, per variant: 'displays' (default) "
                          "shows the same solution in every display; 'full' also solves the same mesh with "
                          f"{BREAKDOWN_RAYS} rays per link; 'none' skips both")
+    sp.add_argument("--reference", type=Path, default=None, metavar="EXR",
+                    help="score against this EXR (same camera and resolution) instead of the committed reference; "
+                         "its sidecar JSON's scene hash is checked when there is one")
+    sp.add_argument("--no-denoise", action="store_true",
+                    help="leave denoised path tracing (Intel Open Image Denoise) out of the equal-time race")
+    _add_executor_flags(sp)
     _add_options(sp, _solver_schema({"seed", "variant"}))
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
     sp.set_defaults(func=cmd_compare)
+
+    sp = sub.add_parser("sweep", help="run scenes x variants x solver settings x seeds (cached); write one table "
+                                      "(Parquet) and a summary over seeds")
+    sp.add_argument("spec", type=Path, help="the sweep's TOML spec (see comparisons/sweep.py)")
+    sp.add_argument("--cache", type=Path, default=None, metavar="DIR",
+                    help="where task results are kept between runs (default out/cache)")
+    sp.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
+    _add_executor_flags(sp)
+    sp.add_argument("--out", type=Path, default=None, help="output folder (default out/sweep-NAME)")
+    sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("diff", help="compare two EXR images (with the reference's variance layer, if it has one, "
                                      "also the bias-corrected MSE and relMSE)")
@@ -469,6 +531,8 @@ def main(argv=None, _restore_signals=True):
     try:
         try:
             from .backend import BackendError
+            from .comparisons.executor import ExecutorError
+            from .comparisons.sweep import SweepError
             from .comparisons.variants import VariantError
             from .io import ImageError, OutputError
             from .limits import SizeError
@@ -478,6 +542,7 @@ def main(argv=None, _restore_signals=True):
 
             args = build_parser().parse_args(argv)
             errors = (SceneError, BackendError, VariantError, OptionError, ReferenceError, ImageError, OutputError,
+                      SweepError, ExecutorError,
                       SizeError, FileNotFoundError)
             try:
                 return args.func(args)

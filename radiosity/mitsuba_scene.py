@@ -146,15 +146,25 @@ def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_ra
                          "sensor": sensor_dict(mi, camera, spp, resolution, points=vertices), "solution": mesh})
 
 
-def render(mi, mscene, *, seed=0, spp=None):
-    """Render synchronously, ``-> (h, w, 3) float32``."""
+def aov_integrator(mi):
+    """An integrator that writes only the albedo and shading normal at the first hit (for a
+    denoiser's auxiliary images): :func:`render` with it returns ``(h, w, 6)``, albedo then
+    normal. About 6 % of a path-traced render's time at the same spp (the Vega room); rendering
+    them inside the path tracer's pass (``aov`` around ``path``) instead costs twice the plain
+    render."""
+    return mi.load_dict({"type": "aov", "aovs": "albedo:albedo,nn:sh_normal"})
+
+
+def render(mi, mscene, *, seed=0, spp=None, integrator=None):
+    """Render synchronously, ``-> (h, w, 3) float32`` (with an :func:`aov_integrator`, ``(h, w, 6)``)."""
     import drjit as dr
 
+    kw = {} if integrator is None else {"integrator": integrator}
     with native():  # a signal waits for the pass (radiosity.interrupts)
-        img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0)
+        img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0, **kw)
         out = np.array(img, dtype=np.float32)
         dr.sync_thread()
-    return out[..., :3]
+    return out if integrator is not None else out[..., :3]
 
 
 def shape_id(index, name):

@@ -270,3 +270,65 @@ def load_reference(scene, path=None, *, check_hash=True) -> Reference:
     if not (image > 0).any():
         raise ReferenceError(f"reference {path} is black: no pixel receives light")
     return Reference(image, variance, meta, path)
+
+
+def load_user_reference(scene, path) -> Reference:
+    """A reference the user rendered themselves (any renderer, the scene's camera and resolution).
+
+    ``path`` is an OpenEXR file; its ``variance.RGB`` layer (the variance of the mean per pixel),
+    when present, lets the metrics remove the reference's own noise (else it is taken as
+    noise-free). A sidecar ``<path>.json`` beside it, when present, must name the scene's hash
+    (``scene_hash``), which is checked; without a sidecar the hash is not checked, and the
+    report says so (``meta["hash_checked"]``).
+
+    Raises
+    ------
+    ReferenceError
+        When the file is missing, unreadable, non-finite or black, or its sidecar is corrupt or
+        names another scene hash.
+    """
+    import json
+
+    from radiosity.io import ImageError, MissingLayerError, read_exr_file
+
+    path = Path(path)
+    if not path.is_file():
+        raise ReferenceError(f"reference {path}: no such file")
+    side = path.with_suffix(".json")
+    meta = {"scene": scene.name, "committed": False, "hash_checked": False}
+    if side.exists():
+        try:
+            sm = json.loads(side.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise ReferenceError(f"reference sidecar {side} is unreadable or corrupt ({e})") from None
+        if not isinstance(sm, dict):
+            raise ReferenceError(f"reference sidecar {side} is not a JSON object")
+        h = sm.get("scene_hash")
+        if h is not None:
+            if h != scene.digest:
+                raise ReferenceError(f"reference {path} was rendered from scene hash {h} (its sidecar {side}), "
+                                     f"but scene {scene.name!r} ({scene.path}) hashes to {scene.digest}")
+            meta["hash_checked"] = True
+        meta.update({k: v for k, v in sm.items() if k not in ("committed", "hash_checked")})
+    try:
+        image, header = read_exr_file(path)
+    except ImageError as e:
+        raise ReferenceError(f"reference {e}") from None
+    try:
+        variance, _ = read_exr_file(path, "variance.RGB")
+        meta["variance"] = "from the file's variance.RGB layer"
+    except MissingLayerError:
+        variance = np.zeros_like(image)
+        meta["variance"] = "none in the file: taken as noise-free"
+    except ImageError as e:
+        raise ReferenceError(f"reference {e}") from None
+    if variance.shape != image.shape:
+        raise ReferenceError(f"reference {path}: its variance layer is {variance.shape}, its image {image.shape}")
+    h, w = image.shape[:2]
+    meta["resolution"] = [w, h]
+    meta.setdefault("spp", header.get("spp"))
+    if not np.isfinite(image).all():
+        raise ReferenceError(f"reference {path} has non-finite pixels")
+    if not (image > 0).any():
+        raise ReferenceError(f"reference {path} is black: no pixel receives light")
+    return Reference(image.astype(np.float32), variance.astype(np.float32), meta, path)

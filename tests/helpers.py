@@ -74,3 +74,40 @@ def fresh_render(scene, spp=64, passes=16, seed=1234):
 
     mean, var, _, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
     return mean, var, passes - 1
+
+
+# ----------------------------------------------------------------------------
+# Tasks for the executor's tests (module-level: the workers import them)
+# ----------------------------------------------------------------------------
+
+def task_square(x):
+    return x * x
+
+
+def task_die():
+    """Kill the worker process running it (as the kernel's OOM killer would)."""
+    import os
+    import signal
+
+    os.kill(os.getpid(), signal.SIGKILL)
+
+
+def task_die_once(marker):
+    """Kill the worker the first time (leaving ``marker``), return normally when retried."""
+    import os
+    from pathlib import Path
+
+    if not Path(marker).exists():
+        Path(marker).write_text("died once")
+        task_die()
+    return os.getpid()
+
+
+def task_affinity():
+    import os
+
+    return sorted(os.sched_getaffinity(0))
+
+
+def task_raise():
+    raise ValueError("a task's own error")

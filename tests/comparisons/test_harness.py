@@ -50,3 +50,67 @@ def test_compare_without_a_current_reference_says_how_to_render_one(tmp_path, ca
     err = capsys.readouterr().err
     assert "is stale" in err and "radiosity reference triangle-occluder" in err
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+
+
+def test_equal_time_against_a_measured_curve():
+    """Denoised path tracing has no 1/spp model: its equal time is interpolated log-log between
+    the measured points. Points (1 s, 1e-2), (4 s, 1e-3), (16 s, 5e-4): reaching 1e-3 takes 4 s
+    (a measured point), sqrt(1e-2 * 1e-3) takes 2 s (half-way in log), 2.5e-4 is past the last
+    point (extrapolated along the last segment: 64 s), and an error above the first point's is
+    reached by 1 s at most."""
+    pts = [{"spp": n, "seconds": s, "relmse_unbiased": e, "penumbra_relmse_unbiased": e}
+           for n, s, e in ((1, 1.0, 1e-2), (4, 4.0, 1e-3), (16, 16.0, 5e-4))]
+    curve = {"points": pts, "fit": {}, "denoised": True}
+    assert equal_time(curve, "relmse", 1e-3)["seconds"] == pytest.approx(4.0)
+    mid = equal_time(curve, "penumbra_relmse", (1e-2 * 1e-3) ** 0.5)
+    assert mid["seconds"] == pytest.approx(2.0) and mid["spp"] == pytest.approx(2.0) and not mid["extrapolated"]
+    past = equal_time(curve, "relmse", 2.5e-4)
+    assert past["seconds"] == pytest.approx(64.0) and past["extrapolated"]
+    above = equal_time(curve, "relmse", 0.5)
+    assert above["seconds"] == 1.0 and above["extrapolated"]
+    assert equal_time(curve, "relmse", 0.0)["seconds"] == float("inf")
+
+
+def test_denoising_lowers_the_error_at_a_few_samples():
+    """OIDN with albedo and normal AOVs: at 4 spp the denoised image of the triangle occluder is
+    at least twice as close to the reference (relMSE, the reference's noise removed) as the same
+    noisy render (same seed: the same colours), measured 3.3x; the denoiser costs under a second."""
+    from radiosity.comparisons.harness import path_tracing_curve, prepare
+    from radiosity.scene import load_scene
+
+    ctx = prepare(load_scene("triangle-occluder"), warm=False)
+    plain = path_tracing_curve(ctx, (4,))["points"][0]
+    den = path_tracing_curve(ctx, (4,), denoise=True)["points"][0]
+    assert den["relmse_unbiased"] < 0.5 * plain["relmse_unbiased"]
+    assert den["render_s"] > 0 and 0 < den["denoise_s"] < 5.0
+
+
+def test_compare_against_a_users_reference(tmp_path, capsys):
+    """``--reference``: an EXR without a sidecar is scored, and the report says its scene hash was
+    not checked; a sidecar naming another scene hash is refused, naming both; one naming the
+    scene's own hash is checked."""
+    import json
+    import shutil
+
+    from radiosity.references.render import STORE
+
+    ref = tmp_path / "mine.exr"
+    shutil.copy(STORE / "triangle-occluder.exr", ref)
+    argv = ["compare", "triangle-occluder", "--meshers", "uniform", "--pt-spp", "", "--sweep", "", "--breakdown",
+            "none", "--workers", "0", "--reference", str(ref)]
+    assert main(argv + ["--out", str(tmp_path / "a")]) == 0
+    md = (tmp_path / "a" / "report.md").read_text()
+    assert "NOT checked against the scene" in md
+    data = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert data["reference"]["path"] == str(ref) and data["reference"]["hash_checked"] is False
+    committed = json.loads((STORE / "triangle-occluder.json").read_text())
+    (tmp_path / "mine.json").write_text(json.dumps({"scene_hash": "0" * 16}))
+    capsys.readouterr()
+    assert main(argv + ["--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "mine.exr was rendered from scene hash 0000000000000000" in err and committed["scene_hash"] in err
+    (tmp_path / "mine.json").write_text(json.dumps({"scene_hash": committed["scene_hash"], "spp": 2048}))
+    assert main(argv + ["--out", str(tmp_path / "c")]) == 0
+    data = json.loads((tmp_path / "c" / "report.json").read_text())
+    assert data["reference"]["hash_checked"] is True
+    assert "its sidecar's scene hash checked" in (tmp_path / "c" / "report.md").read_text()

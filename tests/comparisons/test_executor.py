@@ -1,0 +1,95 @@
+"""The executor on a real local Dask cluster (no mocks): the same metrics whatever the number of
+workers, disjoint cores per worker, and a killed worker's task retried or reported."""
+
+import json
+
+import pytest
+
+from helpers import task_affinity, task_die, task_die_once, task_raise, task_square
+from radiosity.comparisons.executor import Executor, Task, usable_cores
+from radiosity.comparisons.harness import compare
+from radiosity.comparisons.variants import Variant
+from radiosity.scene import load_scene
+
+
+def test_killed_worker_task_is_retried_or_reported(tmp_path):
+    """A task whose worker dies once succeeds on the retry; one that kills every worker it runs on
+    is reported as failed (the worker's death named); a task's own exception is its error; the
+    others complete, with their values in the tasks' order."""
+    tasks = [Task("die-always", task_die, cost=5.0),
+             Task("die-once", task_die_once, (str(tmp_path / "marker"),), cost=4.0),
+             Task("raises", task_raise, cost=3.0)]
+    tasks += [Task(f"sq{i}", task_square, (i,)) for i in range(6)]
+    with Executor(workers=2, retries=1) as ex:
+        out = ex.run(tasks, progress=False)
+    by = {o.key: o for o in out}
+    assert [o.key for o in out] == [t.key for t in tasks]
+    assert not by["die-always"].ok and by["die-always"].worker_died
+    assert "died" in by["die-always"].error and "2 tries" in by["die-always"].error
+    assert by["die-once"].ok and (tmp_path / "marker").exists()
+    assert not by["raises"].ok and not by["raises"].worker_died
+    assert by["raises"].error == "ValueError: a task's own error"
+    assert [by[f"sq{i}"].value for i in range(6)] == [i * i for i in range(6)]
+
+
+def test_workers_get_disjoint_cores():
+    """Two workers on this machine split its cores (each task runs on its worker's set only)."""
+    n = min(2, usable_cores())
+    with Executor(workers=n) as ex:
+        sets = [tuple(c) for _, c, shared in ex.placement.values()]
+        assert not any(shared for *_, shared in ex.placement.values())
+        out = ex.run([Task(f"a{i}", task_affinity) for i in range(8)], progress=False)
+    assert len(sets) == n
+    flat = [c for s in sets for c in s]
+    assert len(flat) == len(set(flat)) == usable_cores() - usable_cores() % n or len(flat) == usable_cores()
+    assert all(tuple(o.value) in sets for o in out)
+    assert all(o.cores == len(sets[0]) for o in out)
+
+
+def _metrics(data):
+    recs = {r["name"]: r for r in data["variants"]}
+    out = {}
+    for name, r in recs.items():
+        assert r["status"] == "ok", r.get("error")
+        out[name] = (r["metrics"], r["mesh"], [{k: v for k, v in p.items() if k != "time_s"} for p in r["sweep"]])
+    for key in ("path_tracing", "path_tracing_denoised"):
+        out[key] = [{k: v for k, v in p.items() if k not in ("seconds", "render_s", "denoise_s")}
+                    for p in data[key]["points"]]
+    return json.loads(json.dumps(out, sort_keys=True))
+
+
+def test_metrics_are_the_same_with_one_and_two_workers(tmp_path):
+    """Every variant's metrics, mesh figures and error-curve points, and every path-traced point
+    (plain and denoised), are identical whether one worker ran everything on both cores or two
+    workers shared the tasks on one core each."""
+    s = load_scene("triangle-occluder")
+    variants = [Variant("coarse", "uniform", solver={"bf_eps": 3e-3}),
+                Variant("dm", "exact-dm", solver={"bf_eps": 3e-3})]
+    runs = {}
+    for n in (1, 2):
+        with Executor(workers=n) as ex:
+            runs[n] = compare(s, variants, tmp_path / f"w{n}", pt_spp=(1, 4), sweep=(3.0,), breakdown="none",
+                              executor=ex, log=lambda *a: None, progress=False)
+        assert runs[n]["executor"]["workers"] == n
+    assert _metrics(runs[1]) == _metrics(runs[2])
+    assert (tmp_path / "w2" / "report.html").exists() and (tmp_path / "w2" / "variants" / "dm" / "image.exr").exists()
+
+
+def test_a_comparison_whose_workers_run_out_of_memory_still_writes_its_report(tmp_path):
+    """Workers with a memory limit below what a solve needs are stopped by their nanny; every task
+    is then a failed row of the report, which is still written whole."""
+    s = load_scene("triangle-occluder")
+    with Executor(workers=1, memory_limit="200MB", retries=0) as ex:
+        data = compare(s, [Variant("uniform", "uniform")], tmp_path, pt_spp=(1, 2), breakdown="none", sweep=(),
+                       executor=ex, log=lambda *a: None, progress=False, denoise=False)
+    rec = data["variants"][0]
+    assert rec["status"] == "failed" and "died" in rec["error"]
+    saved = json.loads((tmp_path / "report.json").read_text())
+    assert saved["variants"][0]["status"] == "failed"
+    assert saved["path_tracing"] is None and "died" in saved["path_tracing_error"]
+    assert (tmp_path / "report.html").exists()
+
+
+def test_both_workers_and_scheduler_is_refused():
+    with pytest.raises(ValueError, match="not both"):
+        Executor(workers=2, scheduler="tcp://127.0.0.1:1")
