@@ -192,7 +192,7 @@ class Executor:
     """
 
     def __init__(self, workers=None, scheduler=None, *, retries=DEFAULT_RETRIES, memory_limit="auto",
-                 log=None):
+                 connect_timeout=30):
         if workers is not None and scheduler is not None:
             raise ValueError("give either a number of local workers or a scheduler's address, not both")
         if workers is not None and workers < 0:
@@ -201,7 +201,7 @@ class Executor:
         self.scheduler = scheduler
         self.retries = retries
         self.memory_limit = memory_limit
-        self.log = log or (lambda msg: None)
+        self.connect_timeout = connect_timeout
         self.client = None
         self.cluster = None
         self.placement = {}  #: worker address -> (host, cores, shared)
@@ -251,7 +251,7 @@ class Executor:
                 self.client = Client(self.cluster)
         else:
             try:
-                self.client = Client(self.scheduler, timeout=30)
+                self.client = Client(self.scheduler, timeout=self.connect_timeout)
             except (OSError, TimeoutError, ValueError) as e:
                 raise ExecutorError(f"cannot reach the Dask scheduler at {self.scheduler}: {e}") from None
         try:

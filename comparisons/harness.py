@@ -22,6 +22,15 @@ from scipy.ndimage import binary_dilation
 
 from . import metrics as M
 from .masks import shadow_masks
+from .pathtracing import (  # noqa: F401 - the harness's API
+    DEFAULT_PT_SPP,
+    DenoiserError,
+    equal_time,
+    fit_curve,
+    path_tracing_assemble,
+    path_tracing_curve,
+    path_tracing_points,
+)
 from .variants import Variant
 
 #: bf_eps factors of each variant's error curve (the default point is the variant's own bf_eps)
@@ -34,8 +43,6 @@ BREAKDOWN_RAYS = 128
 #: (cheap: no new solve); also the same mesh solved with BREAKDOWN_RAYS rays per link
 BREAKDOWNS = ("none", "displays", "full")
 DEFAULT_BREAKDOWN = "displays"
-#: path-tracing sample counts of the equal-time curve
-DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
 
 
 # ----------------------------------------------------------------------------
@@ -341,246 +348,6 @@ def _draw_mesh(ctx, mesh, path):
     return path
 
 
-# ----------------------------------------------------------------------------
-# Equal-time path tracing
-# ----------------------------------------------------------------------------
-
-def path_tracing_curve(ctx: Context, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False,
-                       repeats=2, repeat_below_s=2.0, denoise=False):
-    """Time Mitsuba path tracing of the scene at each sample count and score it.
-
-    Seeds differ from the reference's, so the errors are those of independent images. A
-    1-spp render first compiles the kernels; its time is reported apart. A count whose render
-    takes under ``repeat_below_s`` seconds is rendered ``repeats`` times and timed by the
-    fastest (a busy machine only slows a render down, and short renders suffer most).
-
-    ``denoise``: the competitor a renderer would use today instead: the same renders (same
-    seeds: the same noisy colours) denoised by Intel Open Image Denoise (:mod:`pyoidn`, HDR)
-    with albedo and normal images from a first-hit pass at the same spp (prefiltered by OIDN
-    itself); a point's time is the render's, the auxiliary pass's and the denoiser's.
-
-    The points are those of :func:`path_tracing_points` (which a comparison runs as separate
-    tasks, a sample count each), put together by :func:`path_tracing_assemble`.
-
-    Returns
-    -------
-    dict
-        ``points``: list of {``spp``, ``seconds``, ``relmse``, ``penumbra_relmse``, their
-        bias-corrected values ``relmse_unbiased`` and ``penumbra_relmse_unbiased``, ``flip``};
-        with ``denoise`` also ``render_s`` and ``denoise_s`` per point; ``fit`` (see
-        :func:`fit_curve`; for the denoised curve only its time model is meaningful, its errors
-        are interpolated by :func:`equal_time`); ``compile_s``; ``reference_relvar`` (the
-        reference's own relative variance over the image and over the penumbra); ``denoised``.
-    """
-    pts, compile_s = path_tracing_points(ctx, spp_list, range(len(spp_list)), seed=seed,
-                                         mitsuba_variant=mitsuba_variant, progress=progress, repeats=repeats,
-                                         repeat_below_s=repeat_below_s, denoise=denoise)
-    return path_tracing_assemble(ctx, pts, compile_s, denoise)
-
-
-_pt_scenes = {}
-
-
-def _pt_scene(ctx, mitsuba_variant, denoise, seed):
-    """The Mitsuba scene (and AOV integrator) of ``ctx``, loaded and compiled once per process:
-    ``-> (mi, mscene, integrator, oidn, compile_s)``; ``compile_s`` is the first render's time
-    (kernels compiled), 0 when it was done before."""
-    from radiosity import backend
-    from radiosity.mitsuba_scene import aov_integrator, path_scene, render
-
-    key = (ctx.scene.digest, mitsuba_variant, bool(denoise))
-    if key in _pt_scenes:
-        return (*_pt_scenes[key], 0.0)
-    mi = backend.mitsuba(mitsuba_variant)
-    ms = path_scene(mi, ctx.scene, 1)
-    integrator = aov_integrator(mi) if denoise else None
-    oidn = _oidn() if denoise else None
-    t0 = time.perf_counter()
-    first = render(mi, ms, seed=seed - 1, spp=1)
-    if denoise:
-        _denoise(oidn, first, render(mi, ms, seed=seed - 1, spp=1, integrator=integrator))
-    _pt_scenes[key] = (mi, ms, integrator, oidn)
-    return mi, ms, integrator, oidn, time.perf_counter() - t0
-
-
-def path_tracing_points(ctx: Context, spp_list, indices, *, seed=1000, mitsuba_variant=None, progress=False,
-                        repeats=2, repeat_below_s=2.0, denoise=False):
-    """The points of :func:`path_tracing_curve` for ``spp_list[k]``, ``k`` in ``indices`` (sample
-    count ``k`` renders with seed ``seed + k``, so a point is the same whichever task computes
-    it): ``-> (points, compile_s)``."""
-    from radiosity.mitsuba_scene import render
-    from radiosity.progress import Progress
-
-    mi, ms, integrator, oidn, compile_s = _pt_scene(ctx, mitsuba_variant, denoise, seed)
-    pts = []
-    pen = ctx.masks.any_penumbra
-    var = ctx.reference.variance
-    name = "path tracing + OIDN" if denoise else "path tracing"
-    indices = list(indices)
-    with Progress(name, len(indices), enabled=None if progress else False) as bar:
-        for n, k in enumerate(indices):
-            spp = int(spp_list[k])
-            best = (math.inf, 0.0, 0.0)
-            for _rep in range(max(1, repeats)):
-                t0 = time.perf_counter()
-                img = render(mi, ms, seed=seed + k, spp=spp)
-                t1 = time.perf_counter()
-                if denoise:
-                    img = _denoise(oidn, img, render(mi, ms, seed=seed + k, spp=spp, integrator=integrator))
-                t2 = time.perf_counter()
-                if t2 - t0 < best[0]:
-                    best = (t2 - t0, t1 - t0, t2 - t1)  # total, colour render, AOV pass + denoiser
-                if best[0] >= repeat_below_s:
-                    break
-            pt = {"spp": spp, "seconds": best[0], "relmse": M.relmse(ctx.image, img),
-                  "relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var),
-                  "penumbra_relmse": M.relmse(ctx.image, img, mask=pen) if pen is not None else float("nan"),
-                  "penumbra_relmse_unbiased": M.relmse_unbiased(ctx.image, img, variance=var, mask=pen)
-                  if pen is not None else float("nan"),
-                  "flip": M.flip(ctx.image, img, parameters=ctx.flip_params)}
-            if denoise:
-                pt.update(render_s=best[1], denoise_s=best[2])
-            pts.append(pt)
-            bar.update(n + 1, f"{spp} spp")
-    return pts, compile_s
-
-
-def path_tracing_assemble(ctx: Context, points, compile_s, denoise):
-    """The curve of :func:`path_tracing_curve` from its points (any order)."""
-    pen = ctx.masks.any_penumbra
-    var = ctx.reference.variance
-    pts = sorted(points, key=lambda p: p["spp"])
-    relvar = {"image": M.reference_relvar(ctx.image, var),
-              "penumbra": M.reference_relvar(ctx.image, var, mask=pen) if pen is not None else float("nan")}
-    out = {"points": pts, "compile_s": compile_s, "fit": fit_curve(pts), "reference_relvar": relvar,
-           "denoised": bool(denoise)}
-    if denoise:
-        out["denoiser"] = f"Intel Open Image Denoise through pyoidn {_version('pyoidn')} (RT filter, HDR, " \
-                          "quality high; albedo and normal from a first-hit pass at the same spp)"
-    return out
-
-
-class DenoiserError(RuntimeError):
-    """No working OIDN binding."""
-
-
-def _oidn():
-    try:
-        import pyoidn
-    except ImportError as e:
-        raise DenoiserError(f"denoised path tracing needs the pyoidn package (Intel Open Image Denoise): {e}; "
-                            "install it with: pip install pyoidn") from None
-    return pyoidn
-
-
-def _denoise(oidn, color, aux):
-    """``color`` (h, w, 3) denoised with ``aux`` (h, w, 6), albedo and normal of
-    :func:`radiosity.mitsuba_scene.aov_integrator`."""
-    c = np.ascontiguousarray(color[..., 0:3], dtype=np.float32)
-    albedo = np.ascontiguousarray(np.clip(aux[..., 0:3], 0.0, 1.0), dtype=np.float32)
-    normal = np.ascontiguousarray(np.clip(aux[..., 3:6], -1.0, 1.0), dtype=np.float32)
-    return np.asarray(oidn.denoise(np.maximum(c, 0.0), albedo, normal, hdr=True), dtype=np.float32)
-
-
-def _version(pkg):
-    import importlib.metadata as md
-
-    try:
-        return md.version(pkg)
-    except md.PackageNotFoundError:
-        return None
-
-
-def fit_curve(points):
-    """Models of path tracing's error and time against the sample count ``n``.
-
-    * error: ``relMSE_unbiased = c / n`` (Monte Carlo: the variance falls as 1/n; the
-      reference's own noise removed), ``c`` by least squares in log space over the points
-      with a positive value, for ``relmse`` and ``penumbra_relmse``;
-    * time: ``seconds = a + b n`` by least squares;
-    * for the plots, the free log-log slope of relMSE against seconds over the larger half of
-      the sample counts (about -1; below 8 spp a render's fixed cost bends it).
-
-    Returns
-    -------
-    dict
-        ``time`` {``a``, ``b``}; per key {``c``, ``slope``, ``intercept``}.
-    """
-    pts = sorted(points, key=lambda p: p["spp"])
-    n = np.array([p["spp"] for p in pts], dtype=float)
-    t = np.array([p["seconds"] for p in pts], dtype=float)
-    out = {}
-    if len(pts) >= 2:
-        b, a = np.polyfit(n, t, 1)
-        out["time"] = {"a": float(max(a, 0.0)), "b": float(b)}
-    upper = pts[len(pts) // 2:] if len(pts) >= 4 else pts
-    for key in ("relmse", "penumbra_relmse"):
-        e = np.array([p.get(key + "_unbiased", p[key]) for p in pts], dtype=float)
-        ok = np.isfinite(e) & (e > 0)
-        if not ok.any():
-            continue
-        entry = {"c": float(np.exp(np.mean(np.log(e[ok] * n[ok]))))}
-        eu = np.array([p[key] for p in upper], dtype=float)
-        tu = np.array([p["seconds"] for p in upper], dtype=float)
-        okk = np.isfinite(eu) & (eu > 0)
-        if okk.sum() >= 2:
-            slope, icpt = np.polyfit(np.log(tu[okk]), np.log(eu[okk]), 1)
-            entry.update(slope=float(slope), intercept=float(icpt))
-        out[key] = entry
-    return out
-
-
-def equal_time(curve, key, value):
-    """Seconds of path tracing for ``key`` (``relmse`` or ``penumbra_relmse``) to reach ``value``.
-
-    ``value`` is a bias-corrected error (the reference's own noise removed); the sample count
-    that reaches it is ``c / value`` and its time ``a + b n`` (:func:`fit_curve`).
-    ``extrapolated`` says whether that count lies outside the measured ones; a value at or
-    below zero (within the reference's noise) needs unbounded time.
-    """
-    if curve.get("denoised"):
-        return _equal_time_measured(curve, key, value)
-    fit = curve["fit"].get(key)
-    tm = curve["fit"].get("time")
-    if fit is None or tm is None or not math.isfinite(value):
-        return {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True}
-    if value <= 0:
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    n = fit["c"] / value
-    spps = [p["spp"] for p in curve["points"]]
-    return {"seconds": tm["a"] + tm["b"] * n, "spp": n, "extrapolated": not (min(spps) <= n <= max(spps))}
-
-
-def _equal_time_measured(curve, key, value):
-    """:func:`equal_time` for a curve without a model (denoised path tracing: its error does not fall
-    as 1 / spp): the time where the measured points' bias-corrected error, interpolated log-log in
-    seconds, first falls to ``value``. Past the last point it is extrapolated along the last
-    segment (``extrapolated``; unbounded when that segment does not descend); a ``value`` above the
-    first point's error is reached by the first point's time, at most (``extrapolated`` too)."""
-    pts = sorted((p["seconds"], p["spp"], p.get(key + "_unbiased", math.nan)) for p in curve["points"])
-    pts = [p for p in pts if math.isfinite(p[2])]
-    nan = {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True}
-    if not pts or not math.isfinite(value):
-        return nan
-    if value <= 0:
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    if pts[0][2] <= value:
-        return {"seconds": pts[0][0], "spp": pts[0][1], "extrapolated": True}
-    for (t0, n0, e0), (t1, n1, e1) in zip(pts, pts[1:]):
-        if e1 <= value < e0 and e1 > 0:
-            f = math.log(e0 / value) / math.log(e0 / e1)
-            return {"seconds": math.exp(math.log(t0) + f * math.log(t1 / t0)),
-                    "spp": math.exp(math.log(n0) + f * math.log(n1 / n0)), "extrapolated": False}
-    if len(pts) < 2:
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    (t0, n0, e0), (t1, n1, e1) = pts[-2], pts[-1]
-    if not (0 < e1 < e0):
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    f = math.log(e0 / value) / math.log(e0 / e1)
-    return {"seconds": math.exp(math.log(t0) + f * math.log(t1 / t0)),
-            "spp": math.exp(math.log(n0) + f * math.log(n1 / n0)), "extrapolated": True}
-
-
 def versions():
     import importlib.metadata as md
 
@@ -712,12 +479,11 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
              for v in variants]
     pt_kinds = [("path_tracing", False)] + ([("path_tracing_denoised", True)] if denoise else []) if pt_spp else []
     spp_list = list(pt_spp or [])
-    for name, dn in pt_kinds:
-        # one task per sample count: the long renders spread over the workers
-        for k, n in enumerate(spp_list):
-            tasks.append(Task(f"pt:{name}:{n}", path_tracing_task,
-                              (shared, spp_list, [k], dict(mitsuba_variant=mitsuba_variant, denoise=dn)),
-                              cost=costs.get(f"pt:{name}:{n}", 0.3 * n)))
+    # one task per sample count (both curves from the same render): the long renders spread over the workers
+    for k, n in enumerate(spp_list):
+        tasks.append(Task(f"pt:{n}", path_tracing_task,
+                          (shared, spp_list, [k], dict(mitsuba_variant=mitsuba_variant, denoise=denoise)),
+                          cost=costs.get(f"pt:{n}", 0.3 * n)))
     by_key = {f"variant:{v.name}": v for v in variants}
 
     def done(o):
@@ -727,8 +493,7 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
             else:
                 log(f"[compare]   {by_key[o.key].name}: failed: {o.error}")
         else:
-            kind, n = o.key[3:].rsplit(":", 1)
-            what = f"{kind.replace('_', ' ')} at {n} spp"
+            what = f"path tracing{' (and denoised)' if denoise else ''} at {o.key[3:]} spp"
             log(f"[compare]   {what}: failed: {o.error}" if not o.ok else f"[compare]   {what}: {o.wall_s:.1f} s")
 
     outcomes = ex.run(tasks, label="compare", progress=None if progress and not ex.local else False, on_done=done)
@@ -744,12 +509,13 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
                 rec = _failed_record(by_key[t.key], o)
             records.append(rec)
             continue
-        kind, n = t.key[3:].rsplit(":", 1)
-        if o.ok:
-            points.setdefault(kind, []).extend(o.value[0])
-            compile_s[kind] = max(compile_s.get(kind, 0.0), o.value[1])
-        else:
-            pt_errors.setdefault(kind, []).append(f"{n} spp: {o.error}")
+        n = t.key[3:]
+        for kind, dn in pt_kinds:
+            if o.ok:
+                points.setdefault(kind, []).extend(o.value[0]["denoised" if dn else "plain"])
+                compile_s[kind] = max(compile_s.get(kind, 0.0), o.value[1])
+            else:
+                pt_errors.setdefault(kind, []).append(f"{n} spp: {o.error}")
     curves = {}
     for kind, dn in pt_kinds:
         if len(points.get(kind, [])) >= 2:  # a curve with a missing point still stands; the report says so

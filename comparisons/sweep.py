@@ -269,14 +269,17 @@ def sweep_variant_task(ctx, variant, seed, display, mitsuba_variant):
 
 
 def sweep_pt_task(ctx, spp, seed, denoise, mitsuba_variant):
-    """Path tracing of a sweep on a worker: one row per sample count."""
-    from .harness import path_tracing_curve
+    """Path tracing of a sweep on a worker: one row per sample count, plain and (with ``denoise``)
+    denoised from the same renders."""
+    from .pathtracing import path_tracing_points
 
-    curve = path_tracing_curve(ctx, spp, seed=1000 + 7919 * seed, mitsuba_variant=mitsuba_variant, denoise=denoise)
-    return [{"status": "ok", "error": None, "spp": p["spp"], "relmse": p["relmse"],
+    pts, _ = path_tracing_points(ctx, spp, range(len(spp)), seed=1000 + 7919 * seed,
+                                 mitsuba_variant=mitsuba_variant, denoise=denoise)
+    return [{"status": "ok", "error": None, "variant": "path-tracing+oidn" if kind == "denoised" else "path-tracing",
+             "options": json.dumps({"denoise": kind == "denoised"}), "spp": p["spp"], "relmse": p["relmse"],
              "relmse_unbiased": p["relmse_unbiased"], "flip": p["flip"], "penumbra_relmse": p["penumbra_relmse"],
              "penumbra_relmse_unbiased": p["penumbra_relmse_unbiased"], "time_s": p["seconds"]}
-            for p in curve["points"]]
+            for kind in ("plain", "denoised") if pts[kind] is not None for p in pts[kind]]
 
 
 # ----------------------------------------------------------------------------
@@ -323,14 +326,13 @@ def run_sweep(spec, out_dir, *, executor=None, cache_dir=DEFAULT_CACHE, mitsuba_
                         "solver": json.dumps(v.solver, sort_keys=True),
                         "seed": seed, "spp": None}
                 todo.append((task_key(inputs), inputs, meta, "variant", scene, (v, seed)))
-            for dn in ([False, True] if spec.denoise else [False]) if spec.pt_spp else []:
-                inputs = {"kind": "path_tracing", "denoise": dn, "scene": scene.digest, "reference": ref_digest,
-                          "spp": spec.pt_spp, "seed": seed, "mitsuba_variant": mitsuba_variant, "code": code}
-                meta = {"scene": scene.name, "scene_hash": scene.digest,
-                        "variant": "path-tracing+oidn" if dn else "path-tracing",
-                        "mesher": "path-tracing", "options": json.dumps({"denoise": dn}), "solver": "{}",
-                        "seed": seed}
-                todo.append((task_key(inputs), inputs, meta, "pt", scene, (dn, seed)))
+            if spec.pt_spp:
+                inputs = {"kind": "path_tracing", "denoise": spec.denoise, "scene": scene.digest,
+                          "reference": ref_digest, "spp": spec.pt_spp, "seed": seed,
+                          "mitsuba_variant": mitsuba_variant, "code": code}
+                meta = {"scene": scene.name, "scene_hash": scene.digest, "variant": "path-tracing",
+                        "mesher": "path-tracing", "solver": "{}", "seed": seed}
+                todo.append((task_key(inputs), inputs, meta, "pt", scene, (spec.denoise, seed)))
     found = {k: cache.get(k) for k, *_ in todo}
     missing = [t for t in todo if found[t[0]] is None]
     log(f"[sweep] {spec.name}: {len(todo)} tasks, {len(todo) - len(missing)} in the cache ({cache.root}), "

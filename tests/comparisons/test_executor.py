@@ -93,3 +93,20 @@ def test_a_comparison_whose_workers_run_out_of_memory_still_writes_its_report(tm
 def test_both_workers_and_scheduler_is_refused():
     with pytest.raises(ValueError, match="not both"):
         Executor(workers=2, scheduler="tcp://127.0.0.1:1")
+
+
+def test_an_existing_cluster_is_used_by_its_address():
+    """``--scheduler ADDRESS``: the executor connects to a running scheduler (here one started
+    beside the test, as ``dask scheduler`` and ``dask worker`` would), places its workers on
+    disjoint cores and runs the tasks there; an address with nothing behind it is a named error."""
+    from distributed import LocalCluster
+
+    from radiosity.comparisons.executor import ExecutorError
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Executor(scheduler=cluster.scheduler_address) as ex:
+            assert len(ex.placement) == 2 and ex.describe().startswith(f"Dask cluster at {cluster.scheduler_address}")
+            out = ex.run([Task(f"sq{i}", task_square, (i,)) for i in range(4)], progress=False)
+    assert [o.value for o in out] == [0, 1, 4, 9] and all(o.ok for o in out)
+    with pytest.raises(ExecutorError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
+        Executor(scheduler="tcp://127.0.0.1:9", connect_timeout=2).__enter__()

@@ -21,7 +21,7 @@ bf_eps = [3e-2, 1e-2]
 
 def test_spec_errors_name_the_file_and_the_key(tmp_path):
     p = tmp_path / "s.toml"
-    p.write_text(SPEC + 'colour = "blue"\n')
+    p.write_text('colour = "blue"\n' + SPEC)
     with pytest.raises(SweepError, match=r"s\.toml: unknown key\(s\) colour"):
         load_spec(p)
     p.write_text(SPEC.replace("bf_eps", "bf_epsilon"))
