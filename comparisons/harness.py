@@ -545,7 +545,7 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
                       "rel_stderr": ref.meta.get("rel_stderr"), "render_time_s": ref.meta.get("render_time_s"),
                       "scene_hash": ref.meta.get("scene_hash"),
                       "hash_checked": ref.meta.get("hash_checked", True),
-                      "committed": ref.meta.get("committed", reference is None)},
+                      "committed": ref.meta.get("committed", True)},
         "settings": {"seed": seed, "display": display,
                      "sweep_factors": None if sweep is None else list(sweep), "pt_spp": list(pt_spp or []),
                      "denoise": bool(denoise and pt_spp),

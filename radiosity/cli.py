@@ -203,7 +203,7 @@ def cmd_compare(args):
     from .comparisons.report import markdown
     from .comparisons.variants import DEFAULT_FILE, load_variants, select
     from .io import check_output
-    from .references.render import load_user_reference
+    from .references.render import load_reference, load_user_reference
     from .scene import load_scene
 
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
@@ -211,7 +211,8 @@ def cmd_compare(args):
     variants, _ = load_variants(vfile)
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
-    ref = load_user_reference(s, args.reference) if args.reference else None
+    # the reference first: a missing or stale one is refused before any cluster starts
+    ref = load_user_reference(s, args.reference) if args.reference else load_reference(s)
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
     out = check_output(args.out or Path("out") / f"compare-{s.name}")
     seed = 0 if args.seed is None else args.seed
