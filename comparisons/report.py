@@ -277,13 +277,18 @@ def equal_time_denoised_lines(data):
            "(extrapolated past the last point along its last segment):", ""]
     if data.get("path_tracing_denoised_error"):
         out[0] += f" Some points failed: {data['path_tracing_denoised_error']}."
+    return out + _equal_time_items(data, "equal_time_denoised", "denoised path tracing")
+
+
+def _equal_time_items(data, field, what):
+    """One line per variant: the sample count and time ``what`` needs to reach its penumbra relMSE."""
+    out = []
     for r in data["variants"]:
-        if r["status"] == "ok" and "equal_time_denoised" in r:
-            et = r["equal_time_denoised"]["penumbra_relmse"]
+        if r["status"] == "ok" and field in r:
+            et = r[field]["penumbra_relmse"]
             out.append(f"- {_md_text(r['name'])}: {_fmt(et['spp'], '.0f')} spp, {_fmt(et['seconds'], '.3g')} s of "
-                       "denoised path tracing"
-                       f"{' (extrapolated)' if et['extrapolated'] else ''} against {r['time_s']['total']:.2f} s "
-                       f"for the variant: {_fmt(et['speedup'], '.3g')} times faster")
+                       f"{what}{' (extrapolated)' if et['extrapolated'] else ''} against "
+                       f"{r['time_s']['total']:.2f} s for the variant: {_fmt(et['speedup'], '.3g')} times faster")
     return out
 
 
@@ -291,10 +296,14 @@ def executor_line(data):
     ex = data.get("executor")
     if not ex:
         return ""
-    cores = ex.get("cores_per_task") or []
-    line = (f"Tasks ran on: {ex['where']}. Every time in this report is a task's wall clock on its own "
-            f"{'/'.join(map(str, cores)) or '?'} core(s) (each machine's cores split among its workers, one task "
-            "per worker at a time), so tasks that ran side by side do not slow each other's figures.")
+    cores = "/".join(map(str, ex.get("cores_per_task") or [])) or "?"
+    if ex.get("workers") is None:
+        line = (f"Tasks ran {ex['where']}, one after another: every time in this report is a task's wall clock "
+                f"on the process's {cores} cores.")
+    else:
+        line = (f"Tasks ran on: {ex['where']}. Every time in this report is a task's wall clock on its own "
+                f"{cores} core(s) (each machine's cores split among its workers, one task per worker at a time), "
+                "so tasks that ran side by side do not slow each other's figures.")
     if ex.get("failed_tasks"):
         line += " Failed tasks: " + "; ".join(f"{k}: {v}" for k, v in ex["failed_tasks"].items()) + "."
     return line
@@ -313,14 +322,7 @@ def equal_time_lines(data):
            f"seconds = a + b spp (a = {fit['time']['a']:.3g} s, b = {fit['time']['b']:.3g} s per spp); the free "
            f"log-log slope of relMSE against time is {fit.get('relmse', {}).get('slope', float('nan')):.2f} "
            f"(-1 for Monte Carlo; RMSE goes as time^-1/2):", ""]
-    for r in data["variants"]:
-        if r["status"] == "ok" and "equal_time" in r:
-            et = r["equal_time"]["penumbra_relmse"]
-            out.append(f"- {_md_text(r['name'])}: {_fmt(et['spp'], '.0f')} spp, {_fmt(et['seconds'], '.3g')} s of "
-                       "path tracing"
-                       f"{' (extrapolated)' if et['extrapolated'] else ''} against {r['time_s']['total']:.2f} s "
-                       f"for the variant: {_fmt(et['speedup'], '.3g')} times faster")
-    return out
+    return out + _equal_time_items(data, "equal_time", "path tracing")
 
 
 # ----------------------------------------------------------------------------
