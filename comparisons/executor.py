@@ -19,7 +19,7 @@ its workers share all its cores and their outcomes say ``shared=True``.
 
 **Faults.** An exception inside a task is its outcome's ``error``. A worker that dies (killed,
 crashed, or stopped by the nanny for exceeding its memory limit) has its task retried on another
-worker, ``retries`` times for a local cluster (the scheduler's ``allowed-failures``; an external
+worker, ``retries`` times (default 2) for a local cluster (the scheduler's ``allowed-failures``; an external
 scheduler uses its own setting); after that the outcome reports the death, and every other task
 still completes.
 """
@@ -37,7 +37,11 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 #: worker deaths a task survives on a local cluster before it is reported as failed
-DEFAULT_RETRIES = 1
+DEFAULT_RETRIES = 2
+#: the Dask resource of which each worker has one and each task takes one (``dask worker ...
+#: --resources radiosity_slot=1`` on a cluster of one's own), so that the scheduler never gives a
+#: worker a second task, not even while re-placing the tasks of a worker that died
+SLOT = "radiosity_slot"
 
 
 class ExecutorError(RuntimeError):
@@ -167,6 +171,30 @@ def _assign(cores, shared):
     return sorted(_worker["cores"]), _worker["shared"]
 
 
+def _placement_plugin(plan):
+    """A worker plugin that gives each worker, by name, its cores from ``plan`` (name -> (cores,
+    shared)) when it starts, and again when its nanny restarts it."""
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    class Placement(WorkerPlugin):
+        name = "radiosity-placement"
+
+        def __init__(self, plan):
+            self.plan = plan
+
+        def setup(self, worker):
+            got = self.plan.get(str(worker.name))
+            if got is not None:
+                _assign(*got)
+
+    return Placement(plan)
+
+
+def _placed():
+    """(cores, shared) of this worker process, as :func:`_assign` set them."""
+    return sorted(_worker["cores"] or []), _worker["shared"]
+
+
 def _call(fn, args, kwargs):
     """Run one task on a worker, alone, on the worker's cores, timed."""
     with _one_at_a_time:
@@ -206,6 +234,7 @@ class Executor:
         self.cluster = None
         self.placement = {}  #: worker address -> (host, cores, shared)
         self._shared = {}  #: id -> [object, its future]
+        self._slots = False  #: whether every worker has a SLOT resource
 
     # -- life cycle --------------------------------------------------------
     @property
@@ -247,7 +276,7 @@ class Executor:
                                   "distributed.nanny.pre-spawn-environ": environ}):
                 self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
                                             dashboard_address=None, memory_limit=self.memory_limit,
-                                            silence_logs=logging.CRITICAL)
+                                            silence_logs=logging.CRITICAL, resources={SLOT: 1})
                 self.client = Client(self.cluster)
         else:
             try:
@@ -274,19 +303,30 @@ class Executor:
             self.cluster = None
 
     def _place(self):
-        """Split each machine's cores among its workers (see the module's docstring)."""
+        """Split each machine's cores among its workers (see the module's docstring). The split
+        is kept by worker name in a worker plugin, so a worker that its nanny restarts after a
+        death takes its cores again."""
         self.client.wait_for_workers(1, timeout=120)
         avail = self.client.run(_available)
+        names = {a: w["name"] for a, w in self.client.scheduler_info()["workers"].items()}
         by_host = {}
-        for addr, (host, cores) in sorted(avail.items()):
+        for addr, (host, cores) in sorted(avail.items(), key=lambda kv: (kv[1][0], str(names.get(kv[0])))):
             by_host.setdefault(host, []).append((addr, cores))
+        plan = {}
         for host, ws in by_host.items():
             cores = sorted(set().union(*(set(c) for _, c in ws)))
             shared = len(ws) > len(cores)
             for i, (addr, _) in enumerate(ws):
                 mine = cores if shared else cores[i * len(cores) // len(ws):(i + 1) * len(cores) // len(ws)]
-                got = self.client.run(_assign, mine, shared, workers=[addr])
-                self.placement[addr] = (host, *got[addr])
+                plan[str(names.get(addr, addr))] = (mine, shared)
+                self.placement[addr] = (host, mine, shared)
+        self.client.register_plugin(_placement_plugin(plan))
+        workers = self.client.scheduler_info()["workers"].values()
+        self._slots = all(SLOT in (w.get("resources") or {}) for w in workers)
+        got = self.client.run(_placed)
+        for addr, (cores, shared) in got.items():
+            if addr in self.placement:
+                self.placement[addr] = (self.placement[addr][0], cores, shared)
 
     # -- work --------------------------------------------------------------
     def share(self, obj):
@@ -338,7 +378,8 @@ class Executor:
 
                 def submit(t):
                     f = self.client.submit(_call, t.fn, self._resolve(t.args), t.kwargs,
-                                           key=f"{t.key}-{os.urandom(6).hex()}", pure=False, retries=0)
+                                           key=f"{t.key}-{os.urandom(6).hex()}", pure=False, retries=0,
+                                           resources={SLOT: 1} if self._slots else None)
                     futs[f] = t
                     return f
 

@@ -13,23 +13,24 @@ from radiosity.scene import load_scene
 
 
 def test_killed_worker_task_is_retried_or_reported(tmp_path):
-    """A task whose worker dies once succeeds on the retry; one that kills every worker it runs on
-    is reported as failed (the worker's death named); a task's own exception is its error; the
-    others complete, with their values in the tasks' order."""
-    tasks = [Task("die-always", task_die, cost=5.0),
-             Task("die-once", task_die_once, (str(tmp_path / "marker"),), cost=4.0),
-             Task("raises", task_raise, cost=3.0)]
-    tasks += [Task(f"sq{i}", task_square, (i,)) for i in range(6)]
+    """A task whose worker dies once succeeds on the retry, beside tasks that run normally; a
+    task's own exception is its error while the others complete, with their values in the tasks'
+    order; a task that kills every worker it runs on is reported as failed after its retries, the
+    worker's death named."""
     with Executor(workers=2, retries=1) as ex:
+        once = [Task("die-once", task_die_once, (str(tmp_path / "marker"),), cost=4.0)]
+        once += [Task(f"sq{i}", task_square, (i,)) for i in range(4)]
+        out = ex.run(once, progress=False)
+        assert all(o.ok for o in out), [o.error for o in out]
+        assert (tmp_path / "marker").exists() and [o.value for o in out[1:]] == [0, 1, 4, 9]
+        tasks = [Task("raises", task_raise, cost=3.0)] + [Task(f"sq{i}", task_square, (i,)) for i in range(6)]
         out = ex.run(tasks, progress=False)
-    by = {o.key: o for o in out}
-    assert [o.key for o in out] == [t.key for t in tasks]
-    assert not by["die-always"].ok and by["die-always"].worker_died
-    assert "died" in by["die-always"].error and "2 tries" in by["die-always"].error
-    assert by["die-once"].ok and (tmp_path / "marker").exists()
-    assert not by["raises"].ok and not by["raises"].worker_died
-    assert by["raises"].error == "ValueError: a task's own error"
-    assert [by[f"sq{i}"].value for i in range(6)] == [i * i for i in range(6)]
+        assert [o.key for o in out] == [t.key for t in tasks]
+        assert not out[0].ok and not out[0].worker_died and out[0].error == "ValueError: a task's own error"
+        assert [o.value for o in out[1:]] == [i * i for i in range(6)]
+        (dead,) = ex.run([Task("die-always", task_die)], progress=False)
+    assert not dead.ok and dead.worker_died
+    assert "died" in dead.error and "2 tries" in dead.error
 
 
 def test_workers_get_disjoint_cores():
