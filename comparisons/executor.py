@@ -168,7 +168,6 @@ def _assign(cores, shared):
 
     _set_thread_count()
     _pin_threads()
-    return sorted(_worker["cores"]), _worker["shared"]
 
 
 def _placement_plugin(plan):
@@ -190,11 +189,6 @@ def _placement_plugin(plan):
     return Placement(plan)
 
 
-def _placed():
-    """(cores, shared) of this worker process, as :func:`_assign` set them."""
-    return sorted(_worker["cores"] or []), _worker["shared"]
-
-
 def _call(fn, args, kwargs):
     """Run one task on a worker, alone, on the worker's cores, timed."""
     with _one_at_a_time:
@@ -202,8 +196,6 @@ def _call(fn, args, kwargs):
         t0 = time.perf_counter()
         value = fn(*args, **kwargs)
         wall = time.perf_counter() - t0
-        _set_thread_count()  # a task that imported Dr.Jit first sized its pool by the machine
-        _pin_threads()
         cores = len(_worker["cores"]) if _worker["cores"] else usable_cores()
         return value, {"host": socket.gethostname(), "cores": cores, "shared": _worker["shared"],
                        "wall_s": wall}
@@ -323,10 +315,6 @@ class Executor:
         self.client.register_plugin(_placement_plugin(plan))
         workers = self.client.scheduler_info()["workers"].values()
         self._slots = all(SLOT in (w.get("resources") or {}) for w in workers)
-        got = self.client.run(_placed)
-        for addr, (cores, shared) in got.items():
-            if addr in self.placement:
-                self.placement[addr] = (self.placement[addr][0], cores, shared)
 
     # -- work --------------------------------------------------------------
     def share(self, obj):
@@ -422,9 +410,8 @@ class Executor:
                            error=f"its worker died each time it ran it ({tries} tries): killed, crashed, or "
                                  "stopped for exceeding its memory limit")
         except Exception as e:  # raised inside the task on the worker
-            tb = "".join(traceback.format_exception(e, limit=8)) if fut.traceback() is None else \
-                "".join(traceback.format_tb(fut.traceback(), limit=8))
-            return Outcome(key, False, error=f"{type(e).__name__}: {e}", traceback=tb)
+            return Outcome(key, False, error=f"{type(e).__name__}: {e}",
+                           traceback="".join(traceback.format_tb(fut.traceback(), limit=8)))
         finally:
             fut.release()
         return Outcome(key, True, value, **info)

@@ -2,6 +2,7 @@
 workers, disjoint cores per worker, and a killed worker's task retried or reported."""
 
 import json
+import os
 
 import pytest
 
@@ -42,7 +43,8 @@ def test_workers_get_disjoint_cores():
         out = ex.run([Task(f"a{i}", task_affinity) for i in range(8)], progress=False)
     assert len(sets) == n
     flat = [c for s in sets for c in s]
-    assert len(flat) == len(set(flat)) == usable_cores() - usable_cores() % n or len(flat) == usable_cores()
+    assert len(flat) == len(set(flat))  # disjoint
+    assert set(flat) == set(os.sched_getaffinity(0))  # and every usable core given to some worker
     assert all(tuple(o.value) in sets for o in out)
     assert all(o.cores == len(sets[0]) for o in out)
 

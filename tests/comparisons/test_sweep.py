@@ -64,7 +64,7 @@ def test_a_rerun_with_nothing_changed_computes_nothing(tmp_path, capsys):
     assert all(r["cached"] for r in second)
     strip = [{k: v for k, v in r.items() if k != "cached"} for r in first]
     assert strip == [{k: v for k, v in r.items() if k != "cached"} for r in second]
-    # a finer setting is better: fewer errors in the penumbra, more elements (a measured fact of the grid)
+    # a finer bf_eps refines at least as much, whatever the seed
     coarse = [r for r in first if r["variant"].endswith("0.03]")]
     fine = [r for r in first if r["variant"].endswith("0.01]")]
     assert min(r["elements"] for r in fine) >= max(r["elements"] for r in coarse)
