@@ -244,7 +244,7 @@ class PointValues:
     """
 
     def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
-                 seed=0, exposure=None, pairs=None, moments=False):
+                 seed=0, exposure=None, pairs=None, moments=False, clusters=None):
         self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
         h = hierarchy
         mats = [scene.material_of(s) for s in scene.surfaces]
@@ -271,6 +271,15 @@ class PointValues:
         if moments:
             lv = h.leaves
             self.m1 = np.asarray(moment_operator(h, lv, h.area[lv] * self.exposure[lv]) @ self.Bsrc).reshape(N, 3, 3)
+        #: (N, 3) at the leaves, the irradiance through the cluster links (far light: constant over a leaf)
+        self.cluster_leaf = None
+        if clusters is not None:
+            from .clusters import leaf_irradiance
+
+            lv = h.leaves
+            apply, _ = clusters.operator(self.exposure)
+            self.cluster_leaf = np.zeros((N, 3))
+            self.cluster_leaf[lv] = leaf_irradiance(h, apply(self.Bsrc), lv)
         if pairs is not None:
             # every leaf's sources, from the solver's last gather: CSR rows by leaf
             pl, lr, sc, w = pairs
@@ -323,7 +332,10 @@ class PointValues:
         of covered leaves (inside a solid standing on the surface: nothing reaches them)."""
         points = np.asarray(points, dtype=float).reshape(-1, 3)
         leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
-        return self._indirect(points, leaves) * (self.exposure[leaves] > 0)[:, None]
+        out = self._indirect(points, leaves)
+        if self.cluster_leaf is not None:
+            out += self.cluster_leaf[leaves]
+        return out * (self.exposure[leaves] > 0)[:, None]
 
     def _indirect(self, points, leaves):
         h = self.h
@@ -413,4 +425,4 @@ def solution_values(solution, *, exact_direct=True):
     return PointValues(solution.scene, solution.hierarchy, solution.links, solution.B, exact_direct=exact_direct,
                        tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
                        seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs,
-                       moments=opt.source_moments and solution.gather_pairs is not None)
+                       moments=opt.source_moments and solution.gather_pairs is not None, clusters=solution.clusters)

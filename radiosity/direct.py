@@ -22,6 +22,20 @@ from .tolerances import tol
 
 #: points evaluated at once
 CHUNK = 4096
+#: points whose shafts are tested against the pieces together (:meth:`_Backprojection.projections`)
+GROUP = 128
+
+
+def spatial_order(X):
+    """An order of points ``(n, 3)`` along a Morton curve over their bounding box, ``(n,) int``
+    (consecutive points are near each other)."""
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    q = ((X - lo) / np.maximum(hi - lo, 1e-300) * 1023).astype(np.int64)
+    code = np.zeros(len(X), np.int64)
+    for b in range(10):
+        for a in range(3):
+            code |= ((q[:, a] >> b) & 1) << (3 * b + a)
+    return np.argsort(code, kind="stable")
 
 
 def visible_part(scene, emitter, x, n, *, receiver=-1):
@@ -108,17 +122,47 @@ class _Backprojection:
         self.plo, self.phi = self.P.min(axis=1), self.P.max(axis=1)
 
     def projections(self, X, recv):
-        """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons."""
+        """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons.
+
+        The points go in spatially sorted groups of :data:`GROUP`; each group tests only the
+        pieces whose bounding boxes meet the box of its points and the emitter (every shaft of
+        the group lies in it), so the work grows with the pieces near each shaft, not with all
+        of them."""
+        n = len(X)
+        if n == 0 or len(self.P) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3, 2))
+        order = spatial_order(X)
+        vlo, vhi = self.verts.min(axis=0), self.verts.max(axis=0)
+        parts = []
+        for s in range(0, n, GROUP):
+            idx = order[s:s + GROUP]
+            lo = np.minimum(X[idx].min(axis=0), vlo)
+            hi = np.maximum(X[idx].max(axis=0), vhi)
+            pk = np.nonzero(np.all(self.plo <= hi, axis=1) & np.all(self.phi >= lo, axis=1))[0]
+            if len(pk):
+                ii, kk, u2 = self._projections(X[idx], recv[idx], pk)
+                parts.append((idx[ii], kk, u2))
+        if not parts:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3, 2))
+        ii, kk = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        W = max(p[2].shape[1] for p in parts)
+        u2 = np.concatenate([np.concatenate([p[2], p[2][:, -1:].repeat(W - p[2].shape[1], 1)], axis=1)
+                             if p[2].shape[1] < W else p[2] for p in parts])
+        return ii, kk, u2
+
+    def _projections(self, X, recv, pk):
+        """:meth:`projections` of points ``X`` against pieces ``pk`` (indices into the pieces)."""
         eps = self.eps
         hx = (X - self.oe) @ self.ne
         lo = np.minimum(X, self.verts.min(axis=0)[None])
         hi = np.maximum(X, self.verts.max(axis=0)[None])
-        cand = (self.hmax[None] > eps) & (self.hmin[None] < hx[:, None] - eps) & (hx[:, None] > eps)
-        cand &= self.owner[None] != recv[:, None]
-        cand &= np.all(self.plo[None] <= hi[:, None], axis=2) & np.all(self.phi[None] >= lo[:, None], axis=2)
-        dist = np.einsum("imk,mk->im", X[:, None, :] - self.p0[None], self.pn)
+        cand = (self.hmax[pk][None] > eps) & (self.hmin[pk][None] < hx[:, None] - eps) & (hx[:, None] > eps)
+        cand &= self.owner[pk][None] != recv[:, None]
+        cand &= np.all(self.plo[pk][None] <= hi[:, None], axis=2) & np.all(self.phi[pk][None] >= lo[:, None], axis=2)
+        dist = np.einsum("imk,mk->im", X[:, None, :] - self.p0[pk][None], self.pn[pk])
         cand &= np.abs(dist) > eps
         ii, kk = np.nonzero(cand)
+        kk = pk[kk]
         # the shaft from each point over the emitter's hull is the intersection of the half-spaces
         # bounded by the planes through the point and each hull edge: a piece wholly outside one
         # of them (by more than eps) cannot hide any of the emitter (the cheap test before clipping)

@@ -48,6 +48,7 @@ from .collocation import (
     regather_rays,
     sampled_visibility,
 )
+from .clusters import AUTO_ROOTS
 from .formfactor import element_form_factors, point_to_polygons, quadrature
 from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, facing, initial_pairs
 from .options import check_fields, option_field
@@ -118,6 +119,10 @@ class SolveOptions:
         True, "in the last solve each leaf gathers every link on itself and its ancestors with its own quadrature "
         "points (sources pushed down by source_tau, partly visible pairs' visibility measured again from the "
         "leaf) instead of inheriting the receiver's mean through the push (False: the classic push)")
+    clustering: str = option_field(
+        "auto", "volume clustering (radiosity.clusters): 'on' starts from the root cluster's self-link and links "
+        "far groups of surfaces as clusters, 'off' links every facing pair of roots at the start, 'auto' clusters "
+        "scenes of more than 100 roots", choices=("auto", "on", "off"))
 
     def __post_init__(self):
         check_fields(self, "solver settings")
@@ -176,6 +181,8 @@ class Solution:
     #: sources' light less their emission (the part the display does not evaluate exactly; None
     #: with the push)
     H_links: np.ndarray = None
+    #: the cluster tree and its links (:class:`radiosity.clusters.Clusters`; None without clustering)
+    clusters: object = None
 
 
 class _Solver:
@@ -202,6 +209,7 @@ class _Solver:
 
         self.contact_surfaces = [k for k in range(len(scene.surfaces)) if len(contact_segments(scene, k))]
         self._exposure = np.zeros(0)  # exposure() per node, NaN: not known
+        self.clusters = None  # radiosity.clusters.Clusters, with clustering
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
@@ -304,11 +312,15 @@ class _Solver:
         return kids[m], oth[m]
 
     def set_captured_power(self, lk):
-        """Set the refinement threshold from the emitted power that the evaluated initial links carry."""
+        """Set the refinement threshold from the emitted power that the evaluated initial links carry
+        (and the cluster links, with clustering)."""
         h = self.h
         emit = self.E_s.max(axis=1)[h.surface[: h.n]]
         p = (emit[lk["j"]] * h.area[lk["i"]] * lk["fij"] + emit[lk["i"]] * h.area[lk["j"]] * lk["fji"]) * lk["vis"]
         self.captured = float(p.sum())
+        if self.clusters is not None and len(self.clusters.links):
+            apply, _ = self.clusters.operator(self.node_exposure())
+            self.captured += float((apply(emit[:, None])[:, 0] * h.area[: h.n]).sum())
         if self.captured > 0:
             self.bf_abs = self.opt.bf_eps * self.captured
 
@@ -332,16 +344,95 @@ class _Solver:
 
     def multigrid_check(self):
         """Re-test accepted links with the current radiosities; refine those that now fail."""
+        changed = 0
+        if self.clusters is not None and len(self.clusters.links):
+            cl, lk = self.clusters, self.clusters.links
+            _, d = cl.admissible(lk.a, lk.b)
+            # with the measured visibility (a fully hidden link as partly visible, as decide() does)
+            v = np.maximum(lk.vis, 1.0 / (self.opt.rays_per_link + 2))
+            bad = cl.transport_bound(lk.a, lk.b, d, self._node_weight()) * v > self.bf_abs
+            if bad.any():
+                a, b = lk.a[bad], lk.b[bad]
+                lk.keep(~bad)
+                ci, cj = self.refine_clusters(*cl.split(a, b, self.can_split))
+                self.refine(ci, cj, f"{int(bad.sum())} cluster links re-refined")
+                changed += int(bad.sum())
         L = self.links
         split = self.decide(L)
         bad = split >= 0
         if not bad.any():
-            return 0
+            return changed
         i, j, s = L.i[bad], L.j[bad], split[bad]
         L.keep(~bad)
         ci, cj = self.split_pairs(i, j, s)
         self.refine(ci, cj, f"{int(bad.sum())} links re-refined")
-        return int(bad.sum())
+        return changed + int(bad.sum())
+
+    # -- clusters -------------------------------------------------------------------------------
+    def start_clusters(self):
+        """The cluster tree over the roots, and its refinement from the root cluster's self-link:
+        ``-> (i, j)``, the element pairs it hands to the element links."""
+        from .clusters import Clusters, endpoint
+
+        self.clusters = Clusters(self.h, self.h.roots)
+        root = np.array([endpoint(0)], dtype=np.int64)
+        i, j = self.refine_clusters(root, root)
+        # in the order of the unclustered solve's initial pairs (the shadow rays follow the order)
+        i, j = np.minimum(i, j), np.maximum(i, j)
+        order = np.lexsort((j, i))
+        return i[order], j[order]
+
+    def _node_weight(self):
+        """Per node, its largest radiosity times its exposed area, ``(N,)`` (the cluster oracle's
+        power bound)."""
+        self.extend_B()
+        h = self.h
+        return self.B.max(axis=1) * h.area[: h.n] * self.node_exposure()
+
+    def can_split(self, x):
+        """Whether the solver may subdivide elements ``x`` (or they have children already)."""
+        h = self.h
+        ok = h.refinable[x] & (h.area[x] > self.a_min)
+        if h.n >= self.opt.max_elements:
+            ok &= h.n_children[x] > 0
+        return ok
+
+    def refine_clusters(self, a, b):
+        """Refine endpoint pairs (:mod:`radiosity.clusters`) until each is a cluster link or a
+        pair of elements; the cluster links' visibility is measured by shadow rays.
+
+        Returns
+        -------
+        i, j : (m,) int
+            The facing element pairs, for :meth:`refine`.
+        """
+        cl, h = self.clusters, self.h
+        out_i, out_j, acc_a, acc_b = [], [], [], []
+        while len(a):
+            el = (a >= 0) & (b >= 0)
+            if el.any():
+                i, j = a[el], b[el]
+                m = facing(h, i, j)
+                out_i.append(i[m])
+                out_j.append(j[m])
+                a, b = a[~el], b[~el]
+            keep = cl.facing(a, b)
+            a, b = a[keep], b[keep]
+            if not len(a):
+                break
+            ok, d = cl.admissible(a, b)
+            acc = ok & (cl.transport_bound(a, b, d, self._node_weight()) <= self.bf_abs)
+            acc_a.append(a[acc])
+            acc_b.append(b[acc])
+            a, b = cl.split(a[~acc], b[~acc], self.can_split)
+        a, b = np.concatenate(acc_a + [np.zeros(0, np.int64)]), np.concatenate(acc_b + [np.zeros(0, np.int64)])
+        if len(a):
+            rng = np.random.default_rng([self.opt.seed, 0xC1, self.round, self.evaluated])
+            vis = cl.visibility(a, b, self.vis, self.opt.rays_per_link, rng, self.offset)
+            self.evaluated += len(a)
+            cl.links.extend(a, b, vis)
+        z = np.zeros(0, np.int64)
+        return np.concatenate(out_i + [z]), np.concatenate(out_j + [z])
 
     # -- contact lines --------------------------------------------------------------------------
     def refine_contacts(self):
@@ -502,7 +593,8 @@ class _Solver:
             floor = INTERP_FLOOR * float(B_surf[recv].sum() / max(area_s[recv].sum(), 1e-300))
             # the estimate needs the shape of the values, which the exact direct part gives: the
             # links' part is taken as the links have it (no sources pushed down)
-            pv = PointValues(self.scene, h, self.links, self.B, exposure=self.node_exposure())
+            pv = PointValues(self.scene, h, self.links, self.B, exposure=self.node_exposure(),
+                             clusters=self.clusters if self.clusters is not None and len(self.clusters.links) else None)
             err = np.zeros(len(cand))
             for k in np.unique(h.nverts[cand]):
                 sel = np.nonzero(h.nverts[cand] == k)[0]
@@ -544,13 +636,18 @@ class _Solver:
         ``avg`` leaf radiosities to node radiosities (area-weighted pull).
         """
         h = self.h
-        key = (h.n, self.links.version, bool(leaf_gather))
+        cl = self.clusters if self.clusters is not None and len(self.clusters.links) else None
+        key = (h.n, self.links.version, None if cl is None else cl.links.version, bool(leaf_gather))
         if self._ops_key == key:
             return self._ops
         N = h.n
         leaves = h.leaves
         rows, anc = h.ancestors(leaves)
         L = len(leaves)
+        if cl is not None:
+            # the cluster links' irradiance at their member nodes, pushed down to the leaves
+            apply_cl, _ = cl.operator(self.node_exposure())
+            push = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
         # the pull weighs each leaf by its exposed area: a node's radiosity is the mean over the
         # part of it that is not covered by a solid standing on it
         w = h.area[leaves] * self.exposure(leaves)
@@ -577,6 +674,9 @@ class _Solver:
         else:
             anc_m = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
             ops = leaves, (lambda x: anc_m @ (g @ x)), avg
+        if cl is not None:
+            base = ops[1]
+            ops = leaves, (lambda x: base(x) + push @ apply_cl(x)), avg
         self._ops_key, self._ops = key, ops
         return ops
 
@@ -704,13 +804,19 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     opt = options or SolveOptions()
     t1 = time.perf_counter()
     h = mesh.hierarchy.copy()
-    i, j = initial_pairs(h)  # of the roots, which contact refinement keeps
-    initial_links = len(i)
-    check_initial_links(scene, initial_links, len(h.roots))
+    clustered = opt.clustering == "on" or (opt.clustering == "auto" and len(h.roots) > AUTO_ROOTS)
+    if not clustered:
+        i, j = initial_pairs(h)  # of the roots, which contact refinement keeps
+        initial_links = len(i)
+        check_initial_links(scene, initial_links, len(h.roots))
     s = _Solver(scene, h, opt, progress)
     if opt.contact_refine:
         s.refine_contacts()
         s.exposure_of_nodes()
+    if clustered:
+        # from the root cluster's self-link: cluster links, and the element pairs they leave
+        i, j = s.start_clusters()
+        initial_links = len(i) + len(s.clusters.links)
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
     s.set_captured_power(first)
     s.refine(i, j, "initial", evaluated=first)
@@ -781,6 +887,11 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         visibility=VisibilityStats(rays=int(vis.rays), seconds=vis.seconds, batches=vis.batches,
                                    rays_per_s=vis.rays / max(vis.seconds, 1e-9), kernel_compile_s=vis.compile_seconds),
         refine_s=t_refine, solve_s=t_solve, surfaces=surfaces)
+    stats.link_bytes = int(sum(getattr(s.links, k).nbytes for k in Links.FIELDS))
+    if s.clusters is not None:
+        stats.cluster_links, stats.clusters = 2 * len(s.clusters.links), len(s.clusters.tree)
+        stats.link_bytes += s.clusters.links.nbytes + (s.clusters.operator(s.node_exposure())[1]
+                                                       if len(s.clusters.links) else 0)
     H = np.zeros((h.n, 3))
     H[leaves] = s.H_leaf
     H_links = None
@@ -796,4 +907,5 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
                     exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if opt.leaf_gather
-                    else None, H_links=H_links)
+                    else None, H_links=H_links, clusters=s.clusters if s.clusters is not None and len(s.clusters.links)
+                    else None)

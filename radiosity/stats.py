@@ -118,6 +118,12 @@ class SolveStats(Record):
     refine_s: float
     solve_s: float
     surfaces: dict  #: surface name -> SurfaceStats
+    #: directed cluster links (two per stored pair; 0 without clustering, :mod:`radiosity.clusters`)
+    cluster_links: int = 0
+    #: clusters in the tree (0 without clustering)
+    clusters: int = 0
+    #: bytes held by the element and cluster links' stored columns and the cluster links' gather
+    link_bytes: int = 0
 
 
 @dataclass

@@ -1,0 +1,436 @@
+"""Volume clustering for hierarchical radiosity (Smits, Arvo and Greenberg 1994; Sillion 1995).
+
+Without clusters the solver links every facing pair of roots, so its first work grows with the
+square of the polygon count. With clusters it starts from one link, the root cluster to itself,
+and refines links only where the light they carry is large enough to matter.
+
+The cluster hierarchy is a bounding-volume hierarchy over the roots (the meshers' per-surface
+pieces): each cluster holds a contiguous run of the roots in tree order, and has two child
+clusters, or, at the bottom, its roots (at most :data:`LEAF_SIZE`). The meshers and the element
+hierarchy stay per surface: clusters sit above the roots.
+
+An *endpoint* of a cluster link is either a cluster ``c``, encoded as ``-1 - c``, or an element
+(a node of the element hierarchy, ``>= 0``). A cluster link carries light between two endpoints
+seen as points at their area-weighted centres, with every member's own orientation (the
+"oriented" clusters of RenderPark): from source ``X`` to receiver ``Y``, with ``d`` the unit vector
+from ``X``'s centre to ``Y``'s at distance ``r``, the irradiance of a member ``y`` of ``Y`` is ::
+
+    H_y = V / r^2 * max(0, -n_y . d) * sum_{x in X} B_x A_x e_x max(0, n_x . d) / pi
+
+(``e``: a member's exposed fraction, ``V``: the link's visible fraction by shadow rays between
+points sampled on both endpoints' members by area). A link is admissible only when the two
+endpoints are well separated (their centres farther apart than :data:`SEPARATION` times the sum
+of their radii), so the point approximation's error stays second order in radius / distance; it
+is accepted when it is admissible and a bound on the power it carries either way,
+``max(P_X A_Y, P_Y A_X) / (pi r^2)`` with ``P`` the members' largest radiosity times their
+exposed area, is at most the solver's link threshold. Otherwise the endpoint of larger radius is
+split: a cluster into its children, an element by the hierarchy's subdivision. A pair of two
+elements leaves the clusters: the solver's element links take it from there.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from . import geometry as geo
+
+#: a cluster has at most this many roots at the bottom of the tree
+LEAF_SIZE = 4
+#: two endpoints may share a cluster link only when their centres are farther apart than this
+#: times the sum of their radii (the point approximation's relative error is of the order of the
+#: squared ratio: ``tests/test_clusters.py`` measures it)
+SEPARATION = 3.0
+#: an element facing a cluster is split (rather than the cluster) only when its radius exceeds
+#: this times the cluster's (a floor facing a far group of boxes)
+ELEMENT_RATIO = 4.0
+#: ``clustering = "auto"`` clusters scenes of more than this many roots (the built-in scenes have
+#: at most 36: they are solved as before)
+AUTO_ROOTS = 100
+#: the visible fraction of a link none of whose sampled pairs of points face each other (no
+#: evidence either way)
+UNKNOWN_VISIBILITY = 0.5
+#: bytes per cluster link as stored (the two endpoints and the visible fraction)
+LINK_BYTES = 8 + 8 + 8
+
+
+@dataclass
+class ClusterTree:
+    """A bounding-volume hierarchy over the roots, as arrays (cluster 0 is the root cluster).
+
+    Attributes
+    ----------
+    members : (n,) int
+        The roots (element-hierarchy nodes) in tree order.
+    start, end : (C,) int
+        Each cluster's members are ``members[start:end]``.
+    left, right : (C,) int
+        Child clusters; ``-1`` for a cluster at the bottom (its children are its members).
+    center : (C, 3) float
+        Area-weighted centroid of the members.
+    radius : (C,) float
+        Distance from the centre to the farthest corner of the members' bounding box.
+    area : (C,) float
+        The members' total area.
+    """
+
+    members: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    center: np.ndarray
+    radius: np.ndarray
+    area: np.ndarray
+
+    def __len__(self):
+        return len(self.start)
+
+
+def build_tree(h, roots, leaf_size=LEAF_SIZE) -> ClusterTree:
+    """The cluster hierarchy over ``roots`` of hierarchy ``h``: clusters are split at the median
+    of their members' centroids along the axis where the centroids spread most (O(n log n))."""
+    roots = np.asarray(roots, dtype=np.int64)
+    n = len(roots)
+    if n == 0:
+        raise ValueError("clustering needs at least one root")
+    cen = h.centroid[roots]
+    order = np.arange(n)
+    start, end, left, right = [0], [n], [-1], [-1]
+    stack = [0]
+    while stack:
+        k = stack.pop()
+        s, e = start[k], end[k]
+        if e - s <= leaf_size:
+            continue
+        idx = order[s:e]
+        c = cen[idx]
+        ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        mid = (e - s) // 2
+        order[s:e] = idx[np.argpartition(c[:, ax], mid, kind="introselect")]
+        for a, b in ((s, s + mid), (s + mid, e)):
+            start.append(a)
+            end.append(b)
+            left.append(-1)
+            right.append(-1)
+            stack.append(len(start) - 1)
+        left[k], right[k] = len(start) - 2, len(start) - 1
+    start, end, left, right = (np.array(x, dtype=np.int64) for x in (start, end, left, right))
+    members = roots[order]
+    a = h.area[members]
+    ca = np.concatenate([[0.0], np.cumsum(a)])
+    cc = np.concatenate([np.zeros((1, 3)), np.cumsum(a[:, None] * h.centroid[members], axis=0)])
+    area = ca[end] - ca[start]
+    center = (cc[end] - cc[start]) / np.maximum(area, 1e-300)[:, None]
+    # bounding boxes bottom-up (children are made after their parents: higher indices)
+    V = h.verts[members]
+    lo_m, hi_m = V.min(axis=1), V.max(axis=1)
+    C = len(start)
+    lo, hi = np.empty((C, 3)), np.empty((C, 3))
+    for k in range(C - 1, -1, -1):
+        if left[k] < 0:
+            lo[k], hi[k] = lo_m[start[k]:end[k]].min(axis=0), hi_m[start[k]:end[k]].max(axis=0)
+        else:
+            lo[k] = np.minimum(lo[left[k]], lo[right[k]])
+            hi[k] = np.maximum(hi[left[k]], hi[right[k]])
+    far = np.maximum(np.abs(hi - center), np.abs(center - lo))
+    radius = np.linalg.norm(far, axis=1)
+    return ClusterTree(members, start, end, left, right, center, radius, area)
+
+
+def is_cluster(x):
+    return np.asarray(x) < 0
+
+
+def cluster_of(x):
+    """Cluster index of cluster endpoints (``-1 - x``)."""
+    return -1 - np.asarray(x)
+
+
+def endpoint(c):
+    """Endpoint code of clusters ``c``."""
+    return -1 - np.asarray(c)
+
+
+@dataclass
+class ClusterLinks:
+    """Unordered endpoint pairs linked as clusters (at least one endpoint a cluster)."""
+
+    a: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    b: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    vis: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    version: int = 0
+
+    FIELDS = ("a", "b", "vis")
+
+    def __len__(self):
+        return len(self.a)
+
+    def extend(self, a, b, vis):
+        self.a, self.b = np.concatenate([self.a, a]), np.concatenate([self.b, b])
+        self.vis = np.concatenate([self.vis, vis])
+        self.version += 1
+
+    def keep(self, mask):
+        for k in self.FIELDS:
+            setattr(self, k, getattr(self, k)[mask])
+        self.version += 1
+
+    @property
+    def nbytes(self):
+        return sum(getattr(self, k).nbytes for k in self.FIELDS)
+
+
+class Clusters:
+    """The cluster tree of a solve, its links, and their part of the gather.
+
+    Parameters
+    ----------
+    h : Hierarchy
+        The solver's element hierarchy (it grows; the tree's members are its roots).
+    roots : (n,) int
+    """
+
+    def __init__(self, h, roots):
+        self.h = h
+        self.tree = build_tree(h, roots)
+        self.links = ClusterLinks()
+        t = self.tree
+        a = h.area[t.members]
+        self._cum_area = np.concatenate([[0.0], np.cumsum(a)])
+        self._radii = None
+        self._op_key = self._op = None
+
+    # -- endpoints ------------------------------------------------------------------------------
+    def _element_radius(self, x):
+        h = self.h
+        return np.linalg.norm(h.verts[x] - h.centroid[x][:, None, :], axis=2).max(axis=1)
+
+    def centers(self, x):
+        """``(m, 3)`` centres of endpoints ``x``."""
+        x = np.asarray(x)
+        out = np.empty((len(x), 3))
+        c = x < 0
+        out[c] = self.tree.center[-1 - x[c]]
+        out[~c] = self.h.centroid[x[~c]]
+        return out
+
+    def radii(self, x):
+        x = np.asarray(x)
+        out = np.empty(len(x))
+        c = x < 0
+        out[c] = self.tree.radius[-1 - x[c]]
+        out[~c] = self._element_radius(x[~c])
+        return out
+
+    def areas(self, x):
+        x = np.asarray(x)
+        out = np.empty(len(x))
+        c = x < 0
+        out[c] = self.tree.area[-1 - x[c]]
+        out[~c] = self.h.area[x[~c]]
+        return out
+
+    def members(self, x):
+        """Members of endpoints: ``(rep, node)``, ``rep`` the position in ``x`` (a cluster's
+        members are its roots, an element is its own member)."""
+        x = np.asarray(x)
+        t = self.tree
+        c = x < 0
+        k = np.where(c, -1 - x, 0)
+        cnt = np.where(c, t.end[k] - t.start[k], 1)
+        rep = np.repeat(np.arange(len(x)), cnt)
+        off = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        node = np.where(c[rep], t.members[np.minimum(t.start[k][rep] + off, len(t.members) - 1)], x[rep])
+        return rep, node
+
+    def power(self, x, weight):
+        """Sum over each endpoint's members of ``weight`` (a per-node array), ``(m,)``."""
+        x = np.asarray(x)
+        t = self.tree
+        cs = np.concatenate([[0.0], np.cumsum(weight[t.members])])
+        out = np.empty(len(x))
+        c = x < 0
+        k = -1 - x[c]
+        out[c] = cs[t.end[k]] - cs[t.start[k]]
+        out[~c] = weight[x[~c]]
+        return out
+
+    def cluster_children(self, x):
+        """Children of cluster endpoints ``x``: ``(rep, child endpoint)`` (two clusters, or the
+        roots of a cluster at the bottom)."""
+        t = self.tree
+        k = -1 - np.asarray(x)
+        inner = t.left[k] >= 0
+        rep_i = np.repeat(np.nonzero(inner)[0], 2)
+        kids_i = np.stack([-1 - t.left[k[inner]], -1 - t.right[k[inner]]], axis=1).ravel()
+        leaf = np.nonzero(~inner)[0]
+        cnt = t.end[k[leaf]] - t.start[k[leaf]]
+        rep_l = np.repeat(leaf, cnt)
+        off = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        kids_l = t.members[t.start[k[leaf]][np.repeat(np.arange(len(leaf)), cnt)] + off]
+        return np.concatenate([rep_i, rep_l]), np.concatenate([kids_i, kids_l])
+
+    def self_pairs(self, x):
+        """Pairs of children of each cluster endpoint in ``x`` linked to itself: every unordered
+        pair of children, and each child cluster with itself (an element has no self-link)."""
+        rep, kid = self.cluster_children(x)
+        out_a, out_b = [], []
+        order = np.argsort(rep, kind="stable")
+        kid, rep = kid[order], rep[order]
+        bounds = np.r_[0, np.nonzero(np.diff(rep))[0] + 1, len(rep)] if len(rep) else np.zeros(1, np.int64)
+        for s, e in zip(bounds[:-1], bounds[1:]):
+            k = kid[s:e]
+            ia, ib = np.triu_indices(len(k))
+            keep = (ia != ib) | (k[ia] < 0)
+            out_a.append(k[ia[keep]])
+            out_b.append(k[ib[keep]])
+        if not out_a:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return np.concatenate(out_a), np.concatenate(out_b)
+
+    # -- visibility -----------------------------------------------------------------------------
+    def sample(self, x, R, rng):
+        """``R`` points on each endpoint's members, by area, and their normals: ``(m, R, 3)`` each."""
+        h, t = self.h, self.tree
+        x = np.asarray(x)
+        m = len(x)
+        node = np.repeat(x, R).reshape(m, R)
+        c = x < 0
+        if c.any():
+            k = -1 - x[c]
+            lo, hi = self._cum_area[t.start[k]], self._cum_area[t.end[k]]
+            u = (geo.stratified_samples(int(c.sum()), R, rng)[..., 0]) % 1.0
+            u = rng.permuted(u, axis=1)
+            tgt = lo[:, None] + u * (hi - lo)[:, None]
+            pos = np.searchsorted(self._cum_area, tgt, side="right") - 1
+            pos = np.clip(pos, t.start[k][:, None], t.end[k][:, None] - 1)
+            node[c] = t.members[pos]
+        flat = node.ravel()
+        pts = geo.sample_polygons(h.verts[flat], rng.random((len(flat), 1, 2)))[:, 0]
+        return pts.reshape(m, R, 3), h.normal[flat].reshape(m, R, 3)
+
+    def visibility(self, a, b, vis_tracer, R, rng, offset):
+        """Visible fractions of endpoint pairs ``(a, b)`` by ``R`` shadow rays each, between points
+        whose surfaces face each other (:data:`UNKNOWN_VISIBILITY` where no sampled pair does)."""
+        out = np.empty(len(a))
+        step = 1 << 15
+        for s in range(0, len(a), step):
+            aa, bb = a[s:s + step], b[s:s + step]
+            x, nx = self.sample(aa, R, rng)
+            y, ny = self.sample(bb, R, rng)
+            d = y - x
+            ok = (np.einsum("mrk,mrk->mr", d, nx) > 0) & (np.einsum("mrk,mrk->mr", d, ny) < 0)
+            occ = np.ones(ok.shape, dtype=bool)
+            if ok.any():
+                occ[ok] = vis_tracer.occluded((x + offset * nx)[ok], (y + offset * ny)[ok])
+            nok = ok.sum(axis=1)
+            out[s:s + step] = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), UNKNOWN_VISIBILITY)
+        return out
+
+    # -- refinement -----------------------------------------------------------------------------
+    def admissible(self, a, b):
+        """Whether endpoints are apart enough to be linked as points, ``(m,) bool``, and their
+        centre distances ``(m,)``."""
+        d = np.linalg.norm(self.centers(a) - self.centers(b), axis=1)
+        return (a != b) & (d > SEPARATION * (self.radii(a) + self.radii(b))), d
+
+    def transport_bound(self, a, b, d, weight):
+        """``max(P_a A_b, P_b A_a) / (pi d^2)``: the power a link carries at most either way, with
+        ``P`` the sum of ``weight`` (largest radiosity times exposed area, per node) over the
+        members."""
+        pa, pb = self.power(a, weight), self.power(b, weight)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # a self-link is at distance 0: infinite
+            return np.maximum(pa * self.areas(b), pb * self.areas(a)) / (math.pi * (d * d))
+
+    def facing(self, a, b):
+        """Pairs that can exchange light: an element endpoint must have the other endpoint's
+        bounding sphere partly in front of it."""
+        h = self.h
+        ok = np.ones(len(a), dtype=bool)
+        ca, cb = self.centers(a), self.centers(b)
+        ra, rb = self.radii(a), self.radii(b)
+        ea, eb = a >= 0, b >= 0
+        ok[ea] &= np.einsum("mk,mk->m", cb[ea] - ca[ea], h.normal[a[ea]]) + rb[ea] > 0
+        ok[eb] &= np.einsum("mk,mk->m", ca[eb] - cb[eb], h.normal[b[eb]]) + ra[eb] > 0
+        return ok
+
+    def split(self, a, b, can_split_element):
+        """Children pairs of endpoint pairs that fail: self-links into their children's pairs,
+        others by splitting the endpoint of larger radius, an element's radius counted divided by
+        :data:`ELEMENT_RATIO` (an element only when ``can_split_element`` says so for it; it is
+        subdivided when it has no children yet)."""
+        h = self.h
+        selfp = a == b
+        pa, pb = self.self_pairs(a[selfp])
+        a, b = a[~selfp], b[~selfp]
+        ra, rb = self.radii(a), self.radii(b)
+        ca, cb = a < 0, b < 0
+        # an element is split only when it is much larger than the cluster it faces: otherwise
+        # the cluster goes down to its roots, and the element links refine the element
+        ra = np.where(ca, ra, ra / ELEMENT_RATIO)
+        rb = np.where(cb, rb, rb / ELEMENT_RATIO)
+        oka = ca | can_split_element(np.maximum(a, 0))
+        okb = cb | can_split_element(np.maximum(b, 0))
+        pick_a = np.where(ra >= rb, oka, oka & ~okb)
+        pick_b = ~pick_a & okb  # one of the two is a cluster: every pair is split
+        outs_a, outs_b = [pa], [pb]
+        for pick, this, other in ((pick_a, a, b), (pick_b, b, a)):
+            x, y = this[pick], other[pick]
+            cl = x < 0
+            if cl.any():
+                rep, kid = self.cluster_children(x[cl])
+                outs_a.append(kid)
+                outs_b.append(y[cl][rep])
+            el = ~cl
+            if el.any():
+                h.subdivide(x[el])
+                rep, kid = h.children(x[el])
+                outs_a.append(kid)
+                outs_b.append(y[el][rep])
+        return np.concatenate(outs_a), np.concatenate(outs_b)
+
+    # -- the gather -----------------------------------------------------------------------------
+    def operator(self, exposure):
+        """The cluster links' part of the gather: ``f(x) -> (N, 3)`` irradiance at the member
+        nodes (roots, or the element endpoints) from node radiosities ``x (N, 3)``; with the
+        matrices' total size in bytes (cached until the links or the hierarchy change)."""
+        h, lk = self.h, self.links
+        key = (h.n, lk.version)
+        if self._op_key == key:
+            return self._op
+        N = h.n
+        src = np.concatenate([lk.a, lk.b])
+        rcv = np.concatenate([lk.b, lk.a])
+        vis = np.concatenate([lk.vis, lk.vis])
+        d = self.centers(rcv) - self.centers(src)
+        r2 = np.maximum((d * d).sum(axis=1), 1e-300)
+        d /= np.sqrt(r2)[:, None]
+        K = len(src)
+        rs, ms = self.members(src)
+        ws = h.area[ms] * exposure[ms] * np.maximum(0.0, np.einsum("mk,mk->m", h.normal[ms], d[rs])) / math.pi
+        Q = sp.csr_matrix((ws, (rs, ms)), shape=(K, N))
+        rr, mr = self.members(rcv)
+        wr = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], d[rr]))
+        PT = sp.csr_matrix((wr, (mr, rr)), shape=(N, K))
+        t = (vis / r2)[:, None]
+
+        def apply(x):
+            return PT @ (t * (Q @ x))
+
+        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in (Q, PT)) + t.nbytes
+        self._op_key, self._op = key, (apply, nbytes)
+        return self._op
+
+
+def leaf_irradiance(h, H_nodes, leaves):
+    """Irradiance at ``leaves`` from node irradiances ``(N, 3)`` pushed down through their
+    ancestors, ``(L, 3)``."""
+    rows, anc = h.ancestors(leaves)
+    out = np.zeros((len(leaves), 3))
+    for c in range(3):
+        out[:, c] = np.bincount(rows, weights=H_nodes[anc, c], minlength=len(leaves))
+    return out
