@@ -11,21 +11,28 @@ hierarchy stay per surface: clusters sit above the roots.
 
 An *endpoint* of a cluster link is either a cluster ``c``, encoded as ``-1 - c``, or an element
 (a node of the element hierarchy, ``>= 0``). A cluster link carries light between two endpoints
-seen as points at their area-weighted centres, with every member's own orientation (the
-"oriented" clusters of RenderPark): from source ``X`` to receiver ``Y``, with ``d`` the unit vector
-from ``X``'s centre to ``Y``'s at distance ``r``, the irradiance of a member ``y`` of ``Y`` is ::
+seen from the source's area-weighted centre, with every member's own orientation (the
+"oriented" clusters of RenderPark). From source ``X`` (centre ``c_X``) to receiver ``Y``, the
+irradiance of a leaf ``y`` under ``Y`` (centroid ``p_y``, normal ``n_y``) is ::
 
-    H_y = V / r^2 * max(0, -n_y . d) * sum_{x in X} B_x A_x e_x max(0, n_x . d) / pi
+    H_y = V * (S_X . u_y) * max(0, -n_y . u_y) / |p_y - c_X|^2,
+    S_X = sum_{x in X facing Y} B_x A_x e_x n_x / pi
 
-(``e``: a member's exposed fraction, ``V``: the link's visible fraction by shadow rays between
-points sampled on both endpoints' members by area). A link is admissible only when the two
-endpoints are well separated (their centres farther apart than :data:`SEPARATION` times the sum
-of their radii), so the point approximation's error stays second order in radius / distance; it
-is accepted when it is admissible and a bound on the power it carries either way,
-``max(P_X A_Y, P_Y A_X) / (pi r^2)`` with ``P`` the members' largest radiosity times their
-exposed area, is at most the solver's link threshold. Otherwise the endpoint of larger radius is
-split: a cluster into its children, an element by the hierarchy's subdivision. A pair of two
-elements leaves the clusters: the solver's element links take it from there.
+with ``u_y`` the unit vector from ``c_X`` to ``p_y`` (``S_X . u`` is the source's radiant
+intensity toward ``u`` while its members face that way; ``e``: a member's exposed fraction;
+``V``: the link's visible fraction, by shadow rays between points sampled on both endpoints'
+members in proportion to area times cosine toward the other). Every receiving leaf takes its own
+direction, distance and cosine; the source is a point, so the error falls as the source's radius
+over the distance (``tests/test_clusters.py`` measures it).
+
+A link is admissible only when its endpoints are well separated (their centres farther apart
+than :data:`SEPARATION` times the sum of their radii). It is accepted when it is admissible and
+a bound on the power it carries either way, ``max(P_X A_Y, P_Y A_X) / (pi r^2)`` with ``P`` the
+members' largest radiosity times their exposed area, is at most the solver's link threshold.
+Otherwise the endpoint of larger radius is split: a cluster into its children, an element by
+the hierarchy's subdivision (only when it is :data:`ELEMENT_RATIO` times larger than a cluster
+with clusters below it: a floor facing a far group of boxes). A pair of two elements leaves the
+clusters: the solver's element links take it from there, as without clustering.
 """
 
 from __future__ import annotations
@@ -42,7 +49,7 @@ from . import geometry as geo
 LEAF_SIZE = 4
 #: two endpoints may share a cluster link only when their centres are farther apart than this
 #: times the sum of their radii (the point approximation's relative error is of the order of the
-#: squared ratio: ``tests/test_clusters.py`` measures it)
+#: ratio: ``tests/test_clusters.py`` measures it)
 SEPARATION = 3.0
 #: an element facing a cluster is split (rather than the cluster) only when its radius exceeds
 #: this times the cluster's (a floor facing a far group of boxes)
@@ -198,9 +205,6 @@ class Clusters:
         self.h = h
         self.tree = build_tree(h, roots)
         self.links = ClusterLinks()
-        t = self.tree
-        a = h.area[t.members]
-        self._cum_area = np.concatenate([[0.0], np.cumsum(a)])
         self._radii = None
         self._op_key = self._op = None
 
@@ -293,23 +297,28 @@ class Clusters:
         return np.concatenate(out_a), np.concatenate(out_b)
 
     # -- visibility -----------------------------------------------------------------------------
-    def sample(self, x, R, rng):
-        """``R`` points on each endpoint's members, by area, and their normals: ``(m, R, 3)`` each."""
-        h, t = self.h, self.tree
+    def sample(self, x, toward, R, rng):
+        """``R`` points on each endpoint's members and their normals, ``(m, R, 3)`` each: members
+        drawn in proportion to their area times their cosine toward ``toward`` ``(m, 3)`` (the
+        other endpoint's centre: the members that carry the link's light), a point uniform on
+        each; by area where no member faces it."""
+        h = self.h
         x = np.asarray(x)
         m = len(x)
-        node = np.repeat(x, R).reshape(m, R)
-        c = x < 0
-        if c.any():
-            k = -1 - x[c]
-            lo, hi = self._cum_area[t.start[k]], self._cum_area[t.end[k]]
-            u = (geo.stratified_samples(int(c.sum()), R, rng)[..., 0]) % 1.0
-            u = rng.permuted(u, axis=1)
-            tgt = lo[:, None] + u * (hi - lo)[:, None]
-            pos = np.searchsorted(self._cum_area, tgt, side="right") - 1
-            pos = np.clip(pos, t.start[k][:, None], t.end[k][:, None] - 1)
-            node[c] = t.members[pos]
-        flat = node.ravel()
+        rep, node = self.members(x)
+        c = np.maximum(0.0, np.einsum("mk,mk->m", h.normal[node], toward[rep] - h.centroid[node]))
+        w = h.area[node] * c
+        tot = np.bincount(rep, weights=w, minlength=m)
+        w = np.where(tot[rep] > 0, w, h.area[node])  # nothing faces: by area
+        cw = np.cumsum(w)
+        cnt = np.bincount(rep, minlength=m)
+        first = np.cumsum(cnt) - cnt
+        lo = np.where(first > 0, cw[np.maximum(first - 1, 0)], 0.0)
+        hi = cw[first + cnt - 1]
+        u = rng.permuted(geo.stratified_samples(m, R, rng)[..., 0] % 1.0, axis=1)
+        pos = np.searchsorted(cw, lo[:, None] + u * (hi - lo)[:, None], side="right")
+        pos = np.clip(pos, first[:, None], (first + cnt - 1)[:, None])
+        flat = node[pos].ravel()
         pts = geo.sample_polygons(h.verts[flat], rng.random((len(flat), 1, 2)))[:, 0]
         return pts.reshape(m, R, 3), h.normal[flat].reshape(m, R, 3)
 
@@ -320,8 +329,8 @@ class Clusters:
         step = 1 << 15
         for s in range(0, len(a), step):
             aa, bb = a[s:s + step], b[s:s + step]
-            x, nx = self.sample(aa, R, rng)
-            y, ny = self.sample(bb, R, rng)
+            x, nx = self.sample(aa, self.centers(bb), R, rng)
+            y, ny = self.sample(bb, self.centers(aa), R, rng)
             d = y - x
             ok = (np.einsum("mrk,mrk->mr", d, nx) > 0) & (np.einsum("mrk,mrk->mr", d, ny) < 0)
             occ = np.ones(ok.shape, dtype=bool)
@@ -369,10 +378,15 @@ class Clusters:
         a, b = a[~selfp], b[~selfp]
         ra, rb = self.radii(a), self.radii(b)
         ca, cb = a < 0, b < 0
-        # an element is split only when it is much larger than the cluster it faces: otherwise
-        # the cluster goes down to its roots, and the element links refine the element
-        ra = np.where(ca, ra, ra / ELEMENT_RATIO)
-        rb = np.where(cb, rb, rb / ELEMENT_RATIO)
+        # an element is split only when it is much larger than the cluster it faces and that
+        # cluster has clusters below it: otherwise the cluster goes down to its roots, and the
+        # element links refine the element (as without clustering)
+        t = self.tree
+        inner_a = ca & (t.left[np.where(ca, -1 - a, 0)] >= 0)
+        inner_b = cb & (t.left[np.where(cb, -1 - b, 0)] >= 0)
+        # (against an element, a cluster at the bottom counts as infinitely large)
+        ra = np.where(ca, np.where(inner_a | cb, ra, np.inf), ra / ELEMENT_RATIO)
+        rb = np.where(cb, np.where(inner_b | ca, rb, np.inf), rb / ELEMENT_RATIO)
         oka = ca | can_split_element(np.maximum(a, 0))
         okb = cb | can_split_element(np.maximum(b, 0))
         pick_a = np.where(ra >= rb, oka, oka & ~okb)
@@ -395,9 +409,9 @@ class Clusters:
 
     # -- the gather -----------------------------------------------------------------------------
     def operator(self, exposure):
-        """The cluster links' part of the gather: ``f(x) -> (N, 3)`` irradiance at the member
-        nodes (roots, or the element endpoints) from node radiosities ``x (N, 3)``; with the
-        matrices' total size in bytes (cached until the links or the hierarchy change)."""
+        """The cluster links' part of the gather: ``f(x) -> (L, 3)``, the irradiance at the
+        hierarchy's leaves (in the order of ``h.leaves``) from node radiosities ``x (N, 3)``; with
+        the matrices' total size in bytes (cached until the links or the hierarchy change)."""
         h, lk = self.h, self.links
         key = (h.n, lk.version)
         if self._op_key == key:
@@ -406,17 +420,35 @@ class Clusters:
         src = np.concatenate([lk.a, lk.b])
         rcv = np.concatenate([lk.b, lk.a])
         vis = np.concatenate([lk.vis, lk.vis])
-        d = self.centers(rcv) - self.centers(src)
-        r2 = np.maximum((d * d).sum(axis=1), 1e-300)
-        d /= np.sqrt(r2)[:, None]
         K = len(src)
+        c_src, c_rcv = self.centers(src), self.centers(rcv)
+        # the source as a vector: the sum of its members' area x exposure x normal / pi over those
+        # facing the receiver's centre (its radiant intensity toward u is S . u, radiosity-weighted)
         rs, ms = self.members(src)
-        ws = h.area[ms] * exposure[ms] * np.maximum(0.0, np.einsum("mk,mk->m", h.normal[ms], d[rs])) / math.pi
-        Q = sp.csr_matrix((ws, (rs, ms)), shape=(K, N))
+        front = np.einsum("mk,mk->m", h.normal[ms], c_rcv[rs] - h.centroid[ms]) > 0
+        rs, ms = rs[front], ms[front]
+        ws = (h.area[ms] * exposure[ms] / math.pi)[:, None] * h.normal[ms]  # (m, 3)
+        Q = sp.csr_matrix((ws.ravel(), (((3 * rs)[:, None] + np.arange(3)).ravel(), np.repeat(ms, 3))),
+                          shape=(3 * K, N))
+        # each leaf of each receiver member from the source's centre: its own direction, distance
+        # and cosine (the light of a far cluster varies across a large receiver too)
         rr, mr = self.members(rcv)
-        wr = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], d[rr]))
-        PT = sp.csr_matrix((wr, (mr, rr)), shape=(N, K))
-        t = (vis / r2)[:, None]
+        leaves = h.leaves
+        rows, anc = h.ancestors(leaves)
+        order = np.argsort(anc, kind="stable")
+        rows, anc = rows[order], anc[order]
+        lo, hi = np.searchsorted(anc, mr), np.searchsorted(anc, mr, side="right")
+        cnt = hi - lo
+        rr = np.repeat(rr, cnt)
+        lr = rows[np.repeat(lo, cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
+        mr = leaves[lr]
+        u = h.centroid[mr] - c_src[rr]
+        l2 = np.maximum((u * u).sum(axis=1), 1e-300)
+        u /= np.sqrt(l2)[:, None]
+        cr = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u)) / l2
+        PT = sp.csr_matrix(((u * cr[:, None]).ravel(), (np.repeat(lr, 3), ((3 * rr)[:, None] + np.arange(3)).ravel())),
+                           shape=(len(leaves), 3 * K))
+        t = np.repeat(vis, 3)[:, None]
 
         def apply(x):
             return PT @ (t * (Q @ x))
@@ -425,12 +457,3 @@ class Clusters:
         self._op_key, self._op = key, (apply, nbytes)
         return self._op
 
-
-def leaf_irradiance(h, H_nodes, leaves):
-    """Irradiance at ``leaves`` from node irradiances ``(N, 3)`` pushed down through their
-    ancestors, ``(L, 3)``."""
-    rows, anc = h.ancestors(leaves)
-    out = np.zeros((len(leaves), 3))
-    for c in range(3):
-        out[:, c] = np.bincount(rows, weights=H_nodes[anc, c], minlength=len(leaves))
-    return out

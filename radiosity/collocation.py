@@ -274,12 +274,9 @@ class PointValues:
         #: (N, 3) at the leaves, the irradiance through the cluster links (far light: constant over a leaf)
         self.cluster_leaf = None
         if clusters is not None:
-            from .clusters import leaf_irradiance
-
-            lv = h.leaves
             apply, _ = clusters.operator(self.exposure)
             self.cluster_leaf = np.zeros((N, 3))
-            self.cluster_leaf[lv] = leaf_irradiance(h, apply(self.Bsrc), lv)
+            self.cluster_leaf[h.leaves] = apply(self.Bsrc)
         if pairs is not None:
             # every leaf's sources, from the solver's last gather: CSR rows by leaf
             pl, lr, sc, w = pairs

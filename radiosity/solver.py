@@ -320,7 +320,7 @@ class _Solver:
         self.captured = float(p.sum())
         if self.clusters is not None and len(self.clusters.links):
             apply, _ = self.clusters.operator(self.node_exposure())
-            self.captured += float((apply(emit[:, None])[:, 0] * h.area[: h.n]).sum())
+            self.captured += float((apply(emit[:, None])[:, 0] * h.area[h.leaves]).sum())
         if self.captured > 0:
             self.bf_abs = self.opt.bf_eps * self.captured
 
@@ -645,9 +645,7 @@ class _Solver:
         rows, anc = h.ancestors(leaves)
         L = len(leaves)
         if cl is not None:
-            # the cluster links' irradiance at their member nodes, pushed down to the leaves
-            apply_cl, _ = cl.operator(self.node_exposure())
-            push = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(L, N))
+            apply_cl, _ = cl.operator(self.node_exposure())  # the cluster links' irradiance at the leaves
         # the pull weighs each leaf by its exposed area: a node's radiosity is the mean over the
         # part of it that is not covered by a solid standing on it
         w = h.area[leaves] * self.exposure(leaves)
@@ -676,7 +674,7 @@ class _Solver:
             ops = leaves, (lambda x: anc_m @ (g @ x)), avg
         if cl is not None:
             base = ops[1]
-            ops = leaves, (lambda x: base(x) + push @ apply_cl(x)), avg
+            ops = leaves, (lambda x: base(x) + apply_cl(x)), avg
         self._ops_key, self._ops = key, ops
         return ops
 

@@ -66,7 +66,9 @@ def test_an_overlap_is_found_whichever_of_the_two_starts_first(flip):
 def test_a_closed_box_of_a_thousand_polygons_gives_the_closed_form():
     """A closed unit cube whose faces are each 13 x 13 small squares (1,014 polygons, all facing
     inward, uniform reflectance 0.5 and emission): B = E / (1 - rho) on every leaf within 0.5 %,
-    at default settings, through the same path as any scene of that size."""
+    at default settings, through the same path as any scene of that size: clustered, with most of
+    its links cluster links (measured: 0.9978 .. 1.0008 with 100,886 cluster links beside 115,264
+    element links; the solve without clustering makes 861,414)."""
     import math
 
     from radiosity.meshers import build_mesh
@@ -92,4 +94,5 @@ def test_a_closed_box_of_a_thousand_polygons_gives_the_closed_form():
     box = parse_scene(doc, "box-1014.toml")
     sol = solve(box, build_mesh(box), progress=False)
     b = sol.B[sol.hierarchy.leaves] / (math.pi / (1 - 0.5))
+    assert sol.stats.clusters > 0 and sol.stats.cluster_links > sol.stats.links / 2
     assert np.abs(b - 1).max() < 5e-3
