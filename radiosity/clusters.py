@@ -27,8 +27,10 @@ over the distance (``tests/test_clusters.py`` measures it).
 
 A link is admissible only when its endpoints are well separated (their centres farther apart
 than :data:`SEPARATION` times the sum of their radii). It is accepted when it is admissible and
-a bound on the power it carries either way, ``max(P_X A_Y, P_Y A_X) / (pi r^2)`` with ``P`` the
-members' largest radiosity times their exposed area, is at most the solver's link threshold.
+a bound on the power it carries either way (:meth:`Clusters.transport_bound`: the source's
+radiant intensity toward the receiver times the receiver's projected area over the squared
+distance, each bounded from per-cluster sums, the members' largest radiosity counted) is at
+most the solver's link threshold.
 Otherwise the endpoint of larger radius is split: a cluster into its children, an element by
 the hierarchy's subdivision (only when it is :data:`ELEMENT_RATIO` times larger than a cluster
 with clusters below it: a floor facing a far group of boxes). A pair of two elements leaves the
@@ -252,15 +254,17 @@ class Clusters:
         return rep, node
 
     def power(self, x, weight):
-        """Sum over each endpoint's members of ``weight`` (a per-node array), ``(m,)``."""
+        """Sum over each endpoint's members of ``weight`` (a per-node array, ``(N,)`` or
+        ``(N, k)``), ``(m,)`` or ``(m, k)``."""
         x = np.asarray(x)
         t = self.tree
-        cs = np.concatenate([[0.0], np.cumsum(weight[t.members])])
-        out = np.empty(len(x))
+        w = np.asarray(weight)
+        cs = np.concatenate([np.zeros((1,) + w.shape[1:]), np.cumsum(w[t.members], axis=0)])
+        out = np.empty((len(x),) + w.shape[1:])
         c = x < 0
         k = -1 - x[c]
         out[c] = cs[t.end[k]] - cs[t.start[k]]
-        out[~c] = weight[x[~c]]
+        out[~c] = w[x[~c]]
         return out
 
     def cluster_children(self, x):
@@ -348,12 +352,30 @@ class Clusters:
         return (a != b) & (d > SEPARATION * (self.radii(a) + self.radii(b))), d
 
     def transport_bound(self, a, b, d, weight):
-        """``max(P_a A_b, P_b A_a) / (pi d^2)``: the power a link carries at most either way, with
-        ``P`` the sum of ``weight`` (largest radiosity times exposed area, per node) over the
-        members."""
-        pa, pb = self.power(a, weight), self.power(b, weight)
+        """A bound on the power a link carries either way, ``(m,)``, seen from the endpoints'
+        centres ``d`` apart along ``u``: ``max(I_a(u) G_b(-u), I_b(-u) G_a(u)) / d^2``.
+
+        ``I(u) = sum_x w_x max(0, n_x . u) / pi`` is the radiant intensity with ``w`` = ``weight``
+        (largest radiosity times exposed area, per node) and ``G(u) = sum_y A_y max(0, n_y . u)``
+        the projected area; by Cauchy and Schwarz ``sum_x w_x |n_x . u| <= sqrt(P u^T M u)`` with
+        ``P = sum w`` and ``M = sum w n n^T``, so both need only per-cluster sums (exact for an
+        element)."""
+        h = self.h
+        N = h.n
+        nn = (h.normal[:N, :, None] * h.normal[:N, None, :]).reshape(N, 9)
+        ca, cb = self.centers(a), self.centers(b)
+        u = (cb - ca) / np.maximum(d, 1e-300)[:, None]
+
+        def side(x, w):
+            s = self.power(x, np.concatenate([w[:, None], w[:, None] * nn], axis=1))
+            q = np.einsum("mi,mij,mj->m", u, s[:, 1:].reshape(-1, 3, 3), u)
+            return np.sqrt(np.maximum(s[:, 0] * q, 0.0))
+
+        area = h.area[:N]
+        ia, ib = side(a, weight) / math.pi, side(b, weight) / math.pi
+        ga, gb = side(a, area), side(b, area)
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):  # a self-link is at distance 0: infinite
-            return np.maximum(pa * self.areas(b), pb * self.areas(a)) / (math.pi * (d * d))
+            return np.maximum(ia * gb, ib * ga) / (d * d)
 
     def facing(self, a, b):
         """Pairs that can exchange light: an element endpoint must have the other endpoint's

@@ -133,12 +133,22 @@ class _Backprojection:
             return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3, 2))
         order = spatial_order(X)
         vlo, vhi = self.verts.min(axis=0), self.verts.max(axis=0)
+        ec = 0.5 * (vlo + vhi)
+        er = float(np.linalg.norm(self.verts - ec, axis=1).max())
+        pc, pr = 0.5 * (self.plo + self.phi), 0.5 * np.linalg.norm(self.phi - self.plo, axis=1)
         parts = []
         for s in range(0, n, GROUP):
             idx = order[s:s + GROUP]
             lo = np.minimum(X[idx].min(axis=0), vlo)
             hi = np.maximum(X[idx].max(axis=0), vhi)
-            pk = np.nonzero(np.all(self.plo <= hi, axis=1) & np.all(self.phi >= lo, axis=1))[0]
+            # the shafts from the group's points (a ball) to the emitter (a ball) lie in a cylinder
+            # around the segment between the two centres, of the larger ball's radius
+            gc = 0.5 * (X[idx].min(axis=0) + X[idx].max(axis=0))
+            gr = float(np.linalg.norm(X[idx] - gc, axis=1).max())
+            axis = ec - gc
+            t = np.clip((pc - gc) @ axis / max(float(axis @ axis), 1e-300), 0.0, 1.0)
+            near = np.linalg.norm(pc - (gc + t[:, None] * axis), axis=1) <= max(gr, er) + pr + 2 * self.eps
+            pk = np.nonzero(near & np.all(self.plo <= hi, axis=1) & np.all(self.phi >= lo, axis=1))[0]
             if len(pk):
                 ii, kk, u2 = self._projections(X[idx], recv[idx], pk)
                 parts.append((idx[ii], kk, u2))
