@@ -207,8 +207,7 @@ class Clusters:
         self.h = h
         self.tree = build_tree(h, roots)
         self.links = ClusterLinks()
-        self._radii = None
-        self._op_key = self._op = None
+        self._ops = {}  # operator() cache
 
     # -- endpoints ------------------------------------------------------------------------------
     def _element_radius(self, x):
@@ -430,14 +429,18 @@ class Clusters:
         return np.concatenate(outs_a), np.concatenate(outs_b)
 
     # -- the gather -----------------------------------------------------------------------------
-    def operator(self, exposure):
+    def operator(self, exposure, per_leaf=True):
         """The cluster links' part of the gather: ``f(x) -> (L, 3)``, the irradiance at the
         hierarchy's leaves (in the order of ``h.leaves``) from node radiosities ``x (N, 3)``; with
-        the matrices' total size in bytes (cached until the links or the hierarchy change)."""
+        the matrices' total size in bytes (cached until the links or the hierarchy change).
+
+        ``per_leaf``: every leaf under a receiving member takes its own direction, distance and
+        cosine (the last gather and the display); else the member's centroid stands for its
+        leaves, which take its irradiance (the solves before the last, as the push does)."""
         h, lk = self.h, self.links
-        key = (h.n, lk.version)
-        if self._op_key == key:
-            return self._op
+        key = (h.n, lk.version, bool(per_leaf))
+        if key in self._ops:
+            return self._ops[key]
         N = h.n
         src = np.concatenate([lk.a, lk.b])
         rcv = np.concatenate([lk.b, lk.a])
@@ -457,25 +460,36 @@ class Clusters:
         rr, mr = self.members(rcv)
         leaves = h.leaves
         rows, anc = h.ancestors(leaves)
-        order = np.argsort(anc, kind="stable")
-        rows, anc = rows[order], anc[order]
-        lo, hi = np.searchsorted(anc, mr), np.searchsorted(anc, mr, side="right")
-        cnt = hi - lo
-        rr = np.repeat(rr, cnt)
-        lr = rows[np.repeat(lo, cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
-        mr = leaves[lr]
+        if per_leaf:
+            order = np.argsort(anc, kind="stable")
+            rows, anc = rows[order], anc[order]
+            lo, hi = np.searchsorted(anc, mr), np.searchsorted(anc, mr, side="right")
+            cnt = hi - lo
+            rr = np.repeat(rr, cnt)
+            lr = rows[np.repeat(lo, cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
+            mr = leaves[lr]
+        else:
+            lr = mr  # rows of the member nodes, pushed to their leaves below
         u = h.centroid[mr] - c_src[rr]
         l2 = np.maximum((u * u).sum(axis=1), 1e-300)
         u /= np.sqrt(l2)[:, None]
         cr = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u)) / l2
         PT = sp.csr_matrix(((u * cr[:, None]).ravel(), (np.repeat(lr, 3), ((3 * rr)[:, None] + np.arange(3)).ravel())),
-                           shape=(len(leaves), 3 * K))
+                           shape=(len(leaves) if per_leaf else N, 3 * K))
         t = np.repeat(vis, 3)[:, None]
+        mats = [Q, PT]
+        if per_leaf:
+            def apply(x):
+                return PT @ (t * (Q @ x))
+        else:
+            push = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(len(leaves), N))
+            mats.append(push)
 
-        def apply(x):
-            return PT @ (t * (Q @ x))
+            def apply(x):
+                return push @ (PT @ (t * (Q @ x)))
 
-        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in (Q, PT)) + t.nbytes
-        self._op_key, self._op = key, (apply, nbytes)
-        return self._op
+        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats) + t.nbytes
+        self._ops = {k: v for k, v in self._ops.items() if k[:2] == key[:2]}  # older ones are stale
+        self._ops[key] = (apply, nbytes)
+        return self._ops[key]
 

@@ -319,7 +319,7 @@ class _Solver:
         p = (emit[lk["j"]] * h.area[lk["i"]] * lk["fij"] + emit[lk["i"]] * h.area[lk["j"]] * lk["fji"]) * lk["vis"]
         self.captured = float(p.sum())
         if self.clusters is not None and len(self.clusters.links):
-            apply, _ = self.clusters.operator(self.node_exposure())
+            apply, _ = self.clusters.operator(self.node_exposure(), per_leaf=False)
             self.captured += float((apply(emit[:, None])[:, 0] * h.area[h.leaves]).sum())
         if self.captured > 0:
             self.bf_abs = self.opt.bf_eps * self.captured
@@ -645,7 +645,8 @@ class _Solver:
         rows, anc = h.ancestors(leaves)
         L = len(leaves)
         if cl is not None:
-            apply_cl, _ = cl.operator(self.node_exposure())  # the cluster links' irradiance at the leaves
+            # the cluster links' irradiance at the leaves (each leaf its own in the last gather)
+            apply_cl, _ = cl.operator(self.node_exposure(), per_leaf=leaf_gather)
         # the pull weighs each leaf by its exposed area: a node's radiosity is the mean over the
         # part of it that is not covered by a solid standing on it
         w = h.area[leaves] * self.exposure(leaves)
