@@ -66,12 +66,16 @@ def available_memory():
     return None
 
 
-def check_initial_links(scene, n_links, n_roots):
-    """Raise :class:`SizeError` when ``n_links`` initial links would not fit in available memory."""
+def check_initial_links(scene, n_links, n_roots, clustered=False):
+    """Raise :class:`SizeError` when ``n_links`` initial links would not fit in available memory
+    (``clustered``: they are the element pairs and cluster links that the clusters' first
+    refinement left, counted before the element pairs are evaluated)."""
     need = n_links * BYTES_PER_LINK
     have = available_memory()
     if have is not None and need > 0.8 * have:
+        how = ("the clusters' first refinement leaves them (raise bf_eps, or merge small polygons)" if clustered
+               else "the hierarchy links every facing pair of pieces: merge small polygons, split the scene or "
+                    "turn clustering on")
         raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
                         f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
-                        f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available (the hierarchy links "
-                        "every facing pair of pieces: merge small polygons or split the scene)")
+                        f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available ({how})")

@@ -256,9 +256,15 @@ class Scene:
 # Loading
 # ----------------------------------------------------------------------------
 
-def builtin_scenes():
-    """Names of the built-in scenes (the TOML files in ``scenes/``)."""
-    return sorted(p.stem for p in SCENE_DIR.glob("*.toml"))
+#: built-in scenes of real size (thousands of polygons): the tests that mesh and solve every
+#: built-in scene leave them to the benchmarks
+LARGE_SCENES = ("office",)
+
+
+def builtin_scenes(large=True):
+    """Names of the built-in scenes (the TOML files in ``scenes/``); ``large=False`` leaves out
+    :data:`LARGE_SCENES`."""
+    return sorted(p.stem for p in SCENE_DIR.glob("*.toml") if large or p.stem not in LARGE_SCENES)
 
 
 def resolve_scene_path(name_or_path) -> Path:

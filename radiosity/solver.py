@@ -816,6 +816,7 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         # from the root cluster's self-link: cluster links, and the element pairs they leave
         i, j = s.start_clusters()
         initial_links = len(i) + len(s.clusters.links)
+        check_initial_links(scene, initial_links, len(h.roots), clustered=True)
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
     s.set_captured_power(first)
     s.refine(i, j, "initial", evaluated=first)

@@ -11,7 +11,8 @@ from radiosity.mitsuba_scene import export_xml
 from radiosity.scene import SceneError, builtin_scenes, load_scene, parse_scene
 
 
-@pytest.mark.parametrize("name", builtin_scenes())
+@pytest.mark.parametrize("name", builtin_scenes(large=False) + [pytest.param(n, marks=pytest.mark.slow)
+                                  for n in builtin_scenes() if n not in builtin_scenes(large=False)])
 def test_export_then_import_gives_the_same_scene_hash(tmp_path, name):
     """Every built-in scene, written as Mitsuba XML (PLY per surface) and read back, has the same
     scene hash: names, materials, contours (vertex order and holes) and camera exact."""

@@ -40,7 +40,7 @@ def test_triangle_occluder_solves_with_exact_direct(scene, mesh):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("scene_name", [n for n in builtin_scenes() if n != "triangle-occluder"])
+@pytest.mark.parametrize("scene_name", [n for n in builtin_scenes(large=False) if n != "triangle-occluder"])
 def test_every_scene_solves_with_exact_direct(scene, mesh, scene_name):
     s = scene(scene_name)
     _solve_and_check(s, mesh(s, "exact-dm"))

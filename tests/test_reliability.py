@@ -466,7 +466,8 @@ def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
 def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     """The initial links are counted (in blocks of bounded memory) and their memory estimated before
     they are evaluated: with 1 GiB available, 3,600 facing pieces (3.2e6 facing pairs, about 12 GiB)
-    are refused."""
+    are refused without clustering; clustered, with 16 MiB available, the pairs and cluster links
+    of the first refinement are."""
     from radiosity import limits, solver
     from radiosity.meshers import build_mesh
 
@@ -485,6 +486,11 @@ def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     s = parse_scene(doc, "tiles.toml")
     monkeypatch.setattr(limits, "available_memory", lambda: 1 << 30)
     with pytest.raises(limits.SizeError, match=r"initial links, which need about .* GiB; 1.0 GiB is available"):
+        solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(clustering="off"), progress=False)
+    # clustered (the default at this size), the count is the first refinement's, said before the
+    # element pairs are evaluated
+    monkeypatch.setattr(limits, "available_memory", lambda: 1 << 24)
+    with pytest.raises(limits.SizeError, match=r"initial links, .* GiB is available \(the clusters' first refinement"):
         solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(), progress=False)
 
 

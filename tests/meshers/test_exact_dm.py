@@ -10,7 +10,7 @@ from radiosity.meshers import build_mesh
 from radiosity.scene import builtin_scenes
 
 
-@pytest.mark.parametrize("scene_name", builtin_scenes())
+@pytest.mark.parametrize("scene_name", builtin_scenes(large=False))
 def test_every_scene_meshes(scene, scene_name):
     """exact-dm tiles every surface (leaf areas sum to the surface's within 1e-7) and every
     discontinuity segment runs along element edges (the triangulation's constraints): points along

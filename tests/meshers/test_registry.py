@@ -72,7 +72,7 @@ FAST = {"triangle-occluder", "vega-room"}
 
 
 @pytest.mark.parametrize("scene_name", [s if s in FAST else pytest.param(s, marks=pytest.mark.slow)
-                                        for s in builtin_scenes()])
+                                        for s in builtin_scenes(large=False)])
 @pytest.mark.parametrize("mesher", mesher_names())
 def test_every_mesher_solves_every_scene(scene_name, mesher):
     """Each mesher's hierarchy solves; its leaves cover every surface exactly, and the floor's mean
