@@ -1,15 +1,16 @@
 """Scaling benchmark: time, peak memory and links against polygon count.
 
     .venv/bin/python benchmarks/scaling.py [--boxes 4,16,64,...] [--mesher uniform] [--timeout S]
-        [--json PATH]
+        [--clustering auto|on|off] [--json PATH]
 
 The scene: a 10 m x 3 m x 10 m room lit by one 1 m square ceiling light, with ``n`` boxes
 (five faces each: they stand on the floor) in a jittered grid on its floor, so a scene has
 ``7 + 5 n`` polygons. Each size runs in its own process (``--one N``) at default settings
 through the whole pipeline (mesh, solve, quadratic display, render at 128 x 128), under a
 wall-clock limit; the sizes go up until one is refused (the solver's up-front memory check),
-runs out of time, or is killed. Prints one row per size and the fitted exponent of links (and
-of time) against polygons over the sizes that finished.
+runs out of time, or is killed. Prints one row per size (element links and cluster links, both
+directed; bytes per stored link, everything the links hold included) and the fitted exponent of
+links (and of time) against polygons over the sizes that finished.
 """
 
 from __future__ import annotations
@@ -63,11 +64,12 @@ def room_with_boxes(n, seed=0):
             "polygon": polys, "box": boxes}
 
 
-def one(n, mesher):
+def one(n, mesher, clustering="auto"):
     """Run one size; prints one JSON line."""
     from radiosity.limits import SizeError
     from radiosity.pipeline import run
     from radiosity.scene import parse_scene
+    from radiosity.solver import SolveOptions
     from radiosity.stats import MemoryMeter
 
     meter = MemoryMeter()
@@ -76,13 +78,15 @@ def one(n, mesher):
     t_load = time.perf_counter() - t0
     row = {"boxes": n, "polygons": len(scene.surfaces), "load_s": round(t_load, 2)}
     try:
-        r = run(scene, mesher, progress=False)
+        r = run(scene, mesher, options=SolveOptions(clustering=clustering), progress=False)
     except SizeError as e:
         row.update(status="refused", reason=str(e), total_s=round(time.perf_counter() - t0, 1))
         print(json.dumps(row), flush=True)
         return
     st = r.stats
-    row.update(status="ok", elements=st.solve.elements, links=st.solve.links,
+    stored = (st.solve.links + st.solve.cluster_links) // 2
+    row.update(status="ok", elements=st.solve.elements, links=st.solve.links, cluster_links=st.solve.cluster_links,
+               bytes_per_link=round(st.solve.link_bytes / max(stored, 1)),
                initial_links=getattr(st.solve, "initial_links", None), total_s=round(time.perf_counter() - t0, 1),
                peak_mb=round(meter.stats().run_peak_rss_mb))
     print(json.dumps(row), flush=True)
@@ -98,16 +102,18 @@ def main():
     ap.add_argument("--boxes", default="4,16,32,64,128,256")
     ap.add_argument("--mesher", default="uniform")
     ap.add_argument("--timeout", type=float, default=300.0)
+    ap.add_argument("--clustering", default="auto", choices=("auto", "on", "off"))
     ap.add_argument("--json", default=None)
     ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one is not None:
-        one(args.one, args.mesher)
+        one(args.one, args.mesher, args.clustering)
         return
     rows = []
-    print(f"{'boxes':>6} {'polygons':>8} {'elements':>9} {'links':>10} {'time s':>8} {'peak MB':>8}  status")
+    print(f"{'boxes':>6} {'polygons':>8} {'elements':>9} {'links':>10} {'cluster':>9} {'B/link':>6} {'time s':>8} "
+          f"{'peak MB':>8}  status")
     for n in (int(x) for x in args.boxes.split(",")):
-        cmd = [sys.executable, __file__, "--one", str(n), "--mesher", args.mesher]
+        cmd = [sys.executable, __file__, "--one", str(n), "--mesher", args.mesher, "--clustering", args.clustering]
         t0 = time.perf_counter()
         try:
             p = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout)
@@ -119,7 +125,8 @@ def main():
                    "total_s": round(time.perf_counter() - t0, 1)}
         rows.append(row)
         print(f"{row['boxes']:>6} {row['polygons']:>8} {row.get('elements', ''):>9} {row.get('links', ''):>10} "
-              f"{row.get('total_s', ''):>8} {row.get('peak_mb', ''):>8}  {row['status']}", flush=True)
+              f"{row.get('cluster_links', ''):>9} {row.get('bytes_per_link', ''):>6} {row.get('total_s', ''):>8} "
+              f"{row.get('peak_mb', ''):>8}  {row['status']}", flush=True)
         if row["status"] != "ok":
             if "reason" in row:
                 print(f"        {row['reason']}")
@@ -127,8 +134,9 @@ def main():
     ok = [r for r in rows if r["status"] == "ok"]
     if len(ok) >= 3:
         P = [r["polygons"] for r in ok]
-        e_links, e_time = fit(P, [r["links"] for r in ok]), fit(P, [r["total_s"] for r in ok])
-        print(f"fitted exponents over {P[0]}..{P[-1]} polygons: links ~ polygons^{e_links:.2f}, "
+        e_links = fit(P, [r["links"] + r["cluster_links"] for r in ok])
+        e_time = fit(P, [r["total_s"] for r in ok])
+        print(f"fitted exponents over {P[0]}..{P[-1]} polygons: links (both kinds) ~ polygons^{e_links:.2f}, "
               f"time ~ polygons^{e_time:.2f}")
     if args.json:
         with open(args.json, "w") as f:

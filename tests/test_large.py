@@ -96,3 +96,19 @@ def test_a_closed_box_of_a_thousand_polygons_gives_the_closed_form():
     b = sol.B[sol.hierarchy.leaves] / (math.pi / (1 - 0.5))
     assert sol.stats.clusters > 0 and sol.stats.cluster_links > sol.stats.links / 2
     assert np.abs(b - 1).max() < 5e-3
+
+
+def test_the_office_is_a_scene_of_real_size():
+    """The built-in office has at least 10,000 polygons, every one a root of its own cluster tree's
+    members exactly once (a tree over 10,380 roots, at most 4 at the bottom)."""
+    from radiosity.clusters import build_tree
+    from radiosity.meshers import build_mesh
+    from radiosity.scene import LARGE_SCENES, load_scene
+
+    assert "office" in LARGE_SCENES
+    s = load_scene("office")
+    assert len(s.surfaces) >= 10_000
+    h = build_mesh(s).hierarchy
+    t = build_tree(h, h.roots)
+    assert np.array_equal(np.sort(t.members), h.roots)
+    assert ((t.end - t.start)[t.left < 0] <= 4).all()
