@@ -37,6 +37,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
+from .clusters import AUTO_ROOTS
 from .collocation import (
     expand_sources,
     kernel_gradient,
@@ -48,7 +49,6 @@ from .collocation import (
     regather_rays,
     sampled_visibility,
 )
-from .clusters import AUTO_ROOTS
 from .formfactor import element_form_factors, point_to_polygons, quadrature
 from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, facing, initial_pairs
 from .options import check_fields, option_field

@@ -203,16 +203,17 @@ def office():
         for k in range(nz):
             cx, cz = X * (i + 0.5) / nx, Z * (k + 0.5) / nz
             w = f"ws{i:02d}{k:02d}"
-            boxes.append(dict(name=f"{w}.desk", material="wood", center=[cx, 735.0, cz], size=[1000.0, 30.0, 600.0]))
+            boxes.append(dict(name=f"{w}.desk", material="wood", center=[cx, 735.0, cz],
+                              size=[1000.0, 30.0, 600.0]))
             for n, (dx, dz) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)]):
                 boxes.append(dict(name=f"{w}.leg{n}", material="wood", center=[cx + dx * 470, 360.0, cz + dz * 270],
                                   size=[40.0, 720.0, 40.0], faces=sides))
-            boxes.append(dict(name=f"{w}.monitor", material="screen", center=[cx, 950.0, cz + 150], size=[500.0, 400.0, 40.0],
-                              faces=["top"] + sides))
+            boxes.append(dict(name=f"{w}.monitor", material="screen", center=[cx, 950.0, cz + 150],
+                              size=[500.0, 400.0, 40.0], faces=["top"] + sides))
             sz = cz - 550  # the chair, in front of the desk
             boxes.append(dict(name=f"{w}.seat", material="fabric", center=[cx, 450.0, sz], size=[450.0, 40.0, 450.0]))
-            boxes.append(dict(name=f"{w}.back", material="fabric", center=[cx, 695.0, sz - 210], size=[450.0, 450.0, 30.0],
-                              faces=["top"] + sides))
+            boxes.append(dict(name=f"{w}.back", material="fabric", center=[cx, 695.0, sz - 210],
+                              size=[450.0, 450.0, 30.0], faces=["top"] + sides))
             for n, (dx, dz) in enumerate([(-1, -1), (1, -1), (1, 1), (-1, 1)]):
                 boxes.append(dict(name=f"{w}.chairleg{n}", material="fabric",
                                   center=[cx + dx * 200, 215.0, sz + dz * 200], size=[30.0, 430.0, 30.0], faces=sides))
@@ -274,7 +275,8 @@ def main():
                 MATERIALS, polys, boxes)
     polys, boxes = office()
     write_scene("office", "An open-plan office of real size (10,380 polygons): 24 m x 18 m, six ceiling panels, "
-                "192 workstations of a desk, a monitor and a chair.", OFFICE_MATERIALS, polys, boxes, camera=OFFICE_CAMERA)
+                "192 workstations of a desk, a monitor and a chair.", OFFICE_MATERIALS, polys, boxes,
+                camera=OFFICE_CAMERA)
 
 
 if __name__ == "__main__":

@@ -4,7 +4,6 @@ scenes' answers with and without clustering."""
 import math
 
 import numpy as np
-import pytest
 
 from radiosity.clusters import ClusterLinks, Clusters, build_tree, endpoint
 from radiosity.hierarchy import Hierarchy
