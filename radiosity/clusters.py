@@ -46,6 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
+from .limits import facing
 
 #: a cluster has at most this many roots at the bottom of the tree
 LEAF_SIZE = 4
@@ -214,30 +215,27 @@ class Clusters:
         h = self.h
         return np.linalg.norm(h.verts[x] - h.centroid[x][:, None, :], axis=2).max(axis=1)
 
-    def centers(self, x):
-        """``(m, 3)`` centres of endpoints ``x``."""
+    def _per_endpoint(self, x, of_cluster, of_element):
+        """``of_cluster`` (a per-cluster array) at cluster endpoints, ``of_element(nodes)`` at
+        element endpoints, ``(m, ...)``."""
         x = np.asarray(x)
-        out = np.empty((len(x), 3))
         c = x < 0
-        out[c] = self.tree.center[-1 - x[c]]
-        out[~c] = self.h.centroid[x[~c]]
+        out = np.empty((len(x),) + of_cluster.shape[1:])
+        out[c] = of_cluster[-1 - x[c]]
+        out[~c] = of_element(x[~c])
         return out
+
+    def centers(self, x):
+        """``(m, 3)`` centres of endpoints ``x`` (a cluster's area-weighted, an element's centroid)."""
+        return self._per_endpoint(x, self.tree.center, lambda e: self.h.centroid[e])
 
     def radii(self, x):
-        x = np.asarray(x)
-        out = np.empty(len(x))
-        c = x < 0
-        out[c] = self.tree.radius[-1 - x[c]]
-        out[~c] = self._element_radius(x[~c])
-        return out
+        """``(m,)`` radii of endpoints ``x``."""
+        return self._per_endpoint(x, self.tree.radius, self._element_radius)
 
     def areas(self, x):
-        x = np.asarray(x)
-        out = np.empty(len(x))
-        c = x < 0
-        out[c] = self.tree.area[-1 - x[c]]
-        out[~c] = self.h.area[x[~c]]
-        return out
+        """``(m,)`` areas of endpoints ``x``."""
+        return self._per_endpoint(x, self.tree.area, lambda e: self.h.area[e])
 
     def members(self, x):
         """Members of endpoints: ``(rep, node)``, ``rep`` the position in ``x`` (a cluster's
@@ -493,3 +491,90 @@ class Clusters:
         self._ops[key] = (apply, nbytes)
         return self._ops[key]
 
+
+# -- the solver's use of the clusters (``s``: a ``radiosity.solver._Solver``) ------------------
+
+
+def start(s):
+    """The cluster tree over the roots, and its refinement from the root cluster's self-link:
+    ``-> (i, j)``, the element pairs it hands to the element links."""
+    s.clusters = Clusters(s.h, s.h.roots)
+    root = np.array([endpoint(0)], dtype=np.int64)
+    i, j = refine(s, root, root)
+    # in the order of the unclustered solve's initial pairs (the shadow rays follow the order)
+    i, j = np.minimum(i, j), np.maximum(i, j)
+    order = np.lexsort((j, i))
+    return i[order], j[order]
+
+
+def node_weight(s):
+    """Per node, its largest radiosity times its exposed area, ``(N,)`` (the cluster oracle's
+    power bound)."""
+    s.extend_B()
+    h = s.h
+    return s.B.max(axis=1) * h.area[: h.n] * s.node_exposure()
+
+
+def can_split(s, x):
+    """Whether the solver may subdivide elements ``x`` (or they have children already)."""
+    h = s.h
+    ok = h.refinable[x] & (h.area[x] > s.a_min)
+    if h.n >= s.opt.max_elements:
+        ok &= h.n_children[x] > 0
+    return ok
+
+
+def refine(s, a, b):
+    """Refine endpoint pairs (:mod:`radiosity.clusters`) until each is a cluster link or a
+    pair of elements; the cluster links' visibility is measured by shadow rays.
+
+    Returns
+    -------
+    i, j : (m,) int
+        The facing element pairs, for the solver's element links (``_Solver.refine``).
+    """
+    cl, h = s.clusters, s.h
+    out_i, out_j, acc_a, acc_b = [], [], [], []
+    while len(a):
+        el = (a >= 0) & (b >= 0)
+        if el.any():
+            i, j = a[el], b[el]
+            m = facing(h, i, j)
+            out_i.append(i[m])
+            out_j.append(j[m])
+            a, b = a[~el], b[~el]
+        keep = cl.facing(a, b)
+        a, b = a[keep], b[keep]
+        if not len(a):
+            break
+        ok, d = cl.admissible(a, b)
+        acc = ok & (cl.transport_bound(a, b, d, node_weight(s)) <= s.bf_abs)
+        acc_a.append(a[acc])
+        acc_b.append(b[acc])
+        a, b = cl.split(a[~acc], b[~acc], lambda x: can_split(s, x))
+    a, b = np.concatenate(acc_a + [np.zeros(0, np.int64)]), np.concatenate(acc_b + [np.zeros(0, np.int64)])
+    if len(a):
+        rng = np.random.default_rng([s.opt.seed, 0xC1, s.round, s.evaluated])
+        vis = cl.visibility(a, b, s.vis, s.opt.rays_per_link, rng, s.offset)
+        s.evaluated += len(a)
+        cl.links.extend(a, b, vis)
+    z = np.zeros(0, np.int64)
+    return np.concatenate(out_i + [z]), np.concatenate(out_j + [z])
+
+
+def recheck(s):
+    """Multigridding of solver ``s``'s cluster links: re-test them with the current radiosities
+    and the measured visibility (a fully hidden link as partly visible, as the element oracle
+    does), refine the failures; ``-> (i, j, failed)``, the element pairs left for the element
+    links and the count of links that failed."""
+    cl, lk = s.clusters, s.clusters.links
+    _, d = cl.admissible(lk.a, lk.b)
+    v = np.maximum(lk.vis, 1.0 / (s.opt.rays_per_link + 2))
+    bad = cl.transport_bound(lk.a, lk.b, d, node_weight(s)) * v > s.bf_abs
+    if not bad.any():
+        z = np.zeros(0, np.int64)
+        return z, z, 0
+    a, b = lk.a[bad], lk.b[bad]
+    lk.keep(~bad)
+    i, j = refine(s, *cl.split(a, b, lambda x: can_split(s, x)))
+    return i, j, int(bad.sum())

@@ -36,10 +36,11 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
+from . import clusters
 from . import geometry as geo
-from .clusters import AUTO_ROOTS
 from .collocation import (
     expand_sources,
+    interp_refine,
     kernel_gradient,
     moment_applies,
     moment_operator,
@@ -62,9 +63,6 @@ FAR_LEAF = 0.05
 #: the leaf gather keeps a source whole when its leaves' radiosity spreads by at most this
 #: fraction of its mean (pushing it down to its parts would change the gather by less)
 SOURCE_SPREAD = 0.05
-#: relative errors of the interpolation refinement are taken against the value plus this fraction
-#: of the scene's mean radiosity (so that near-black regions are not refined for nothing)
-INTERP_FLOOR = 0.05
 
 
 @dataclass
@@ -346,17 +344,9 @@ class _Solver:
         """Re-test accepted links with the current radiosities; refine those that now fail."""
         changed = 0
         if self.clusters is not None and len(self.clusters.links):
-            cl, lk = self.clusters, self.clusters.links
-            _, d = cl.admissible(lk.a, lk.b)
-            # with the measured visibility (a fully hidden link as partly visible, as decide() does)
-            v = np.maximum(lk.vis, 1.0 / (self.opt.rays_per_link + 2))
-            bad = cl.transport_bound(lk.a, lk.b, d, self._node_weight()) * v > self.bf_abs
-            if bad.any():
-                a, b = lk.a[bad], lk.b[bad]
-                lk.keep(~bad)
-                ci, cj = self.refine_clusters(*cl.split(a, b, self.can_split))
-                self.refine(ci, cj, f"{int(bad.sum())} cluster links re-refined")
-                changed += int(bad.sum())
+            ci, cj, changed = clusters.recheck(self)
+            if changed:
+                self.refine(ci, cj, f"{changed} cluster links re-refined")
         L = self.links
         split = self.decide(L)
         bad = split >= 0
@@ -367,72 +357,6 @@ class _Solver:
         ci, cj = self.split_pairs(i, j, s)
         self.refine(ci, cj, f"{int(bad.sum())} links re-refined")
         return changed + int(bad.sum())
-
-    # -- clusters -------------------------------------------------------------------------------
-    def start_clusters(self):
-        """The cluster tree over the roots, and its refinement from the root cluster's self-link:
-        ``-> (i, j)``, the element pairs it hands to the element links."""
-        from .clusters import Clusters, endpoint
-
-        self.clusters = Clusters(self.h, self.h.roots)
-        root = np.array([endpoint(0)], dtype=np.int64)
-        i, j = self.refine_clusters(root, root)
-        # in the order of the unclustered solve's initial pairs (the shadow rays follow the order)
-        i, j = np.minimum(i, j), np.maximum(i, j)
-        order = np.lexsort((j, i))
-        return i[order], j[order]
-
-    def _node_weight(self):
-        """Per node, its largest radiosity times its exposed area, ``(N,)`` (the cluster oracle's
-        power bound)."""
-        self.extend_B()
-        h = self.h
-        return self.B.max(axis=1) * h.area[: h.n] * self.node_exposure()
-
-    def can_split(self, x):
-        """Whether the solver may subdivide elements ``x`` (or they have children already)."""
-        h = self.h
-        ok = h.refinable[x] & (h.area[x] > self.a_min)
-        if h.n >= self.opt.max_elements:
-            ok &= h.n_children[x] > 0
-        return ok
-
-    def refine_clusters(self, a, b):
-        """Refine endpoint pairs (:mod:`radiosity.clusters`) until each is a cluster link or a
-        pair of elements; the cluster links' visibility is measured by shadow rays.
-
-        Returns
-        -------
-        i, j : (m,) int
-            The facing element pairs, for :meth:`refine`.
-        """
-        cl, h = self.clusters, self.h
-        out_i, out_j, acc_a, acc_b = [], [], [], []
-        while len(a):
-            el = (a >= 0) & (b >= 0)
-            if el.any():
-                i, j = a[el], b[el]
-                m = facing(h, i, j)
-                out_i.append(i[m])
-                out_j.append(j[m])
-                a, b = a[~el], b[~el]
-            keep = cl.facing(a, b)
-            a, b = a[keep], b[keep]
-            if not len(a):
-                break
-            ok, d = cl.admissible(a, b)
-            acc = ok & (cl.transport_bound(a, b, d, self._node_weight()) <= self.bf_abs)
-            acc_a.append(a[acc])
-            acc_b.append(b[acc])
-            a, b = cl.split(a[~acc], b[~acc], self.can_split)
-        a, b = np.concatenate(acc_a + [np.zeros(0, np.int64)]), np.concatenate(acc_b + [np.zeros(0, np.int64)])
-        if len(a):
-            rng = np.random.default_rng([self.opt.seed, 0xC1, self.round, self.evaluated])
-            vis = cl.visibility(a, b, self.vis, self.opt.rays_per_link, rng, self.offset)
-            self.evaluated += len(a)
-            cl.links.extend(a, b, vis)
-        z = np.zeros(0, np.int64)
-        return np.concatenate(out_i + [z]), np.concatenate(out_j + [z])
 
     # -- contact lines --------------------------------------------------------------------------
     def refine_contacts(self):
@@ -551,82 +475,6 @@ class _Solver:
             return vis
         e = self.exposure(i) * self.exposure(j)
         return np.where(e > 0, np.minimum(vis / np.maximum(e, 1e-300), 1.0), 0.0)
-
-    # -- refinement for the reconstruction -------------------------------------------------------
-    def interp_refine(self):
-        """Subdivide the leaves whose point values a quadratic interpolant misses.
-
-        For each leaf (large enough to refine), the radiosity is evaluated at its corners, at the
-        midpoints of its edges and of its fan's diagonals, and at the centroids of its fan
-        triangles (:class:`radiosity.collocation.PointValues`: exact direct light and the links of
-        the leaf and its ancestors); the error of the P2 interpolant of each fan triangle at its
-        centroid, relative to the value there plus a floor (:data:`INTERP_FLOOR` of the scene's
-        mean radiosity), squared and weighted by the leaf's share of the scene's area, is compared
-        with ``interp_eps``. Repeated until no leaf fails; the new leaves have no links of their
-        own (their ancestors' links serve them).
-
-        Returns
-        -------
-        int
-            Leaves subdivided.
-        """
-        from .collocation import PointValues
-
-        h, opt = self.h, self.opt
-        a_min = opt.interp_a_eps * self.total_area
-        total = 0
-        lum = np.array([0.2126, 0.7152, 0.0722])
-        area_s = np.array([srf.area for srf in self.scene.surfaces])
-        recv = (self.E_s.max(axis=1) == 0)
-        for _ in range(16):
-            self.extend_B()
-            leaves = h.leaves
-            ok = h.refinable[leaves] & (h.area[leaves] > 4 * a_min)
-            if h.n >= opt.max_elements:
-                break
-            cand = leaves[ok]
-            if not len(cand):
-                break
-            B_surf = np.zeros(len(self.scene.surfaces))
-            lb = self.B[leaves] @ lum
-            np.add.at(B_surf, h.surface[leaves], lb * h.area[leaves])
-            floor = INTERP_FLOOR * float(B_surf[recv].sum() / max(area_s[recv].sum(), 1e-300))
-            # the estimate needs the shape of the values, which the exact direct part gives: the
-            # links' part is taken as the links have it (no sources pushed down)
-            pv = PointValues(self.scene, h, self.links, self.B, exposure=self.node_exposure(),
-                             clusters=self.clusters if self.clusters is not None and len(self.clusters.links) else None)
-            err = np.zeros(len(cand))
-            for k in np.unique(h.nverts[cand]):
-                sel = np.nonzero(h.nverts[cand] == k)[0]
-                ids = cand[sel]
-                P = h.verts[ids, :k]  # (m, k, 3)
-                m = len(ids)
-                # nodes: corners, edge midpoints, diagonal midpoints (0, d), d = 2 .. k-2;
-                # test points: the centroids of the fan triangles (0, t, t + 1)
-                mids = 0.5 * (P + np.roll(P, -1, axis=1))
-                diag = 0.5 * (P[:, :1] + P[:, 2:k - 1]) if k > 3 else np.zeros((m, 0, 3))
-                cen = (P[:, :1] + P[:, 1:k - 1] + P[:, 2:k]) / 3.0
-                pts = np.concatenate([P, mids, diag, cen], axis=1)  # (m, q, 3)
-                q = pts.shape[1]
-                toward = np.repeat(h.centroid[ids], q, axis=0)
-                v = (pv.values(pts.reshape(-1, 3), np.repeat(ids, q), toward=toward) @ lum).reshape(m, q)
-                vc, vm, vd = v[:, :k], v[:, k:2 * k], v[:, 2 * k:2 * k + max(k - 3, 0)]
-                vt = v[:, 2 * k + max(k - 3, 0):]
-                for t in range(1, k - 1):
-                    # fan triangle (0, t, t+1): its three edges' midpoints
-                    m0t = vm[:, 0] if t == 1 else vd[:, t - 2]
-                    mt = vm[:, t]
-                    mt0 = vm[:, k - 1] if t == k - 2 else vd[:, t - 1]
-                    p2 = (-(vc[:, 0] + vc[:, t] + vc[:, t + 1]) + 4.0 * (m0t + mt + mt0)) / 9.0
-                    e = np.abs(vt[:, t - 1] - p2) / (np.abs(vt[:, t - 1]) + floor)
-                    err[sel] = np.maximum(err[sel], e)
-            bad = cand[(h.area[cand] / self.total_area) * err ** 2 > opt.interp_eps]
-            if not len(bad):
-                break
-            h.subdivide(bad)
-            total += len(bad)
-        self.extend_B()
-        return total
 
     # -- solve ----------------------------------------------------------------------------------
     def operators(self, leaf_gather=False):
@@ -803,7 +651,7 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     opt = options or SolveOptions()
     t1 = time.perf_counter()
     h = mesh.hierarchy.copy()
-    clustered = opt.clustering == "on" or (opt.clustering == "auto" and len(h.roots) > AUTO_ROOTS)
+    clustered = opt.clustering == "on" or (opt.clustering == "auto" and len(h.roots) > clusters.AUTO_ROOTS)
     if not clustered:
         i, j = initial_pairs(h)  # of the roots, which contact refinement keeps
         initial_links = len(i)
@@ -814,7 +662,7 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         s.exposure_of_nodes()
     if clustered:
         # from the root cluster's self-link: cluster links, and the element pairs they leave
-        i, j = s.start_clusters()
+        i, j = clusters.start(s)
         initial_links = len(i) + len(s.clusters.links)
         check_initial_links(scene, initial_links, len(h.roots), clustered=True)
     first = s.evaluate(i, j)  # once, for the threshold and as the first refinement batch
@@ -846,7 +694,7 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     interp_refined = 0
     if opt.interp_eps > 0:
         t3 = time.perf_counter()
-        interp_refined = s.interp_refine()
+        interp_refined = interp_refine(s)
         t_refine += time.perf_counter() - t3
         if interp_refined:
             # the new leaves gather through their ancestors' links

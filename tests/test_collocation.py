@@ -285,3 +285,21 @@ def test_no_point_value_exceeds_what_the_emitters_can_give(mesher):
     bound = e_max / (1 - rho_max)
     assert float(res.reconstruction.values.max()) <= bound
     assert float(res.image.max()) <= bound / math.pi
+
+
+def test_interpolation_refinement_subdivides_where_the_interpolant_misses():
+    """With ``interp_eps`` the solve subdivides leaves after its link rounds (a round that gains
+    leaves and no links: measured 833 -> 1,034 leaves at 1e-7), and the leaves still tile every
+    surface (areas within 1e-9)."""
+    from radiosity.meshers import build_mesh
+    from radiosity.scene import load_scene
+    from radiosity.solver import SolveOptions, solve
+
+    s = load_scene("triangle-occluder")
+    sol = solve(s, build_mesh(s), SolveOptions(interp_eps=1e-7, bf_eps=1e-3), progress=False)
+    r = sol.stats.rounds
+    assert r[-2].elements > r[-3].elements and r[-2].links == r[-3].links
+    h = sol.hierarchy
+    for k, surf in enumerate(s.surfaces):
+        lv = h.leaves[h.surface[h.leaves] == k]
+        assert h.area[lv].sum() == pytest.approx(surf.area, rel=1e-9)
