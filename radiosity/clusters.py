@@ -151,15 +151,6 @@ def build_tree(h, roots, leaf_size=LEAF_SIZE) -> ClusterTree:
     return ClusterTree(members, start, end, left, right, center, radius, area)
 
 
-def is_cluster(x):
-    return np.asarray(x) < 0
-
-
-def cluster_of(x):
-    """Cluster index of cluster endpoints (``-1 - x``)."""
-    return -1 - np.asarray(x)
-
-
 def endpoint(c):
     """Endpoint code of clusters ``c``."""
     return -1 - np.asarray(c)
