@@ -120,14 +120,14 @@ def _surfaces(scene, clustering, seed=0):
 
 def test_clustering_leaves_the_cornell_box_as_it_was(cornell):
     """The Cornell box solved from the root cluster's self-link: every surface's radiosity as the
-    solve without clustering gives it (its pieces are too near each other for any cluster link:
-    the refinement ends in the same element pairs)."""
+    solve without clustering gives it, to rounding (its pieces are too near each other for any
+    cluster link: the refinement ends in the same element pairs, in the same order)."""
     box = cornell[0]
     on, s_on = _surfaces(box, "on")
     _, s_off = _surfaces(box, "off")
     assert on.stats.clusters > 0
     for k in s_off:
-        np.testing.assert_allclose(s_on[k], s_off[k], rtol=1e-2, err_msg=k)
+        np.testing.assert_allclose(s_on[k], s_off[k], rtol=1e-9, err_msg=k)
 
 
 def test_clustering_leaves_the_vega_room_as_it_was(scene):
