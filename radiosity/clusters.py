@@ -46,6 +46,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import geometry as geo
+from .collocation import node_radii
 from .limits import facing
 
 #: a cluster has at most this many roots at the bottom of the tree
@@ -202,10 +203,6 @@ class Clusters:
         self._ops = {}  # operator() cache
 
     # -- endpoints ------------------------------------------------------------------------------
-    def _element_radius(self, x):
-        h = self.h
-        return np.linalg.norm(h.verts[x] - h.centroid[x][:, None, :], axis=2).max(axis=1)
-
     def _per_endpoint(self, x, of_cluster, of_element):
         """``of_cluster`` (a per-cluster array) at cluster endpoints, ``of_element(nodes)`` at
         element endpoints, ``(m, ...)``."""
@@ -222,7 +219,7 @@ class Clusters:
 
     def radii(self, x):
         """``(m,)`` radii of endpoints ``x``."""
-        return self._per_endpoint(x, self.tree.radius, self._element_radius)
+        return self._per_endpoint(x, self.tree.radius, lambda e: node_radii(self.h, e))
 
     def areas(self, x):
         """``(m,)`` areas of endpoints ``x``."""

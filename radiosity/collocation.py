@@ -48,10 +48,11 @@ def regather_rays(rays_per_link):
     return max(4, int(rays_per_link) // 4)
 
 
-def node_radii(h):
-    """Per node, the largest distance from its centroid to its vertices, ``(N,)``."""
-    n = h.n
-    return np.linalg.norm(h.verts[:n] - h.centroid[:n, None, :], axis=2).max(axis=1)
+def node_radii(h, ids=None):
+    """Per node (or per node of ``ids``), the largest distance from its centroid to its vertices,
+    ``(N,)`` (or ``(len(ids),)``)."""
+    ids = np.arange(h.n) if ids is None else np.asarray(ids)
+    return np.linalg.norm(h.verts[ids] - h.centroid[ids][:, None, :], axis=2).max(axis=1)
 
 
 def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
@@ -278,7 +279,7 @@ class PointValues:
             self.m1 = np.asarray(moment_operator(h, lv, h.area[lv] * self.exposure[lv]) @ self.Bsrc).reshape(N, 3, 3)
         #: (N, 3) at the leaves, the irradiance through the cluster links (far light: constant over a leaf)
         self.cluster_leaf = None
-        if clusters is not None:
+        if clusters is not None and len(clusters.links):
             apply, _ = clusters.operator(self.exposure)
             self.cluster_leaf = np.zeros((N, 3))
             self.cluster_leaf[h.leaves] = apply(self.Bsrc)
@@ -469,8 +470,7 @@ def interp_refine(s):
         floor = INTERP_FLOOR * float(B_surf[recv].sum() / max(area_s[recv].sum(), 1e-300))
         # the estimate needs the shape of the values, which the exact direct part gives: the
         # links' part is taken as the links have it (no sources pushed down)
-        pv = PointValues(s.scene, h, s.links, s.B, exposure=s.node_exposure(),
-                         clusters=s.clusters if s.clusters is not None and len(s.clusters.links) else None)
+        pv = PointValues(s.scene, h, s.links, s.B, exposure=s.node_exposure(), clusters=s.clusters)
         err = np.zeros(len(cand))
         for k in np.unique(h.nverts[cand]):
             sel = np.nonzero(h.nverts[cand] == k)[0]

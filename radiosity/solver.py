@@ -755,5 +755,4 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
                     exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if opt.leaf_gather
-                    else None, H_links=H_links, clusters=s.clusters if s.clusters is not None and len(s.clusters.links)
-                    else None)
+                    else None, H_links=H_links, clusters=s.clusters)
