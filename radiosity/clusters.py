@@ -152,6 +152,11 @@ def build_tree(h, roots, leaf_size=LEAF_SIZE) -> ClusterTree:
     return ClusterTree(members, start, end, left, right, center, radius, area)
 
 
+def _index_type(nnz):
+    """The index type of a sparse matrix with ``nnz`` entries."""
+    return np.int32 if nnz < 2**31 - 1 else np.int64
+
+
 def endpoint(c):
     """Endpoint code of clusters ``c``."""
     return -1 - np.asarray(c)
@@ -415,38 +420,47 @@ class Clusters:
         return np.concatenate(outs_a), np.concatenate(outs_b)
 
     # -- the gather -----------------------------------------------------------------------------
-    def operator(self, exposure, per_leaf=True):
-        """The cluster links' part of the gather: ``f(x) -> (L, 3)``, the irradiance at the
-        hierarchy's leaves (in the order of ``h.leaves``) from node radiosities ``x (N, 3)``; with
-        the matrices' total size in bytes (cached until the links or the hierarchy change).
+    def _by_link(self, rep, node, K, vals=None):
+        """A sparse matrix with one row per link (``K``; CSR, ``(K, N0)``) from ``(rep, node)``
+        pairs grouped by link (as :meth:`members` returns them): ones, or ``vals``."""
+        cnt = np.bincount(rep, minlength=K)
+        it = _index_type(len(node))
+        indptr = np.concatenate([[0], np.cumsum(cnt)]).astype(it)
+        data = np.ones(len(node)) if vals is None else vals
+        return sp.csr_matrix((data, node.astype(it), indptr), shape=(K, self.h.n))
 
-        ``per_leaf``: every leaf under a receiving member takes its own direction, distance and
-        cosine (the last gather and the display); else the member's centroid stands for its
-        leaves, which take its irradiance (the solves before the last, as the push does)."""
+    def _terms(self, exposure, per_leaf):
+        """The parts of :meth:`operator` that the links fix, cached by the links' version (and,
+        for ``per_leaf``, by the hierarchy's size): ``(N0, F, Y0, P, t)``.
+
+        ``F`` ``(K, N0)`` marks, per directed link, the source members that face the receiver's
+        centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so the source
+        vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)`` (CSC) holds, per
+        receiving row (a member node, or each leaf under it when ``per_leaf``) and link, the
+        direction from the source's centre times the receiver's cosine over the squared distance;
+        ``t`` ``(K,)`` the links' visibility."""
         h, lk = self.h, self.links
-        key = (h.n, lk.version, bool(per_leaf))
-        if key in self._ops:
-            return self._ops[key]
-        N = h.n
+        key = (lk.version, bool(per_leaf), h.n if per_leaf else None)
+        hit = self._ops.get(key)
+        if hit is not None and np.array_equal(hit[0], exposure[: len(hit[0])]):
+            return hit[1]
+        N0 = h.n
         src = np.concatenate([lk.a, lk.b])
         rcv = np.concatenate([lk.b, lk.a])
-        vis = np.concatenate([lk.vis, lk.vis])
         K = len(src)
         c_src, c_rcv = self.centers(src), self.centers(rcv)
         # the source as a vector: the sum of its members' area x exposure x normal / pi over those
         # facing the receiver's centre (its radiant intensity toward u is S . u, radiosity-weighted)
         rs, ms = self.members(src)
         front = np.einsum("mk,mk->m", h.normal[ms], c_rcv[rs] - h.centroid[ms]) > 0
-        rs, ms = rs[front], ms[front]
-        ws = (h.area[ms] * exposure[ms] / math.pi)[:, None] * h.normal[ms]  # (m, 3)
-        Q = sp.csr_matrix((ws.ravel(), (((3 * rs)[:, None] + np.arange(3)).ravel(), np.repeat(ms, 3))),
-                          shape=(3 * K, N))
-        # each leaf of each receiver member from the source's centre: its own direction, distance
-        # and cosine (the light of a far cluster varies across a large receiver too)
+        F = self._by_link(rs[front], ms[front], K)
+        Y0 = (h.area[:N0] * exposure[:N0] / math.pi)[:, None] * h.normal[:N0]
+        # each receiver member (or each leaf under it) from the source's centre: its own
+        # direction, distance and cosine (the light of a far cluster varies across a large receiver)
         rr, mr = self.members(rcv)
-        leaves = h.leaves
-        rows, anc = h.ancestors(leaves)
         if per_leaf:
+            leaves = h.leaves
+            rows, anc = h.ancestors(leaves)
             order = np.argsort(anc, kind="stable")
             rows, anc = rows[order], anc[order]
             lo, hi = np.searchsorted(anc, mr), np.searchsorted(anc, mr, side="right")
@@ -454,30 +468,64 @@ class Clusters:
             rr = np.repeat(rr, cnt)
             lr = rows[np.repeat(lo, cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
             mr = leaves[lr]
+            R = len(leaves)
         else:
-            lr = mr  # rows of the member nodes, pushed to their leaves below
+            lr, R = mr, N0  # rows of the member nodes, pushed to their leaves by operator()
         u = h.centroid[mr] - c_src[rr]
         l2 = np.maximum((u * u).sum(axis=1), 1e-300)
-        u /= np.sqrt(l2)[:, None]
-        cr = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u)) / l2
-        PT = sp.csr_matrix(((u * cr[:, None]).ravel(), (np.repeat(lr, 3), ((3 * rr)[:, None] + np.arange(3)).ravel())),
-                           shape=(len(leaves) if per_leaf else N, 3 * K))
-        t = np.repeat(vis, 3)[:, None]
-        mats = [Q, PT]
+        u *= (np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u) / np.sqrt(l2)) / (l2 * np.sqrt(l2)))[:, None]
+        # CSC with a column per (link, axis): the pairs come grouped by link
+        cnt = np.bincount(rr, minlength=K)
+        start = np.cumsum(cnt) - cnt
+        off = np.arange(len(rr)) - start[rr]
+        pos = (3 * start[rr] + off)[:, None] + cnt[rr][:, None] * np.arange(3)  # (m, 3)
+        it = _index_type(3 * len(rr))
+        data = np.empty(3 * len(rr))
+        idx = np.empty(3 * len(rr), it)
+        data[pos.ravel()] = u.ravel()
+        idx[pos] = lr.astype(it)[:, None]
+        indptr = np.concatenate([[0], np.cumsum(np.repeat(cnt, 3))]).astype(it)
+        P = sp.csc_matrix((data, idx, indptr), shape=(R, 3 * K))
+        terms = (N0, F, Y0, P, np.concatenate([lk.vis, lk.vis]))
+        self._ops = {k: v for k, v in self._ops.items() if k[0] == lk.version}  # older ones are stale
+        self._ops[key] = (np.array(exposure[:N0], dtype=float), terms)
+        return terms
+
+    def operator(self, exposure, per_leaf=True):
+        """The cluster links' part of the gather: ``f(x) -> (L, 3)``, the irradiance at the
+        hierarchy's leaves (in the order of ``h.leaves``) from node radiosities ``x (N, 3)``; with
+        the matrices' total size in bytes.
+
+        ``per_leaf``: every leaf under a receiving member takes its own direction, distance and
+        cosine (the last gather and the display); else the member's centroid stands for its
+        leaves, which take its irradiance (the solves before the last, as the push does). The
+        link terms (:meth:`_terms`) are kept while the links stay, so refinement elsewhere only
+        rebuilds the push."""
+        h = self.h
+        N0, F, Y0, P, t = self._terms(np.asarray(exposure, dtype=float), per_leaf)
+        K = len(t)
+
+        def through(x):
+            x = np.asarray(x, dtype=float)[:N0]
+            Y = (Y0[:, :, None] * x[:, None, :]).reshape(N0, -1)
+            S = (F @ Y).reshape(K, 3, -1) * t[:, None, None]  # per link: axis x channel
+            return P @ S.reshape(3 * K, -1)
+
+        mats = [F, P]
         if per_leaf:
-            def apply(x):
-                return PT @ (t * (Q @ x))
+            apply = through
         else:
-            push = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(len(leaves), N))
+            leaves = h.leaves
+            rows, anc = h.ancestors(leaves)
+            keep = anc < N0
+            push = sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], anc[keep])), shape=(len(leaves), N0))
             mats.append(push)
 
             def apply(x):
-                return push @ (PT @ (t * (Q @ x)))
+                return push @ through(x)
 
-        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats) + t.nbytes
-        self._ops = {k: v for k, v in self._ops.items() if k[:2] == key[:2]}  # older ones are stale
-        self._ops[key] = (apply, nbytes)
-        return self._ops[key]
+        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats) + t.nbytes + Y0.nbytes
+        return apply, nbytes
 
 
 # -- the solver's use of the clusters (``s``: a ``radiosity.solver._Solver``) ------------------
