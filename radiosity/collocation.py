@@ -35,6 +35,9 @@ from .tolerances import tol
 BATCH = 2048
 #: pairs per form-factor block evaluated on one thread
 BLOCK = 1 << 15
+#: pairs whose shadow rays :func:`sampled_visibility` traces at once (each holds its rays' end
+#: points several times over on their way to the tracer: about 1 kB a pair at 4 rays)
+TRACE_BLOCK = 1 << 16
 
 #: relative errors of the interpolation refinement (:func:`interp_refine`) are taken against the
 #: value plus this fraction of the scene's mean radiosity (near-black regions are not refined for
@@ -220,19 +223,24 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     if k == 0:
         return np.zeros(0)
     y = node_samples(h, src, R, rng)
-    d = y - origins
-    ok = (np.einsum("mrk,mk->mr", d, onormals) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[src]) < 0)
-    del d
-    o = origins + vis.offset * onormals[:, None, :]
-    y += vis.offset * h.normal[src][:, None, :]
-    # the rays that run front to front, picked by flat index (a boolean mask over (k, R, 3) costs
-    # several times more); the others are blocked
-    sel = np.flatnonzero(ok)
-    occ = np.ones(ok.size, dtype=bool)
-    occ[sel] = vis.occluded(np.take(o.reshape(-1, 3), sel, axis=0), np.take(y.reshape(-1, 3), sel, axis=0))
-    occ = occ.reshape(ok.shape)
-    nok = ok.sum(axis=1)
-    return np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+    out = np.empty(k)
+    for a in range(0, k, TRACE_BLOCK):
+        b = slice(a, a + TRACE_BLOCK)
+        yb, ob, nb, sn = y[b], origins[b], onormals[b], h.normal[src[b]]
+        d = yb - ob
+        ok = (np.einsum("mrk,mk->mr", d, nb) > 0) & (np.einsum("mrk,mk->mr", d, sn) < 0)
+        del d
+        o = ob + vis.offset * nb[:, None, :]
+        yo = yb + vis.offset * sn[:, None, :]
+        # the rays that run front to front, picked by flat index (a boolean mask over (k, R, 3)
+        # costs several times more); the others are blocked
+        sel = np.flatnonzero(ok)
+        occ = np.ones(ok.size, dtype=bool)
+        occ[sel] = vis.occluded(np.take(o.reshape(-1, 3), sel, axis=0), np.take(yo.reshape(-1, 3), sel, axis=0))
+        occ = occ.reshape(ok.shape)
+        nok = ok.sum(axis=1)
+        out[b] = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+    return out
 
 
 class PointValues:
