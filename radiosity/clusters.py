@@ -206,6 +206,7 @@ class Clusters:
         self.tree = build_tree(h, roots)
         self.links = ClusterLinks()
         self._ops = {}  # operator() cache
+        self._fans = None  # (h.n, geometry.fan_table of the nodes), for sample()
 
     # -- endpoints ------------------------------------------------------------------------------
     def _per_endpoint(self, x, of_cluster, of_element):
@@ -313,7 +314,9 @@ class Clusters:
         pos = np.searchsorted(cw, lo[:, None] + u * (hi - lo)[:, None], side="right")
         pos = np.clip(pos, first[:, None], (first + cnt - 1)[:, None])
         flat = node[pos].ravel()
-        pts = geo.sample_polygons(h.verts[flat], rng.random((len(flat), 1, 2)))[:, 0]
+        if self._fans is None or self._fans[0] != h.n:  # the nodes' fans, kept while no node is added
+            self._fans = (h.n, geo.fan_table(h.verts[: h.n]))
+        pts = geo.sample_fans(self._fans[1], flat, rng.random((len(flat), 1, 2)))[:, 0]
         return pts.reshape(m, R, 3), h.normal[flat].reshape(m, R, 3)
 
     def visibility(self, a, b, vis_tracer, R, rng, offset):

@@ -120,6 +120,9 @@ class _Backprojection:
         self.hmin, self.hmax = hp[front].min(axis=1), hp[front].max(axis=1)
         self.p0 = self.P[:, 0]
         self.plo, self.phi = self.P.min(axis=1), self.P.max(axis=1)
+        #: the pieces' bounding balls
+        self.pc = 0.5 * (self.plo + self.phi)
+        self.pr = 0.5 * np.linalg.norm(self.phi - self.plo, axis=1)
 
     def projections(self, X, recv):
         """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons.
@@ -135,7 +138,7 @@ class _Backprojection:
         vlo, vhi = self.verts.min(axis=0), self.verts.max(axis=0)
         ec = 0.5 * (vlo + vhi)
         er = float(np.linalg.norm(self.verts - ec, axis=1).max())
-        pc, pr = 0.5 * (self.plo + self.phi), 0.5 * np.linalg.norm(self.phi - self.plo, axis=1)
+        pc, pr = self.pc, self.pr
         parts = []
         for s in range(0, n, GROUP):
             idx = order[s:s + GROUP]
@@ -179,6 +182,10 @@ class _Backprojection:
         sn = np.cross(self.hull3[None] - X[:, None], np.roll(self.hull3, -1, axis=0)[None] - X[:, None])
         sn /= np.maximum(np.linalg.norm(sn, axis=2, keepdims=True), 1e-300)  # (n, H, 3)
         sn *= np.sign(np.einsum("nhk,nhk->nh", self.centre[None, None] - X[:, None], sn))[..., None]
+        # first the pieces' bounding balls (most pairs are outside a plane by more than a radius)
+        ds = np.einsum("mk,mhk->mh", self.pc[kk] - X[ii], sn[ii])
+        ball = ~np.any(ds < -(self.pr[kk] + eps)[:, None], axis=1)
+        ii, kk = ii[ball], kk[ball]
         d = np.einsum("mwk,mhk->mwh", self.P[kk] - X[ii][:, None], sn[ii])
         inside = ~np.any(np.all(d < -eps, axis=1), axis=1)
         ii, kk = ii[inside], kk[inside]

@@ -556,6 +556,61 @@ def polygon_centroids(verts):
     return np.where(total > 0, cen, verts.mean(axis=1))
 
 
+def cross3(a, b):
+    """Cross products of broadcast ``(..., 3)`` arrays (as ``np.cross``, without its axis moves)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
+
+
+def fan_table(verts):
+    """The fan triangulation of padded convex polygons, for :func:`sample_fans`: ``(v0, e, cdf)``,
+    the first vertices ``(m, 3)``, the edges from it ``(m, V-1, 3)`` and the fan triangles'
+    cumulative area fractions ``(m, V-2)``."""
+    v0 = verts[:, 0, :]
+    e = verts[:, 1:, :] - v0[:, None, :]
+    c = cross3(e[:, :-1], e[:, 1:])
+    cdf = np.cumsum(np.sqrt(np.einsum("mtk,mtk->mt", c, c)), axis=1)  # twice the fan triangles' areas
+    total = cdf[:, -1:]
+    cdf /= np.where(total > 0, total, 1.0)
+    return v0, e, cdf
+
+
+def sample_fans(table, ids, u):
+    """Points distributed uniformly on polygons ``ids`` of a :func:`fan_table`.
+
+    Parameters
+    ----------
+    table : (v0, e, cdf)
+    ids : (m,) int
+    u : (m, k, 2) float
+        Uniform samples in [0, 1)^2 (stratified samples stay stratified).
+
+    Returns
+    -------
+    (m, k, 3) float
+    """
+    v0, e, cdf = table
+    T = cdf.shape[1]
+    rows = np.asarray(ids)[:, None]
+    u0 = u[..., 0]
+    if T > 1:
+        c = cdf[np.asarray(ids)]
+        t = (u0[..., None] >= c[:, None, :-1]).sum(-1)  # (m, k) the fan triangle
+        r2 = np.arange(len(c))[:, None]
+        hi = c[r2, t]
+        lo = np.where(t > 0, c[r2, np.maximum(t - 1, 0)], 0.0)
+    else:
+        t = np.zeros(u0.shape, np.intp)
+        hi, lo = np.ones(u0.shape), np.zeros(u0.shape)
+    span = hi - lo
+    r = np.sqrt(np.clip((u0 - lo) / np.where(span > 0, span, 1.0), 0.0, 1.0 - 1e-12))
+    q = u[..., 1]
+    return (v0[rows] + e[rows, t] * (r * (1 - q))[..., None] + e[rows, t + 1] * (r * q)[..., None])
+
+
 def sample_polygons(verts, u):
     """Points distributed uniformly on padded convex polygons.
 
@@ -569,27 +624,7 @@ def sample_polygons(verts, u):
     -------
     (m, k, 3) float
     """
-    m, V, _ = verts.shape
-    T = V - 2
-    k = u.shape[1]
-    v0 = verts[:, 0, :]
-    e = verts[:, 1:, :] - v0[:, None, :]  # (m, V-1, 3)
-    w = np.linalg.norm(np.cross(e[:, :-1], e[:, 1:]), axis=-1)  # (m, T) twice the fan triangles' areas
-    cdf = np.cumsum(w, axis=1)
-    total = cdf[:, -1:]
-    cdf = cdf / np.where(total > 0, total, 1.0)
-    u0 = u[..., 0]
-    t = np.minimum((u0[..., None] >= cdf[:, None, :]).sum(-1), T - 1)  # (m, k) the fan triangle
-    flat = (np.arange(m)[:, None] * T + t).reshape(-1)  # rows of (m * T) arrays
-    cflat = cdf.reshape(-1)
-    lo = np.where(t.reshape(-1) > 0, cflat[np.maximum(flat - 1, 0)], 0.0).reshape(m, k)
-    hi = cflat[flat].reshape(m, k)
-    s = np.clip((u0 - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0, 1.0 - 1e-12)
-    r = np.sqrt(s)[..., None]
-    q = u[..., 1:2]
-    ea = e[:, :-1].reshape(-1, 3)[flat].reshape(m, k, 3)
-    eb = e[:, 1:].reshape(-1, 3)[flat].reshape(m, k, 3)
-    return v0[:, None, :] + ea * (r * (1 - q)) + eb * (r * q)
+    return sample_fans(fan_table(verts), np.arange(len(verts)), u)
 
 
 def stratified_samples(m, R, rng):
