@@ -164,14 +164,22 @@ def endpoint(c):
 
 @dataclass
 class ClusterLinks:
-    """Unordered endpoint pairs linked as clusters (at least one endpoint a cluster)."""
+    """Unordered endpoint pairs linked as clusters (at least one endpoint a cluster); ``born``
+    numbers each link in the order the links were added (increasing: :meth:`keep` keeps the
+    order), so the gather's terms of the links that stay can be kept."""
 
     a: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     b: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     vis: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    born: np.ndarray = None
     version: int = 0
 
-    FIELDS = ("a", "b", "vis")
+    FIELDS = ("a", "b", "vis", "born")
+
+    def __post_init__(self):
+        if self.born is None:
+            self.born = np.arange(len(self.a), dtype=np.int64)
+        self._next = int(self.born.max()) + 1 if len(self.born) else 0
 
     def __len__(self):
         return len(self.a)
@@ -179,6 +187,8 @@ class ClusterLinks:
     def extend(self, a, b, vis):
         self.a, self.b = np.concatenate([self.a, a]), np.concatenate([self.b, b])
         self.vis = np.concatenate([self.vis, vis])
+        self.born = np.concatenate([self.born, np.arange(self._next, self._next + len(a), dtype=np.int64)])
+        self._next += len(a)
         self.version += 1
 
     def keep(self, mask):
@@ -205,7 +215,8 @@ class Clusters:
         self.h = h
         self.tree = build_tree(h, roots)
         self.links = ClusterLinks()
-        self._ops = {}  # operator() cache
+        self._leaf_terms = None  # _terms(per_leaf=True): (key, exposure, [block])
+        self._blocks, self._blocks_version = [], None  # _terms(per_leaf=False)
         self._fans = None  # (h.n, geometry.fan_table of the nodes), for sample()
 
     # -- endpoints ------------------------------------------------------------------------------
@@ -432,24 +443,19 @@ class Clusters:
         data = np.ones(len(node)) if vals is None else vals
         return sp.csr_matrix((data, node.astype(it), indptr), shape=(K, self.h.n))
 
-    def _terms(self, exposure, per_leaf):
-        """The parts of :meth:`operator` that the links fix, cached by the links' version (and,
-        for ``per_leaf``, by the hierarchy's size): ``(N0, F, Y0, P, t)``.
+    def _block(self, a, b, vis, exposure, per_leaf):
+        """The gather's terms of links ``(a, b)`` with visibility ``vis``: ``(N0, F, Y0, P, t)``.
 
-        ``F`` ``(K, N0)`` marks, per directed link, the source members that face the receiver's
-        centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so the source
-        vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)`` (CSC) holds, per
-        receiving row (a member node, or each leaf under it when ``per_leaf``) and link, the
-        direction from the source's centre times the receiver's cosine over the squared distance;
-        ``t`` ``(K,)`` the links' visibility."""
-        h, lk = self.h, self.links
-        key = (lk.version, bool(per_leaf), h.n if per_leaf else None)
-        hit = self._ops.get(key)
-        if hit is not None and np.array_equal(hit[0], exposure[: len(hit[0])]):
-            return hit[1]
+        ``F`` ``(K, N0)`` marks, per directed link (``K = 2 len(a)``), the source members that face
+        the receiver's centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so
+        the source vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)``
+        (CSC) holds, per receiving row (a member node, or each leaf under it when ``per_leaf``)
+        and link, the direction from the source's centre times the receiver's cosine over the
+        squared distance; ``t`` ``(K,)`` the links' visibility."""
+        h = self.h
         N0 = h.n
-        src = np.concatenate([lk.a, lk.b])
-        rcv = np.concatenate([lk.b, lk.a])
+        src = np.concatenate([a, b])
+        rcv = np.concatenate([b, a])
         K = len(src)
         c_src, c_rcv = self.centers(src), self.centers(rcv)
         # the source as a vector: the sum of its members' area x exposure x normal / pi over those
@@ -489,10 +495,45 @@ class Clusters:
         idx[pos] = lr.astype(it)[:, None]
         indptr = np.concatenate([[0], np.cumsum(np.repeat(cnt, 3))]).astype(it)
         P = sp.csc_matrix((data, idx, indptr), shape=(R, 3 * K))
-        terms = (N0, F, Y0, P, np.concatenate([lk.vis, lk.vis]))
-        self._ops = {k: v for k, v in self._ops.items() if k[0] == lk.version}  # older ones are stale
-        self._ops[key] = (np.array(exposure[:N0], dtype=float), terms)
-        return terms
+        return N0, F, Y0, P, np.concatenate([vis, vis])
+
+    def _terms(self, exposure, per_leaf):
+        """The gather's terms of the current links, as blocks of :meth:`_block`.
+
+        With ``per_leaf``, one block, cached by the links' version and the hierarchy's size.
+        Without, one block per batch of links added; a block stays while its links' nodes keep
+        their exposure, the links removed since (multigridding) taking a visibility of zero in
+        it, so refinement only builds the terms of the links it adds."""
+        lk = self.links
+        if per_leaf:
+            key = (lk.version, self.h.n)
+            c = self._leaf_terms
+            if c is None or c[0] != key or not np.array_equal(c[1], exposure[: len(c[1])]):
+                self._leaf_terms = c = (key, np.array(exposure[: self.h.n]),
+                                        [self._block(lk.a, lk.b, lk.vis, exposure, True)])
+            return c[2]
+        if self._blocks_version == lk.version:
+            if all(np.array_equal(e, exposure[: len(e)]) for _, e, _, _ in self._blocks):
+                return [blk for _, _, _, blk in self._blocks]
+        kept, covered = [], np.zeros(len(lk), bool)
+        for born, exp, vis, (N0, F, Y0, P, _) in self._blocks:
+            if not np.array_equal(exp, exposure[: len(exp)]):
+                continue
+            at = np.minimum(np.searchsorted(born, lk.born), len(born) - 1)
+            here = born[at] == lk.born
+            if not here.any():
+                continue
+            covered |= here
+            alive = np.zeros(len(born), bool)
+            alive[at[here]] = True
+            v = vis * alive
+            kept.append((born, exp, vis, (N0, F, Y0, P, np.concatenate([v, v]))))
+        new = ~covered
+        if new.any():
+            kept.append((lk.born[new], np.array(exposure[: self.h.n]), lk.vis[new],
+                         self._block(lk.a[new], lk.b[new], lk.vis[new], exposure, False)))
+        self._blocks, self._blocks_version = kept, lk.version
+        return [blk for _, _, _, blk in kept]
 
     def operator(self, exposure, per_leaf=True):
         """The cluster links' part of the gather: ``f(x) -> (L, 3)``, the irradiance at the
@@ -505,29 +546,33 @@ class Clusters:
         link terms (:meth:`_terms`) are kept while the links stay, so refinement elsewhere only
         rebuilds the push."""
         h = self.h
-        N0, F, Y0, P, t = self._terms(np.asarray(exposure, dtype=float), per_leaf)
-        K = len(t)
+        blocks = self._terms(np.asarray(exposure, dtype=float), per_leaf)
+        R = max(P.shape[0] for _, _, _, P, _ in blocks)
 
         def through(x):
-            x = np.asarray(x, dtype=float)[:N0]
-            Y = (Y0[:, :, None] * x[:, None, :]).reshape(N0, -1)
-            S = (F @ Y).reshape(K, 3, -1) * t[:, None, None]  # per link: axis x channel
-            return P @ S.reshape(3 * K, -1)
+            x = np.asarray(x, dtype=float)
+            out = np.zeros((R, x.shape[1]))
+            for N0, F, Y0, P, t in blocks:
+                Y = (Y0[:, :, None] * x[:N0, None, :]).reshape(N0, -1)
+                S = (F @ Y).reshape(len(t), 3, -1) * t[:, None, None]  # per link: axis x channel
+                out[: P.shape[0]] += P @ S.reshape(3 * len(t), -1)
+            return out
 
-        mats = [F, P]
+        mats = [m for _, F, _, P, _ in blocks for m in (F, P)]
         if per_leaf:
             apply = through
         else:
             leaves = h.leaves
             rows, anc = h.ancestors(leaves)
-            keep = anc < N0
-            push = sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], anc[keep])), shape=(len(leaves), N0))
+            keep = anc < R
+            push = sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], anc[keep])), shape=(len(leaves), R))
             mats.append(push)
 
             def apply(x):
                 return push @ through(x)
 
-        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats) + t.nbytes + Y0.nbytes
+        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats)
+        nbytes += sum(t.nbytes + Y0.nbytes for _, _, Y0, _, t in blocks)
         return apply, nbytes
 
 
