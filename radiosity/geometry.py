@@ -594,21 +594,32 @@ def sample_fans(table, ids, u):
     """
     v0, e, cdf = table
     T = cdf.shape[1]
-    rows = np.asarray(ids)[:, None]
+    ids = np.asarray(ids)
+    m, k = u.shape[:2]
     u0 = u[..., 0]
     if T > 1:
-        c = cdf[np.asarray(ids)]
+        c = cdf[ids]
         t = (u0[..., None] >= c[:, None, :-1]).sum(-1)  # (m, k) the fan triangle
-        r2 = np.arange(len(c))[:, None]
-        hi = c[r2, t]
-        lo = np.where(t > 0, c[r2, np.maximum(t - 1, 0)], 0.0)
+        cf = c.ravel()
+        flat = (np.arange(m) * T)[:, None] + t
+        hi = cf[flat]
+        lo = np.where(t > 0, cf[flat - 1], 0.0)
     else:
         t = np.zeros(u0.shape, np.intp)
         hi, lo = np.ones(u0.shape), np.zeros(u0.shape)
     span = hi - lo
     r = np.sqrt(np.clip((u0 - lo) / np.where(span > 0, span, 1.0), 0.0, 1.0 - 1e-12))
     q = u[..., 1]
-    return (v0[rows] + e[rows, t] * (r * (1 - q))[..., None] + e[rows, t + 1] * (r * q)[..., None])
+    # the fan triangle's two edges from v0, rows of the flattened (m (V-1), 3) edges
+    g = ((ids * (T + 1))[:, None] + t).ravel()
+    ef = e.reshape(-1, 3)
+    out = ef[g].reshape(m, k, 3)
+    out *= (r * (1 - q))[..., None]
+    out += v0[ids][:, None, :]  # (v0 + a) + b, as written out
+    eb = ef[g + 1].reshape(m, k, 3)
+    eb *= (r * q)[..., None]
+    out += eb
+    return out
 
 
 def sample_polygons(verts, u):
