@@ -232,16 +232,17 @@ class _Solver:
         o = x + self.offset * h.normal[i][:, None, :]
         t = y + self.offset * h.normal[j][:, None, :]
         pending = self.vis.launch(o[ok], t[ok])
-        # Form factors while the rays trace
-        fij = element_form_factors(h.verts[i], h.normal[i], h.verts[j])
-        fji = element_form_factors(h.verts[j], h.normal[j], h.verts[i])
-        # The quadrature runs over the receiver and the contour integral is exact over the
-        # source, so the estimate from the smaller element is the accurate one: take it for
-        # both directions (reciprocity A_i F_ij = A_j F_ji).
+        # Form factors while the rays trace. The quadrature runs over the receiver and the
+        # contour integral is exact over the source, so the estimate from the smaller element is
+        # the accurate one: it alone is computed, and reciprocity (A_i F_ij = A_j F_ji) gives the
+        # other direction.
         ai, aj = h.area[i], h.area[j]
-        small_i = ai <= aj
-        fij = np.where(small_i, fij, fji * aj / ai)
-        fji = np.where(small_i, fij * ai / aj, fji)
+        si, sj = np.flatnonzero(ai <= aj), np.flatnonzero(ai > aj)
+        fij, fji = np.empty(len(i)), np.empty(len(i))
+        fij[si] = element_form_factors(h.verts[i[si]], h.normal[i[si]], h.verts[j[si]])
+        fji[sj] = element_form_factors(h.verts[j[sj]], h.normal[j[sj]], h.verts[i[sj]])
+        fji[si] = fij[si] * ai[si] / aj[si]
+        fij[sj] = fji[sj] * aj[sj] / ai[sj]
         occ = np.ones(ok.shape, dtype=bool)
         occ[ok] = self.vis.collect(pending)
         nok = ok.sum(axis=1)
