@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/scaling.py [--boxes 4,16,64,...] [--mesher uniform] [--timeout S]
         [--clustering auto|on|off] [--json PATH]
+    .venv/bin/python benchmarks/scaling.py --studio [--meshers exact-dm,approx-dm-quality]
 
 The scene: a 10 m x 3 m x 10 m room lit by one 1 m square ceiling light, with ``n`` boxes
 (five faces each: they stand on the floor) in a jittered grid on its floor, so a scene has
@@ -11,6 +12,11 @@ wall-clock limit; the sizes go up until one is refused (the solver's up-front me
 runs out of time, or is killed. Prints one row per size (element links and cluster links, both
 directed; bytes per stored link, everything the links hold included) and the fitted exponent of
 links (and of time) against polygons over the sizes that finished.
+
+``--studio``: a small studio lit by two ceiling lights (14 polygons: six walls, two lights, a
+bed of five faces and a table top), solved with each mesher of ``--meshers`` at default settings
+in its own process: time, elements, links and peak memory (the discontinuity meshers' many
+small elements against few polygons: the other end of the scale).
 """
 
 from __future__ import annotations
@@ -64,6 +70,50 @@ def room_with_boxes(n, seed=0):
             "polygon": polys, "box": boxes}
 
 
+def studio():
+    """The scene data of the studio (:func:`radiosity.scene.parse_scene`): 4 m x 2.6 m x 3 m."""
+    X, Y, Z = 4000.0, 2600.0, 3000.0
+    walls = [
+        ("floor", [[X, 0, 0], [0, 0, 0], [0, 0, Z], [X, 0, Z]]),
+        ("ceiling", [[X, Y, 0], [X, Y, Z], [0, Y, Z], [0, Y, 0]]),
+        ("back", [[X, 0, Z], [0, 0, Z], [0, Y, Z], [X, Y, Z]]),
+        ("front", [[0, 0, 0], [X, 0, 0], [X, Y, 0], [0, Y, 0]]),
+        ("left", [[0, 0, Z], [0, 0, 0], [0, Y, 0], [0, Y, Z]]),
+        ("right", [[X, 0, 0], [X, 0, Z], [X, Y, Z], [X, Y, 0]]),
+    ]
+    polys = [{"name": k, "material": "white", "vertices": v} for k, v in walls]
+    for k, (cx, cz) in enumerate(((1000.0, 1500.0), (3000.0, 1500.0))):
+        h = 250.0
+        polys.append({"name": f"light{k}", "material": "lamp", "vertices": [
+            [cx + h, Y - 1, cz - h], [cx + h, Y - 1, cz + h], [cx - h, Y - 1, cz + h], [cx - h, Y - 1, cz - h]]})
+    # a table top facing up (one-sided: it casts the shadows on the floor)
+    polys.append({"name": "table", "material": "grey", "vertices": [
+        [3600, 750, 600], [2400, 750, 600], [2400, 750, 1400], [3600, 750, 1400]]})
+    bed = {"name": "bed", "material": "grey", "center": [1400.0, 250.0, 1800.0], "size": [1400.0, 500.0, 2000.0],
+           "rotate_y": 0.0, "faces": ["top", "left", "right", "front", "back"]}
+    return {"camera": {"origin": [X / 2, 1600.0, 200.0], "target": [X / 2, 700.0, Z], "up": [0, 1, 0],
+                       "fov": 70.0, "resolution": [128, 128]},
+            "materials": {"white": {"reflectance": [0.7, 0.7, 0.7]}, "grey": {"reflectance": [0.5, 0.45, 0.4]},
+                          "lamp": {"reflectance": [0.7, 0.7, 0.7], "radiance": [20.0, 20.0, 20.0]}},
+            "polygon": polys, "box": [bed]}
+
+
+def one_studio(mesher):
+    """Solve the studio with one mesher; prints one JSON line."""
+    from radiosity.pipeline import run
+    from radiosity.scene import parse_scene
+    from radiosity.stats import MemoryMeter
+
+    meter = MemoryMeter()
+    t0 = time.perf_counter()
+    scene = parse_scene(studio(), "studio.toml")
+    r = run(scene, mesher, progress=False)
+    st = r.stats
+    print(json.dumps({"mesher": mesher, "polygons": len(scene.surfaces), "elements": st.solve.elements,
+                      "links": st.solve.links, "total_s": round(time.perf_counter() - t0, 1),
+                      "peak_mb": round(meter.stats().run_peak_rss_mb)}), flush=True)
+
+
 def one(n, mesher, clustering="auto"):
     """Run one size; prints one JSON line."""
     from radiosity.limits import SizeError
@@ -104,10 +154,29 @@ def main():
     ap.add_argument("--timeout", type=float, default=300.0)
     ap.add_argument("--clustering", default="auto", choices=("auto", "on", "off"))
     ap.add_argument("--json", default=None)
+    ap.add_argument("--studio", action="store_true", help="the studio with each of --meshers")
+    ap.add_argument("--meshers", default="exact-dm,approx-dm-quality")
     ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--one-studio", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one is not None:
         one(args.one, args.mesher, args.clustering)
+        return
+    if args.one_studio is not None:
+        one_studio(args.one_studio)
+        return
+    if args.studio:
+        print(f"{'mesher':>18} {'polygons':>8} {'elements':>9} {'links':>10} {'time s':>8} {'peak MB':>8}")
+        for m in args.meshers.split(","):
+            p = subprocess.run([sys.executable, __file__, "--one-studio", m], capture_output=True, text=True,
+                               timeout=args.timeout)
+            lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+            if not lines:
+                print(f"{m:>18} failed (exit {p.returncode}): {p.stderr.strip()[-300:]}")
+                continue
+            r = json.loads(lines[-1])
+            print(f"{m:>18} {r['polygons']:>8} {r['elements']:>9} {r['links']:>10} {r['total_s']:>8} "
+                  f"{r['peak_mb']:>8}", flush=True)
         return
     rows = []
     print(f"{'boxes':>6} {'polygons':>8} {'elements':>9} {'links':>10} {'cluster':>9} {'B/link':>6} {'time s':>8} "
