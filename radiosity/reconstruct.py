@@ -124,6 +124,14 @@ def surface_mesh(surface_index, surface, h, leaves, sharp=()):
     p2 = geo.to_2d(pts3, frame)
     scale = max(float(np.ptp(p2, axis=0).max()), 1e-300)
     r = tol.display_merge * scale
+    if L == 1 and not len(sharp):
+        # one leaf (a large scene's small surfaces): its corners are the vertices, unless two of
+        # them merge
+        gap = np.linalg.norm(p2[:, None] - p2[None], axis=2) + np.eye(len(p2)) * 2 * r
+        if gap.min() > r:
+            k = np.arange(len(p2))
+            return SurfaceMesh(surface_index, np.asarray(leaves), pts3, [k.tolist()], [k.tolist()], np.zeros(len(k), int),
+                               k)
 
     # Merge coincident corners into unique vertices
     tree = cKDTree(p2)
