@@ -144,13 +144,21 @@ class _Backprojection:
             idx = order[s:s + GROUP]
             lo = np.minimum(X[idx].min(axis=0), vlo)
             hi = np.maximum(X[idx].max(axis=0), vhi)
-            # the shafts from the group's points (a ball) to the emitter (a ball) lie in a cylinder
-            # around the segment between the two centres, of the larger ball's radius
+            # the shafts from the group's points (a ball) to the emitter (a ball) lie in the hull of
+            # the two balls: each of its points is within r(s) = gr + s (er - gr) of the point at s
+            # on the segment between the centres, for some s in [0, 1]; a piece (a ball at pc)
+            # meeting the hull is within r(s) + pr of that point, so s lies within
+            # (max(gr, er) + pr) / length of pc's projection, which bounds r(s)
             gc = 0.5 * (X[idx].min(axis=0) + X[idx].max(axis=0))
             gr = float(np.linalg.norm(X[idx] - gc, axis=1).max())
             axis = ec - gc
-            t = np.clip((pc - gc) @ axis / max(float(axis @ axis), 1e-300), 0.0, 1.0)
-            near = np.linalg.norm(pc - (gc + t[:, None] * axis), axis=1) <= max(gr, er) + pr + 2 * self.eps
+            L2 = max(float(axis @ axis), 1e-300)
+            t = (pc - gc) @ axis / L2
+            reach = (max(gr, er) + pr + 2 * self.eps) / math.sqrt(L2)
+            s_far = np.clip(t + reach if er >= gr else t - reach, 0.0, 1.0)
+            t = np.clip(t, 0.0, 1.0)
+            near = (np.linalg.norm(pc - (gc + t[:, None] * axis), axis=1)
+                    <= gr + s_far * (er - gr) + pr + 2 * self.eps)
             pk = np.nonzero(near & np.all(self.plo <= hi, axis=1) & np.all(self.phi >= lo, axis=1))[0]
             if len(pk):
                 ii, kk, u2 = self._projections(X[idx], recv[idx], pk)
@@ -166,27 +174,26 @@ class _Backprojection:
     def _projections(self, X, recv, pk):
         """:meth:`projections` of points ``X`` against pieces ``pk`` (indices into the pieces)."""
         eps = self.eps
-        hx = (X - self.oe) @ self.ne
-        lo = np.minimum(X, self.verts.min(axis=0)[None])
-        hi = np.maximum(X, self.verts.max(axis=0)[None])
-        cand = (self.hmax[pk][None] > eps) & (self.hmin[pk][None] < hx[:, None] - eps) & (hx[:, None] > eps)
-        cand &= self.owner[pk][None] != recv[:, None]
-        cand &= np.all(self.plo[pk][None] <= hi[:, None], axis=2) & np.all(self.phi[pk][None] >= lo[:, None], axis=2)
-        dist = np.einsum("imk,mk->im", X[:, None, :] - self.p0[pk][None], self.pn[pk])
-        cand &= np.abs(dist) > eps
-        ii, kk = np.nonzero(cand)
-        kk = pk[kk]
         # the shaft from each point over the emitter's hull is the intersection of the half-spaces
         # bounded by the planes through the point and each hull edge: a piece wholly outside one
-        # of them (by more than eps) cannot hide any of the emitter (the cheap test before clipping)
+        # of them (by more than eps) cannot hide any of the emitter. First the pieces' bounding
+        # balls against the planes, for every (point, piece): most pairs are out by a radius
         sn = np.cross(self.hull3[None] - X[:, None], np.roll(self.hull3, -1, axis=0)[None] - X[:, None])
         sn /= np.maximum(np.linalg.norm(sn, axis=2, keepdims=True), 1e-300)  # (n, H, 3)
         sn *= np.sign(np.einsum("nhk,nhk->nh", self.centre[None, None] - X[:, None], sn))[..., None]
-        # first the pieces' bounding balls (most pairs are outside a plane by more than a radius)
-        ds = np.einsum("mk,mhk->mh", self.pc[kk] - X[ii], sn[ii])
-        ball = ~np.any(ds < -(self.pr[kk] + eps)[:, None], axis=1)
-        ii, kk = ii[ball], kk[ball]
-        d = np.einsum("mwk,mhk->mwh", self.P[kk] - X[ii][:, None], sn[ii])
+        ds = np.matmul(self.pc[pk][None] - X[:, None], sn.transpose(0, 2, 1))  # (n, m, H)
+        ii, kk = np.nonzero(~np.any(ds < -(self.pr[pk] + eps)[None, :, None], axis=2))
+        kk = pk[kk]
+        # then the cheap tests of each pair: in front of the emitter and behind the point, not on
+        # the point's own surface, boxes overlapping, the point off the piece's plane
+        hx = (X - self.oe) @ self.ne
+        lo = np.minimum(X, self.verts.min(axis=0)[None])[ii]
+        hi = np.maximum(X, self.verts.max(axis=0)[None])[ii]
+        keep = (self.hmax[kk] > eps) & (self.hmin[kk] < hx[ii] - eps) & (hx[ii] > eps) & (self.owner[kk] != recv[ii])
+        keep &= np.all(self.plo[kk] <= hi, axis=1) & np.all(self.phi[kk] >= lo, axis=1)
+        keep &= np.abs(np.einsum("mk,mk->m", X[ii] - self.p0[kk], self.pn[kk])) > eps
+        ii, kk = ii[keep], kk[keep]
+        d = np.matmul(self.P[kk] - X[ii][:, None], sn[ii].transpose(0, 2, 1))  # (m, W, H)
         inside = ~np.any(np.all(d < -eps, axis=1), axis=1)
         ii, kk = ii[inside], kk[inside]
         if len(ii) == 0:
