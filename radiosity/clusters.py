@@ -449,8 +449,8 @@ class Clusters:
         ``F`` ``(K, N0)`` marks, per directed link (``K = 2 len(a)``), the source members that face
         the receiver's centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so
         the source vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)``
-        (CSC) holds, per receiving row (a member node, or each leaf under it when ``per_leaf``)
-        and link, the direction from the source's centre times the receiver's cosine over the
+        (CSC, column ``d K + k`` for axis ``d`` of link ``k``) holds, per receiving row (a member node,
+        or each leaf under it when ``per_leaf``) and link, the direction from the source's centre times the receiver's cosine over the
         squared distance; ``t`` ``(K,)`` the links' visibility."""
         h = self.h
         N0 = h.n
@@ -471,30 +471,28 @@ class Clusters:
             leaves = h.leaves
             rows, anc = h.ancestors(leaves)
             order = np.argsort(anc, kind="stable")
-            rows, anc = rows[order], anc[order]
-            lo, hi = np.searchsorted(anc, mr), np.searchsorted(anc, mr, side="right")
-            cnt = hi - lo
+            rows = rows[order]
+            below = np.bincount(anc, minlength=N0)  # per node, its leaves: rows[first : first + below]
+            first = np.cumsum(below) - below
+            cnt = below[mr]
             rr = np.repeat(rr, cnt)
-            lr = rows[np.repeat(lo, cnt) + np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)]
+            lr = rows[np.repeat(first[mr] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))]
             mr = leaves[lr]
             R = len(leaves)
         else:
             lr, R = mr, N0  # rows of the member nodes, pushed to their leaves by operator()
-        u = h.centroid[mr] - c_src[rr]
-        l2 = np.maximum((u * u).sum(axis=1), 1e-300)
-        u *= (np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u) / np.sqrt(l2)) / (l2 * np.sqrt(l2)))[:, None]
-        # CSC with a column per (link, axis): the pairs come grouped by link
+        u = h.centroid[mr]
+        u -= c_src[rr]
+        l2 = np.maximum(np.einsum("mk,mk->m", u, u), 1e-300)
+        inv = 1.0 / np.sqrt(l2)
+        cos = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u) * inv)
+        u *= (cos * inv / l2)[:, None]  # the unit direction times the cosine over the squared distance
+        # CSC with a column per (axis, link), column d K + k: the pairs come grouped by link
+        E = len(rr)
+        it = _index_type(3 * E)
         cnt = np.bincount(rr, minlength=K)
-        start = np.cumsum(cnt) - cnt
-        off = np.arange(len(rr)) - start[rr]
-        pos = (3 * start[rr] + off)[:, None] + cnt[rr][:, None] * np.arange(3)  # (m, 3)
-        it = _index_type(3 * len(rr))
-        data = np.empty(3 * len(rr))
-        idx = np.empty(3 * len(rr), it)
-        data[pos.ravel()] = u.ravel()
-        idx[pos] = lr.astype(it)[:, None]
-        indptr = np.concatenate([[0], np.cumsum(np.repeat(cnt, 3))]).astype(it)
-        P = sp.csc_matrix((data, idx, indptr), shape=(R, 3 * K))
+        indptr = np.concatenate([[0], (np.cumsum(cnt)[None, :] + E * np.arange(3)[:, None]).ravel()]).astype(it)
+        P = sp.csc_matrix((u.T.ravel(), np.tile(lr.astype(it), 3), indptr), shape=(R, 3 * K))
         return N0, F, Y0, P, np.concatenate([vis, vis])
 
     def _terms(self, exposure, per_leaf):
@@ -555,7 +553,7 @@ class Clusters:
             for N0, F, Y0, P, t in blocks:
                 Y = (Y0[:, :, None] * x[:N0, None, :]).reshape(N0, -1)
                 S = (F @ Y).reshape(len(t), 3, -1) * t[:, None, None]  # per link: axis x channel
-                out[: P.shape[0]] += P @ S.reshape(3 * len(t), -1)
+                out[: P.shape[0]] += P @ S.transpose(1, 0, 2).reshape(3 * len(t), -1)
             return out
 
         mats = [m for _, F, _, P, _ in blocks for m in (F, P)]
