@@ -449,9 +449,10 @@ class Clusters:
         ``F`` ``(K, N0)`` marks, per directed link (``K = 2 len(a)``), the source members that face
         the receiver's centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so
         the source vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)``
-        (CSC, column ``d K + k`` for axis ``d`` of link ``k``) holds, per receiving row (a member node,
-        or each leaf under it when ``per_leaf``) and link, the direction from the source's centre times the receiver's cosine over the
-        squared distance; ``t`` ``(K,)`` the links' visibility."""
+        (CSC, column ``d K + k`` for axis ``d`` of link ``k``) holds, per receiving row (a member
+        node, or each leaf under it when ``per_leaf``) and link, the direction from the source's
+        centre times the receiver's cosine over the squared distance; ``t`` ``(K,)`` the links'
+        visibility."""
         h = self.h
         N0 = h.n
         src = np.concatenate([a, b])

@@ -130,8 +130,8 @@ def surface_mesh(surface_index, surface, h, leaves, sharp=()):
         gap = np.linalg.norm(p2[:, None] - p2[None], axis=2) + np.eye(len(p2)) * 2 * r
         if gap.min() > r:
             k = np.arange(len(p2))
-            return SurfaceMesh(surface_index, np.asarray(leaves), pts3, [k.tolist()], [k.tolist()], np.zeros(len(k), int),
-                               k)
+            return SurfaceMesh(surface_index, np.asarray(leaves), pts3, [k.tolist()], [k.tolist()],
+                               np.zeros(len(k), int), k)
 
     # Merge coincident corners into unique vertices
     tree = cKDTree(p2)
