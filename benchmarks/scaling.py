@@ -36,11 +36,9 @@ os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 ROOM = (10000.0, 3000.0, 10000.0)  # x, y (up), z in mm
 
 
-def room_with_boxes(n, seed=0):
-    """The scene data (for :func:`radiosity.scene.parse_scene`) of the room with ``n`` boxes."""
-    rng = np.random.default_rng(seed)
-    X, Y, Z = ROOM
-    walls = [
+def walls(X, Y, Z):
+    """The six white walls of an ``X x Y x Z`` room (y up) facing in, as scene polygons."""
+    quads = [
         ("floor", [[X, 0, 0], [0, 0, 0], [0, 0, Z], [X, 0, Z]]),
         ("ceiling", [[X, Y, 0], [X, Y, Z], [0, Y, Z], [0, Y, 0]]),
         ("back", [[X, 0, Z], [0, 0, Z], [0, Y, Z], [X, Y, Z]]),
@@ -48,10 +46,20 @@ def room_with_boxes(n, seed=0):
         ("left", [[0, 0, Z], [0, 0, 0], [0, Y, 0], [0, Y, Z]]),
         ("right", [[X, 0, 0], [X, 0, Z], [X, Y, Z], [X, Y, 0]]),
     ]
-    c, h = X / 2, 500.0
-    light = [[c + h, Y - 1, c - h], [c + h, Y - 1, c + h], [c - h, Y - 1, c + h], [c - h, Y - 1, c - h]]
-    polys = [{"name": k, "material": "white", "vertices": v} for k, v in walls]
-    polys.append({"name": "light", "material": "lamp", "vertices": light})
+    return [{"name": k, "material": "white", "vertices": v} for k, v in quads]
+
+
+def ceiling_light(name, cx, cz, h, Y):
+    """A square light of half-width ``h`` centred at ``(cx, cz)``, 1 mm under a ceiling at ``Y``."""
+    return {"name": name, "material": "lamp", "vertices": [
+        [cx + h, Y - 1, cz - h], [cx + h, Y - 1, cz + h], [cx - h, Y - 1, cz + h], [cx - h, Y - 1, cz - h]]}
+
+
+def room_with_boxes(n, seed=0):
+    """The scene data (for :func:`radiosity.scene.parse_scene`) of the room with ``n`` boxes."""
+    rng = np.random.default_rng(seed)
+    X, Y, Z = ROOM
+    polys = walls(X, Y, Z) + [ceiling_light("light", X / 2, X / 2, 500.0, Y)]
     boxes = []
     g = max(1, math.ceil(math.sqrt(n)))
     cell = 0.9 * X / g
@@ -73,19 +81,7 @@ def room_with_boxes(n, seed=0):
 def studio():
     """The scene data of the studio (:func:`radiosity.scene.parse_scene`): 4 m x 2.6 m x 3 m."""
     X, Y, Z = 4000.0, 2600.0, 3000.0
-    walls = [
-        ("floor", [[X, 0, 0], [0, 0, 0], [0, 0, Z], [X, 0, Z]]),
-        ("ceiling", [[X, Y, 0], [X, Y, Z], [0, Y, Z], [0, Y, 0]]),
-        ("back", [[X, 0, Z], [0, 0, Z], [0, Y, Z], [X, Y, Z]]),
-        ("front", [[0, 0, 0], [X, 0, 0], [X, Y, 0], [0, Y, 0]]),
-        ("left", [[0, 0, Z], [0, 0, 0], [0, Y, 0], [0, Y, Z]]),
-        ("right", [[X, 0, 0], [X, 0, Z], [X, Y, Z], [X, Y, 0]]),
-    ]
-    polys = [{"name": k, "material": "white", "vertices": v} for k, v in walls]
-    for k, (cx, cz) in enumerate(((1000.0, 1500.0), (3000.0, 1500.0))):
-        h = 250.0
-        polys.append({"name": f"light{k}", "material": "lamp", "vertices": [
-            [cx + h, Y - 1, cz - h], [cx + h, Y - 1, cz + h], [cx - h, Y - 1, cz + h], [cx - h, Y - 1, cz - h]]})
+    polys = walls(X, Y, Z) + [ceiling_light(f"light{k}", cx, 1500.0, 250.0, Y) for k, cx in enumerate((1000.0, 3000.0))]
     # a table top facing up (one-sided: it casts the shadows on the floor)
     polys.append({"name": "table", "material": "grey", "vertices": [
         [3600, 750, 600], [2400, 750, 600], [2400, 750, 1400], [3600, 750, 1400]]})
