@@ -572,7 +572,9 @@ class _Solver:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
             # gradient at the leaf's centroid (sources with no children have none; nor sources too near
             # the leaf for the expansion, collocation.moment_applies)
-            near_ok = moment_applies(h, h.centroid[leaves][lr], sc, rad[lr], radii=node_radii(h))
+            radii, cl = node_radii(h), h.centroid[leaves]
+            near_ok = np.concatenate([moment_applies(h, cl[lr[b]], sc[b], rad[lr[b]], radii=radii)
+                                      for b in _pair_blocks(len(lr))])
             kids = (h.n_children[sc] > 0) & near_ok
             pl, ps = lr[kids], sc[kids]
             li = leaves[pl]
@@ -588,7 +590,8 @@ class _Solver:
         f[stored] = np.asarray(g[leaves[lr[stored]], sc[stored]]).ravel()
         # a leaf far from the source (its radius under FAR_LEAF of the distance) takes the form
         # factor at its centroid for its mean (the error is of the order of that ratio squared)
-        d = np.linalg.norm(h.centroid[leaves][lr] - h.centroid[sc], axis=1)
+        cl = h.centroid[leaves]
+        d = np.concatenate([np.linalg.norm(cl[lr[b]] - h.centroid[sc[b]], axis=1) for b in _pair_blocks(len(lr))])
         far = ~stored & (rad[lr] < FAR_LEAF * d)
         todo = np.nonzero(~stored & ~far)[0]
         todo_far = np.nonzero(far)[0]
@@ -636,6 +639,12 @@ class _Solver:
         self.leaves = leaves
         self.B_leaf = B
         return it, res
+
+
+def _pair_blocks(n):
+    """Slices of ``n`` gather pairs in blocks of :data:`~radiosity.limits.REGATHER_BLOCK` (the
+    per-pair temporaries of the last gather stay bounded)."""
+    return [slice(a, a + REGATHER_BLOCK) for a in range(0, max(n, 1), REGATHER_BLOCK)]
 
 
 def solve(scene, mesh, options=None, progress=True) -> Solution:
