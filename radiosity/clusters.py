@@ -434,14 +434,13 @@ class Clusters:
         return np.concatenate(outs_a), np.concatenate(outs_b)
 
     # -- the gather -----------------------------------------------------------------------------
-    def _by_link(self, rep, node, K, vals=None):
-        """A sparse matrix with one row per link (``K``; CSR, ``(K, N0)``) from ``(rep, node)``
-        pairs grouped by link (as :meth:`members` returns them): ones, or ``vals``."""
+    def _by_link(self, rep, node, K):
+        """A 0/1 sparse matrix with one row per link (``K``; CSR, ``(K, N0)``) from ``(rep, node)``
+        pairs grouped by link (as :meth:`members` returns them)."""
         cnt = np.bincount(rep, minlength=K)
         it = _index_type(len(node))
         indptr = np.concatenate([[0], np.cumsum(cnt)]).astype(it)
-        data = np.ones(len(node)) if vals is None else vals
-        return sp.csr_matrix((data, node.astype(it), indptr), shape=(K, self.h.n))
+        return sp.csr_matrix((np.ones(len(node)), node.astype(it), indptr), shape=(K, self.h.n))
 
     def _block(self, a, b, vis, exposure, per_leaf):
         """The gather's terms of links ``(a, b)`` with visibility ``vis``: ``(N0, F, Y0, P, t)``.
@@ -598,15 +597,6 @@ def node_weight(s):
     return s.B.max(axis=1) * h.area[: h.n] * s.node_exposure()
 
 
-def can_split(s, x):
-    """Whether the solver may subdivide elements ``x`` (or they have children already)."""
-    h = s.h
-    ok = h.refinable[x] & (h.area[x] > s.a_min)
-    if h.n >= s.opt.max_elements:
-        ok &= h.n_children[x] > 0
-    return ok
-
-
 def refine(s, a, b):
     """Refine endpoint pairs (:mod:`radiosity.clusters`) until each is a cluster link or a
     pair of elements; the cluster links' visibility is measured by shadow rays.
@@ -634,7 +624,7 @@ def refine(s, a, b):
         acc = ok & (cl.transport_bound(a, b, d, node_weight(s)) <= s.bf_abs)
         acc_a.append(a[acc])
         acc_b.append(b[acc])
-        a, b = cl.split(a[~acc], b[~acc], lambda x: can_split(s, x))
+        a, b = cl.split(a[~acc], b[~acc], s.can_split)
     a, b = np.concatenate(acc_a + [np.zeros(0, np.int64)]), np.concatenate(acc_b + [np.zeros(0, np.int64)])
     if len(a):
         rng = np.random.default_rng([s.opt.seed, 0xC1, s.round, s.evaluated])
@@ -659,5 +649,5 @@ def recheck(s):
         return z, z, 0
     a, b = lk.a[bad], lk.b[bad]
     lk.keep(~bad)
-    i, j = refine(s, *cl.split(a, b, lambda x: can_split(s, x)))
+    i, j = refine(s, *cl.split(a, b, s.can_split))
     return i, j, int(bad.sum())

@@ -277,14 +277,18 @@ class _Solver:
         # a partly visible one while that much of its unoccluded transport exceeds the threshold
         hidden = (vis == 0) & (unoccluded / (self.opt.rays_per_link + 2) > self.bf_abs * self.opt.partial_eps)
         want = (bf > thresh) | hidden | (np.maximum(g["fij"], g["fji"]) * vis > self.opt.f_eps)
-        can_i = h.refinable[i] & (h.area[i] > self.a_min)
-        can_j = h.refinable[j] & (h.area[j] > self.a_min)
-        if h.n >= self.opt.max_elements:
-            can_i = can_i & (h.n_children[i] > 0)
-            can_j = can_j & (h.n_children[j] > 0)
+        can_i, can_j = self.can_split(i), self.can_split(j)
         pick_i = np.where(h.area[i] >= h.area[j], can_i, can_i & ~can_j)
         pick_j = ~pick_i & can_j
         return np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
+
+    def can_split(self, x):
+        """Whether elements ``x`` may be subdivided (or have children already), ``(m,) bool``."""
+        h = self.h
+        ok = h.refinable[x] & (h.area[x] > self.a_min)
+        if h.n >= self.opt.max_elements:
+            ok &= h.n_children[x] > 0
+        return ok
 
     def extend_B(self):
         """Give nodes created since the last solve their parent's radiosity."""
