@@ -8,6 +8,7 @@ pixel-aligned with every other: the same ``perspective`` sensor, the same
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
@@ -52,10 +53,28 @@ def _vertices(scene):
     return np.concatenate([s.outer for s in scene.surfaces])
 
 
-def sensor_dict(mi, camera, spp, resolution=None, points=None):
+#: the pixel sampler of a shown solution (:func:`display_sampler`). Such a render only averages
+#: the radiance over each pixel's area, and its error is that of the area estimate where an edge
+#: crosses the pixel: correlated multi-jittered samples (Kensler 2013) cut it well below
+#: independent ones at the same count (the Vega room's penumbra relMSE of ``exact-dm``: 7.1e-5
+#: against 1.08e-4 at 16 samples per pixel; see docs/reconstruction.md).
+DISPLAY_SAMPLER = "multijitter"
+
+
+def display_sampler(spp):
+    """The sampler plugin of a shown solution at ``spp`` samples per pixel: :data:`DISPLAY_SAMPLER`
+    where it takes exactly that count (an ``a x b`` grid, ``a = isqrt(spp)``; Mitsuba rounds any
+    other count up), else ``independent``."""
+    a = math.isqrt(max(int(spp), 1))
+    return DISPLAY_SAMPLER if a * -(-int(spp) // a) == int(spp) else "independent"
+
+
+def sensor_dict(mi, camera, spp, resolution=None, points=None, sampler="independent"):
     """The scene camera as a Mitsuba ``perspective`` sensor dictionary.
 
     ``points`` (``(n, 3)``, the geometry in view) sets the clip planes (:func:`clip_planes`).
+    ``sampler``: the Mitsuba sampler plugin (``independent`` for path tracing, whose estimates
+    must be independent from pass to pass; see :data:`DISPLAY_SAMPLER`).
     """
     w, h = resolution or camera.resolution
     clip = {}
@@ -71,7 +90,7 @@ def sensor_dict(mi, camera, spp, resolution=None, points=None):
                                                    up=camera.up.tolist()),
         "film": {"type": "hdrfilm", "width": int(w), "height": int(h), "rfilter": {"type": FILTER},
                  "pixel_format": "rgb"},
-        "sampler": {"type": "independent", "sample_count": int(spp)},
+        "sampler": {"type": sampler, "sample_count": int(spp)},
     }
 
 
@@ -130,11 +149,12 @@ def geometry_scene(mi, scene):
 
 
 def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_radiance=None, spp=16,
-                   resolution=None):
+                   resolution=None, sampler="independent"):
     """A mesh that shows given radiances through the camera (``path``, ``max_depth`` 1).
 
     Exactly one of ``vertex_radiance`` (``(n, 3)``, Gouraud-interpolated) and
-    ``face_radiance`` (``(m, 3)``, constant per face) is given.
+    ``face_radiance`` (``(m, 3)``, constant per face) is given. ``sampler``: the pixel sampler (a shown
+    solution takes :data:`DISPLAY_SAMPLER`).
     """
     if (vertex_radiance is None) == (face_radiance is None):
         raise ValueError("give exactly one of vertex_radiance and face_radiance")
@@ -143,7 +163,8 @@ def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_ra
     mesh = triangle_mesh(mi, "solution", vertices, faces, bsdf=diffuse(mi, [0.0, 0.0, 0.0]), emitter=em,
                          attributes={name: values})
     return mi.load_dict({"type": "scene", "integrator": {"type": "path", "max_depth": 1},
-                         "sensor": sensor_dict(mi, camera, spp, resolution, points=vertices), "solution": mesh})
+                         "sensor": sensor_dict(mi, camera, spp, resolution, points=vertices, sampler=sampler),
+                         "solution": mesh})
 
 
 def aov_integrator(mi):

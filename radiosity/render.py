@@ -12,21 +12,26 @@ import math
 import numpy as np
 
 from . import backend
-from .mitsuba_scene import emissive_scene, render
+from .mitsuba_scene import display_sampler, emissive_scene, render
 from .reconstruct import reconstruct
 
-#: the display render is split into this many passes of spp / PASSES samples (see render_reconstruction)
+#: pixels left non-finite by the display render are rendered again in this many passes of
+#: spp / PASSES samples (see render_reconstruction)
 PASSES = 4
 
 
 def render_reconstruction(scene, recon, *, spp=16, seed=0, resolution=None, variant=None):
     """Render a :class:`~radiosity.reconstruct.Reconstruction` through the scene's camera.
 
+    One pass of ``spp`` samples per pixel from :func:`~radiosity.mitsuba_scene.display_sampler`
+    (stratified samples: the render averages each pixel's radiance over its area, and its only
+    error is that average's where an edge crosses the pixel).
+
     Mitsuba returns NaN for a sample that hits a very thin triangle of an interpolated mesh
     attribute (seen on Delaunay slivers a fraction of a millimetre wide along a wall's edge),
-    and one such sample spoils its pixel. The render is split into :data:`PASSES` passes with
-    their own seeds, and each pixel averages its finite passes, so a NaN sample costs that
-    pixel a pass rather than its value.
+    and one such sample spoils its pixel. The pixels the pass leaves non-finite are rendered
+    again in :data:`PASSES` passes with their own seeds, and each of them averages its finite
+    passes, so a NaN sample costs that pixel a pass rather than its value.
 
     Returns
     -------
@@ -38,19 +43,22 @@ def render_reconstruction(scene, recon, *, spp=16, seed=0, resolution=None, vari
     mi = backend.mitsuba(variant)
     c = recon.values
     kw = {"vertex_radiance": c / math.pi} if recon.per_vertex else {"face_radiance": c / math.pi}
-    passes = PASSES if spp >= PASSES and spp % PASSES == 0 else 1
-    per = spp // passes
-    ms = emissive_scene(mi, scene.camera, recon.vertices, recon.faces, spp=per, resolution=resolution, **kw)
-    total, count = None, None
-    for k in range(passes):
-        img = render(mi, ms, seed=seed * passes + k, spp=per).astype(np.float64)
-        ok = np.isfinite(img).all(axis=-1)
-        img[~ok] = 0.0
-        total = img if total is None else total + img
-        count = ok.astype(np.int64) if count is None else count + ok
-    bad = count == 0
-    out = (total / np.maximum(count, 1)[..., None]).astype(np.float32)
-    return out, int(bad.sum())
+    ms = emissive_scene(mi, scene.camera, recon.vertices, recon.faces, spp=spp, resolution=resolution,
+                        sampler=display_sampler(spp), **kw)
+    out = render(mi, ms, seed=seed, spp=spp).astype(np.float64)
+    bad = ~np.isfinite(out).all(axis=-1)
+    if bad.any():
+        per = max(spp // PASSES, 1)
+        total, count = np.zeros_like(out), np.zeros(bad.shape, np.int64)
+        for k in range(PASSES):
+            img = render(mi, ms, seed=(seed + 1) * PASSES + k, spp=per).astype(np.float64)
+            ok = np.isfinite(img).all(axis=-1)
+            total[ok] += img[ok]
+            count += ok
+        out[bad] = total[bad] / np.maximum(count[bad], 1)[:, None]
+        bad &= count == 0
+        out[bad] = 0.0
+    return out.astype(np.float32), int(bad.sum())
 
 
 def render_solution(solution, display="gouraud", *, spp=16, seed=0, resolution=None, variant=None):
