@@ -118,7 +118,7 @@ def project_from_point(e, poly, plane_point, plane_normal):
     return e + (q - e) * t
 
 
-def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitter_point=None):
+def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitter_point=None, point_shadows=None):
     """Penumbra and umbra of one convex occluder piece, in a receiver's unit frame.
 
     Parameters
@@ -128,6 +128,11 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
     occluder_poly : (m, 3) float
         A convex occluder piece.
     rf : ReceiverFrame
+    point_shadows : list, optional
+        Gets the occluder's shadow from each emitter vertex (``(j, 2)`` unit-frame polygons,
+        counter-clockwise): their edges are the piece's vertex-edge (VE) discontinuity lines, which
+        bound the umbra, and, for an occluder narrower than the emitter seen from the receiver
+        (no umbra), the plateau inside the penumbra.
 
     Returns
     -------
@@ -177,6 +182,8 @@ def convex_shadow(emitter_pieces, occluder_poly, rf, emitter_normal=None, emitte
             if geo.signed_area_2d(q) < 0:
                 q = q[::-1]
             projs.append(q)
+            if point_shadows is not None:
+                point_shadows.append(q)
         if not separated:
             part = penumbra_general(piece, occ, rf)
             if part is not None:
@@ -317,6 +324,13 @@ class Shadow:
     rf: ReceiverFrame
     penumbra: object  #: CrossSection, unit frame, clipped to the receiver
     umbra: object  #: CrossSection, unit frame, clipped to the receiver, inside the penumbra
+    #: each occluder's own penumbra (per emitter and occluding surface; CrossSections, unit frame,
+    #: clipped to the receiver): the union keeps only the outline of their overlap, these their
+    #: own contours (:meth:`occluder_contours`)
+    parts: tuple = ()
+    #: per part, its pieces' shadows from each emitter vertex (tuple of CrossSections, unit frame,
+    #: clipped to the receiver; :func:`convex_shadow`'s ``point_shadows``)
+    point_shadows: tuple = ()
 
     def contours(self, which, space="2d"):
         """Contours of ``penumbra`` or ``umbra`` (outer counter-clockwise, holes clockwise).
@@ -333,6 +347,42 @@ class Shadow:
                 out.append(self.rf.from_unit(c))
             else:
                 out.append(self.rf.to_3d(c))
+        return out
+
+    def occluder_regions(self, lines=True):
+        """Regions whose contours are each occluder's own shadow lines where it is partly lit:
+        its penumbra (:attr:`parts`) within the union's penumbra, less the umbra, and with
+        ``lines`` (and :attr:`point_shadows`) also that region's parts shadowed from each
+        emitter vertex, for an occluder that casts no umbra on the receiver.
+
+        A shadow boundary of one occluder that falls inside another's penumbra is still a
+        discontinuity of the light, which the union's contours do not show (the Vega room's
+        mullion shadows across the window's penumbra on the floor). An occluder narrower than
+        the emitter seen from the receiver (a mullion seen from the floor) has no umbra, and the
+        light under it falls, stays flat and rises again: the vertex-edge lines between (the
+        edges of its shadows from the emitter's vertices) are not on the penumbra's contour.
+        Where there is an umbra, its contour and the penumbra's bound the ramp between, and the
+        vertex lines are left out (each would add elements for a change of slope inside it).
+        Parts of these contours repeat the union's.
+
+        Returns
+        -------
+        list of CrossSection (unit frame)
+        """
+        out = []
+        for k, p in enumerate(self.parts):
+            part = (p ^ self.penumbra) - self.umbra
+            if part.is_empty():
+                continue
+            out.append(part)
+            qs = self.point_shadows[k] if lines and k < len(self.point_shadows) else ()
+            if not qs:
+                continue
+            inter = qs[0]
+            for q in qs[1:]:
+                inter = inter ^ q
+            if inter.is_empty():  # no umbra: the plateau's lines are inside the penumbra
+                out += [r for r in (q ^ part for q in qs) if not r.is_empty()]
         return out
 
     def area(self, which):
@@ -431,6 +481,7 @@ def shadow(scene, receiver, emitters, *, occluders=None):
     rf = ReceiverFrame.of(surf)
     region = receiver_region(surf, rf)
     pen_all, umb_all = _empty(), None
+    parts = []
     for em in emitters:
         esurf = scene.surfaces[em]
         epieces = [p for p in esurf.convex_pieces()
@@ -445,20 +496,26 @@ def shadow(scene, receiver, emitters, *, occluders=None):
         for k, pieces in occluder_pieces(scene, receiver, [em]):
             if occluders is not None and k not in occluders:
                 continue
+            own, points = _empty(), []
             for piece in pieces:
                 if float(((piece - surf.outer[0]) @ surf.normal).max()) <= 0:
                     continue  # wholly behind the receiver's plane: no shadow (and none computed)
-                p, u = convex_shadow(epieces, piece, rf, esurf.normal, esurf.outer[0])
-                pen = pen + p
+                p, u = convex_shadow(epieces, piece, rf, esurf.normal, esurf.outer[0], point_shadows=points)
+                own = own + p
                 if len(pieces) == 1:
                     umb = umb + u
+            own = own ^ region
+            if not own.is_empty():
+                pen = pen + own
+                parts.append((own, tuple(q for q in (_cs([c]) ^ region for c in points) if not q.is_empty())))
             if len(pieces) > 1:
                 umb = umb + occluder_umbra(scene.surfaces[k], epieces, rf, esurf.normal, esurf.outer[0])
         pen_all = pen_all + pen
         umb_all = umb if umb_all is None else (umb_all ^ umb)
     pen_all = pen_all ^ region
     umb_all = (umb_all if umb_all is not None else _empty()) ^ pen_all
-    return Shadow(receiver, tuple(emitters), rf, pen_all, umb_all)
+    return Shadow(receiver, tuple(emitters), rf, pen_all, umb_all, tuple(p for p, _ in parts),
+                  tuple(q for _, q in parts))
 
 
 def simplify(sh, *, merge=0.01, angle_deg=10.0, surface=None):
@@ -502,7 +559,9 @@ def simplify(sh, *, merge=0.01, angle_deg=10.0, surface=None):
 
     pen = simp(sh.penumbra)
     umb = simp(sh.umbra) ^ pen
-    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb)
+    kept = [(simp(p), tuple(simp(q) for q in qs)) for p, qs in zip(sh.parts, sh.point_shadows)]
+    kept = [(p, tuple(q for q in qs if not q.is_empty())) for p, qs in kept if not p.is_empty()]
+    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb, tuple(p for p, _ in kept), tuple(q for _, q in kept))
 
 
 def simplify_contour(c, merge, angle):

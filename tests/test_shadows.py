@@ -560,3 +560,51 @@ def test_umbra_of_an_occluder_with_a_hole_is_exact():
     inner = min(contours, key=lambda c: np.ptp(c[:, 0]))
     assert np.abs(inner[:, [0, 2]]).max() == pytest.approx(0.7, abs=1e-7)
     assert np.abs(inner[:, [0, 2]]).min() == pytest.approx(0.7, abs=1e-7)
+
+
+def _bar_scene():
+    """A 6 x 0.2 bar at height 2 under a 1 x 1 emitter at height 4 (both centred on the origin),
+    over a floor. A bar point o seen from emitter point e lands on the floor at 2 o - e: the bar's
+    edges z = +-0.1 seen from the emitter's edges z = +-0.5 land at z = +-0.3 and +-0.7. The bar is
+    narrower than the emitter seen from the floor, so it has no umbra: the light falls from
+    |z| = 0.7 to 0.3, stays flat between -0.3 and 0.3 and rises again."""
+    bar = [[-3, 2, -0.1], [-3, 2, 0.1], [3, 2, 0.1], [3, 2, -0.1]]  # facing down (normal -y)
+    polys = [dict(name="floor", material="white", vertices=[[-20, 0, -20], [-20, 0, 20], [20, 0, 20], [20, 0, -20]]),
+             dict(name="lamp", material="lamp",
+                  vertices=[[-0.5, 4, -0.5], [0.5, 4, -0.5], [0.5, 4, 0.5], [-0.5, 4, 0.5]]),
+             dict(name="bar", material="white", vertices=bar)]
+    return parse_scene({"camera": CAMERA, "materials": MATERIALS, "polygon": polys}, "bar.toml")
+
+
+def _lines_along_x(contours, min_length):
+    """The z of every contour edge running along x (``(k, 3)`` contours) longer than ``min_length``."""
+    out = []
+    for c in contours:
+        d = np.roll(c, -1, axis=0) - c
+        along = (np.abs(d[:, 2]) < 1e-9) & (np.abs(d[:, 0]) > min_length)
+        out += c[along, 2].tolist()
+    return np.unique(np.round(out, 5))
+
+
+def test_a_bar_narrower_than_the_light_gets_its_plateau_lines():
+    """The union's penumbra of the bar has only its outer lines (z = +-0.7, no umbra); each
+    occluder's vertex shadows (:meth:`Shadow.occluder_regions`) add the plateau's (z = +-0.3),
+    to 1e-5 (the polygon algebra's grid on a floor 40 across), and the approximate mesher puts
+    triangle edges on them."""
+    from radiosity.meshers import build_mesh
+
+    scene = _bar_scene()
+    sh = shadow(scene, 0, [1])
+    assert sh.area("umbra") == pytest.approx(0.0, abs=1e-9)
+    assert list(_lines_along_x(sh.contours("penumbra", "3d"), 4.0)) == [-0.7, 0.7]  # to 1e-5
+    regions = sh.occluder_regions()
+    contours = [sh.rf.to_3d(np.asarray(c, dtype=float)) for r in regions for c in r.to_polygons()]
+    assert list(_lines_along_x(contours, 4.0)) == [-0.7, -0.3, 0.3, 0.7]
+    assert sh.occluder_regions(lines=False) and len(sh.occluder_regions(lines=False)) < len(regions)
+    for lines, expect in (("union", [-0.7, 0.7]), ("vertex", [-0.7, -0.3, 0.3, 0.7])):
+        h = build_mesh(scene, "approx-dm", occluder_lines=lines).hierarchy
+        leaves = [e for e in h.leaves if h.surface[e] == 0]
+        edges = [h.verts[e, : h.nverts[e]] for e in leaves]
+        zs = _lines_along_x(edges, 0.5)
+        zs = zs[np.abs(zs) < 1.0]
+        assert list(zs) == expect, lines

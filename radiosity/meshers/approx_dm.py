@@ -5,7 +5,10 @@ surface (:func:`radiosity.shadows.shadow`), simplified (thin parts removed, clos
 merged, nearly straight vertices dropped: :func:`radiosity.shadows.simplify`), then a
 constrained Delaunay triangulation of each convex piece of the surface with those contours as
 constraints (:func:`radiosity.meshers.cdt.cdt_piece`). ``approx-dm-quality`` adds Triangle's
-quality refinement.
+quality refinement. By default (``occluder_lines="vertex"``) each occluder's own penumbra
+contours and, for an occluder without umbra, its shadows from the emitter's vertices are
+constraints too, where partly lit (:meth:`radiosity.shadows.Shadow.occluder_regions`): the
+lines the union hides.
 """
 
 from __future__ import annotations
@@ -91,11 +94,12 @@ def prune_penumbra(scene, sh):
             umb = umb + comp
         elif visible:
             pen = pen - comp
-    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb ^ pen)
+    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb ^ pen, sh.parts, sh.point_shadows)
 
 
 def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, angle_deg=0.0,
-               hierarchy="tree", contacts=True, prune=True, simplify_shadows=True):
+               hierarchy="tree", contacts=True, prune=True, simplify_shadows=True,
+               occluder_lines="vertex"):
     clusters = cluster_emitters(scene)
     labels = {}
     trees = []
@@ -113,7 +117,10 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, an
                 sh = simplify(sh, merge=merge, angle_deg=angle_deg, surface=s)
             if tol.strict:
                 check_shadow(sh, s)
-            shadows.append((cl, sh))
+            # each occluder's own penumbra where partly lit (its contours are discontinuities the
+            # union hides: Shadow.occluder_contours)
+            own = sh.occluder_regions(lines=occluder_lines == "vertex") if occluder_lines != "union" else []
+            shadows.append((cl, sh, own))
         scale = geo.diameter(s.outer_2d())
         t = Tree(r, scale=scale)
         # the mesh's discontinuity edges: contact lines (D0) and the shadows' contours (-1:
@@ -121,10 +128,10 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, an
         cs = contact_segments(scene, r) if contacts else np.zeros((0, 2, 3))
         c2 = geo.to_2d(cs.reshape(-1, 3), frame).reshape(-1, 2, 2)
         tagged = [(c2, 0)]
-        for _, sh in shadows:
-            for w in ("penumbra", "umbra"):
-                for c in sh.contours(w, "2d"):
-                    tagged.append((np.stack([c, np.roll(c, -1, axis=0)], axis=1), -1))
+        for _, sh, own in shadows:
+            cs2 = [sh.rf.from_unit(np.asarray(c, dtype=float)) for q in own for c in q.to_polygons()]
+            for c in sh.contours("penumbra", "2d") + sh.contours("umbra", "2d") + cs2:
+                tagged.append((np.stack([c, np.roll(c, -1, axis=0)], axis=1), -1))
         sa = np.concatenate([x for x, _ in tagged])
         segments[r] = (sa[:, 0], sa[:, 1], np.concatenate([np.full(len(x), d) for x, d in tagged]))
         # Triangulate each convex piece of the surface on its own (its outline and the shadow
@@ -134,9 +141,9 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, an
             p2 = geo.to_2d(piece, frame)
             pcs = _cs_unit(p2, shadows[0][1].rf) if shadows else None
             contours = [p2]
-            for _, sh in shadows:
-                for w in ("penumbra", "umbra"):
-                    part = getattr(sh, w) ^ pcs
+            for _, sh, own in shadows:
+                for region in [sh.penumbra, sh.umbra] + own:
+                    part = region ^ pcs
                     contours += [sh.rf.from_unit(np.asarray(c)) for c in part.to_polygons()]
             segs = [np.stack([c, np.roll(c, -1, axis=0)], axis=1) for c in contours]
             if len(c2):
@@ -149,7 +156,7 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, an
             def regions(cen, shadows=shadows):
                 # region of each triangle: for every emitter cluster lit, penumbra or umbra
                 codes = [[] for _ in range(len(cen))]
-                for cl, sh in shadows:
+                for cl, sh, _ in shadows:
                     u = _inside(cen, sh.contours("umbra", "2d"))
                     pin = _inside(cen, sh.contours("penumbra", "2d"))
                     state = np.where(u, "umbra", np.where(pin, "penumbra", "lit"))
@@ -182,6 +189,11 @@ _DM_OPTIONS = (
            "a root", choices=("flat", "tree")),
     Option("contacts", True, "contact lines (where an occluder touches a surface: D0) as constraints"),
     Option("prune", True, "keep a penumbra region only where some point of it is partly lit (exact visibility)"),
+    Option("occluder_lines", "vertex", "constraint lines where partly lit: 'union', the contours of the union of "
+           "the penumbras and of the umbras only (the report's); 'occluder', also each occluder's own penumbra "
+           "contours (the union hides those inside another occluder's penumbra: mullion shadows across a "
+           "window's); 'vertex', also each occluder's shadow from every emitter vertex (the vertex-edge lines "
+           "inside one occluder's penumbra)", choices=("union", "occluder", "vertex")),
 )
 
 
