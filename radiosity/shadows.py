@@ -501,12 +501,12 @@ def shadow(scene, receiver, emitters, *, occluders=None):
                 if float(((piece - surf.outer[0]) @ surf.normal).max()) <= 0:
                     continue  # wholly behind the receiver's plane: no shadow (and none computed)
                 p, u = convex_shadow(epieces, piece, rf, esurf.normal, esurf.outer[0], point_shadows=points)
+                pen = pen + p
                 own = own + p
                 if len(pieces) == 1:
                     umb = umb + u
             own = own ^ region
             if not own.is_empty():
-                pen = pen + own
                 parts.append((own, tuple(q for q in (_cs([c]) ^ region for c in points) if not q.is_empty())))
             if len(pieces) > 1:
                 umb = umb + occluder_umbra(scene.surfaces[k], epieces, rf, esurf.normal, esurf.outer[0])

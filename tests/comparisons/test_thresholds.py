@@ -100,8 +100,8 @@ def _pen(rec):
 def test_quality_triangulation_has_fewer_slivers_than_splitting():
     """The report's sliver problem on the Vega room: splitting along shadow lines leaves most
     elements under 10 degrees (measured 580 of 1072, median radius ratio 0.25); the quality
-    triangulation of the same contours (the union's, as the report's) far fewer (measured 300 of
-    1056, median radius ratio 0.43: those left lie where unsimplified shadow contours meet at sharp
+    triangulation of the same contours (the union's, as the report's) far fewer (measured 286 of
+    976, median radius ratio 0.53: those left lie where unsimplified shadow contours meet at sharp
     angles, and Triangle's Steiner points are capped so that faces with no shadow stay coarse).
     With every occluder's lines (the default) the lines run close and nearly parallel, and the
     triangles between are long along them (tests/meshers/test_approx_dm.py)."""

@@ -133,12 +133,12 @@ def test_approx_dm_quality_vega_room(scene):
     handful of triangles, and on the union's contours alone (``occluder_lines="union"``, the
     report's) it improves the shapes.
 
-    Measured: default 3,295 triangles, the table legs' faces 10 to 68 each (16 or fewer on 12 of
-    the 16; the others carry the mullions' and legs' shadow lines); with the union's contours
-    1,056 triangles, median radius ratio 0.426 (approx-dm: 0.280). With every occluder's vertex
+    Measured: default 3,225 triangles, the table legs' faces 10 to 68 each (15 or fewer on 15 of
+    the 16; leg2's back carries the mullions' and legs' shadow lines); with the union's contours
+    976 triangles, median radius ratio 0.533 (approx-dm: 0.296). With every occluder's vertex
     lines the lines run close and nearly parallel (the mullions' shadows), their triangles are
-    long along them, and the quality refinement no longer raises the median radius ratio (0.281
-    against approx-dm's 0.316): those triangles follow the shadow, which varies across them.
+    long along them, and the quality refinement no longer raises the median radius ratio (0.316
+    against approx-dm's 0.324): those triangles follow the shadow, which varies across them.
     Without the cap the unsimplified shadow contours (their sharp input angles) drive the
     refinement to 128,219 triangles.
     """
@@ -152,7 +152,7 @@ def test_approx_dm_quality_vega_room(scene):
     print(f"\napprox-dm-quality on vega-room: {len(tri)} triangles, median radius ratio "
           f"{quality.stats.quality['median_radius_ratio']:.3f}; legs {legs}")
     assert len(legs) == 16 and max(legs.values()) <= 100, legs
-    assert sum(v <= 16 for v in legs.values()) >= 10, legs
+    assert sum(v <= 16 for v in legs.values()) >= 12, legs
     assert len(tri) < 5000
     plain, union = (build_mesh(s, m, occluder_lines="union") for m in ("approx-dm", "approx-dm-quality"))
     assert len(union.hierarchy.leaves) < 2000
