@@ -326,7 +326,7 @@ class Shadow:
     umbra: object  #: CrossSection, unit frame, clipped to the receiver, inside the penumbra
     #: each occluder's own penumbra (per emitter and occluding surface; CrossSections, unit frame,
     #: clipped to the receiver): the union keeps only the outline of their overlap, these their
-    #: own contours (:meth:`occluder_contours`)
+    #: own contours (:meth:`occluder_regions`)
     parts: tuple = ()
     #: per part, its pieces' shadows from each emitter vertex (tuple of CrossSections, unit frame,
     #: clipped to the receiver; :func:`convex_shadow`'s ``point_shadows``)

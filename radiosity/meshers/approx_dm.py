@@ -117,8 +117,8 @@ def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, an
                 sh = simplify(sh, merge=merge, angle_deg=angle_deg, surface=s)
             if tol.strict:
                 check_shadow(sh, s)
-            # each occluder's own penumbra where partly lit (its contours are discontinuities the
-            # union hides: Shadow.occluder_contours)
+            # each occluder's own penumbra where partly lit, and its vertex shadows (their contours
+            # are discontinuities the union hides: Shadow.occluder_regions)
             own = sh.occluder_regions(lines=occluder_lines == "vertex") if occluder_lines != "union" else []
             shadows.append((cl, sh, own))
         scale = geo.diameter(s.outer_2d())
