@@ -192,8 +192,8 @@ _DM_OPTIONS = (
     Option("occluder_lines", "vertex", "constraint lines where partly lit: 'union', the contours of the union of "
            "the penumbras and of the umbras only (the report's); 'occluder', also each occluder's own penumbra "
            "contours (the union hides those inside another occluder's penumbra: mullion shadows across a "
-           "window's); 'vertex', also each occluder's shadow from every emitter vertex (the vertex-edge lines "
-           "inside one occluder's penumbra)", choices=("union", "occluder", "vertex")),
+           "window's); 'vertex', also, for each occluder that casts no umbra on the receiver, its shadow from every "
+           "emitter vertex (the vertex-edge lines inside its penumbra)", choices=("union", "occluder", "vertex")),
 )
 
 
