@@ -6,7 +6,9 @@ The radiosity at a point ``x`` of a leaf ``l`` (surface ``s``, normal ``n``) is
 
 with ``F(x -> j)`` the exact point-to-polygon form factor (Lambert's contour formula,
 :func:`radiosity.formfactor.point_to_polygons`) to the link's source element ``j``, ``V_aj``
-the link's visible fraction and ``B'_j`` the source's radiosity. With ``exact_direct``,
+the link's visible fraction (measured again from ``x`` itself, with ``rays_per_link`` shadow
+rays, where it is strictly between 0 and 1: the leaf's fraction is its mean over the leaf) and
+``B'_j`` the source's radiosity. With ``exact_direct``,
 ``H_direct(x)`` is the exact direct irradiance of every emitter's visible part
 (:func:`radiosity.direct.direct_irradiance`, backprojection) and ``B'_j`` the source's
 radiosity less its own emission, so the emitters' light is counted once, exactly; without it,
@@ -258,7 +260,7 @@ class PointValues:
     """
 
     def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
-                 seed=0, exposure=None, pairs=None, moments=False, clusters=None):
+                 seed=0, exposure=None, pairs=None, moments=False, clusters=None, point_rays=None):
         self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
         h = hierarchy
         mats = [scene.material_of(s) for s in scene.surfaces]
@@ -278,6 +280,8 @@ class PointValues:
         #: each source's exposed fraction (the links' visibility is between exposed parts)
         self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
         self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
+        #: shadow rays from a point to each partly visible source of its leaf's gather
+        self.point_rays = int(point_rays) if point_rays else int(rays)
         self.pairs = None
         self._radii = None  # the nodes' radii (node_radii), when first needed
         #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
@@ -316,6 +320,20 @@ class PointValues:
             sc, ww = src[k], w[k]
             x = points[s0:s0 + m][pr]
             nrm = self.normals[h.surface[leaves[s0:s0 + m]][pr]]
+            if self.vis is not None:
+                # a partly visible source's visibility is measured again from the point: the leaf's
+                # fraction is its mean over the leaf, and next to an occluder (the floor at a table
+                # leg's foot) the point's own differs most
+                e = self.exposure[sc]
+                v = ww / np.maximum(e, 1e-300)
+                redo = (v > 0) & (v < 1)
+                if redo.any():
+                    rng = np.random.default_rng([self.seed, 0x901, self.calls])
+                    self.calls += 1
+                    o = np.repeat(x[redo][:, None, :], self.point_rays, axis=1)
+                    ww = ww.copy()
+                    ww[redo] = np.minimum(sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.point_rays, rng),
+                                          e[redo])
             f = np.empty(len(pr))
 
             def block(a, x=x, nrm=nrm, sc=sc, f=f):
@@ -436,7 +454,8 @@ def solution_values(solution, *, exact_direct=True):
     return PointValues(solution.scene, solution.hierarchy, solution.links, solution.B, exact_direct=exact_direct,
                        tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
                        seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs,
-                       moments=opt.source_moments and solution.gather_pairs is not None, clusters=solution.clusters)
+                       moments=opt.source_moments and solution.gather_pairs is not None, clusters=solution.clusters,
+                       point_rays=opt.rays_per_link)
 
 
 def interp_refine(s):
