@@ -56,8 +56,8 @@ def _vertices(scene):
 #: the pixel sampler of a shown solution (:func:`display_sampler`). Such a render only averages
 #: the radiance over each pixel's area, and its error is that of the area estimate where an edge
 #: crosses the pixel: correlated multi-jittered samples (Kensler 2013) cut it well below
-#: independent ones at the same count (the Vega room's penumbra relMSE of ``exact-dm``: 7.1e-5
-#: against 1.08e-4 at 16 samples per pixel; see docs/reconstruction.md).
+#: independent ones at the same count (the Vega room's penumbra relMSE of ``exact-dm``: 5.4e-5
+#: against 8.8e-5 at 16 samples per pixel; see docs/reconstruction.md).
 DISPLAY_SAMPLER = "multijitter"
 
 

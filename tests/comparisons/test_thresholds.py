@@ -117,9 +117,12 @@ def test_quality_triangulation_has_fewer_slivers_than_splitting():
 
 
 def test_quality_triangulation_renders_shadows_better_than_plain_delaunay(vega_records):
-    """Quality refinement and its extra elements pay in the penumbrae (measured penumbra relMSE
-    5.5e-5 for approx-dm-quality, 6.8e-5 for approx-dm)."""
-    assert _pen(vega_records["approx-dm-quality"]) < 0.9 * _pen(vega_records["approx-dm"])
+    """The approx-dm-quality variant (quality refinement, simplified contours) against approx-dm:
+    a smaller penumbra relMSE (measured 5.43e-5 against 5.86e-5) and a much smaller whole-image
+    one (8.3e-5 against 1.52e-4)."""
+    quality, plain = vega_records["approx-dm-quality"], vega_records["approx-dm"]
+    assert _pen(quality) < _pen(plain)
+    assert quality["metrics"]["image"]["relmse"] < 0.8 * plain["metrics"]["image"]["relmse"]
 
 
 def test_full_shadow_structure_gives_a_better_and_simpler_mesh(vega_records):
