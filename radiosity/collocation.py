@@ -6,8 +6,9 @@ The radiosity at a point ``x`` of a leaf ``l`` (surface ``s``, normal ``n``) is
 
 with ``F(x -> j)`` the exact point-to-polygon form factor (Lambert's contour formula,
 :func:`radiosity.formfactor.point_to_polygons`) to the link's source element ``j``, ``V_aj``
-the link's visible fraction (measured again from ``x`` itself, with ``rays_per_link`` shadow
-rays, where it is strictly between 0 and 1: the leaf's fraction is its mean over the leaf) and
+the link's visible fraction (with the solver's leaf gather, measured again from ``x`` itself
+with ``rays_per_link`` shadow rays where it is strictly between 0 and 1, as the leaf's fraction
+is its mean over the leaf; with the push, only for the parts a source is pushed down to) and
 ``B'_j`` the source's radiosity. With ``exact_direct``,
 ``H_direct(x)`` is the exact direct irradiance of every emitter's visible part
 (:func:`radiosity.direct.direct_irradiance`, backprojection) and ``B'_j`` the source's
