@@ -324,13 +324,11 @@ class Shadow:
     rf: ReceiverFrame
     penumbra: object  #: CrossSection, unit frame, clipped to the receiver
     umbra: object  #: CrossSection, unit frame, clipped to the receiver, inside the penumbra
-    #: each occluder's own penumbra (per emitter and occluding surface; CrossSections, unit frame,
-    #: clipped to the receiver): the union keeps only the outline of their overlap, these their
-    #: own contours (:meth:`occluder_regions`)
+    #: per emitter and occluding surface, ``(penumbra, point shadows)``: the occluder's own
+    #: penumbra and its pieces' shadows from each emitter vertex (:func:`convex_shadow`'s
+    #: ``point_shadows``), CrossSections in the unit frame clipped to the receiver. The union keeps
+    #: only the outline of the penumbras' overlap, these their own contours (:meth:`occluder_regions`)
     parts: tuple = ()
-    #: per part, its pieces' shadows from each emitter vertex (tuple of CrossSections, unit frame,
-    #: clipped to the receiver; :func:`convex_shadow`'s ``point_shadows``)
-    point_shadows: tuple = ()
 
     def contours(self, which, space="2d"):
         """Contours of ``penumbra`` or ``umbra`` (outer counter-clockwise, holes clockwise).
@@ -352,8 +350,8 @@ class Shadow:
     def occluder_regions(self, lines=True):
         """Regions whose contours are each occluder's own shadow lines where it is partly lit:
         its penumbra (:attr:`parts`) within the union's penumbra, less the umbra, and with
-        ``lines`` (and :attr:`point_shadows`) also that region's parts shadowed from each
-        emitter vertex, for an occluder that casts no umbra on the receiver.
+        ``lines`` also that region's parts shadowed from each emitter vertex, for an occluder that
+        casts no umbra on the receiver.
 
         A shadow boundary of one occluder that falls inside another's penumbra is still a
         discontinuity of the light, which the union's contours do not show (the Vega room's
@@ -370,12 +368,12 @@ class Shadow:
         list of CrossSection (unit frame)
         """
         out = []
-        for k, p in enumerate(self.parts):
+        for p, points in self.parts:
             part = (p ^ self.penumbra) - self.umbra
             if part.is_empty():
                 continue
             out.append(part)
-            qs = self.point_shadows[k] if lines and k < len(self.point_shadows) else ()
+            qs = points if lines else ()
             if not qs:
                 continue
             inter = qs[0]
@@ -514,8 +512,7 @@ def shadow(scene, receiver, emitters, *, occluders=None):
         umb_all = umb if umb_all is None else (umb_all ^ umb)
     pen_all = pen_all ^ region
     umb_all = (umb_all if umb_all is not None else _empty()) ^ pen_all
-    return Shadow(receiver, tuple(emitters), rf, pen_all, umb_all, tuple(p for p, _ in parts),
-                  tuple(q for _, q in parts))
+    return Shadow(receiver, tuple(emitters), rf, pen_all, umb_all, tuple(parts))
 
 
 def simplify(sh, *, merge=0.01, angle_deg=10.0, surface=None):
@@ -559,9 +556,9 @@ def simplify(sh, *, merge=0.01, angle_deg=10.0, surface=None):
 
     pen = simp(sh.penumbra)
     umb = simp(sh.umbra) ^ pen
-    kept = [(simp(p), tuple(simp(q) for q in qs)) for p, qs in zip(sh.parts, sh.point_shadows)]
-    kept = [(p, tuple(q for q in qs if not q.is_empty())) for p, qs in kept if not p.is_empty()]
-    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb, tuple(p for p, _ in kept), tuple(q for _, q in kept))
+    kept = [(simp(p), tuple(simp(q) for q in qs)) for p, qs in sh.parts]
+    kept = tuple((p, tuple(q for q in qs if not q.is_empty())) for p, qs in kept if not p.is_empty())
+    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb, kept)
 
 
 def simplify_contour(c, merge, angle):

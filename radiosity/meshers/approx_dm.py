@@ -94,7 +94,7 @@ def prune_penumbra(scene, sh):
             umb = umb + comp
         elif visible:
             pen = pen - comp
-    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb ^ pen, sh.parts, sh.point_shadows)
+    return Shadow(sh.receiver, sh.emitters, sh.rf, pen, umb ^ pen, sh.parts)
 
 
 def _approx_dm(scene, quality=False, min_angle=25.0, max_area=0.0, merge=0.0, angle_deg=0.0,
