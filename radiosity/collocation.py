@@ -28,10 +28,11 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 from . import geometry as geo
 from .direct import direct_irradiance
-from .formfactor import point_to_polygons
+from .formfactor import pair_point_form_factors, polygon_vertex_counts
 from .tolerances import tol
 
 #: points per batch (bounds the memory of the (point, source) pairs)
@@ -140,19 +141,38 @@ def radiosity_spread(h, leaves, B_leaf):
     return out
 
 
-def kernel_gradient(x, nx, y, ny):
+def kernel_gradient(x, nx, y, ny, rows=None, cols=None):
     """Gradient in ``y`` of the point-to-point kernel ``cos+ cos+ / (pi r^2)``, ``(k, 3)``.
 
     ``x, nx``: receiver points and normals, ``y, ny``: source points and normals, all ``(k, 3)``;
-    zero where either cosine is not positive."""
-    d = y - x
-    r2 = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
-    a = np.einsum("ij,ij->i", d, nx)
-    b = -np.einsum("ij,ij->i", d, ny)
-    ok = (a > 0) & (b > 0)
-    g = (nx * b[:, None] - ny * a[:, None]) / (math.pi * r2 * r2)[:, None] \
-        - (4.0 * a * b / (math.pi * r2 ** 3))[:, None] * d
-    return np.where(ok[:, None], g, 0.0)
+    zero where either cosine is not positive. With ``rows`` and ``cols`` (``(k,)`` int), pair
+    ``p`` takes ``x[rows[p]], nx[rows[p]]`` and ``y[cols[p]], ny[cols[p]]`` instead."""
+    x, nx, y, ny = (np.ascontiguousarray(a, dtype=np.float64) for a in (x, nx, y, ny))
+    if rows is None:
+        rows = cols = np.arange(len(x))
+    out = np.empty((len(rows), 3))
+    _kernel_gradient(x, nx, np.asarray(rows, dtype=np.int64), y, ny, np.asarray(cols, dtype=np.int64), out)
+    return out
+
+
+@njit(nogil=True, cache=True)
+def _kernel_gradient(x, nx, rows, y, ny, cols, out):  # pragma: no cover - compiled
+    """The loop of :func:`kernel_gradient`: ``(nx b - ny a) / (pi r^4) - 4 a b d / (pi r^6)`` with
+    ``d = y - x``, ``a = d . nx`` and ``b = -d . ny``."""
+    for p in range(len(rows)):
+        i, j = rows[p], cols[p]
+        d0, d1, d2 = y[j, 0] - x[i, 0], y[j, 1] - x[i, 1], y[j, 2] - x[i, 2]
+        r2 = max(d0 * d0 + d1 * d1 + d2 * d2, 1e-300)
+        a = d0 * nx[i, 0] + d1 * nx[i, 1] + d2 * nx[i, 2]
+        b = -(d0 * ny[j, 0] + d1 * ny[j, 1] + d2 * ny[j, 2])
+        if a > 0 and b > 0:
+            s1 = 1.0 / (math.pi * r2 * r2)
+            s2 = 4.0 * a * b / (math.pi * r2 ** 3)
+            out[p, 0] = (nx[i, 0] * b - ny[j, 0] * a) * s1 - s2 * d0
+            out[p, 1] = (nx[i, 1] * b - ny[j, 1] * a) * s1 - s2 * d1
+            out[p, 2] = (nx[i, 2] * b - ny[j, 2] * a) * s1 - s2 * d2
+        else:
+            out[p, 0] = out[p, 1] = out[p, 2] = 0.0
 
 
 #: a source's first moment is gathered only where its radius is at most this fraction of its distance
@@ -161,13 +181,14 @@ def kernel_gradient(x, nx, y, ny):
 MOMENT_MAX_RATIO = 0.5
 
 
-def moment_applies(h, x, src, rad=0.0, radii=None):
+def moment_applies(h, x, src, rad=0.0, radii=None, dist=None):
     """Where the first-order expansion about source ``src``'s centroid holds for receivers at ``x``
     (``(k, 3)``, radii ``rad``: scalar or ``(k,)``), ``(k,) bool``: the source's radius is at most
     :data:`MOMENT_MAX_RATIO` times its distance less the receiver's radius (``radii``: the nodes'
-    radii, :func:`node_radii`, computed when not given)."""
+    radii, :func:`node_radii`, computed when not given; ``dist``: the distances from ``x`` to the
+    sources' centroids, when known)."""
     rs = (node_radii(h) if radii is None else radii)[src]
-    d = np.linalg.norm(x - h.centroid[src], axis=1) - rad
+    d = (geo.pair_distances(x, None, h.centroid, src) if dist is None else dist) - rad
     return rs <= MOMENT_MAX_RATIO * d
 
 
@@ -197,11 +218,13 @@ def moment_operator(h, leaves, weight):
                          shape=(3 * N, N))
 
 
-def node_samples(h, ids, R, rng):
+def node_samples(h, ids, R, rng, table=False):
     """``R`` stratified points on each of the nodes ``ids``, computed once per distinct node,
-    ``-> (len(ids), R, 3)`` (the pairs of a gather share their nodes' points)."""
+    ``-> (len(ids), R, 3)`` (the pairs of a gather share their nodes' points); ``table``: the
+    points of the distinct nodes and each id's row among them instead, ``((u, R, 3), (len(ids),))``."""
     u, inv = np.unique(np.asarray(ids, dtype=np.int64), return_inverse=True)
-    return geo.sample_polygons(h.verts[u], geo.stratified_samples(len(u), R, rng))[inv]
+    pts = geo.sample_polygons(h.verts[u], geo.stratified_samples(len(u), R, rng))
+    return (pts, inv.reshape(-1)) if table else pts[inv]
 
 
 def sampled_visibility(vis, h, origins, onormals, src, R, rng):
@@ -210,8 +233,9 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     Parameters
     ----------
     vis : radiosity.visibility.Visibility
-    origins : (k, R, 3) float
-        Ray origins on the receivers (``R`` per pair).
+    origins : (k, R, 3) float, or a table ``((u, R or 1, 3) float, (k,) int)``
+        Ray origins on the receivers (``R`` per pair), or rows of points shared by the pairs
+        (a row of one point: all ``R`` rays of the pair start there).
     onormals : (k, 3) float
         The receivers' front normals.
     src : (k,) int
@@ -225,25 +249,53 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
     k = len(src)
     if k == 0:
         return np.zeros(0)
-    y = node_samples(h, src, R, rng)
+    table, rows = origins if isinstance(origins, tuple) else (origins, np.arange(k))
+    table = np.ascontiguousarray(table, dtype=np.float64)
+    rows = np.asarray(rows, dtype=np.int64)
+    ys, yrows = node_samples(h, src, R, rng, table=True)
+    onormals = np.ascontiguousarray(onormals, dtype=np.float64)
+    src = np.asarray(src, dtype=np.int64)
     out = np.empty(k)
     for a in range(0, k, TRACE_BLOCK):
         b = slice(a, a + TRACE_BLOCK)
-        yb, ob, nb, sn = y[b], origins[b], onormals[b], h.normal[src[b]]
-        d = yb - ob
-        ok = (np.einsum("mrk,mk->mr", d, nb) > 0) & (np.einsum("mrk,mk->mr", d, sn) < 0)
-        del d
-        o = ob + vis.offset * nb[:, None, :]
-        yo = yb + vis.offset * sn[:, None, :]
-        # the rays that run front to front, picked by flat index (a boolean mask over (k, R, 3)
-        # costs several times more); the others are blocked
-        sel = np.flatnonzero(ok)
-        occ = np.ones(ok.size, dtype=bool)
-        occ[sel] = vis.occluded(np.take(o.reshape(-1, 3), sel, axis=0), np.take(yo.reshape(-1, 3), sel, axis=0))
-        occ = occ.reshape(ok.shape)
+        m = len(src[b])
+        # the rays that run front to front, in order of pair then ray, with their ends lifted off
+        # the surfaces; the others are blocked
+        ok = np.empty((m, R), dtype=np.bool_)
+        o, t = np.empty((m * R, 3)), np.empty((m * R, 3))
+        n = _front_rays(table, rows[b], onormals[b], ys, yrows[b], h.normal, src[b], float(vis.offset), ok, o, t)
+        occ = vis.occluded(o[:n], t[:n])
         nok = ok.sum(axis=1)
-        out[b] = np.where(nok > 0, (ok & ~occ).sum(axis=1) / np.maximum(nok, 1), 0.0)
+        seen = np.zeros(m * R, dtype=np.int64)
+        seen[np.flatnonzero(ok.reshape(-1))] = ~occ
+        out[b] = np.where(nok > 0, seen.reshape(m, R).sum(axis=1) / np.maximum(nok, 1), 0.0)
     return out
+
+
+@njit(nogil=True, cache=True)
+def _front_rays(table, rows, onormals, ys, yrows, snormals, src, offset, ok, o, t):  # pragma: no cover - compiled
+    """Pair ``p``'s ray ``r`` from ``table[rows[p], r]`` (or its only point) to ``ys[yrows[p], r]``
+    runs front to front when ``d . n_p > 0`` and ``d . n_src < 0`` (``ok[p, r]``); those rays'
+    ends, offset along their normals, fill ``o`` and ``t`` in order. Returns their count."""
+    R = ok.shape[1]
+    one = table.shape[1] == 1
+    n = 0
+    for p in range(len(rows)):
+        i, j, s = rows[p], yrows[p], src[p]
+        for r in range(R):
+            q = 0 if one else r
+            d0 = ys[j, r, 0] - table[i, q, 0]
+            d1 = ys[j, r, 1] - table[i, q, 1]
+            d2 = ys[j, r, 2] - table[i, q, 2]
+            front = (d0 * onormals[p, 0] + d1 * onormals[p, 1] + d2 * onormals[p, 2]) > 0
+            back = (d0 * snormals[s, 0] + d1 * snormals[s, 1] + d2 * snormals[s, 2]) < 0
+            ok[p, r] = front and back
+            if front and back:
+                for c in range(3):
+                    o[n, c] = table[i, q, c] + offset * onormals[p, c]
+                    t[n, c] = ys[j, r, c] + offset * snormals[s, c]
+                n += 1
+    return n
 
 
 class PointValues:
@@ -285,6 +337,7 @@ class PointValues:
         self.point_rays = int(point_rays) if point_rays else int(rays)
         self.pairs = None
         self._radii = None  # the nodes' radii (node_radii), when first needed
+        self.counts = polygon_vertex_counts(h.verts)  # the nodes' vertex counts (the form factors' loops)
         #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
         self.m1 = None
         if moments:
@@ -331,7 +384,7 @@ class PointValues:
                 if redo.any():
                     rng = np.random.default_rng([self.seed, 0x901, self.calls])
                     self.calls += 1
-                    o = np.repeat(x[redo][:, None, :], self.point_rays, axis=1)
+                    o = (x[redo][:, None, :], np.arange(int(redo.sum())))
                     ww = ww.copy()
                     ww[redo] = np.minimum(sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.point_rays, rng),
                                           e[redo])
@@ -339,7 +392,8 @@ class PointValues:
 
             def block(a, x=x, nrm=nrm, sc=sc, f=f):
                 b = slice(a, a + BLOCK)
-                f[b] = point_to_polygons(x[b][:, None, :], nrm[b], h.verts[sc[b]])[:, 0]
+                f[b] = pair_point_form_factors(x[b][:, None, :], nrm[b], np.arange(len(f[b])), h.verts, sc[b],
+                                               self.counts)[:, 0]
 
             list(pool.map(block, range(0, len(pr), BLOCK)))
             fw = f * ww
@@ -349,9 +403,9 @@ class PointValues:
                 # the sources' linear variation (as in the solver's last gather)
                 if self._radii is None:
                     self._radii = node_radii(h)
-                kids = (h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii)
+                kids = np.flatnonzero((h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii))
                 v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
-                gk = kernel_gradient(x[kids], nrm[kids], h.centroid[sc[kids]], h.normal[sc[kids]]) * v[:, None]
+                gk = kernel_gradient(x, nrm, h.centroid, h.normal, rows=kids, cols=sc[kids]) * v[:, None]
                 corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])
                 for c in range(3):
                     out[s0:s0 + m, c] += np.bincount(pr[kids], weights=corr[:, c], minlength=m)
@@ -392,7 +446,7 @@ class PointValues:
                     # measured again from the point (visibility and radiosity vary together)
                     rng = np.random.default_rng([self.seed, 0x5EED, self.calls])
                     self.calls += 1
-                    o = np.repeat(x[redo][:, None, :], self.rays, axis=1)
+                    o = (x[redo][:, None, :], np.arange(int(redo.sum())))
                     v = v.copy()
                     e = self.exposure[sc[redo]]
                     # measured to the whole part: its covered share is blocked; between exposed parts:
@@ -403,7 +457,8 @@ class PointValues:
 
                 def block(a, x=x, nrm=nrm, sc=sc, f=f):
                     b = slice(a, a + BLOCK)
-                    f[b] = point_to_polygons(x[b][:, None, :], nrm[b], h.verts[sc[b]])[:, 0]
+                    f[b] = pair_point_form_factors(x[b][:, None, :], nrm[b], np.arange(len(f[b])), h.verts, sc[b],
+                                                   self.counts)[:, 0]
 
                 list(pool.map(block, range(0, len(pr), BLOCK)))
                 w = f * v * self.exposure[sc]

@@ -18,10 +18,9 @@ points ``x`` on the receiver ``i`` (see :func:`quadrature`).
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from . import geometry as geo
-
-CHUNK = 4096
 
 
 def point_polygon(points, normals, polys):
@@ -57,7 +56,7 @@ def point_polygon(points, normals, polys):
     return np.maximum(f, 0.0)
 
 
-def point_to_polygons(points, normals, polys):
+def point_to_polygons(points, normals, polys, counts=None):
     """Point-to-polygon form factors with clipping to each point's tangent plane.
 
     Parameters
@@ -67,33 +66,128 @@ def point_to_polygons(points, normals, polys):
     normals : (m, 3) float
     polys : (m, V, 3) float
         Padded convex source polygons.
+    counts : (m,) int, optional
+        Their vertex counts (:func:`polygon_vertex_counts`, computed when not given).
 
     Returns
     -------
     (m, q) float
     """
-    out = np.empty(points.shape[:2])
-    # rows grouped by the source's vertex count, each group trimmed to its own width (the
-    # padding repeats the last vertex), so triangles among wider polygons cost as triangles
-    nv = polygon_vertex_counts(polys)
-    for k in np.unique(nv):
-        rows = np.flatnonzero(nv == k)
-        for s in range(0, len(rows), CHUNK):
-            r = rows[s:s + CHUNK]
-            src = polys[r, :k]
-            # only sources reaching behind the tangent plane need clipping
-            d = np.einsum("mvk,mk->mv", src - points[r, :1], normals[r])
-            cut = (d < 0).any(axis=1)
-            if cut.any():
-                out[r[~cut]] = point_polygon(points[r[~cut]], normals[r[~cut]], src[~cut])
-                rc = r[cut]
-                clipped, empty = geo.clip_polygons(src[cut], points[rc, 0], normals[rc])
-                f = point_polygon(points[rc], normals[rc], clipped)
-                f[empty] = 0.0
-                out[rc] = f
-            else:
-                out[r] = point_polygon(points[r], normals[r], src)
+    m = len(points)
+    return pair_point_form_factors(points, normals, np.arange(m), polys, np.arange(m), counts)
+
+
+def pair_point_form_factors(points, normals, rows, polys, src, counts=None):
+    """:func:`point_to_polygons` over pairs given by index: pair ``k`` takes the points
+    ``points[rows[k]]`` and the source ``polys[src[k]]`` (nothing is copied per pair).
+
+    Parameters
+    ----------
+    points : (P, q, 3) float
+        Receiver points; the ``q`` points of a row share one tangent plane.
+    normals : (P, 3) float
+    rows : (m,) int
+    polys : (N, V, 3) float
+        Padded convex source polygons.
+    src : (m,) int
+    counts : (N,) int, optional
+        The polygons' vertex counts.
+
+    Returns
+    -------
+    (m, q) float
+    """
+    points, normals, polys = (np.ascontiguousarray(a, dtype=np.float64) for a in (points, normals, polys))
+    nv = polygon_vertex_counts(polys) if counts is None else counts
+    out = np.empty((len(rows), points.shape[1]))
+    _pair_ff(points, normals, np.asarray(rows, dtype=np.int64), polys, np.asarray(nv, dtype=np.int64),
+             np.asarray(src, dtype=np.int64), np.ones((1, points.shape[1])), False, out)
     return out
+
+
+def pair_element_form_factors(qpoints, qweights, normals, rows, polys, src, counts=None):
+    """Element-to-element form factors over pairs given by index: pair ``k`` averages the
+    point-to-polygon form factor to ``polys[src[k]]`` over the quadrature ``qpoints[rows[k]]``
+    with weights ``qweights[rows[k]]`` (zero-weight points are skipped).
+
+    Parameters
+    ----------
+    qpoints : (P, C, 3) float
+        Receivers' quadrature points (:func:`quadrature`).
+    qweights : (P, C) float
+    normals : (P, 3) float
+    rows, src : (m,) int
+    polys : (N, V, 3) float
+    counts : (N,) int, optional
+
+    Returns
+    -------
+    (m,) float
+    """
+    qpoints, qweights, normals, polys = (np.ascontiguousarray(a, dtype=np.float64)
+                                         for a in (qpoints, qweights, normals, polys))
+    nv = polygon_vertex_counts(polys) if counts is None else counts
+    out = np.empty((len(rows), 1))
+    _pair_ff(qpoints, normals, np.asarray(rows, dtype=np.int64), polys, np.asarray(nv, dtype=np.int64),
+             np.asarray(src, dtype=np.int64), qweights, True, out)
+    return out[:, 0]
+
+
+@njit(nogil=True, cache=True)
+def _pair_ff(points, normals, rows, polys, nv, src, weights, weighted, out):  # pragma: no cover - compiled
+    """The loop behind the pair form factors: clip pair ``k``'s source to the tangent plane at
+    its first point (keeping ``n . (x - p0) >= 0``, Sutherland-Hodgman), then Lambert's contour
+    sum at each point. ``weighted``: ``out[k, 0]`` is the weighted sum over the points
+    (``weights[rows[k]]``, zero weights skipped); otherwise ``out[k, a]`` is point ``a``'s form
+    factor. Compiled (numba, no GIL held): callers split large pair sets over threads."""
+    q = points.shape[1]
+    V = polys.shape[1]
+    buf = np.empty((V + 1, 3))
+    d = np.empty(V)
+    inv2pi = 1.0 / (2.0 * np.pi)
+    for k in range(len(rows)):
+        r, j = rows[k], src[k]
+        nx, ny, nz = normals[r, 0], normals[r, 1], normals[r, 2]
+        p0x, p0y, p0z = points[r, 0, 0], points[r, 0, 1], points[r, 0, 2]
+        c = nv[j]
+        for v in range(c):
+            d[v] = (polys[j, v, 0] - p0x) * nx + (polys[j, v, 1] - p0y) * ny + (polys[j, v, 2] - p0z) * nz
+        cnt = 0
+        for v in range(c):
+            w = v + 1 if v + 1 < c else 0
+            if d[v] >= 0:
+                buf[cnt, 0], buf[cnt, 1], buf[cnt, 2] = polys[j, v, 0], polys[j, v, 1], polys[j, v, 2]
+                cnt += 1
+            if (d[v] >= 0) != (d[w] >= 0):
+                t = d[v] / (d[v] - d[w])
+                for a in range(3):
+                    buf[cnt, a] = polys[j, v, a] + t * (polys[j, w, a] - polys[j, v, a])
+                cnt += 1
+        total = 0.0
+        for a in range(q):
+            if weighted and weights[r, a] <= 0.0:
+                continue
+            f = 0.0
+            if cnt >= 3:
+                x, y, z = points[r, a, 0], points[r, a, 1], points[r, a, 2]
+                s = 0.0
+                for e in range(cnt):
+                    e1 = e + 1 if e + 1 < cnt else 0
+                    rx, ry, rz = buf[e, 0] - x, buf[e, 1] - y, buf[e, 2] - z
+                    sx, sy, sz = buf[e1, 0] - x, buf[e1, 1] - y, buf[e1, 2] - z
+                    cx = ry * sz - rz * sy
+                    cy = rz * sx - rx * sz
+                    cz = rx * sy - ry * sx
+                    cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+                    if cn > 1e-300:
+                        s += np.arctan2(cn, rx * sx + ry * sy + rz * sz) * (cx * nx + cy * ny + cz * nz) / cn
+                f = max(-s * inv2pi, 0.0)
+            if weighted:
+                total += weights[r, a] * f
+            else:
+                out[k, a] = f
+        if weighted:
+            out[k, 0] = total
 
 
 GAUSS2 = np.array([0.5 - 0.5 / np.sqrt(3.0), 0.5 + 0.5 / np.sqrt(3.0)])
@@ -185,18 +279,8 @@ def element_form_factors(recv_verts, recv_normals, src_verts, n_points=None, qua
         u = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(1, -1, 2).repeat(len(recv_verts), 0)
         pts = geo.sample_polygons(recv_verts, u)
         w = np.full(pts.shape[:2], 1.0 / pts.shape[1])
-    # padded quadrature points carry zero weight: each group of rows is evaluated on its own
-    # points only (three for a triangle among wider polygons, not max(4, V))
-    used = w > 0
-    last = np.where(used, np.arange(w.shape[1])[None, :] + 1, 0).max(axis=1)  # (m,)
-    out = np.zeros(len(pts))
-    for q in np.unique(last):
-        r = np.flatnonzero(last == q)
-        if q == 0:
-            continue
-        f = point_to_polygons(pts[r, :q], recv_normals[r], src_verts[r])
-        out[r] = (f * w[r, :q]).sum(axis=1)
-    return out
+    m = len(pts)
+    return pair_element_form_factors(pts, w, recv_normals, np.arange(m), src_verts, np.arange(m))
 
 
 def subdivide_midpoint(verts):

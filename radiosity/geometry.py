@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from .tolerances import tol
 
@@ -593,33 +594,52 @@ def sample_fans(table, ids, u):
     (m, k, 3) float
     """
     v0, e, cdf = table
-    T = cdf.shape[1]
-    ids = np.asarray(ids)
-    m, k = u.shape[:2]
-    u0 = u[..., 0]
-    if T > 1:
-        c = cdf[ids]
-        t = (u0[..., None] >= c[:, None, :-1]).sum(-1)  # (m, k) the fan triangle
-        cf = c.ravel()
-        flat = (np.arange(m) * T)[:, None] + t
-        hi = cf[flat]
-        lo = np.where(t > 0, cf[flat - 1], 0.0)
-    else:
-        t = np.zeros(u0.shape, np.intp)
-        hi, lo = np.ones(u0.shape), np.zeros(u0.shape)
-    span = hi - lo
-    r = np.sqrt(np.clip((u0 - lo) / np.where(span > 0, span, 1.0), 0.0, 1.0 - 1e-12))
-    q = u[..., 1]
-    # the fan triangle's two edges from v0, rows of the flattened (m (V-1), 3) edges
-    g = ((ids * (T + 1))[:, None] + t).ravel()
-    ef = e.reshape(-1, 3)
-    out = ef[g].reshape(m, k, 3)
-    out *= (r * (1 - q))[..., None]
-    out += v0[ids][:, None, :]  # (v0 + a) + b, as written out
-    eb = ef[g + 1].reshape(m, k, 3)
-    eb *= (r * q)[..., None]
-    out += eb
+    ids = np.asarray(ids, dtype=np.int64)
+    out = np.empty((*u.shape[:2], 3))
+    _sample_fans(np.ascontiguousarray(v0), np.ascontiguousarray(e), np.ascontiguousarray(cdf), ids,
+                 np.ascontiguousarray(u, dtype=np.float64), out)
     return out
+
+
+@njit(nogil=True, cache=True)
+def _sample_fans(v0, e, cdf, ids, u, out):  # pragma: no cover - compiled
+    """The loop of :func:`sample_fans`: the fan triangle by the first coordinate (inverse of its
+    cumulative area), then ``v0 + r (1 - q) e_t + r q e_t+1`` with ``r`` the square root of the
+    rescaled first coordinate and ``q`` the second."""
+    T = cdf.shape[1]
+    for i in range(u.shape[0]):
+        j = ids[i]
+        for s in range(u.shape[1]):
+            u0, q = u[i, s, 0], u[i, s, 1]
+            t = 0
+            for c in range(T - 1):
+                if u0 >= cdf[j, c]:
+                    t += 1
+            hi = cdf[j, t] if T > 1 else 1.0
+            lo = cdf[j, t - 1] if (T > 1 and t > 0) else 0.0
+            span = hi - lo
+            r = math.sqrt(min(max((u0 - lo) / (span if span > 0 else 1.0), 0.0), 1.0 - 1e-12))
+            a, b = r * (1 - q), r * q
+            for k in range(3):
+                out[i, s, k] = (e[j, t, k] * a + v0[j, k]) + e[j, t + 1, k] * b
+
+
+def pair_distances(a, ia, b, ib):
+    """``|a[ia] - b[ib]|`` per pair without the gathered copies, ``(k,)``; ``a, b``: ``(n, 3)``
+    points, ``ia, ib``: ``(k,)`` int (``ia`` None: ``a`` is already one point per pair)."""
+    ib = np.asarray(ib, dtype=np.int64)
+    ia = np.arange(len(ib)) if ia is None else np.asarray(ia, dtype=np.int64)
+    out = np.empty(len(ib))
+    _pair_distances(np.ascontiguousarray(a, dtype=np.float64), ia, np.ascontiguousarray(b, dtype=np.float64), ib, out)
+    return out
+
+
+@njit(nogil=True, cache=True)
+def _pair_distances(a, ia, b, ib, out):  # pragma: no cover - compiled
+    for p in range(len(ia)):
+        i, j = ia[p], ib[p]
+        d0, d1, d2 = a[i, 0] - b[j, 0], a[i, 1] - b[j, 1], a[i, 2] - b[j, 2]
+        out[p] = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
 
 def sample_polygons(verts, u):

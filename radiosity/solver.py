@@ -50,7 +50,13 @@ from .collocation import (
     regather_rays,
     sampled_visibility,
 )
-from .formfactor import element_form_factors, point_to_polygons, quadrature
+from .formfactor import (
+    element_form_factors,
+    pair_element_form_factors,
+    pair_point_form_factors,
+    polygon_vertex_counts,
+    quadrature,
+)
 from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
@@ -566,23 +572,21 @@ class _Solver:
             v, todo = v.copy(), np.nonzero(redo)[0]
             for k in (todo[a:a + REGATHER_BLOCK] for a in range(0, len(todo), REGATHER_BLOCK)):
                 li = leaves[lr[k]]
-                o = node_samples(h, li, R, rng)
+                o = node_samples(h, li, R, rng, table=True)
                 v[k] = self.uncover(sampled_visibility(self.vis, h, o, h.normal[li], sc[k], R, rng), li, sc[k])
         e = self.node_exposure()
         w = np.clip(v, 0.0, 1.0) * e[sc]
+        cl = h.centroid[leaves]
+        d = geo.pair_distances(cl, lr, h.centroid, sc)  # each leaf's centroid to its sources'
         self.gather_pairs = (leaves, lr, sc, w)
         self.moments = None
         if self.opt.source_moments:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
             # gradient at the leaf's centroid (sources with no children have none; nor sources too near
             # the leaf for the expansion, collocation.moment_applies)
-            radii, cl = node_radii(h), h.centroid[leaves]
-            near_ok = np.concatenate([moment_applies(h, cl[lr[b]], sc[b], rad[lr[b]], radii=radii)
-                                      for b in _pair_blocks(len(lr))])
-            kids = (h.n_children[sc] > 0) & near_ok
+            kids = (h.n_children[sc] > 0) & moment_applies(h, None, sc, rad[lr], radii=node_radii(h), dist=d)
             pl, ps = lr[kids], sc[kids]
-            li = leaves[pl]
-            gk = kernel_gradient(h.centroid[li], h.normal[li], h.centroid[ps], h.normal[ps])
+            gk = kernel_gradient(h.centroid, h.normal, h.centroid, h.normal, rows=leaves[pl], cols=ps)
             gk *= np.clip(v[kids], 0.0, 1.0)[:, None]
             C = sp.csr_matrix((gk.ravel(), (np.repeat(pl, 3), (3 * ps[:, None] + np.arange(3)[None]).ravel())),
                               shape=(len(leaves), 3 * N))
@@ -594,24 +598,22 @@ class _Solver:
         f[stored] = np.asarray(g[leaves[lr[stored]], sc[stored]]).ravel()
         # a leaf far from the source (its radius under FAR_LEAF of the distance) takes the form
         # factor at its centroid for its mean (the error is of the order of that ratio squared)
-        cl = h.centroid[leaves]
-        d = np.concatenate([np.linalg.norm(cl[lr[b]] - h.centroid[sc[b]], axis=1) for b in _pair_blocks(len(lr))])
         far = ~stored & (rad[lr] < FAR_LEAF * d)
         todo = np.nonzero(~stored & ~far)[0]
         todo_far = np.nonzero(far)[0]
 
+        # the pairs index the leaves' points and the nodes' polygons (nothing copied per pair)
+        cen, nrm, counts = cl[:, None, :], h.normal[leaves], polygon_vertex_counts(h.verts)
+
         def block_far(a):
             sl = todo_far[a:a + (1 << 15)]
-            li = leaves[lr[sl]]
-            f[sl] = point_to_polygons(h.centroid[li][:, None, :], h.normal[li], h.verts[sc[sl]])[:, 0] * w[sl]
+            f[sl] = pair_point_form_factors(cen, nrm, lr[sl], h.verts, sc[sl], counts)[:, 0] * w[sl]
 
         def block(a):
             sl = todo[a:a + (1 << 15)]
-            li = leaves[lr[sl]]
-            f[sl] = element_form_factors(h.verts[li], h.normal[li], h.verts[sc[sl]],
-                                         quad=(qp[lr[sl]], qw[lr[sl]])) * w[sl]
+            f[sl] = pair_element_form_factors(qp, qw, nrm, lr[sl], h.verts, sc[sl], counts) * w[sl]
 
-        # numpy releases the GIL inside its loops: blocks on the cores this process may use
+        # the form factors' loops hold no GIL: blocks on the cores this process may use
         with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
             list(pool.map(block, range(0, len(todo), 1 << 15)))
             list(pool.map(block_far, range(0, len(todo_far), 1 << 15)))
@@ -643,12 +645,6 @@ class _Solver:
         self.leaves = leaves
         self.B_leaf = B
         return it, res
-
-
-def _pair_blocks(n):
-    """Slices of ``n`` gather pairs in blocks of :data:`~radiosity.limits.REGATHER_BLOCK` (the
-    per-pair temporaries of the last gather stay bounded)."""
-    return [slice(a, a + REGATHER_BLOCK) for a in range(0, max(n, 1), REGATHER_BLOCK)]
 
 
 def solve(scene, mesh, options=None, progress=True) -> Solution:
