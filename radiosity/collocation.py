@@ -102,13 +102,14 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
         e = np.zeros(len(pr), dtype=bool)
         return pr, sc, v, ((e, tag) if has_tag else e)
     R = node_radii(h)
+    x, rad = np.ascontiguousarray(x, dtype=np.float64), np.asarray(rad, dtype=np.float64)
+    cen, nch = np.ascontiguousarray(h.centroid, dtype=np.float64), np.asarray(h.n_children, dtype=np.int64)
+    spread = np.full(len(R), np.inf) if spread is None else np.asarray(spread, dtype=np.float64)
     out_pr, out_sc, out_v, out_e, out_t = [], [], [], [], []
     level = 0
     while len(pr):
-        d = np.linalg.norm(x[pr] - h.centroid[sc], axis=1) - rad[pr]
-        grow = (h.n_children[sc] > 0) & (R[sc] > tau * np.maximum(d, 1e-300))
-        if spread is not None:
-            grow &= spread[sc] > delta
+        grow = _grows(x, np.asarray(pr, dtype=np.int64), rad, cen, np.asarray(sc, dtype=np.int64), R, nch, spread,
+                      float(tau), float(delta))
         out_pr.append(pr[~grow])
         out_sc.append(sc[~grow])
         out_v.append(v[~grow])
@@ -121,6 +122,23 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
     e = np.concatenate(out_e)
     t = np.concatenate(out_t)
     return np.concatenate(out_pr), np.concatenate(out_sc), np.concatenate(out_v), ((e, t) if has_tag else e)
+
+
+@njit(nogil=True, cache=True)
+def _grows(x, pr, rad, cen, sc, R, nch, spread, tau, delta):  # pragma: no cover - compiled
+    """The pairs of :func:`expand_sources` whose source is pushed down: it has children, its radius
+    exceeds ``tau`` times its distance from the receiver less the receiver's radius, and its
+    radiosity spreads by more than ``delta``."""
+    out = np.empty(len(pr), dtype=np.bool_)
+    for p in range(len(pr)):
+        i, j = pr[p], sc[p]
+        if nch[j] <= 0 or not spread[j] > delta:
+            out[p] = False
+            continue
+        d0, d1, d2 = x[i, 0] - cen[j, 0], x[i, 1] - cen[j, 1], x[i, 2] - cen[j, 2]
+        d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rad[i]
+        out[p] = R[j] > tau * max(d, 1e-300)
+    return out
 
 
 def radiosity_spread(h, leaves, B_leaf):

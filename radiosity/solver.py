@@ -588,7 +588,11 @@ class _Solver:
             pl, ps = lr[kids], sc[kids]
             gk = kernel_gradient(h.centroid, h.normal, h.centroid, h.normal, rows=leaves[pl], cols=ps)
             gk *= np.clip(v[kids], 0.0, 1.0)[:, None]
-            C = sp.csr_matrix((gk.ravel(), (np.repeat(pl, 3), (3 * ps[:, None] + np.arange(3)[None]).ravel())),
+            # rows of (L, 3 N) built in order of leaf (a pair's three axes side by side), without
+            # the triplets' sort and sum
+            order = np.argsort(pl, kind="stable")
+            indptr = 3 * np.concatenate([[0], np.cumsum(np.bincount(pl, minlength=len(leaves)))])
+            C = sp.csr_matrix((gk[order].ravel(), (3 * ps[order][:, None] + np.arange(3)[None]).ravel(), indptr),
                               shape=(len(leaves), 3 * N))
             wl = h.area[leaves] * self.exposure(leaves)
             self.moments = (C, moment_operator(h, leaves, wl))

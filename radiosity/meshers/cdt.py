@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from .. import geometry as geo
 from ..tolerances import tol
@@ -99,21 +100,31 @@ def split_segments(segs, eps):
 
 
 def close_pairs(points, eps):
-    """Index pairs ``(i, j)``, ``i < j``, of 2D points at most ``eps`` apart, sorted.
+    """Index pairs ``(i, j)``, ``i < j``, of 2D points at most ``eps`` apart, sorted, ``(k, 2)`` int.
 
     The points are swept in order of x; only neighbours within ``eps`` in x are compared.
     """
-    p = np.asarray(points, dtype=float)
+    p = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
     order = np.argsort(p[:, 0], kind="stable")
     xs = p[order, 0]
     end = np.searchsorted(xs, xs + eps, side="right")
-    pairs = []
-    for a in np.nonzero(end - np.arange(len(p)) > 1)[0].tolist():
-        i = int(order[a])
-        for j in order[a + 1:end[a]].tolist():
+    pairs = _close_pairs(p, order, end, float(eps))
+    return pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+
+
+@njit(nogil=True, cache=True)
+def _close_pairs(p, order, end, eps):  # pragma: no cover - compiled
+    out = []
+    for a in range(len(order)):
+        i = order[a]
+        for b in range(a + 1, end[a]):
+            j = order[b]
             if math.hypot(p[i, 0] - p[j, 0], p[i, 1] - p[j, 1]) <= eps:
-                pairs.append((min(i, j), max(i, j)))
-    return sorted(pairs)
+                out.append((min(i, j), max(i, j)))
+    res = np.empty((len(out), 2), dtype=np.int64)
+    for k in range(len(out)):
+        res[k, 0], res[k, 1] = out[k]
+    return res
 
 
 def ccw(v, f):
