@@ -38,7 +38,6 @@ def split_segments(segs, eps):
     a, b = segs[:, 0], segs[:, 1]
     d = b - a
     m = len(segs)
-    cuts = [[0.0, 1.0] for _ in range(m)]
     # pairwise proper intersections
     i, j = np.triu_indices(m, k=1)
     den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
@@ -48,29 +47,21 @@ def split_segments(segs, eps):
         t = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
         u = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
     hit = ok & (t > -1e-12) & (t < 1 + 1e-12) & (u > -1e-12) & (u < 1 + 1e-12)
-    for ii, jj, tt, uu in zip(i[hit], j[hit], t[hit], u[hit]):
-        cuts[ii].append(float(np.clip(tt, 0, 1)))
-        cuts[jj].append(float(np.clip(uu, 0, 1)))
-    # endpoints lying on other segments (T-junctions, collinear overlaps)
-    pts = np.concatenate([a, b])
-    for k in range(m):
-        ll = float(d[k] @ d[k])
-        if ll <= 0:
-            continue
-        tt = ((pts - a[k]) @ d[k]) / ll
-        perp = np.abs((pts[:, 0] - a[k, 0]) * d[k, 1] - (pts[:, 1] - a[k, 1]) * d[k, 0]) / math.sqrt(ll)
-        on = (perp < eps) & (tt > 0) & (tt < 1)
-        cuts[k].extend(tt[on].tolist())
-    verts, edges, original = [], [], []
-    for k in range(m):
-        ts = np.unique(np.round(np.array(cuts[k]), 12))
-        p = a[k] + ts[:, None] * d[k]
-        base = len(verts)
-        verts.extend(p)
-        original.extend((ts == 0.0) | (ts == 1.0))
-        edges.extend((base + q, base + q + 1) for q in range(len(p) - 1))
-    verts = np.array(verts)
-    original = np.array(original)
+    # every segment's cut parameters: its ends, its crossings with the others, and the end points
+    # of other segments lying on it (T-junctions, collinear overlaps)
+    ks, ts = _on_segment(a, d, np.concatenate([a, b]), float(eps))
+    seg = np.concatenate([np.arange(m), np.arange(m), i[hit], j[hit], ks])
+    par = np.concatenate([np.zeros(m), np.ones(m), np.clip(t[hit], 0, 1), np.clip(u[hit], 0, 1), ts])
+    par = np.round(par, 12)
+    order = np.lexsort((par, seg))
+    seg, par = seg[order], par[order]
+    first = np.ones(len(seg), dtype=bool)
+    first[1:] = (seg[1:] != seg[:-1]) | (par[1:] != par[:-1])
+    seg, par = seg[first], par[first]
+    verts = a[seg] + par[:, None] * d[seg]
+    original = (par == 0.0) | (par == 1.0)
+    nxt = np.flatnonzero(seg[1:] == seg[:-1])
+    edges = np.stack([nxt, nxt + 1], axis=1)
     # merge coincident vertices
     label = np.arange(len(verts))
     for x, y in close_pairs(verts, eps):
@@ -93,10 +84,29 @@ def split_segments(segs, eps):
     for k in np.argsort(~original, kind="stable"):
         if rep[inv[k]] < 0:
             rep[inv[k]] = k
-    edges = inv[np.array(edges)]
+    edges = inv[edges].reshape(-1, 2)
     edges = edges[edges[:, 0] != edges[:, 1]]
     edges = np.unique(np.sort(edges, axis=1), axis=0)
     return verts[rep], edges
+
+
+@njit(nogil=True, cache=True)
+def _on_segment(a, d, pts, eps):  # pragma: no cover - compiled
+    """Points ``pts`` within ``eps`` of segment ``k`` (``a[k] + t d[k]``, ``0 < t < 1``): their
+    segments and parameters, ``(c,) int, (c,) float``."""
+    ks, ts = [], []
+    for k in range(len(a)):
+        ll = d[k, 0] * d[k, 0] + d[k, 1] * d[k, 1]
+        if ll <= 0:
+            continue
+        sl = math.sqrt(ll)
+        for q in range(len(pts)):
+            px, py = pts[q, 0] - a[k, 0], pts[q, 1] - a[k, 1]
+            t = (px * d[k, 0] + py * d[k, 1]) / ll
+            if t > 0 and t < 1 and abs(px * d[k, 1] - py * d[k, 0]) / sl < eps:
+                ks.append(k)
+                ts.append(t)
+    return np.array(ks, dtype=np.int64), np.array(ts, dtype=np.float64)
 
 
 def close_pairs(points, eps):
