@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from . import geometry as geo
 from .formfactor import point_to_polygons
@@ -75,16 +76,30 @@ def _drop_spikes(c, sin_tol=1e-7, merge=1e-8):
     """Remove the vertices of a 2D contour (unit frame) that repeat their predecessor (closer than
     ``merge``) or where it runs straight on or folds back on itself (``|sin|`` of the turn below
     ``sin_tol``), until none is left, ``(n, 2) -> (k, 2)``."""
+    return _drop_spikes_loop(np.ascontiguousarray(c, dtype=np.float64), float(sin_tol), float(merge))
+
+
+@njit(nogil=True, cache=True)
+def _drop_spikes_loop(c, sin_tol, merge):  # pragma: no cover - compiled
+    """:func:`_drop_spikes`: each round drops all repeated vertices, or else all straight or
+    folded ones, until a round drops none."""
     while len(c) >= 3:
-        a = c - np.roll(c, 1, axis=0)
-        la = np.linalg.norm(a, axis=1)
+        n = len(c)
+        la = np.empty(n)
+        for k in range(n):
+            p = k - 1 if k > 0 else n - 1
+            dx, dy = c[k, 0] - c[p, 0], c[k, 1] - c[p, 1]
+            la[k] = math.sqrt(dx * dx + dy * dy)
         dup = la < merge
         if dup.any():
             c = c[~dup]
             continue
-        b = np.roll(c, -1, axis=0) - c
-        lb = np.roll(la, -1)
-        bad = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) <= sin_tol * la * lb
+        bad = np.zeros(n, dtype=np.bool_)
+        for k in range(n):
+            p, q = (k - 1 if k > 0 else n - 1), (k + 1 if k + 1 < n else 0)
+            ax, ay = c[k, 0] - c[p, 0], c[k, 1] - c[p, 1]
+            bx, by = c[q, 0] - c[k, 0], c[q, 1] - c[k, 1]
+            bad[k] = abs(ax * by - ay * bx) <= sin_tol * la[k] * la[q]
         if not bad.any():
             break
         c = c[~bad]
@@ -233,7 +248,7 @@ class _Backprojection:
         hx = (X - self.oe) @ self.ne
         front = hx > self.eps
         out_f = np.zeros(n)
-        out_c = [[] for _ in range(n)]
+        out_c = None if return_form_factor else [[] for _ in range(n)]
         ii, _, u2 = self.projections(X, recv)
         # projections counter-clockwise (padding repeats a vertex: zero-length edges)
         u2n = np.roll(u2, -1, axis=1)
