@@ -323,17 +323,28 @@ class Executor:
         if self.local:
             return obj
         token = _Shared(len(self._shared))
-        self._shared[token.id] = [obj, self.client.scatter(obj, broadcast=True, hash=False)]
+        self._shared[token.id] = [obj, self._scatter(obj)]
         return token
+
+    def _scatter(self, obj):
+        """``obj`` on every worker, or None when the workers died taking it (a worker whose memory
+        limit is below what unpacking it needs): the tasks then carry it themselves, and their
+        workers' deaths are the tasks' outcomes."""
+        from distributed.comm import CommClosedError
+
+        try:
+            return self.client.scatter(obj, broadcast=True, hash=False)
+        except (CommClosedError, OSError, TimeoutError):
+            return None
 
     def _resolve(self, args):
         out = []
         for a in args:
             if isinstance(a, _Shared):
                 entry = self._shared[a.id]
-                if entry[1].status != "finished":  # every copy lost with its workers
-                    entry[1] = self.client.scatter(entry[0], broadcast=True, hash=False)
-                a = entry[1]
+                if entry[1] is None or entry[1].status != "finished":  # every copy lost with its workers
+                    entry[1] = self._scatter(entry[0])
+                a = entry[0] if entry[1] is None else entry[1]
             out.append(a)
         return tuple(out)
 
