@@ -99,3 +99,26 @@ def test_quadrature_integrates_linear_functions():
 
         assert w.sum() == pytest.approx(1.0, abs=1e-12)
         assert (w * f(p)).sum() == pytest.approx(float(f(geo.polygon_centroids(poly))[0]), rel=1e-12, abs=1e-12)
+
+
+def test_pair_form_factors_by_index_match_the_gathered_arrays():
+    """The pair kernels index the receivers' points and the sources' polygons: the same numbers as
+    the materialized per-pair arrays (unit squares in random placements, a third of them cut by
+    the receiver's tangent plane), and Howell's parallel squares through the index path."""
+    from radiosity.formfactor import pair_element_form_factors, pair_point_form_factors
+
+    rng = np.random.default_rng(5)
+    n = 40
+    srcs = np.concatenate([ABOVE, SIDE, FLOOR + [0, 0, 1.0]])
+    src_polys = np.stack([srcs[k % 3] + rng.normal(scale=0.3, size=3) for k in range(n)])
+    recv = np.stack([FLOOR[0] + rng.normal(scale=0.1, size=3) * [1, 1, 0] for _ in range(n)])
+    nrm = np.repeat(UP, n, axis=0)
+    qp, qw = quadrature(recv)
+    rows, src = rng.integers(0, n, 300), rng.integers(0, n, 300)
+    got = pair_element_form_factors(qp, qw, nrm, rows, src_polys, src)
+    want = element_form_factors(recv[rows], nrm[rows], src_polys[src])
+    assert np.allclose(got, want, rtol=0, atol=1e-15) and (got > 0).mean() > 0.5
+    pts = qp[:, :2]
+    got = pair_point_form_factors(pts, nrm, rows, src_polys, src)
+    assert np.array_equal(got, point_to_polygons(pts[rows], nrm[rows], src_polys[src]))
+    assert pair_element_form_factors(*quadrature(FLOOR), UP, [0], ABOVE, [0])[0] == pytest.approx(0.19982, abs=2e-3)
