@@ -187,58 +187,34 @@ class _Backprojection:
         return ii, kk, u2
 
     def _projections(self, X, recv, pk):
-        """:meth:`projections` of points ``X`` against pieces ``pk`` (indices into the pieces)."""
-        eps = self.eps
-        # the shaft from each point over the emitter's hull is the intersection of the half-spaces
-        # bounded by the planes through the point and each hull edge: a piece wholly outside one
-        # of them (by more than eps) cannot hide any of the emitter. First the pieces' bounding
-        # balls against the planes, for every (point, piece): most pairs are out by a radius
-        sn = np.cross(self.hull3[None] - X[:, None], np.roll(self.hull3, -1, axis=0)[None] - X[:, None])
-        sn /= np.maximum(np.linalg.norm(sn, axis=2, keepdims=True), 1e-300)  # (n, H, 3)
-        sn *= np.sign(np.einsum("nhk,nhk->nh", self.centre[None, None] - X[:, None], sn))[..., None]
-        ds = np.matmul(self.pc[pk][None] - X[:, None], sn.transpose(0, 2, 1))  # (n, m, H)
-        ii, kk = np.nonzero(~np.any(ds < -(self.pr[pk] + eps)[None, :, None], axis=2))
+        """:meth:`projections` of points ``X`` against pieces ``pk`` (indices into the pieces).
+
+        The shaft from each point over the emitter's hull is the intersection of the half-spaces
+        bounded by the planes through the point and each hull edge: a piece wholly outside one of
+        them (by more than eps) cannot hide any of the emitter. The pieces' bounding balls are
+        tested against the planes first, then the cheap tests of each pair (in front of the
+        emitter and behind the point, not on the point's own surface, boxes overlapping, the point
+        off the piece's plane), then the piece's vertices against the planes; a piece left is
+        clipped between the emitter's plane and the point's, projected from the point onto the
+        emitter's plane and kept unless a separating axis (an edge of the projection or of the
+        emitter's hull) parts it from the hull. Compiled loops (:func:`_shaft_pairs`,
+        :func:`_project`)."""
+        X = np.ascontiguousarray(X, dtype=np.float64)
+        pk = np.asarray(pk, dtype=np.int64)
+        o, u, v, _ = self.rf.frame
+        keep = _shaft_pairs(X, np.asarray(recv, dtype=np.int64), pk, self.hull3, self.centre, self.pc, self.pr,
+                            self.P, self.hmin, self.hmax, self.owner, self.p0, self.pn, self.plo, self.phi,
+                            self.verts.min(axis=0), self.verts.max(axis=0), self.oe, self.ne, float(self.eps))
+        ii, kk = np.nonzero(keep)
         kk = pk[kk]
-        # then the cheap tests of each pair: in front of the emitter and behind the point, not on
-        # the point's own surface, boxes overlapping, the point off the piece's plane
-        hx = (X - self.oe) @ self.ne
-        lo = np.minimum(X, self.verts.min(axis=0)[None])[ii]
-        hi = np.maximum(X, self.verts.max(axis=0)[None])[ii]
-        keep = (self.hmax[kk] > eps) & (self.hmin[kk] < hx[ii] - eps) & (hx[ii] > eps) & (self.owner[kk] != recv[ii])
-        keep &= np.all(self.plo[kk] <= hi, axis=1) & np.all(self.phi[kk] >= lo, axis=1)
-        keep &= np.abs(np.einsum("mk,mk->m", X[ii] - self.p0[kk], self.pn[kk])) > eps
-        ii, kk = ii[keep], kk[keep]
-        d = np.matmul(self.P[kk] - X[ii][:, None], sn[ii].transpose(0, 2, 1))  # (m, W, H)
-        inside = ~np.any(np.all(d < -eps, axis=1), axis=1)
-        ii, kk = ii[inside], kk[inside]
         if len(ii) == 0:
             return ii, kk, np.zeros((0, 3, 2))
-        poly = self.P[kk]
-        ne = np.broadcast_to(self.ne, (len(ii), 3))
-        c1, e1 = geo.clip_polygons(poly, np.broadcast_to(self.oe + eps * self.ne, (len(ii), 3)), ne)
-        c2, e2 = geo.clip_polygons(c1, X[ii] - eps * self.ne, -ne)
-        ok = ~(e1 | e2)
-        ii, kk, c2 = ii[ok], kk[ok], c2[ok]
-        hxx = hx[ii][:, None]
-        hp = np.einsum("mvk,k->mv", c2 - self.oe, self.ne)
-        y = X[ii][:, None, :] + (c2 - X[ii][:, None, :]) * (hxx / np.maximum(hxx - hp, 1e-300))[..., None]
-        u2 = self.rf.to_unit(geo.to_2d(y.reshape(-1, 3), self.rf.frame)).reshape(len(ii), -1, 2)
-        ov = np.all(u2.min(axis=1) <= self.uhi, axis=1) & np.all(u2.max(axis=1) >= self.ulo, axis=1)
-        ii, kk, u2 = ii[ov], kk[ov], u2[ov]
-        # separating axes: an edge of the (convex) projection with the emitter's hull outside it,
-        # or an edge of the hull with the projection outside it
-        hull = self.uhull
-        sgn = np.sign(0.5 * (u2[..., 0] * np.roll(u2, -1, axis=1)[..., 1]
-                             - np.roll(u2, -1, axis=1)[..., 0] * u2[..., 1]).sum(axis=1))
-        d = np.roll(u2, -1, axis=1) - u2  # (m, W, 2)
-        cr = (d[:, :, None, 0] * (hull[None, None, :, 1] - u2[:, :, None, 1])
-              - d[:, :, None, 1] * (hull[None, None, :, 0] - u2[:, :, None, 0])) * sgn[:, None, None]
-        sep = np.any(np.all(cr < -1e-12, axis=2), axis=1)
-        hd = np.roll(hull, -1, axis=0) - hull  # counter-clockwise hull
-        cr2 = hd[None, None, :, 0] * (u2[:, :, None, 1] - hull[None, None, :, 1]) \
-            - hd[None, None, :, 1] * (u2[:, :, None, 0] - hull[None, None, :, 0])
-        sep |= np.any(np.all(cr2 < -1e-12, axis=1), axis=1)
-        return ii[~sep], kk[~sep], u2[~sep]
+        u2 = np.empty((len(ii), self.P.shape[1] + 2, 2))
+        ok = _project(X, ii, kk, self.P, self.oe, self.ne, float(self.eps), np.asarray(o, dtype=np.float64),
+                      np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64),
+                      np.asarray(self.rf.lo, dtype=np.float64), float(self.rf.scale), self.ulo, self.uhi,
+                      np.ascontiguousarray(self.uhull, dtype=np.float64), u2)
+        return ii[ok], kk[ok], u2[ok]
 
     def visible(self, X, Nx, recv, return_form_factor=False):
         """Visible contours per point (or, with ``return_form_factor``, the form factors ``(n,)``)."""
@@ -400,3 +376,156 @@ def visible_fractions(scene, emitter, points, normals, receivers):
 
 #: visible fractions within this of 0 or 1 are fully hidden or fully visible
 FRACTION_TOL = 1e-7
+
+
+@njit(nogil=True, cache=True)
+def _shaft_pairs(X, recv, pk, hull3, centre, pc, pr, P, hmin, hmax, owner, p0, pn, plo, phi, vlo, vhi, oe, ne,
+                 eps):  # pragma: no cover - compiled
+    """The (point, piece) pairs of :meth:`_Backprojection._projections` that pass the shaft's
+    culling tests, ``(n, len(pk)) bool``."""
+    n, m, H, W = len(X), len(pk), len(hull3), P.shape[1]
+    out = np.zeros((n, m), dtype=np.bool_)
+    sn = np.empty((H, 3))
+    for p in range(n):
+        x0, x1, x2 = X[p, 0], X[p, 1], X[p, 2]
+        for h in range(H):
+            g = h + 1 if h + 1 < H else 0
+            a0, a1, a2 = hull3[h, 0] - x0, hull3[h, 1] - x1, hull3[h, 2] - x2
+            b0, b1, b2 = hull3[g, 0] - x0, hull3[g, 1] - x1, hull3[g, 2] - x2
+            c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+            ln = max(math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), 1e-300)
+            c0, c1, c2 = c0 / ln, c1 / ln, c2 / ln
+            t = (centre[0] - x0) * c0 + (centre[1] - x1) * c1 + (centre[2] - x2) * c2
+            sg = 1.0 if t > 0 else (-1.0 if t < 0 else 0.0)
+            sn[h, 0], sn[h, 1], sn[h, 2] = c0 * sg, c1 * sg, c2 * sg
+        hx = (x0 - oe[0]) * ne[0] + (x1 - oe[1]) * ne[1] + (x2 - oe[2]) * ne[2]
+        if not hx > eps:
+            continue
+        lo0, lo1, lo2 = min(x0, vlo[0]), min(x1, vlo[1]), min(x2, vlo[2])
+        hi0, hi1, hi2 = max(x0, vhi[0]), max(x1, vhi[1]), max(x2, vhi[2])
+        for q in range(m):
+            k = pk[q]
+            ok = True
+            for h in range(H):
+                ds = (pc[k, 0] - x0) * sn[h, 0] + (pc[k, 1] - x1) * sn[h, 1] + (pc[k, 2] - x2) * sn[h, 2]
+                if ds < -(pr[k] + eps):
+                    ok = False
+                    break
+            if not ok or not (hmax[k] > eps and hmin[k] < hx - eps and owner[k] != recv[p]):
+                continue
+            if not (plo[k, 0] <= hi0 and plo[k, 1] <= hi1 and plo[k, 2] <= hi2
+                    and phi[k, 0] >= lo0 and phi[k, 1] >= lo1 and phi[k, 2] >= lo2):
+                continue
+            if not abs((x0 - p0[k, 0]) * pn[k, 0] + (x1 - p0[k, 1]) * pn[k, 1] + (x2 - p0[k, 2]) * pn[k, 2]) > eps:
+                continue
+            for h in range(H):
+                allout = True
+                for w in range(W):
+                    d = ((P[k, w, 0] - x0) * sn[h, 0] + (P[k, w, 1] - x1) * sn[h, 1]
+                         + (P[k, w, 2] - x2) * sn[h, 2])
+                    if not d < -eps:
+                        allout = False
+                        break
+                if allout:
+                    ok = False
+                    break
+            out[p, q] = ok
+    return out
+
+
+@njit(nogil=True, cache=True)
+def _clip_padded(src, cnt_in, o0, o1, o2, n0, n1, n2, dst):  # pragma: no cover - compiled
+    """Sutherland-Hodgman of the first ``cnt_in`` rows of ``src`` (a padded convex polygon) to
+    ``n . (x - o) >= 0``, into ``dst`` padded by its last vertex to its full width (as
+    :func:`radiosity.geometry.clip_polygons`); returns the count before padding."""
+    c = 0
+    W = len(dst)
+    for a in range(cnt_in):
+        b = a + 1 if a + 1 < cnt_in else 0
+        da = (src[a, 0] - o0) * n0 + (src[a, 1] - o1) * n1 + (src[a, 2] - o2) * n2
+        db = (src[b, 0] - o0) * n0 + (src[b, 1] - o1) * n1 + (src[b, 2] - o2) * n2
+        if da >= 0 and c < W:
+            dst[c, 0], dst[c, 1], dst[c, 2] = src[a, 0], src[a, 1], src[a, 2]
+            c += 1
+        if (da >= 0) != (db >= 0) and c < W:
+            t = da / (da - db)
+            for j in range(3):
+                dst[c, j] = src[a, j] + t * (src[b, j] - src[a, j])
+            c += 1
+    if c >= 1:
+        for r in range(c, W):
+            dst[r, 0], dst[r, 1], dst[r, 2] = dst[c - 1, 0], dst[c - 1, 1], dst[c - 1, 2]
+    return c
+
+
+@njit(nogil=True, cache=True)
+def _project(X, ii, kk, P, oe, ne, eps, fo, fu, fv, lo, scale, ulo, uhi, hull, u2):  # pragma: no cover - compiled
+    """Each pair's piece clipped to the slab between the emitter's plane and the point's (each
+    offset by eps), projected from the point onto the emitter's plane in the emitter's unit frame
+    (into ``u2``, padded), and tested against the emitter's hull: ``(k,) bool``, kept."""
+    W = P.shape[1]
+    H = len(hull)
+    c1 = np.empty((W + 1, 3))
+    c2 = np.empty((W + 2, 3))
+    keep = np.zeros(len(ii), dtype=np.bool_)
+    for r in range(len(ii)):
+        p, k = ii[r], kk[r]
+        x0, x1, x2 = X[p, 0], X[p, 1], X[p, 2]
+        n1 = _clip_padded(P[k], W, oe[0] + eps * ne[0], oe[1] + eps * ne[1], oe[2] + eps * ne[2],
+                          ne[0], ne[1], ne[2], c1)
+        if n1 < 3:
+            continue
+        n2 = _clip_padded(c1, W + 1, x0 - eps * ne[0], x1 - eps * ne[1], x2 - eps * ne[2], -ne[0], -ne[1], -ne[2], c2)
+        if n2 < 3:
+            continue
+        hx = (x0 - oe[0]) * ne[0] + (x1 - oe[1]) * ne[1] + (x2 - oe[2]) * ne[2]
+        umin0 = umin1 = np.inf
+        umax0 = umax1 = -np.inf
+        for w in range(W + 2):
+            hp = (c2[w, 0] - oe[0]) * ne[0] + (c2[w, 1] - oe[1]) * ne[1] + (c2[w, 2] - oe[2]) * ne[2]
+            f = hx / max(hx - hp, 1e-300)
+            y0 = x0 + (c2[w, 0] - x0) * f - fo[0]
+            y1 = x1 + (c2[w, 1] - x1) * f - fo[1]
+            y2 = x2 + (c2[w, 2] - x2) * f - fo[2]
+            a = ((y0 * fu[0] + y1 * fu[1] + y2 * fu[2]) - lo[0]) / scale
+            b = ((y0 * fv[0] + y1 * fv[1] + y2 * fv[2]) - lo[1]) / scale
+            u2[r, w, 0], u2[r, w, 1] = a, b
+            umin0, umax0 = min(umin0, a), max(umax0, a)
+            umin1, umax1 = min(umin1, b), max(umax1, b)
+        if not (umin0 <= uhi[0] and umin1 <= uhi[1] and umax0 >= ulo[0] and umax1 >= ulo[1]):
+            continue
+        # separating axes: an edge of the (convex) projection with the hull outside it, or an
+        # edge of the (counter-clockwise) hull with the projection outside it
+        area = 0.0
+        for w in range(W + 2):
+            g = w + 1 if w + 1 < W + 2 else 0
+            area += 0.5 * (u2[r, w, 0] * u2[r, g, 1] - u2[r, g, 0] * u2[r, w, 1])
+        sg = 1.0 if area > 0 else (-1.0 if area < 0 else 0.0)
+        sep = False
+        for w in range(W + 2):
+            g = w + 1 if w + 1 < W + 2 else 0
+            d0, d1 = u2[r, g, 0] - u2[r, w, 0], u2[r, g, 1] - u2[r, w, 1]
+            allout = True
+            for h in range(H):
+                cr = (d0 * (hull[h, 1] - u2[r, w, 1]) - d1 * (hull[h, 0] - u2[r, w, 0])) * sg
+                if not cr < -1e-12:
+                    allout = False
+                    break
+            if allout:
+                sep = True
+                break
+        if not sep:
+            for h in range(H):
+                g = h + 1 if h + 1 < H else 0
+                e0, e1 = hull[g, 0] - hull[h, 0], hull[g, 1] - hull[h, 1]
+                allout = True
+                for w in range(W + 2):
+                    cr = e0 * (u2[r, w, 1] - hull[h, 1]) - e1 * (u2[r, w, 0] - hull[h, 0])
+                    if not cr < -1e-12:
+                        allout = False
+                        break
+                if allout:
+                    sep = True
+                    break
+        keep[r] = not sep
+    return keep

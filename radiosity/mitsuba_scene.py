@@ -69,18 +69,23 @@ def display_sampler(spp):
     return DISPLAY_SAMPLER if a * -(-int(spp) // a) == int(spp) else "independent"
 
 
-def sensor_dict(mi, camera, spp, resolution=None, points=None, sampler="independent"):
+def sensor_dict(mi, camera, spp, resolution=None, points=None, sampler="independent", crop=None):
     """The scene camera as a Mitsuba ``perspective`` sensor dictionary.
 
     ``points`` (``(n, 3)``, the geometry in view) sets the clip planes (:func:`clip_planes`).
     ``sampler``: the Mitsuba sampler plugin (``independent`` for path tracing, whose estimates
-    must be independent from pass to pass; see :data:`DISPLAY_SAMPLER`).
+    must be independent from pass to pass; see :data:`DISPLAY_SAMPLER`). ``crop``: ``(x, y,
+    width, height)`` in pixels, a window of the film to render alone.
     """
     w, h = resolution or camera.resolution
     clip = {}
     if points is not None:
         near, far = clip_planes(camera, points)
         clip = {"near_clip": near, "far_clip": far}
+    film = {"type": "hdrfilm", "width": int(w), "height": int(h), "rfilter": {"type": FILTER}, "pixel_format": "rgb"}
+    if crop is not None:
+        film.update(crop_offset_x=int(crop[0]), crop_offset_y=int(crop[1]), crop_width=int(crop[2]),
+                    crop_height=int(crop[3]))
     return {
         "type": "perspective",
         "fov": float(camera.fov),
@@ -88,8 +93,7 @@ def sensor_dict(mi, camera, spp, resolution=None, points=None, sampler="independ
         **clip,
         "to_world": mi.ScalarTransform4f().look_at(origin=camera.origin.tolist(), target=camera.target.tolist(),
                                                    up=camera.up.tolist()),
-        "film": {"type": "hdrfilm", "width": int(w), "height": int(h), "rfilter": {"type": FILTER},
-                 "pixel_format": "rgb"},
+        "film": film,
         "sampler": {"type": sampler, "sample_count": int(spp)},
     }
 
@@ -176,11 +180,14 @@ def aov_integrator(mi):
     return mi.load_dict({"type": "aov", "aovs": "albedo:albedo,nn:sh_normal"})
 
 
-def render(mi, mscene, *, seed=0, spp=None, integrator=None):
-    """Render synchronously, ``-> (h, w, 3) float32`` (with an :func:`aov_integrator`, ``(h, w, 6)``)."""
+def render(mi, mscene, *, seed=0, spp=None, integrator=None, sensor=None):
+    """Render synchronously, ``-> (h, w, 3) float32`` (with an :func:`aov_integrator`, ``(h, w, 6)``);
+    ``sensor``: another sensor than the scene's (its film's size or crop window sets the shape)."""
     import drjit as dr
 
     kw = {} if integrator is None else {"integrator": integrator}
+    if sensor is not None:
+        kw["sensor"] = sensor
     with native():  # a signal waits for the pass (radiosity.interrupts)
         img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0, **kw)
         out = np.array(img, dtype=np.float32)

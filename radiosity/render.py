@@ -12,12 +12,22 @@ import math
 import numpy as np
 
 from . import backend
-from .mitsuba_scene import display_sampler, emissive_scene, render
+from .mitsuba_scene import display_sampler, emissive_scene, render, sensor_dict
 from .reconstruct import reconstruct
 
 #: pixels left non-finite by the display render are rendered again in this many passes of
-#: spp / PASSES samples (see render_reconstruction)
-PASSES = 4
+#: spp / PASSES samples (see render_reconstruction): a pass of fewer samples meets a sliver less
+#: often, and a pixel needs only one finite pass
+PASSES = 8
+#: the window of those passes has sides of a multiple of this many pixels
+CROP_STEP = 32
+
+
+def _window(lo, hi, n):
+    """``[lo, hi)`` widened to a multiple of :data:`CROP_STEP` inside ``[0, n)``."""
+    size = min(n, -(-(hi - lo) // CROP_STEP) * CROP_STEP)
+    a = min(max(0, lo - (size - (hi - lo)) // 2), n - size)
+    return int(a), int(a + size)
 
 
 def render_reconstruction(scene, recon, *, spp=16, seed=0, resolution=None, variant=None):
@@ -30,8 +40,9 @@ def render_reconstruction(scene, recon, *, spp=16, seed=0, resolution=None, vari
     Mitsuba returns NaN for a sample that hits a very thin triangle of an interpolated mesh
     attribute (seen on Delaunay slivers a fraction of a millimetre wide along a wall's edge),
     and one such sample spoils its pixel. The pixels the pass leaves non-finite are rendered
-    again in :data:`PASSES` passes with their own seeds, and each of them averages its finite
-    passes, so a NaN sample costs that pixel a pass rather than its value.
+    again in :data:`PASSES` passes with their own seeds (over a crop of the film around them),
+    and each of them averages its finite passes, so a NaN sample costs that pixel a pass rather
+    than its value.
 
     Returns
     -------
@@ -48,16 +59,27 @@ def render_reconstruction(scene, recon, *, spp=16, seed=0, resolution=None, vari
     out = render(mi, ms, seed=seed, spp=spp).astype(np.float64)
     bad = ~np.isfinite(out).all(axis=-1)
     if bad.any():
+        # the passes cover the bad pixels' bounding box only (a crop of the same film), its sides
+        # rounded up to a multiple of CROP_STEP pixels (Dr.Jit compiles a kernel per size)
+        ys, xs = np.nonzero(bad)
+        H, W = bad.shape
+        (y0, y1), (x0, x1) = (_window(a.min(), a.max() + 1, n) for a, n in ((ys, H), (xs, W)))
         per = max(spp // PASSES, 1)
-        total, count = np.zeros_like(out), np.zeros(bad.shape, np.int64)
+        sensor = mi.load_dict(sensor_dict(mi, scene.camera, per, resolution, points=recon.vertices,
+                                          sampler=display_sampler(per), crop=(x0, y0, x1 - x0, y1 - y0)))
+        win = bad[y0:y1, x0:x1]
+        total, count = np.zeros((*win.shape, 3)), np.zeros(win.shape, np.int64)
         for k in range(PASSES):
-            img = render(mi, ms, seed=(seed + 1) * PASSES + k, spp=per).astype(np.float64)
+            img = render(mi, ms, seed=(seed + 1) * PASSES + k, spp=per, sensor=sensor).astype(np.float64)
             ok = np.isfinite(img).all(axis=-1)
             total[ok] += img[ok]
             count += ok
-        out[bad] = total[bad] / np.maximum(count[bad], 1)[:, None]
-        bad &= count == 0
-        out[bad] = 0.0
+        sub = out[y0:y1, x0:x1]
+        sub[win] = total[win] / np.maximum(count[win], 1)[:, None]
+        left = win & (count == 0)
+        sub[left] = 0.0
+        bad[:] = False
+        bad[y0:y1, x0:x1] = left
     return out.astype(np.float32), int(bad.sum())
 
 
