@@ -99,12 +99,16 @@ def prepare(scene, *, reference=None, variant=None, draw_surface=None, warm=True
 
 
 def warm_up(scene, mitsuba_variant=None):
-    """One coarse solve and render, so that no variant's time includes compiling the kernels."""
+    """One coarse solve and render, so that no variant's time includes compiling the kernels (Dr.Jit's,
+    and the compiled loops of the solver and the display, or loading them from their cache); the
+    triangulating meshers' loops on two crossing segments."""
+    from radiosity.meshers.cdt import split_segments
     from radiosity.pipeline import run
     from radiosity.solver import SolveOptions
 
     run(scene, "uniform", options=SolveOptions(bf_eps=1e-2, max_rounds=1, variant=mitsuba_variant), spp=4,
         progress=False)
+    split_segments(np.array([[[0.0, 0.0], [1.0, 1.0]], [[1.0, 0.0], [0.0, 1.0]]]), 1e-9)
 
 
 def score(ctx: Context, image, *, full=True):

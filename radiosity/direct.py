@@ -80,6 +80,18 @@ def _drop_spikes(c, sin_tol=1e-7, merge=1e-8):
 
 
 @njit(nogil=True, cache=True)
+def _signed_area(c):  # pragma: no cover - compiled
+    """:func:`radiosity.geometry.signed_area_2d` of one ``(n, 2)`` contour, in the same order of
+    operations."""
+    n = len(c)
+    t = 0.0
+    for k in range(n):
+        q = k + 1 if k + 1 < n else 0
+        t += c[k, 0] * c[q, 1] - c[q, 0] * c[k, 1]
+    return 0.5 * t
+
+
+@njit(nogil=True, cache=True)
 def _drop_spikes_loop(c, sin_tol, merge):  # pragma: no cover - compiled
     """:func:`_drop_spikes`: each round drops all repeated vertices, or else all straight or
     folded ones, until a round drops none."""
@@ -166,15 +178,7 @@ class _Backprojection:
             # (max(gr, er) + pr) / length of pc's projection, which bounds r(s)
             gc = 0.5 * (X[idx].min(axis=0) + X[idx].max(axis=0))
             gr = float(np.linalg.norm(X[idx] - gc, axis=1).max())
-            axis = ec - gc
-            L2 = max(float(axis @ axis), 1e-300)
-            t = (pc - gc) @ axis / L2
-            reach = (max(gr, er) + pr + 2 * self.eps) / math.sqrt(L2)
-            s_far = np.clip(t + reach if er >= gr else t - reach, 0.0, 1.0)
-            t = np.clip(t, 0.0, 1.0)
-            near = (np.linalg.norm(pc - (gc + t[:, None] * axis), axis=1)
-                    <= gr + s_far * (er - gr) + pr + 2 * self.eps)
-            pk = np.nonzero(near & np.all(self.plo <= hi, axis=1) & np.all(self.phi >= lo, axis=1))[0]
+            pk = np.nonzero(_near_hull(pc, pr, self.plo, self.phi, gc, gr, ec, er, lo, hi, float(self.eps)))[0]
             if len(pk):
                 ii, kk, u2 = self._projections(X[idx], recv[idx], pk)
                 parts.append((idx[ii], kk, u2))
@@ -283,7 +287,7 @@ class _Backprojection:
             # pieces sharing an edge project to edges collinear up to rounding: the difference can
             # leave spikes and slivers of no area along them
             polys = [c for c in (_drop_spikes(np.asarray(c, dtype=float)) for c in cs.to_polygons())
-                     if len(c) >= 3 and abs(geo.signed_area_2d(c)) > self.min_area]
+                     if len(c) >= 3 and abs(_signed_area(c)) > self.min_area]
             if return_form_factor:
                 fx.extend([i] * len(polys))
                 fc.extend(polys)
@@ -529,3 +533,26 @@ def _project(X, ii, kk, P, oe, ne, eps, fo, fu, fv, lo, scale, ulo, uhi, hull, u
                     break
         keep[r] = not sep
     return keep
+
+
+@njit(nogil=True, cache=True)
+def _near_hull(pc, pr, plo, phi, gc, gr, ec, er, lo, hi, eps):  # pragma: no cover - compiled
+    """Pieces (balls at ``pc`` of radii ``pr``, boxes ``plo .. phi``) that may meet the hull of a
+    group's ball (``gc``, ``gr``) and the emitter's (``ec``, ``er``) and whose boxes meet
+    ``lo .. hi``, ``(M,) bool`` (see :meth:`_Backprojection.projections`)."""
+    a0, a1, a2 = ec[0] - gc[0], ec[1] - gc[1], ec[2] - gc[2]
+    L2 = max(a0 * a0 + a1 * a1 + a2 * a2, 1e-300)
+    L = math.sqrt(L2)
+    out = np.zeros(len(pc), dtype=np.bool_)
+    for k in range(len(pc)):
+        if not (plo[k, 0] <= hi[0] and plo[k, 1] <= hi[1] and plo[k, 2] <= hi[2]
+                and phi[k, 0] >= lo[0] and phi[k, 1] >= lo[1] and phi[k, 2] >= lo[2]):
+            continue
+        d0, d1, d2 = pc[k, 0] - gc[0], pc[k, 1] - gc[1], pc[k, 2] - gc[2]
+        t = (d0 * a0 + d1 * a1 + d2 * a2) / L2
+        reach = (max(gr, er) + pr[k] + 2 * eps) / L
+        s_far = min(max(t + reach if er >= gr else t - reach, 0.0), 1.0)
+        t = min(max(t, 0.0), 1.0)
+        e0, e1, e2 = d0 - t * a0, d1 - t * a1, d2 - t * a2
+        out[k] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) <= gr + s_far * (er - gr) + pr[k] + 2 * eps
+    return out
