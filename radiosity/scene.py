@@ -187,6 +187,7 @@ class Scene:
     digest: str = ""
     _piece_arrays: tuple = field(init=False, default=None, repr=False, compare=False)
     _contacts: list = field(init=False, default=None, repr=False, compare=False)
+    _surface_bvh: object = field(init=False, default=None, repr=False, compare=False)
 
     def material_of(self, surface) -> Material:
         return self.materials[surface.material]

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import geometry as geo
+from .shafts import shaft_surfaces
 from .tolerances import tol
 
 
@@ -389,14 +390,12 @@ class Shadow:
 
 
 def occluder_pieces(scene, receiver, emitters):
-    """Convex pieces of every surface that can occlude ``emitters`` from ``receiver``."""
+    """Convex pieces of every surface that can occlude ``emitters`` from ``receiver``: those whose
+    boxes meet the shaft of the receiver and one of the emitters (:mod:`radiosity.shafts`), in
+    the order of the scene, ``-> [(surface index, pieces)]``."""
     skip = {receiver, *emitters}
-    out = []
-    for k, s in enumerate(scene.surfaces):
-        if k in skip:
-            continue
-        out.append((k, s.convex_pieces()))
-    return out
+    found = np.unique(np.concatenate([shaft_surfaces(scene, receiver, e) for e in emitters]))
+    return [(int(k), scene.surfaces[k].convex_pieces()) for k in found if int(k) not in skip]
 
 
 def aperture_pieces(surface):

@@ -1,0 +1,133 @@
+"""Shaft culling: the surfaces that can stand between a receiver and an emitter.
+
+Every segment from a point of an emitter to a point of a receiver lies in the convex hull of the
+two polygons (the shaft; Haines and Wallace 1994 bound it by planes through the two boxes'
+edges, here the hull of the two polygons themselves). A surface that meets no such segment
+casts no shadow of that emitter on that receiver, so the shadow computations
+(:func:`radiosity.shadows.shadow`) take only the surfaces whose bounding boxes meet the shaft.
+They are found by a query of a bounding-volume hierarchy over the surfaces' boxes
+(:class:`SurfaceBVH`, built once per scene): a node whose box lies wholly outside one of the
+shaft's planes is skipped with everything under it, so a query visits the surfaces near the
+shaft, not all of them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: surfaces per leaf of the hierarchy
+LEAF_SIZE = 4
+
+
+@dataclass
+class SurfaceBVH:
+    """Bounding boxes of a scene's surfaces in a binary hierarchy, as arrays (node 0 the root).
+
+    ``lo, hi``: ``(C, 3)`` node boxes; ``left, right``: ``(C,)`` children (``-1`` at a leaf);
+    ``start, end``: a node's surfaces are ``members[start:end]``; ``box_lo, box_hi``: ``(n, 3)``
+    the surfaces' own boxes."""
+
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    left: np.ndarray
+    right: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+    members: np.ndarray
+
+    @classmethod
+    def of(cls, scene):
+        """The scene's hierarchy (built on first use, then kept on the scene)."""
+        if scene._surface_bvh is None:
+            scene._surface_bvh = cls.build(np.array([s.outer.min(axis=0) for s in scene.surfaces]),
+                                           np.array([s.outer.max(axis=0) for s in scene.surfaces]))
+        return scene._surface_bvh
+
+    @classmethod
+    def build(cls, lo, hi):
+        """From the surfaces' boxes ``(n, 3)``: split at the median of the box centres along the
+        axis where they spread most (O(n log n))."""
+        n = len(lo)
+        cen = 0.5 * (lo + hi)
+        order = np.arange(n)
+        start, end, left, right = [0], [n], [-1], [-1]
+        stack = [0]
+        while stack:
+            k = stack.pop()
+            s, e = start[k], end[k]
+            if e - s <= LEAF_SIZE:
+                continue
+            idx = order[s:e]
+            c = cen[idx]
+            ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+            mid = (e - s) // 2
+            order[s:e] = idx[np.argpartition(c[:, ax], mid)]
+            left[k], right[k] = len(start), len(start) + 1
+            for a, b in ((s, s + mid), (s + mid, e)):
+                start.append(a)
+                end.append(b)
+                left.append(-1)
+                right.append(-1)
+                stack.append(len(start) - 1)
+        start, end, left, right = (np.array(x, dtype=np.int64) for x in (start, end, left, right))
+        members = order
+        blo = np.array([lo[members[a:b]].min(axis=0) for a, b in zip(start, end)])
+        bhi = np.array([hi[members[a:b]].max(axis=0) for a, b in zip(start, end)])
+        return cls(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), blo, bhi, left, right, start,
+                   end, members)
+
+    def query(self, planes, eps=0.0):
+        """Surfaces whose boxes are not wholly outside any of ``planes`` (``(F, 4)``: ``n . x <= d``
+        inside, by more than ``eps``), sorted, ``(k,) int``."""
+        n, d = planes[:, :3], planes[:, 3] + eps
+        an = np.abs(n)
+
+        def outside(lo, hi):  # (m, 3) boxes wholly beyond one of the planes, (m,) bool
+            c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            return np.any(c @ n.T - h @ an.T > d, axis=1)
+
+        out = []
+        stack = [0]
+        while stack:
+            k = stack.pop()
+            if outside(self.lo[k:k + 1], self.hi[k:k + 1])[0]:
+                continue  # the node's box, and everything under it
+            if self.left[k] < 0:
+                m = self.members[self.start[k]:self.end[k]]
+                out.append(m[~outside(self.box_lo[m], self.box_hi[m])])
+            else:
+                stack += [int(self.left[k]), int(self.right[k])]
+        return np.sort(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+
+
+def hull_planes(points):
+    """Outward planes ``(F, 4)`` (``n . x <= d`` inside) of the convex hull of ``(m, 3)`` points;
+    for points in one plane (a receiver and an emitter that are coplanar), the planes of their
+    bounding box instead."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    p = np.asarray(points, dtype=float)
+    try:
+        eq = ConvexHull(p).equations  # (F, 4): n . x + c <= 0 inside
+        return np.concatenate([eq[:, :3], -eq[:, 3:]], axis=1)
+    except QhullError:
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        eye = np.eye(3)
+        return np.concatenate([np.concatenate([eye, hi[:, None]], axis=1),
+                               np.concatenate([-eye, -lo[:, None]], axis=1)])
+
+
+def shaft_surfaces(scene, receiver, emitter, eps=None):
+    """Surfaces (other than the two) whose bounding boxes meet the convex hull of the receiver and
+    the emitter, sorted, ``(k,) int``; ``eps`` (default the scene's feature tolerance times its
+    diagonal) widens the shaft."""
+    from .tolerances import tol
+
+    eps = tol.feature * scene.diagonal if eps is None else eps
+    r, e = scene.surfaces[receiver], scene.surfaces[emitter]
+    found = SurfaceBVH.of(scene).query(hull_planes(np.concatenate([r.outer, e.outer])), eps)
+    return found[(found != receiver) & (found != emitter)]
