@@ -281,7 +281,7 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
         # the surfaces; the others are blocked
         ok = np.empty((m, R), dtype=np.bool_)
         o, t = np.empty((m * R, 3)), np.empty((m * R, 3))
-        n = _front_rays(table, rows[b], onormals[b], ys, yrows[b], h.normal, src[b], float(vis.offset), ok, o, t)
+        n = front_rays(table, rows[b], onormals[b], ys, yrows[b], h.normal, src[b], float(vis.offset), ok, o, t)
         occ = vis.occluded(o[:n], t[:n])
         nok = ok.sum(axis=1)
         seen = np.zeros(m * R, dtype=np.int64)
@@ -291,7 +291,7 @@ def sampled_visibility(vis, h, origins, onormals, src, R, rng):
 
 
 @njit(nogil=True, cache=True)
-def _front_rays(table, rows, onormals, ys, yrows, snormals, src, offset, ok, o, t):  # pragma: no cover - compiled
+def front_rays(table, rows, onormals, ys, yrows, snormals, src, offset, ok, o, t):  # pragma: no cover - compiled
     """Pair ``p``'s ray ``r`` from ``table[rows[p], r]`` (or its only point) to ``ys[yrows[p], r]``
     runs front to front when ``d . n_p > 0`` and ``d . n_src < 0`` (``ok[p, r]``); those rays'
     ends, offset along their normals, fill ``o`` and ``t`` in order. Returns their count."""

@@ -40,6 +40,7 @@ from . import clusters
 from . import geometry as geo
 from .collocation import (
     expand_sources,
+    front_rays,
     interp_refine,
     kernel_gradient,
     moment_applies,
@@ -233,11 +234,14 @@ class _Solver:
         u = np.take_along_axis(u, rng.permuted(np.tile(np.arange(R), (len(i), 1)), axis=1)[..., None]
                                .repeat(2, -1), axis=1)
         y = geo.sample_polygons(h.verts[j], u)
-        d = y - x
-        ok = (np.einsum("mrk,mk->mr", d, h.normal[i]) > 0) & (np.einsum("mrk,mk->mr", d, h.normal[j]) < 0)
-        o = x + self.offset * h.normal[i][:, None, :]
-        t = y + self.offset * h.normal[j][:, None, :]
-        pending = self.vis.launch(o[ok], t[ok])
+        # the rays that run front to front, their ends lifted off the surfaces (in order of pair
+        # and ray)
+        m = len(i)
+        ok = np.empty((m, R), dtype=bool)
+        o, t = np.empty((m * R, 3)), np.empty((m * R, 3))
+        n = front_rays(x, np.arange(m), h.normal[i], y, np.arange(m), h.normal, np.asarray(j, dtype=np.int64),
+                       float(self.offset), ok, o, t)
+        pending = self.vis.launch(o[:n], t[:n])
         # Form factors while the rays trace. The quadrature runs over the receiver and the
         # contour integral is exact over the source, so the estimate from the smaller element is
         # the accurate one: it alone is computed, and reciprocity (A_i F_ij = A_j F_ji) gives the
