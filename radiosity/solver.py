@@ -388,21 +388,37 @@ class _Solver:
         int
             Leaves subdivided.
         """
-        from .discontinuities import clip_to_convex, contact_segments
+        from .discontinuities import _on_outline, clip_to_convex, contact_segments
+        from .tolerances import tol
 
         h, scene = self.h, self.scene
-        segs = {k: geo.to_2d(cs.reshape(-1, 3), scene.surfaces[k].frame).reshape(-1, 2, 2)
-                for k in range(len(scene.surfaces)) if len(cs := contact_segments(scene, k))}
+        eps = tol.feature * scene.diagonal
+        segs = {}
+        for k, surf in enumerate(scene.surfaces):
+            cs = contact_segments(scene, k)
+            if len(cs):
+                cs = cs[~_on_outline(surf, cs, eps)]  # along the surface's own edges: they cross no leaf
+            if len(cs):
+                segs[k] = geo.to_2d(cs.reshape(-1, 3), surf.frame).reshape(-1, 2, 2)
         total = 0
         while segs:
             leaves = h.leaves
             leaves = leaves[np.isin(h.surface[leaves], list(segs)) & h.refinable[leaves]
                             & (h.area[leaves] > 4 * self.a_min)]
             bad = []
-            for k, c2 in segs.items():
+            for k, c2_all in segs.items():
                 s = scene.surfaces[k]
+                slo, shi = c2_all.min(axis=1), c2_all.max(axis=1)  # the segments' boxes
                 for e in leaves[h.surface[leaves] == k]:
                     p2 = geo.to_2d(h.verts[e, : h.nverts[e]], s.frame)
+                    # only the segments whose boxes meet the leaf's (widened by more than the clip's
+                    # slack) can cross it
+                    plo, phi = p2.min(axis=0), p2.max(axis=0)
+                    pad = 4e-9 * float((phi - plo).max())
+                    near = np.all((slo <= phi + pad) & (shi >= plo - pad), axis=1)
+                    if not near.any():
+                        continue
+                    c2 = c2_all[near]
                     lo, hi = clip_to_convex(c2[:, 0], c2[:, 1], p2)
                     inside = hi - lo > 1e-9
                     if not inside.any():
