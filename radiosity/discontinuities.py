@@ -728,6 +728,15 @@ def contact_segments(scene, k):
     return contact_lines(scene)[k]
 
 
+def interior_contact_segments(scene, k):
+    """:func:`contact_segments` of surface ``k`` less those along its own edges (a neighbour's
+    shared edge: it crosses none of the surface's elements and parts none of them), ``(m, 2, 3)``."""
+    cs = contact_segments(scene, k)
+    if len(cs):
+        cs = cs[~_on_outline(scene.surfaces[k], cs, tol.feature * scene.diagonal)]
+    return cs
+
+
 def contact_lines(scene):
     """:func:`contact_segments` of every surface, found once per scene (cached on it) through a
     k-d tree of the edges' midpoints: a surface tests only the edges whose midpoint lies in its

@@ -28,7 +28,7 @@ from scipy.spatial import cKDTree
 from . import geometry as geo
 from .collocation import solution_values
 from .direct import direct_irradiance
-from .discontinuities import contact_segments
+from .discontinuities import interior_contact_segments
 from .formfactor import quadrature
 from .stats import ExactDirectStats, PointStats
 from .tolerances import tol
@@ -244,9 +244,12 @@ def fan_triangles(sm):
 
 
 def surface_meshes(scene, h, leaves):
-    """:class:`SurfaceMesh` of every surface with leaves (contact lines kept sharp)."""
+    """:class:`SurfaceMesh` of every surface with leaves (contact lines inside it kept sharp)."""
     surf_of = h.surface[leaves]
-    return [surface_mesh(int(s), scene.surfaces[s], h, leaves[surf_of == s], contact_segments(scene, s))
+    order = np.argsort(surf_of, kind="stable")
+    bounds = np.searchsorted(surf_of[order], np.arange(len(scene.surfaces) + 1))
+    return [surface_mesh(int(s), scene.surfaces[s], h, leaves[order[bounds[s]:bounds[s + 1]]],
+                         interior_contact_segments(scene, s))
             for s in np.unique(surf_of)]
 
 

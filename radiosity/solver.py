@@ -388,18 +388,11 @@ class _Solver:
         int
             Leaves subdivided.
         """
-        from .discontinuities import _on_outline, clip_to_convex, contact_segments
-        from .tolerances import tol
+        from .discontinuities import clip_to_convex, interior_contact_segments
 
         h, scene = self.h, self.scene
-        eps = tol.feature * scene.diagonal
-        segs = {}
-        for k, surf in enumerate(scene.surfaces):
-            cs = contact_segments(scene, k)
-            if len(cs):
-                cs = cs[~_on_outline(surf, cs, eps)]  # along the surface's own edges: they cross no leaf
-            if len(cs):
-                segs[k] = geo.to_2d(cs.reshape(-1, 3), surf.frame).reshape(-1, 2, 2)
+        segs = {k: geo.to_2d(cs.reshape(-1, 3), scene.surfaces[k].frame).reshape(-1, 2, 2)
+                for k in range(len(scene.surfaces)) if len(cs := interior_contact_segments(scene, k))}
         total = 0
         while segs:
             leaves = h.leaves
