@@ -188,6 +188,7 @@ class Scene:
     _piece_arrays: tuple = field(init=False, default=None, repr=False, compare=False)
     _contacts: list = field(init=False, default=None, repr=False, compare=False)
     _surface_bvh: object = field(init=False, default=None, repr=False, compare=False)
+    _bbox: tuple = field(init=False, default=None, repr=False, compare=False)
 
     def material_of(self, surface) -> Material:
         return self.materials[surface.material]
@@ -228,8 +229,12 @@ class Scene:
 
     @property
     def bbox(self):
-        pts = np.concatenate([s.outer for s in self.surfaces])
-        return pts.min(axis=0), pts.max(axis=0)
+        """The surfaces' bounding box ``(lo, hi)``, computed once (every tolerance scales with its
+        diagonal, asked for in loops over the surfaces)."""
+        if self._bbox is None:
+            pts = np.concatenate([s.outer for s in self.surfaces])
+            self._bbox = (pts.min(axis=0), pts.max(axis=0))
+        return self._bbox[0].copy(), self._bbox[1].copy()
 
     @property
     def diagonal(self) -> float:
