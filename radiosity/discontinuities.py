@@ -730,11 +730,15 @@ def contact_segments(scene, k):
 
 def interior_contact_segments(scene, k):
     """:func:`contact_segments` of surface ``k`` less those along its own edges (a neighbour's
-    shared edge: it crosses none of the surface's elements and parts none of them), ``(m, 2, 3)``."""
-    cs = contact_segments(scene, k)
-    if len(cs):
-        cs = cs[~_on_outline(scene.surfaces[k], cs, tol.feature * scene.diagonal)]
-    return cs
+    shared edge: it crosses none of the surface's elements and parts none of them), ``(m, 2, 3)``
+    (found once per scene for all surfaces, cached on it)."""
+    if scene._interior_contacts is None:
+        eps = tol.feature * scene.diagonal
+        out = []
+        for j, cs in enumerate(contact_lines(scene)):
+            out.append(cs[~_on_outline(scene.surfaces[j], cs, eps)] if len(cs) else cs)
+        scene._interior_contacts = out
+    return scene._interior_contacts[k]
 
 
 def contact_lines(scene):

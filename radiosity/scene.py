@@ -189,6 +189,7 @@ class Scene:
     _contacts: list = field(init=False, default=None, repr=False, compare=False)
     _surface_bvh: object = field(init=False, default=None, repr=False, compare=False)
     _bbox: tuple = field(init=False, default=None, repr=False, compare=False)
+    _interior_contacts: list = field(init=False, default=None, repr=False, compare=False)
 
     def material_of(self, surface) -> Material:
         return self.materials[surface.material]
