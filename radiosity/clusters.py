@@ -48,6 +48,7 @@ import scipy.sparse as sp
 from . import geometry as geo
 from .collocation import node_radii
 from .limits import facing
+from .shafts import median_split
 
 #: a cluster has at most this many roots at the bottom of the tree
 LEAF_SIZE = 4
@@ -108,28 +109,7 @@ def build_tree(h, roots, leaf_size=LEAF_SIZE) -> ClusterTree:
     n = len(roots)
     if n == 0:
         raise ValueError("clustering needs at least one root")
-    cen = h.centroid[roots]
-    order = np.arange(n)
-    start, end, left, right = [0], [n], [-1], [-1]
-    stack = [0]
-    while stack:
-        k = stack.pop()
-        s, e = start[k], end[k]
-        if e - s <= leaf_size:
-            continue
-        idx = order[s:e]
-        c = cen[idx]
-        ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
-        mid = (e - s) // 2
-        order[s:e] = idx[np.argpartition(c[:, ax], mid, kind="introselect")]
-        for a, b in ((s, s + mid), (s + mid, e)):
-            start.append(a)
-            end.append(b)
-            left.append(-1)
-            right.append(-1)
-            stack.append(len(start) - 1)
-        left[k], right[k] = len(start) - 2, len(start) - 1
-    start, end, left, right = (np.array(x, dtype=np.int64) for x in (start, end, left, right))
+    order, start, end, left, right = median_split(h.centroid[roots], leaf_size)
     members = roots[order]
     a = h.area[members]
     ca = np.concatenate([[0.0], np.cumsum(a)])

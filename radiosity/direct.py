@@ -468,7 +468,6 @@ def _project(X, ii, kk, P, oe, ne, eps, fo, fu, fv, lo, scale, ulo, uhi, hull, u
     offset by eps), projected from the point onto the emitter's plane in the emitter's unit frame
     (into ``u2``, padded), and tested against the emitter's hull: ``(k,) bool``, kept."""
     W = P.shape[1]
-    H = len(hull)
     c1 = np.empty((W + 1, 3))
     c2 = np.empty((W + 2, 3))
     keep = np.zeros(len(ii), dtype=np.bool_)
@@ -498,41 +497,34 @@ def _project(X, ii, kk, P, oe, ne, eps, fo, fu, fv, lo, scale, ulo, uhi, hull, u
             umin1, umax1 = min(umin1, b), max(umax1, b)
         if not (umin0 <= uhi[0] and umin1 <= uhi[1] and umax0 >= ulo[0] and umax1 >= ulo[1]):
             continue
-        # separating axes: an edge of the (convex) projection with the hull outside it, or an
-        # edge of the (counter-clockwise) hull with the projection outside it
         area = 0.0
         for w in range(W + 2):
             g = w + 1 if w + 1 < W + 2 else 0
             area += 0.5 * (u2[r, w, 0] * u2[r, g, 1] - u2[r, g, 0] * u2[r, w, 1])
         sg = 1.0 if area > 0 else (-1.0 if area < 0 else 0.0)
-        sep = False
-        for w in range(W + 2):
-            g = w + 1 if w + 1 < W + 2 else 0
-            d0, d1 = u2[r, g, 0] - u2[r, w, 0], u2[r, g, 1] - u2[r, w, 1]
-            allout = True
-            for h in range(H):
-                cr = (d0 * (hull[h, 1] - u2[r, w, 1]) - d1 * (hull[h, 0] - u2[r, w, 0])) * sg
-                if not cr < -1e-12:
-                    allout = False
-                    break
-            if allout:
-                sep = True
-                break
-        if not sep:
-            for h in range(H):
-                g = h + 1 if h + 1 < H else 0
-                e0, e1 = hull[g, 0] - hull[h, 0], hull[g, 1] - hull[h, 1]
-                allout = True
-                for w in range(W + 2):
-                    cr = e0 * (u2[r, w, 1] - hull[h, 1]) - e1 * (u2[r, w, 0] - hull[h, 0])
-                    if not cr < -1e-12:
-                        allout = False
-                        break
-                if allout:
-                    sep = True
-                    break
+        # separating axes: an edge of the (convex) projection with the hull outside it, or an
+        # edge of the (counter-clockwise) hull with the projection outside it
+        sep = _separates(u2[r], hull, sg) or _separates(hull, u2[r], 1.0)
         keep[r] = not sep
     return keep
+
+
+@njit(nogil=True, cache=True)
+def _separates(a, b, sg):  # pragma: no cover - compiled
+    """Whether some edge of polygon ``a`` (``(n, 2)``, its orientation's sign ``sg``) has every
+    point of ``b`` strictly outside it."""
+    n = len(a)
+    for w in range(n):
+        g = w + 1 if w + 1 < n else 0
+        d0, d1 = a[g, 0] - a[w, 0], a[g, 1] - a[w, 1]
+        allout = True
+        for q in range(len(b)):
+            if not (d0 * (b[q, 1] - a[w, 1]) - d1 * (b[q, 0] - a[w, 0])) * sg < -1e-12:
+                allout = False
+                break
+        if allout:
+            return True
+    return False
 
 
 @njit(nogil=True, cache=True)

@@ -51,30 +51,7 @@ class SurfaceBVH:
     def build(cls, lo, hi):
         """From the surfaces' boxes ``(n, 3)``: split at the median of the box centres along the
         axis where they spread most (O(n log n))."""
-        n = len(lo)
-        cen = 0.5 * (lo + hi)
-        order = np.arange(n)
-        start, end, left, right = [0], [n], [-1], [-1]
-        stack = [0]
-        while stack:
-            k = stack.pop()
-            s, e = start[k], end[k]
-            if e - s <= LEAF_SIZE:
-                continue
-            idx = order[s:e]
-            c = cen[idx]
-            ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
-            mid = (e - s) // 2
-            order[s:e] = idx[np.argpartition(c[:, ax], mid)]
-            left[k], right[k] = len(start), len(start) + 1
-            for a, b in ((s, s + mid), (s + mid, e)):
-                start.append(a)
-                end.append(b)
-                left.append(-1)
-                right.append(-1)
-                stack.append(len(start) - 1)
-        start, end, left, right = (np.array(x, dtype=np.int64) for x in (start, end, left, right))
-        members = order
+        members, start, end, left, right = median_split(0.5 * (lo + hi), LEAF_SIZE)
         blo = np.array([lo[members[a:b]].min(axis=0) for a, b in zip(start, end)])
         bhi = np.array([hi[members[a:b]].max(axis=0) for a, b in zip(start, end)])
         return cls(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), blo, bhi, left, right, start,
@@ -102,6 +79,43 @@ class SurfaceBVH:
             else:
                 stack += [int(self.left[k]), int(self.right[k])]
         return np.sort(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+
+
+def median_split(centres, leaf_size):
+    """A binary hierarchy over points ``(n, 3)``: each node split at the median along the axis
+    where its points spread most, down to ``leaf_size`` points (O(n log n)); node 0 is the root
+    and children come after their parents.
+
+    Returns
+    -------
+    order : (n,) int
+        The points in tree order (a node's are ``order[start:end]``).
+    start, end, left, right : (C,) int
+        ``left, right``: children, ``-1`` at a leaf.
+    """
+    n = len(centres)
+    order = np.arange(n)
+    start, end, left, right = [0], [n], [-1], [-1]
+    stack = [0]
+    while stack:
+        k = stack.pop()
+        s, e = start[k], end[k]
+        if e - s <= leaf_size:
+            continue
+        idx = order[s:e]
+        c = centres[idx]
+        ax = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+        mid = (e - s) // 2
+        order[s:e] = idx[np.argpartition(c[:, ax], mid, kind="introselect")]
+        for a, b in ((s, s + mid), (s + mid, e)):
+            start.append(a)
+            end.append(b)
+            left.append(-1)
+            right.append(-1)
+            stack.append(len(start) - 1)
+        left[k], right[k] = len(start) - 2, len(start) - 1
+    start, end, left, right = (np.array(x, dtype=np.int64) for x in (start, end, left, right))
+    return order, start, end, left, right
 
 
 def hull_planes(points):
