@@ -440,8 +440,9 @@ def _shaft_pairs(X, recv, pk, hull3, centre, pc, pr, P, hmin, hmax, owner, p0, p
 @njit(nogil=True, cache=True)
 def _clip_padded(src, cnt_in, o0, o1, o2, n0, n1, n2, dst):  # pragma: no cover - compiled
     """Sutherland-Hodgman of the first ``cnt_in`` rows of ``src`` (a padded convex polygon) to
-    ``n . (x - o) >= 0``, into ``dst`` padded by its last vertex to its full width (as
-    :func:`radiosity.geometry.clip_polygons`); returns the count before padding."""
+    ``n . (x - o) >= 0`` (each edge gives its start if inside, then its crossing), into ``dst``
+    padded by its last vertex to its full width; returns the count before padding (under 3:
+    nothing left)."""
     c = 0
     W = len(dst)
     for a in range(cnt_in):

@@ -666,44 +666,6 @@ def stratified_samples(m, R, rng):
     return (cells[None, :, :] + rng.random((m, R, 2))) / k
 
 
-def clip_polygons(verts, origin, normal):
-    """Clip padded convex polygons to the half-spaces ``normal . (x - origin) >= 0``.
-
-    Parameters
-    ----------
-    verts : (m, V, 3) float
-    origin, normal : (m, 3) float
-
-    Returns
-    -------
-    clipped : (m, V + 1, 3) float
-        Padded clipped polygons; an empty result is all zeros.
-    empty : (m,) bool
-    """
-    m, V, _ = verts.shape
-    d = np.einsum("mvk,mk->mv", verts - origin[:, None, :], normal)
-    nxt = np.roll(verts, -1, axis=1)
-    dn = np.roll(d, -1, axis=1)
-    inside = d >= 0
-    cross = inside != (dn >= 0)
-    denom = np.where(cross, d - dn, 1.0)
-    t = np.where(cross, d / denom, 0.0)[..., None]
-    ip = verts + t * (nxt - verts)
-    # Each edge emits its start vertex (if inside) then the crossing (if any)
-    pts = np.stack([verts, ip], axis=2).reshape(m, 2 * V, 3)
-    mask = np.stack([inside, cross], axis=2).reshape(m, 2 * V)
-    order = np.argsort(~mask, axis=1, kind="stable")
-    pts = np.take_along_axis(pts, order[..., None].repeat(3, -1), axis=1)
-    count = mask.sum(axis=1)
-    W = V + 1
-    pts = pts[:, :W]
-    idx = np.minimum(np.arange(W)[None, :], np.maximum(count - 1, 0)[:, None])
-    pts = np.take_along_axis(pts, idx[..., None].repeat(3, -1), axis=1)
-    empty = count < 3
-    pts[empty] = 0.0
-    return pts, empty
-
-
 # ----------------------------------------------------------------------------
 # The same on lists of (x, y) points, in plain floats (for the meshers' many small polygons)
 # ----------------------------------------------------------------------------
