@@ -8,14 +8,18 @@ then ``dask worker tcp://host:8786`` on each machine); ``Executor(workers=0)`` r
 this process, one after another, with no cluster (for debugging and profiling).
 
 **Timings.** Tasks that share a machine must not slow each other down, or a variant that ran
-beside another would look slow. So each machine's usable cores are split into disjoint sets, one
-per worker process on it (``os.sched_setaffinity`` on every thread of the worker, Dr.Jit's thread
-pool sized to the set, one BLAS thread), and a worker runs one task at a time. A task is timed by
-the wall clock on its own cores; :attr:`Outcome.cores` says how many. With two workers on two
-cores each task therefore runs on one core, with one worker on both: timings are comparable
-within a run (every task of a run gets the same number of cores when the machines are alike), and
-the report states the cores per task. A machine with more workers than cores cannot be split;
-its workers share all its cores and their outcomes say ``shared=True``.
+beside another would look slow. So each worker process gets a set of cores of its own, disjoint
+from the other workers' on its machine (``os.sched_setaffinity`` on every thread of the worker,
+Dr.Jit's thread pool sized to the set, as many BLAS threads), and a worker runs one task at a
+time. A task is timed by the wall clock on its own cores; :attr:`Outcome.cores` says how many. A
+local cluster gives each worker ``cores_per_worker`` cores (default 1, and as many workers as the
+machine has usable cores), so a task's time does not depend on how many workers there are: with
+one worker or with two, a path-tracing render and a variant each run on one core, and the report's
+equal-time speed-ups are the same (``--workers 1`` on two cores leaves one idle; ``--cores-per-worker
+2`` gives it both). Workers of a cluster of one's own split each machine's cores evenly, unless
+``cores_per_worker`` is given. The report states the cores per task. A machine with fewer cores
+than its workers ask for cannot be split; its workers share all its cores and their outcomes say
+``shared=True``.
 
 **Faults.** An exception inside a task is its outcome's ``error``. A worker that dies (killed,
 crashed, or stopped by the nanny for exceeding its memory limit) has its task retried on another
@@ -93,6 +97,23 @@ def usable_cores():
         return len(os.sched_getaffinity(0))
     except AttributeError:  # not Linux
         return os.cpu_count() or 1
+
+
+def split_cores(cores, n, per_worker=None):
+    """The cores of one machine given to its ``n`` workers: ``-> [(cores, shared)] * n``.
+
+    ``per_worker`` cores each (the first ``n * per_worker`` of ``cores``, in order); None: all of
+    them split evenly. A machine with fewer cores than that cannot be split: every worker gets all
+    of them, ``shared``.
+    """
+    cores = sorted(cores)
+    if per_worker is None:
+        if n > len(cores):
+            return [(cores, True)] * n
+        return [(cores[i * len(cores) // n:(i + 1) * len(cores) // n], False) for i in range(n)]
+    if n * per_worker > len(cores):
+        return [(cores, True)] * n
+    return [(cores[i * per_worker:(i + 1) * per_worker], False) for i in range(n)]
 
 
 # ----------------------------------------------------------------------------
@@ -211,13 +232,18 @@ class Executor:
     Use as a context manager: ``with Executor(workers=2) as ex: outcomes = ex.run(tasks)``.
     """
 
-    def __init__(self, workers=None, scheduler=None, *, retries=DEFAULT_RETRIES, memory_limit="auto",
-                 connect_timeout=30):
+    def __init__(self, workers=None, scheduler=None, *, cores_per_worker=None, retries=DEFAULT_RETRIES,
+                 memory_limit="auto", connect_timeout=30):
         if workers is not None and scheduler is not None:
             raise ValueError("give either a number of local workers or a scheduler's address, not both")
         if workers is not None and workers < 0:
             raise ValueError(f"workers must be 0 (in this process) or more, not {workers}")
-        self.workers = usable_cores() if workers is None and scheduler is None else workers
+        if cores_per_worker is not None and cores_per_worker < 1:
+            raise ValueError(f"cores per worker must be 1 or more, not {cores_per_worker}")
+        #: cores each worker gets (None: a machine's cores split evenly among its workers)
+        self.cores_per_worker = cores_per_worker if cores_per_worker is not None or scheduler is not None else 1
+        self.workers = max(1, usable_cores() // self.cores_per_worker) if workers is None and scheduler is None \
+            else workers
         self.scheduler = scheduler
         self.retries = retries
         self.memory_limit = memory_limit
@@ -227,6 +253,7 @@ class Executor:
         self.placement = {}  #: worker address -> (host, cores, shared)
         self._shared = {}  #: id -> [object, its future]
         self._slots = False  #: whether every worker has a SLOT resource
+        self._idle = {}  #: host -> cores no worker was given
 
     # -- life cycle --------------------------------------------------------
     @property
@@ -245,9 +272,11 @@ class Executor:
         for host, ws in hosts.items():
             sizes = sorted({c for c, _ in ws})
             shared = any(s for _, s in ws)
+            idle = self._idle.get(host, 0)
             parts.append(f"{host}: {len(ws)} worker{'s' if len(ws) != 1 else ''} of "
                          f"{'/'.join(map(str, sizes))} core{'s' if sizes != [1] else ''} each"
-                         + (" (sharing the machine's cores: timings not comparable)" if shared else ""))
+                         + (" (sharing the machine's cores: timings not comparable)" if shared else "")
+                         + (f" ({idle} of its cores idle)" if idle else ""))
         kind = "local cluster" if self.scheduler is None else f"cluster at {self.scheduler}"
         return f"Dask {kind}; " + "; ".join(parts)
 
@@ -259,7 +288,8 @@ class Executor:
 
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
         if self.scheduler is None:
-            k = str(max(1, usable_cores() // max(self.workers, 1)))
+            k = str(self.cores_per_worker if self.workers * self.cores_per_worker <= usable_cores()
+                    else max(1, usable_cores() // max(self.workers, 1)))
             # Dask's nanny sets MALLOC_TRIM_THRESHOLD_ in its workers by default, which turns off glibc's
             # adaptive mmap threshold: every large NumPy array is then a fresh mmap, and the solver runs
             # about 1.7 times slower (system time six-fold). Left out here; see also _tune_malloc.
@@ -307,11 +337,11 @@ class Executor:
         plan = {}
         for host, ws in by_host.items():
             cores = sorted(set().union(*(set(c) for _, c in ws)))
-            shared = len(ws) > len(cores)
-            for i, (addr, _) in enumerate(ws):
-                mine = cores if shared else cores[i * len(cores) // len(ws):(i + 1) * len(cores) // len(ws)]
+            split = split_cores(cores, len(ws), self.cores_per_worker)
+            for (addr, _), (mine, shared) in zip(ws, split):
                 plan[str(names.get(addr, addr))] = (mine, shared)
                 self.placement[addr] = (host, mine, shared)
+            self._idle[host] = len(set(cores).difference(*(m for m, _ in split)))
         self.client.register_plugin(_placement_plugin(plan))
         workers = self.client.scheduler_info()["workers"].values()
         self._slots = all(SLOT in (w.get("resources") or {}) for w in workers)

@@ -194,7 +194,11 @@ def executor_from(args):
         from .options import OptionError
 
         raise OptionError("command line", "--workers", "give either --workers or --scheduler, not both")
-    return Executor(workers=args.workers, scheduler=args.scheduler)
+    if args.cores_per_worker is not None and args.cores_per_worker < 1:
+        from .options import OptionError
+
+        raise OptionError("command line", "--cores-per-worker", f"must be 1 or more, not {args.cores_per_worker}")
+    return Executor(workers=args.workers, scheduler=args.scheduler, cores_per_worker=args.cores_per_worker)
 
 
 def cmd_compare(args):
@@ -374,8 +378,12 @@ def _mesher_options(args):
 
 def _add_executor_flags(sp):
     sp.add_argument("--workers", type=int, default=None, metavar="N",
-                    help="worker processes of the local Dask cluster (default: the usable cores; 0: run in this "
-                         "process, no cluster)")
+                    help="worker processes of the local Dask cluster (default: the usable cores divided by "
+                         "--cores-per-worker; 0: run in this process, no cluster)")
+    sp.add_argument("--cores-per-worker", type=int, default=None, metavar="K",
+                    help="cores each worker's tasks run on, the same for every task whatever the number of workers "
+                         "(default 1 on the local cluster; on a --scheduler cluster each machine's cores split "
+                         "evenly among its workers)")
     sp.add_argument("--scheduler", default=None, metavar="ADDRESS",
                     help="run on an existing Dask cluster instead (e.g. tcp://host:8786)")
 

@@ -35,18 +35,38 @@ def test_killed_worker_task_is_retried_or_reported(tmp_path):
 
 
 def test_workers_get_disjoint_cores():
-    """Two workers on this machine split its cores (each task runs on its worker's set only)."""
+    """Two workers on this machine get a core each, disjoint (each task runs on its worker's
+    set only); a task's cores do not depend on the number of workers."""
     n = min(2, usable_cores())
     with Executor(workers=n) as ex:
         sets = [tuple(c) for _, c, shared in ex.placement.values()]
         assert not any(shared for *_, shared in ex.placement.values())
         out = ex.run([Task(f"a{i}", task_affinity) for i in range(8)], progress=False)
-    assert len(sets) == n
+    assert len(sets) == n and all(len(c) == 1 for c in sets)
     flat = [c for s in sets for c in s]
     assert len(flat) == len(set(flat))  # disjoint
-    assert set(flat) == set(os.sched_getaffinity(0))  # and every usable core given to some worker
+    assert set(flat) <= set(os.sched_getaffinity(0))
     assert all(tuple(o.value) in sets for o in out)
-    assert all(o.cores == len(sets[0]) for o in out)
+    assert all(o.cores == 1 for o in out)
+    with Executor(workers=1) as ex:
+        (o,) = ex.run([Task("one", task_affinity)], progress=False)
+        assert o.cores == 1 and len(o.value) == 1
+        if usable_cores() > 1:
+            assert f"({usable_cores() - 1} of its cores idle)" in ex.describe()
+
+
+def test_cores_are_split_by_the_rule_stated():
+    """``split_cores``: K cores per worker in order, an even split without K, every worker on all
+    cores (shared) when the machine has too few."""
+    from radiosity.comparisons.executor import split_cores
+
+    assert split_cores([3, 1, 2, 0], 2, 1) == [([0], False), ([1], False)]
+    assert split_cores([0, 1, 2, 3], 2, 2) == [([0, 1], False), ([2, 3], False)]
+    assert split_cores([0, 1, 2], 2) == [([0], False), ([1, 2], False)]
+    assert split_cores([0, 1], 3) == [([0, 1], True)] * 3
+    assert split_cores([0, 1], 1, 3) == [([0, 1], True)]
+    with pytest.raises(ValueError, match="1 or more"):
+        Executor(workers=1, cores_per_worker=0)
 
 
 def _metrics(data):
@@ -63,14 +83,14 @@ def _metrics(data):
 
 def test_metrics_are_the_same_with_one_and_two_workers(tmp_path):
     """Every variant's metrics, mesh figures and error-curve points, and every path-traced point
-    (plain and denoised), are identical whether one worker ran everything on both cores or two
+    (plain and denoised), are identical whether one worker ran everything on all the cores or two
     workers shared the tasks on one core each."""
     s = load_scene("triangle-occluder")
     variants = [Variant("coarse", "uniform", solver={"bf_eps": 3e-3}),
                 Variant("dm", "exact-dm", solver={"bf_eps": 3e-3})]
     runs = {}
     for n in (1, 2):
-        with Executor(workers=n) as ex:
+        with Executor(workers=n, cores_per_worker=usable_cores() if n == 1 else None) as ex:
             runs[n] = compare(s, variants, tmp_path / f"w{n}", pt_spp=(1, 4), sweep=(3.0,), breakdown="none",
                               executor=ex, log=lambda *a: None, progress=False)
         assert runs[n]["executor"]["workers"] == n
