@@ -27,6 +27,12 @@ from the receiver, the shadows of two occluders that are not coplanar overlap (i
 where the table's edges cross the window's blue image); there the mesh lacks those curved
 discontinuities. Edges of one plane (a window's frame and its mullions) give no EEE event.
 
+Only the features of the surfaces in the shaft of the emitter and the receiver can make a
+wedge that reaches the receiver (a line of sight joins a point of the emitter to one of the
+receiver, so it lies in the two polygons' convex hull), and only those surfaces can hide one;
+they are found by a query of the surfaces' hierarchy (:func:`radiosity.shafts.shaft_surfaces`),
+not by testing every occluder.
+
 Visibility of a wedge
 ---------------------
 A point ``x`` of a segment is an event only if the line of sight from ``x`` to the emitter
@@ -53,6 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import geometry as geo
+from .shafts import shaft_surfaces
 from .tolerances import tol
 
 #: wedges processed at once in the visibility pass
@@ -129,6 +136,17 @@ class _Features:
     #: per vertex: (j, 3, 3) float, per face holding it: its normal, the directions of its next
     #: and of its previous contour edge
     vert_faces: list
+    #: per surface of the scene: (i,) int, the edges of its contours (empty for a skipped one)
+    surf_edges: list
+    #: per surface of the scene: (i,) int, the vertices of its contours
+    surf_verts: list
+
+    def of_surfaces(self, surfaces):
+        """The edges and the vertices of ``surfaces``, each once, sorted: ``-> (edges, verts)``."""
+        if len(surfaces) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        return (np.unique(np.concatenate([self.surf_edges[k] for k in surfaces])),
+                np.unique(np.concatenate([self.surf_verts[k] for k in surfaces])))
 
     def vert_dirs(self, k):
         """Unit directions of the edges at vertex ``k``, ``(2 j, 3)``."""
@@ -145,6 +163,7 @@ def _features(scene, skip):
 
     ekeys, edges, inward = {}, [], []
     vkeys, verts, vfaces = {}, [], []
+    surf_e, surf_v = [[] for _ in scene.surfaces], [[] for _ in scene.surfaces]
     for k, s in enumerate(scene.surfaces):
         if k in skip:
             continue
@@ -158,6 +177,7 @@ def _features(scene, skip):
                     ekeys[ek] = len(edges)
                     edges.append((a, b))
                     inward.append([])
+                surf_e[k].append(ekeys[ek])
                 d = b - a
                 into = np.cross(s.normal, d)  # the face lies left of its counter-clockwise edges
                 inward[ekeys[ek]].append(into / np.linalg.norm(into))
@@ -165,18 +185,23 @@ def _features(scene, skip):
                     vkeys[ka] = len(verts)
                     verts.append(a)
                     vfaces.append([])
+                surf_v[k].append(vkeys[ka])
                 dn, dp = b - a, c[i - 1] - a
                 vfaces[vkeys[ka]].append((s.normal, dn / np.linalg.norm(dn), dp / np.linalg.norm(dp)))
     return _Features(np.array(edges).reshape(-1, 2, 3), [np.array(x).reshape(-1, 3) for x in inward],
-                     np.array(verts).reshape(-1, 3), [np.array(x).reshape(-1, 3, 3) for x in vfaces])
+                     np.array(verts).reshape(-1, 3), [np.array(x).reshape(-1, 3, 3) for x in vfaces],
+                     [np.array(x, dtype=np.int64) for x in surf_e], [np.array(x, dtype=np.int64) for x in surf_v])
 
 
-def _parallel(d, dirs):
-    """Whether direction ``d`` is parallel to one of ``dirs`` ``(j, 3)``."""
-    if len(dirs) == 0:
-        return False
+def _parallel(d, dirs, owner, n):
+    """Which of ``n`` sets of unit directions hold one parallel to ``d``, ``-> (n,) bool``.
+
+    ``dirs`` ``(j, 3)`` are the directions of all sets, ``owner`` ``(j,)`` the set of each."""
     d = d / np.linalg.norm(d)
-    return bool((np.linalg.norm(np.cross(dirs, d), axis=1) < 1e-9).any())
+    hit = np.linalg.norm(np.cross(dirs, d), axis=1) < 1e-9
+    out = np.zeros(n, bool)
+    out[owner[hit]] = True
+    return out
 
 
 def _clip_params(f0, f1, lo, hi):
@@ -193,8 +218,9 @@ def _clip_params(f0, f1, lo, hi):
     return lo, hi
 
 
-def _wedges(scene, e, eps):
-    """Unresolved VE and EV wedges of emitter ``e`` on every receiver.
+def _wedges(scene, e, eps, cull=True):
+    """Unresolved VE and EV wedges of emitter ``e`` on every receiver, from the features of the
+    surfaces in each receiver's shaft (``cull``; else of every surface).
 
     Returns a dict of arrays: ``receiver``, ``x0``, ``x1`` (segment on the receiver plane),
     ``apex``, ``q0``, ``q1`` (the emitter side: ``q0 = q1 = apex`` for VE), ``degree``, ``kind``.
@@ -212,18 +238,32 @@ def _wedges(scene, e, eps):
     feat = _features(scene, {e})
     o_edges, o_verts = feat.edges, feat.verts
     # D1: the wedge's plane holds an emitter edge and an occluder edge (they are parallel)
-    par_ve = np.array([[_parallel(b - a, d) for a, b in o_edges] for d in e_dirs]).reshape(len(ev), len(o_edges))
-    par_ev = np.array([[_parallel(q1 - q0, feat.vert_dirs(k)) for k in range(len(o_verts))]
-                       for q0, q1 in e_edges]).reshape(len(e_edges), len(o_verts))
-    out = []
+    od = o_edges[:, 1] - o_edges[:, 0]
+    od = od / np.maximum(np.linalg.norm(od, axis=1), 1e-300)[:, None]
+    idx = np.arange(len(od))
+    par_ve = np.array([_parallel(dd[0], od, idx, len(od)) | _parallel(dd[1], od, idx, len(od))
+                       for dd in e_dirs]).reshape(len(ev), len(od))
+    vd = [feat.vert_dirs(k) for k in range(len(o_verts))]
+    v_own = np.repeat(np.arange(len(vd)), [len(x) for x in vd])
+    vd = np.concatenate(vd) if vd else np.zeros((0, 3))
+    par_ev = np.array([_parallel(q1 - q0, vd, v_own, len(o_verts)) for q0, q1 in e_edges]).reshape(
+        len(e_edges), len(o_verts))
+    out, shafts = [], {}
     for r, rs in enumerate(scene.surfaces):
         if r == e:
             continue
         nr, orr = rs.normal, rs.outer[0]
-        # -- VE: emitter vertex x occluder edge
         hv = (ev - orr) @ nr  # (V,)
-        if len(o_edges) and (hv > eps).any():
-            iv, ie = np.nonzero((hv[:, None] > eps) & np.ones((1, len(o_edges)), bool))
+        if not (hv > eps).any():
+            continue  # the emitter lies behind the receiver's plane: no wedge reaches it
+        # the occluders in the shaft of the receiver and the emitter (every line of sight lies in it)
+        shafts[r] = shaft_surfaces(scene, r, e, eps) if cull else \
+            np.setdiff1d(np.arange(len(scene.surfaces)), [r, e])
+        ce, cv = feat.of_surfaces(shafts[r])
+        # -- VE: emitter vertex x occluder edge
+        if len(ce):
+            iv, ie = np.nonzero((hv[:, None] > eps) & np.ones((1, len(ce)), bool))
+            ie = ce[ie]
             v = ev[iv]
             a, b = o_edges[ie, 0], o_edges[ie, 1]
             ha, hb = (a - orr) @ nr, (b - orr) @ nr
@@ -243,16 +283,17 @@ def _wedges(scene, e, eps):
                 out.append(dict(receiver=np.full(len(v), r), x0=x0, x1=x1, apex=v, q0=v, q1=v, degree=deg,
                                 kind=np.full(len(v), "VE"), feature=ie_))
         # -- EV: emitter edge x occluder vertex
-        if len(o_verts):
-            hw = (o_verts - orr) @ nr
-            fw = (o_verts - oe) @ ne
+        if len(cv):
+            hw = (o_verts[cv] - orr) @ nr
+            fw = (o_verts[cv] - oe) @ ne
             okw = (hw > eps) & (fw > eps)
             if okw.any():
                 ie, iw = np.nonzero(np.ones((len(e_edges), 1), bool) & okw[None, :])
+                hw, iw = hw[iw], cv[iw]
                 q0, q1 = e_edges[ie, 0], e_edges[ie, 1]
                 w = o_verts[iw]
                 hq0, hq1 = (q0 - orr) @ nr, (q1 - orr) @ nr
-                lo, hi = _clip_params(hq0 - hw[iw] - eps, hq1 - hw[iw] - eps, np.zeros(len(ie)), np.ones(len(ie)))
+                lo, hi = _clip_params(hq0 - hw - eps, hq1 - hw - eps, np.zeros(len(ie)), np.ones(len(ie)))
                 ok = hi - lo > 1e-12
                 if ok.any():
                     q0, q1, w, lo, hi, iw_, ie_ = q0[ok], q1[ok], w[ok], lo[ok], hi[ok], iw[ok], ie[ok]
@@ -266,8 +307,8 @@ def _wedges(scene, e, eps):
                     out.append(dict(receiver=np.full(len(w), r), x0=x0, x1=x1, apex=w, q0=qa, q1=qb, degree=deg,
                                     kind=np.full(len(w), "EV"), feature=iw_))
     if not out:
-        return None, feat
-    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}, feat
+        return None, feat, shafts
+    return {k: np.concatenate([o[k] for o in out]) for k in out[0]}, feat, shafts
 
 
 # ----------------------------------------------------------------------------
@@ -337,8 +378,12 @@ def _central_t(c, X0, X1):
     return num / np.where(np.abs(den) > 1e-300, den, 1e-300)
 
 
-def _blocked_intervals(wd, e, pieces, eps):
+def _blocked_intervals(wd, pieces, shafts, eps):
     """Parameter intervals of each wedge's receiver segment whose lines of sight another polygon hides.
+
+    Only the pieces of the surfaces in the wedge's shaft (``shafts``: receiver -> surfaces, of
+    :func:`_wedges`) are tested: a line of sight joins a point of the emitter to one of the
+    receiver, so it lies in their convex hull.
 
     Returns
     -------
@@ -347,92 +392,111 @@ def _blocked_intervals(wd, e, pieces, eps):
     P, _, owner, pn = pieces
     A = wd["apex"]
     x0, x1, q0, q1 = wd["x0"], wd["x1"], wd["q0"], wd["q1"]
-    W = len(A)
     N = np.cross(x0 - A, x1 - A)
     nn = np.linalg.norm(N, axis=1)
     N = N / np.maximum(nn, 1e-300)[:, None]
     pts = np.stack([A, x0, x1, q0, q1], axis=1)
     wlo, whi = pts.min(axis=1) - eps, pts.max(axis=1) + eps
     plo, phi = P.min(axis=1), P.max(axis=1)
+    top = max([int(owner.max())] + [int(sh.max()) for sh in shafts.values() if len(sh)])
+    first = np.searchsorted(owner, np.arange(top + 2))  # the pieces of surface k: first[k]:first[k + 1]
     out_w, out_t0, out_t1 = [], [], []
-    for s0 in range(0, W, CHUNK):
-        sl = slice(s0, min(W, s0 + CHUNK))
-        cand = np.all(wlo[sl, None] <= phi[None], axis=2) & np.all(whi[sl, None] >= plo[None], axis=2)
-        cand &= (owner[None, :] != wd["receiver"][sl, None]) & (owner[None, :] != e)
-        wi, pi = np.nonzero(cand)
-        wi = wi + s0
-        if len(wi) == 0:
+    for r in np.unique(wd["receiver"]):
+        mine = np.nonzero(wd["receiver"] == r)[0]
+        sh = shafts[int(r)]
+        pc = np.concatenate([np.arange(first[k], first[k + 1]) for k in sh]) if len(sh) else np.zeros(0, np.int64)
+        if len(pc) == 0:
             continue
-        # signed distances of the piece's vertices to the wedge plane
-        d = np.einsum("mvk,mk->mv", P[pi] - A[wi][:, None, :], N[wi])
-        cross = (d.max(axis=1) > eps) & (d.min(axis=1) < -eps)
-        wi, pi, d = wi[cross], pi[cross], d[cross]
-        if len(wi) == 0:
-            continue
-        # the chord: crossings of edges with a strict sign change, and vertices on the plane
-        verts = P[pi]
-        dn = np.roll(d, -1, axis=1)
-        vn = np.roll(verts, -1, axis=1)
-        strict = ((d > eps) & (dn < -eps)) | ((d < -eps) & (dn > eps))
-        tt = np.where(strict, d / np.where(strict, d - dn, 1.0), 0.0)
-        cp = verts + tt[..., None] * (vn - verts)
-        onp = np.abs(d) <= eps
-        cand_pts = np.concatenate([cp, verts], axis=1)
-        cand_ok = np.concatenate([strict, onp], axis=1)
-        L = np.cross(N[wi], pn[pi])
-        L = L / np.maximum(np.linalg.norm(L, axis=1), 1e-300)[:, None]
-        proj = np.einsum("mvk,mk->mv", cand_pts - A[wi][:, None, :], L)
-        pmin = np.where(cand_ok, proj, np.inf).min(axis=1)
-        pmax = np.where(cand_ok, proj, -np.inf).max(axis=1)
-        okc = pmax - pmin > 2 * eps
-        wi, pi, pmin, pmax, L = wi[okc], pi[okc], pmin[okc], pmax[okc], L[okc]
-        if len(wi) == 0:
-            continue
-        # chord points in the wedge's 2D frame (origin at the apex): shortened by eps at both ends
-        base = cand_pts[okc]  # any point of the chord line: the one of the smallest projection
-        pr = proj[okc]
-        ref = np.take_along_axis(base, np.argmin(np.where(cand_ok[okc], pr, np.inf), axis=1)[:, None, None]
-                                 .repeat(3, -1), axis=1)[:, 0]
-        refp = np.einsum("mk,mk->m", ref - A[wi], L)
-        c0 = ref + ((pmin + eps) - refp)[:, None] * L
-        c1 = ref + ((pmax - eps) - refp)[:, None] * L
-        u = x0[wi] - A[wi]
-        u = u / np.maximum(np.linalg.norm(u, axis=1), 1e-300)[:, None]
-        vax = np.cross(N[wi], u)
-        Aw = A[wi]
-        C0, C1 = _frame2(c0, Aw, u, vax), _frame2(c1, Aw, u, vax)
-        X0, X1 = _frame2(x0[wi], Aw, u, vax), _frame2(x1[wi], Aw, u, vax)
-        tris = [(X0, X1)]
-        ev = wd["kind"][wi] == "EV"
-        if ev.any():
-            tris.append((_frame2(q0[wi], Aw, u, vax), _frame2(q1[wi], Aw, u, vax)))
-        for k, (T1, T2) in enumerate(tris):
-            # clip the chord to the triangle (origin, T1, T2)
-            lo, hi = np.zeros(len(wi)), np.ones(len(wi))
-            orient = np.sign(T1[:, 0] * T2[:, 1] - T1[:, 1] * T2[:, 0])
-            for pa, pb in ((np.zeros_like(T1), T1), (T1, T2), (T2, np.zeros_like(T1))):
-                ed = pb - pa
-                nin = np.stack([-ed[:, 1], ed[:, 0]], axis=1) * orient[:, None]
-                f0 = np.einsum("mk,mk->m", C0 - pa, nin)
-                f1 = np.einsum("mk,mk->m", C1 - pa, nin)
-                lo, hi = _clip_params(f0, f1, lo, hi)
-            ok = (hi > lo) & (orient != 0)
-            if k == 1:
-                ok &= ev
-            if not ok.any():
+        for s0 in range(0, len(mine), CHUNK):
+            wsl = mine[s0:s0 + CHUNK]
+            cand = np.all(wlo[wsl, None] <= phi[None, pc], axis=2) & np.all(whi[wsl, None] >= plo[None, pc], axis=2)
+            wi, pi = np.nonzero(cand)
+            if len(wi) == 0:
                 continue
-            D = C1 - C0
-            lo, hi = np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
-            ta = _central_t(C0 + lo[:, None] * D, X0, X1)
-            tb = _central_t(C0 + hi[:, None] * D, X0, X1)
-            lo_t, hi_t = np.clip(np.minimum(ta, tb), 0, 1), np.clip(np.maximum(ta, tb), 0, 1)
-            ok &= hi_t > lo_t
-            out_w.append(wi[ok])
-            out_t0.append(lo_t[ok])
-            out_t1.append(hi_t[ok])
+            w_, t0_, t1_ = _chord_intervals(wd, P, pn, N, wsl[wi], pc[pi], eps)
+            out_w += w_
+            out_t0 += t0_
+            out_t1 += t1_
     if not out_w:
         return np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
     return np.concatenate(out_w), np.concatenate(out_t0), np.concatenate(out_t1)
+
+
+def _chord_intervals(wd, P, pn, N, wi, pi, eps):
+    """The intervals of :func:`_blocked_intervals` for the wedge and piece pairs ``(wi, pi)``:
+    the chord of the piece in the wedge's plane, clipped to the wedge's triangles and seen from
+    its apex on the receiver segment: ``-> (wedges, t0s, t1s)`` lists of arrays."""
+    A = wd["apex"]
+    x0, x1, q0, q1 = wd["x0"], wd["x1"], wd["q0"], wd["q1"]
+    out_w, out_t0, out_t1 = [], [], []
+    # signed distances of the piece's vertices to the wedge plane
+    d = np.einsum("mvk,mk->mv", P[pi] - A[wi][:, None, :], N[wi])
+    cross = (d.max(axis=1) > eps) & (d.min(axis=1) < -eps)
+    wi, pi, d = wi[cross], pi[cross], d[cross]
+    if len(wi) == 0:
+        return out_w, out_t0, out_t1
+    # the chord: crossings of edges with a strict sign change, and vertices on the plane
+    verts = P[pi]
+    dn = np.roll(d, -1, axis=1)
+    vn = np.roll(verts, -1, axis=1)
+    strict = ((d > eps) & (dn < -eps)) | ((d < -eps) & (dn > eps))
+    tt = np.where(strict, d / np.where(strict, d - dn, 1.0), 0.0)
+    cp = verts + tt[..., None] * (vn - verts)
+    onp = np.abs(d) <= eps
+    cand_pts = np.concatenate([cp, verts], axis=1)
+    cand_ok = np.concatenate([strict, onp], axis=1)
+    L = np.cross(N[wi], pn[pi])
+    L = L / np.maximum(np.linalg.norm(L, axis=1), 1e-300)[:, None]
+    proj = np.einsum("mvk,mk->mv", cand_pts - A[wi][:, None, :], L)
+    pmin = np.where(cand_ok, proj, np.inf).min(axis=1)
+    pmax = np.where(cand_ok, proj, -np.inf).max(axis=1)
+    okc = pmax - pmin > 2 * eps
+    wi, pi, pmin, pmax, L = wi[okc], pi[okc], pmin[okc], pmax[okc], L[okc]
+    if len(wi) == 0:
+        return out_w, out_t0, out_t1
+    # chord points in the wedge's 2D frame (origin at the apex): shortened by eps at both ends
+    base = cand_pts[okc]  # any point of the chord line: the one of the smallest projection
+    pr = proj[okc]
+    ref = np.take_along_axis(base, np.argmin(np.where(cand_ok[okc], pr, np.inf), axis=1)[:, None, None]
+                             .repeat(3, -1), axis=1)[:, 0]
+    refp = np.einsum("mk,mk->m", ref - A[wi], L)
+    c0 = ref + ((pmin + eps) - refp)[:, None] * L
+    c1 = ref + ((pmax - eps) - refp)[:, None] * L
+    u = x0[wi] - A[wi]
+    u = u / np.maximum(np.linalg.norm(u, axis=1), 1e-300)[:, None]
+    vax = np.cross(N[wi], u)
+    Aw = A[wi]
+    C0, C1 = _frame2(c0, Aw, u, vax), _frame2(c1, Aw, u, vax)
+    X0, X1 = _frame2(x0[wi], Aw, u, vax), _frame2(x1[wi], Aw, u, vax)
+    tris = [(X0, X1)]
+    ev = wd["kind"][wi] == "EV"
+    if ev.any():
+        tris.append((_frame2(q0[wi], Aw, u, vax), _frame2(q1[wi], Aw, u, vax)))
+    for k, (T1, T2) in enumerate(tris):
+        # clip the chord to the triangle (origin, T1, T2)
+        lo, hi = np.zeros(len(wi)), np.ones(len(wi))
+        orient = np.sign(T1[:, 0] * T2[:, 1] - T1[:, 1] * T2[:, 0])
+        for pa, pb in ((np.zeros_like(T1), T1), (T1, T2), (T2, np.zeros_like(T1))):
+            ed = pb - pa
+            nin = np.stack([-ed[:, 1], ed[:, 0]], axis=1) * orient[:, None]
+            f0 = np.einsum("mk,mk->m", C0 - pa, nin)
+            f1 = np.einsum("mk,mk->m", C1 - pa, nin)
+            lo, hi = _clip_params(f0, f1, lo, hi)
+        ok = (hi > lo) & (orient != 0)
+        if k == 1:
+            ok &= ev
+        if not ok.any():
+            continue
+        D = C1 - C0
+        lo, hi = np.where(ok, lo, 0.0), np.where(ok, hi, 0.0)
+        ta = _central_t(C0 + lo[:, None] * D, X0, X1)
+        tb = _central_t(C0 + hi[:, None] * D, X0, X1)
+        lo_t, hi_t = np.clip(np.minimum(ta, tb), 0, 1), np.clip(np.maximum(ta, tb), 0, 1)
+        ok &= hi_t > lo_t
+        out_w.append(wi[ok])
+        out_t0.append(lo_t[ok])
+        out_t1.append(hi_t[ok])
+    return out_w, out_t0, out_t1
 
 
 def _wedge_t(wd, idx, dirs):
@@ -547,7 +611,7 @@ def _on_outline(surface, segs3, eps):
     return out.any(axis=1)
 
 
-def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
+def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=True):
     """Discontinuity segments of the emitters' VE and EV wedges on every surface, plus the
     contact lines (D0).
 
@@ -560,6 +624,10 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
         segments of each occluder alone).
     stats : dict, optional
         Filled with ``wedges`` (on some receiver), ``hidden_length_fraction``.
+    cull : bool
+        Take the occluders of each emitter and receiver from their shaft, by a query of the
+        surfaces' hierarchy (:func:`radiosity.shafts.shaft_surfaces`; default); off, every surface
+        (the same segments, in time quadratic in the surfaces).
 
     Returns
     -------
@@ -575,7 +643,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
     parts = []
     n_wedges, len_before, len_after = 0, 0.0, 0.0
     for e in emitters:
-        wd, feat = _wedges(scene, e, eps)
+        wd, feat, shafts = _wedges(scene, e, eps, cull)
         if wd is None:
             continue
         # keep the part of each segment over its receiver (the hull of its parts over the pieces)
@@ -598,7 +666,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None):
         W = len(wd["receiver"])
         n_wedges += W
         if resolve:
-            bw, b0, b1 = _blocked_intervals(wd, e, pieces, eps)
+            bw, b0, b1 = _blocked_intervals(wd, pieces, shafts, eps)
             iw, i0, i1 = _crossing_intervals(wd, feat, eps)
             bw, b0, b1 = np.concatenate([bw, iw]), np.concatenate([b0, i0]), np.concatenate([b1, i1])
             vw, va, vb = _free_intervals(W, bw, b0, b1)

@@ -48,6 +48,27 @@ def test_contact_lines_of_boxes_on_a_floor_are_their_bottom_edges():
         np.testing.assert_array_equal(lines[k], _brute_contacts(scene, k, eps))
 
 
+def test_critical_segments_from_the_shafts_equal_those_from_every_occluder():
+    """The exact mesher's critical segments, with each emitter's occluders on each receiver taken
+    from their shaft by the hierarchy's query, are those of the test of every occluder, in the
+    same order, bit for bit (16 boxes in a room with a ceiling light, 87 polygons); the query
+    leaves most surfaces out of most shafts."""
+    from radiosity.discontinuities import critical_segments
+    from radiosity.shafts import shaft_surfaces
+
+    scene = parse_scene(room_with_boxes(16), "room.toml")
+    st_cull, st_all = {}, {}
+    culled = critical_segments(scene, stats=st_cull)
+    every = critical_segments(scene, stats=st_all, cull=False)
+    assert len(culled.a) > 500 and st_cull == st_all
+    for f in ("receiver", "a", "b", "degree", "kind", "emitter"):
+        np.testing.assert_array_equal(getattr(culled, f), getattr(every, f))
+    np.testing.assert_array_equal(np.isnan(culled.apex), np.isnan(every.apex))
+    (e,) = scene.emitters
+    sizes = [len(shaft_surfaces(scene, r, e)) for r in range(len(scene.surfaces)) if r != e]
+    assert np.median(sizes) < 0.5 * len(scene.surfaces)
+
+
 @pytest.mark.parametrize("flip", [False, True])
 def test_an_overlap_is_found_whichever_of_the_two_starts_first(flip):
     """Two coplanar same-facing squares overlapping by a quarter, among many apart: refused, whether
