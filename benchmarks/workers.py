@@ -1,9 +1,10 @@
 """Parallel benchmark: ``radiosity compare`` with 1 worker, then with N, in one run.
 
-    .venv/bin/python benchmarks/workers.py [--scene vega-room] [--workers 1,2] [--repeat 2] [--out DIR]
+    .venv/bin/python benchmarks/workers.py [--scene vega-room] [--workers 1,2,1x2] [--repeat 2] [--out DIR]
         [compare flags ...]
 
-Each worker count runs ``radiosity compare SCENE --workers N`` in its own process, into a fresh
+Each worker count runs ``radiosity compare SCENE --workers N`` in its own process (``NxK``: N
+workers of K cores each, ``--cores-per-worker K``; by default a worker has one core), into a fresh
 output folder (so no earlier report orders the tasks); the counts alternate (1, 2, 1, 2, ...)
 ``--repeat`` times, and each count is timed by its fastest run (a busy machine only slows a run
 down). Prints every run's wall time, each count's best and its ratio to the first count's best,
@@ -38,11 +39,12 @@ def metrics_of(report):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", default="vega-room")
-    ap.add_argument("--workers", default="1,2", help="worker counts, in order (default 1,2)")
+    ap.add_argument("--workers", default="1,2",
+                    help="worker counts, in order, each N or NxK for N workers of K cores (default 1,2)")
     ap.add_argument("--repeat", type=int, default=2, help="runs per worker count, alternating (default 2)")
     ap.add_argument("--out", type=Path, default=Path("out") / "bench-workers")
     args, rest = ap.parse_known_args(argv)
-    counts = [int(x) for x in args.workers.split(",")]
+    counts = [x.strip() for x in args.workers.split(",")]
     exe = [sys.executable, "-m", "radiosity"]
     env = dict(os.environ, RADIOSITY_PROGRESS="0")
     runs = []
@@ -50,8 +52,9 @@ def main(argv=None):
         for n in counts:
             out = args.out / f"workers-{n}"
             shutil.rmtree(out, ignore_errors=True)
+            flags = ["--workers", n.split("x")[0]] + (["--cores-per-worker", n.split("x")[1]] if "x" in n else [])
             t0 = time.perf_counter()
-            proc = subprocess.run(exe + ["compare", args.scene, "--workers", str(n), "--out", str(out), *rest],
+            proc = subprocess.run(exe + ["compare", args.scene, *flags, "--out", str(out), *rest],
                                   env=env, capture_output=True, text=True)
             wall = time.perf_counter() - t0
             if proc.returncode not in (0, 1):
