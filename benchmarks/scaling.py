@@ -1,12 +1,15 @@
 """Scaling benchmark: time, peak memory and links against polygon count.
 
     .venv/bin/python benchmarks/scaling.py [--boxes 4,16,64,...] [--mesher uniform] [--timeout S]
-        [--clustering auto|on|off] [--json PATH]
+        [--clustering auto|on|off] [--layout dense|spread] [--json PATH]
     .venv/bin/python benchmarks/scaling.py --studio [--meshers exact-dm,approx-dm-quality]
 
 The scene: a 10 m x 3 m x 10 m room lit by one 1 m square ceiling light, with ``n`` boxes
 (five faces each: they stand on the floor) in a jittered grid on its floor, so a scene has
-``7 + 5 n`` polygons. Each size runs in its own process (``--one N``) at default settings
+``7 + 5 n`` polygons. ``--layout spread`` makes the room grow with its boxes instead (1 m of
+side per box of a row, at least 10 m; one ceiling light per 10 m square), so that the boxes'
+spacing stays the same: a scene that grows in extent rather than in density (``6 + t^2 + 5 n``
+polygons for ``t^2`` lights). Each size runs in its own process (``--one N``) at default settings
 through the whole pipeline (mesh, solve, quadratic display, render at 128 x 128), under a
 wall-clock limit; the sizes go up until one is refused (the solver's up-front memory check),
 runs out of time, or is killed. Prints one row per size (element links and cluster links, both
@@ -55,13 +58,29 @@ def ceiling_light(name, cx, cz, h, Y):
         [cx + h, Y - 1, cz - h], [cx + h, Y - 1, cz + h], [cx - h, Y - 1, cz + h], [cx - h, Y - 1, cz - h]]}
 
 
-def room_with_boxes(n, seed=0):
-    """The scene data (for :func:`radiosity.scene.parse_scene`) of the room with ``n`` boxes."""
+#: the room side per box of the ``spread`` layout, and the side of the floor area each light serves
+SPREAD_CELL, LIGHT_TILE = 1000.0, 10000.0
+
+
+def room_with_boxes(n, seed=0, layout="dense"):
+    """The scene data (for :func:`radiosity.scene.parse_scene`) of the room with ``n`` boxes.
+
+    ``dense``: the 10 m room with one light, whatever ``n`` (the boxes' spacing shrinks as their
+    number grows); ``spread``: the room grows with its boxes (sides of ``SPREAD_CELL`` per box
+    of a row, at least 10 m), so their spacing and the near field of each stay the same, with a
+    ceiling light at the centre of every ``LIGHT_TILE`` square of the ceiling.
+    """
     rng = np.random.default_rng(seed)
-    X, Y, Z = ROOM
-    polys = walls(X, Y, Z) + [ceiling_light("light", X / 2, X / 2, 500.0, Y)]
-    boxes = []
     g = max(1, math.ceil(math.sqrt(n)))
+    X, Y, Z = ROOM
+    if layout == "spread":
+        X = Z = max(ROOM[0], g * SPREAD_CELL)
+    elif layout != "dense":
+        raise ValueError(f"layout must be dense or spread, not {layout!r}")
+    t = max(1, round(X / LIGHT_TILE)) if layout == "spread" else 1
+    polys = walls(X, Y, Z) + [ceiling_light("light" if t == 1 else f"light{i}_{j}", (i + 0.5) * X / t,
+                                            (j + 0.5) * Z / t, 500.0, Y) for i in range(t) for j in range(t)]
+    boxes = []
     cell = 0.9 * X / g
     for k in range(n):
         i, j = divmod(k, g)
@@ -110,7 +129,7 @@ def one_studio(mesher):
                       "peak_mb": round(meter.stats().run_peak_rss_mb)}), flush=True)
 
 
-def one(n, mesher, clustering="auto"):
+def one(n, mesher, clustering="auto", layout="dense"):
     """Run one size; prints one JSON line."""
     from radiosity.limits import SizeError
     from radiosity.pipeline import run
@@ -120,7 +139,7 @@ def one(n, mesher, clustering="auto"):
 
     meter = MemoryMeter()
     t0 = time.perf_counter()
-    scene = parse_scene(room_with_boxes(n), f"room-{n}-boxes.toml")
+    scene = parse_scene(room_with_boxes(n, layout=layout), f"room-{n}-boxes.toml")
     t_load = time.perf_counter() - t0
     row = {"boxes": n, "polygons": len(scene.surfaces), "load_s": round(t_load, 2)}
     try:
@@ -149,6 +168,8 @@ def main():
     ap.add_argument("--mesher", default="uniform")
     ap.add_argument("--timeout", type=float, default=300.0)
     ap.add_argument("--clustering", default="auto", choices=("auto", "on", "off"))
+    ap.add_argument("--layout", default="dense", choices=("dense", "spread"),
+                    help="dense: the 10 m room whatever the boxes; spread: the room grows with them")
     ap.add_argument("--json", default=None)
     ap.add_argument("--studio", action="store_true", help="the studio with each of --meshers")
     ap.add_argument("--meshers", default="exact-dm,approx-dm-quality")
@@ -156,7 +177,7 @@ def main():
     ap.add_argument("--one-studio", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one is not None:
-        one(args.one, args.mesher, args.clustering)
+        one(args.one, args.mesher, args.clustering, args.layout)
         return
     if args.one_studio is not None:
         one_studio(args.one_studio)
@@ -178,15 +199,16 @@ def main():
     print(f"{'boxes':>6} {'polygons':>8} {'elements':>9} {'links':>10} {'cluster':>9} {'B/link':>6} {'time s':>8} "
           f"{'peak MB':>8}  status")
     for n in (int(x) for x in args.boxes.split(",")):
-        cmd = [sys.executable, __file__, "--one", str(n), "--mesher", args.mesher, "--clustering", args.clustering]
+        cmd = [sys.executable, __file__, "--one", str(n), "--mesher", args.mesher, "--clustering", args.clustering,
+               "--layout", args.layout]
         t0 = time.perf_counter()
         try:
             p = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout)
             lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
             row = json.loads(lines[-1]) if lines else {
-                "boxes": n, "polygons": 7 + 5 * n, "status": f"failed (exit {p.returncode}): {p.stderr.strip()[-200:]}"}
+                "boxes": n, "polygons": None, "status": f"failed (exit {p.returncode}): {p.stderr.strip()[-200:]}"}
         except subprocess.TimeoutExpired:
-            row = {"boxes": n, "polygons": 7 + 5 * n, "status": f"over {args.timeout:.0f} s",
+            row = {"boxes": n, "polygons": None, "status": f"over {args.timeout:.0f} s",
                    "total_s": round(time.perf_counter() - t0, 1)}
         rows.append(row)
         print(f"{row['boxes']:>6} {row['polygons']:>8} {row.get('elements', ''):>9} {row.get('links', ''):>10} "
