@@ -7,9 +7,9 @@
 The scene: a 10 m x 3 m x 10 m room lit by one 1 m square ceiling light, with ``n`` boxes
 (five faces each: they stand on the floor) in a jittered grid on its floor, so a scene has
 ``7 + 5 n`` polygons. ``--layout spread`` makes the room grow with its boxes instead (1 m of
-side per box of a row, at least 10 m; one ceiling light per 10 m square), so that the boxes'
-spacing stays the same: a scene that grows in extent rather than in density (``6 + t^2 + 5 n``
-polygons for ``t^2`` lights). Each size runs in its own process (``--one N``) at default settings
+side per box of a row, at least 10 m; ``t x t`` ceiling lights, ``t`` the side in tens of
+metres, rounded), so that the boxes' spacing stays the same: a scene that grows in extent rather
+than in density (``6 + t^2 + 5 n`` polygons). Each size runs in its own process (``--one N``) at default settings
 through the whole pipeline (mesh, solve, quadratic display, render at 128 x 128), under a
 wall-clock limit; the sizes go up until one is refused (the solver's up-front memory check),
 runs out of time, or is killed. Prints one row per size (element links and cluster links, both
