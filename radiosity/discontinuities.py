@@ -2,7 +2,7 @@
 
 The full discontinuity mesh (Heckbert 1992; Lischinski, Tampieri and Greenberg 1992) is built
 from these segments by the ``exact-dm`` mesher (:mod:`radiosity.meshers.exact_dm`); the
-display keeps contact lines (:func:`contact_segments`) sharp.
+display keeps contact lines (:func:`radiosity.contacts.contact_segments`) sharp.
 
 Critical surfaces
 -----------------
@@ -46,7 +46,7 @@ What is left of the segment is kept.
 Degree
 ------
 ``0`` where an occluder touches the receiver (its edges lying on the receiver, the contact
-lines of :func:`contact_segments`), ``1`` where the wedge's plane holds an
+lines of :func:`radiosity.contacts.contact_segments`), ``1`` where the wedge's plane holds an
 emitter edge and an occluder edge (parallel edges: the illumination's derivative jumps), ``2``
 otherwise (the second derivative jumps).
 """
@@ -59,6 +59,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import geometry as geo
+from .contacts import interior_contact_segments
 from .shafts import shaft_surfaces
 from .tolerances import tol
 
@@ -595,22 +596,6 @@ def _free_intervals(W, wedge, t0, t1):
 # All segments of a scene
 # ----------------------------------------------------------------------------
 
-def _on_outline(surface, segs3, eps):
-    """Which 3D segments ``(m, 2, 3)`` run along an edge of the surface's contours, ``-> (m,) bool``."""
-    c2 = [geo.to_2d(c, surface.frame) for c in [surface.outer] + list(surface.holes)]
-    a = np.concatenate(c2)
-    b = np.concatenate([np.roll(c, -1, axis=0) for c in c2])
-    p = geo.to_2d(segs3.reshape(-1, 3), surface.frame).reshape(-1, 2, 2)
-    out = np.ones((len(p), len(a)), bool)
-    d = b - a
-    ll = np.maximum((d * d).sum(1), 1e-300)
-    for end in (p[:, 0], p[:, 1], p.mean(axis=1)):
-        t = ((end[:, None] - a[None]) * d[None]).sum(-1) / ll[None]
-        q = a[None] + np.clip(t, 0, 1)[..., None] * d[None]
-        out &= np.linalg.norm(end[:, None] - q, axis=-1) < 100 * eps  # (m, edges): all three on one edge
-    return out.any(axis=1)
-
-
 def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=True):
     """Discontinuity segments of the emitters' VE and EV wedges on every surface, plus the
     contact lines (D0).
@@ -684,9 +669,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=Tr
                               kind=wd["kind"][vw], emitter=np.full(len(vw), e), apex=wd["apex"][vw]))
     # contact lines (those along the receiver's own outline are no discontinuity inside it)
     for r in range(len(scene.surfaces)):
-        cs = contact_segments(scene, r)
-        if len(cs):
-            cs = cs[~_on_outline(scene.surfaces[r], cs, eps)]
+        cs = interior_contact_segments(scene, r)
         if len(cs):
             parts.append(Segments(receiver=np.full(len(cs), r), a=cs[:, 0], b=cs[:, 1],
                                   degree=np.zeros(len(cs), np.int64), kind=np.full(len(cs), "D0"),
@@ -779,75 +762,3 @@ def surface_segments_2d(scene, segs, r):
     if not oa:
         return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64)
     return np.concatenate(oa), np.concatenate(ob), np.concatenate(od)
-
-
-# ----------------------------------------------------------------------------
-# Contact lines
-# ----------------------------------------------------------------------------
-
-def contact_segments(scene, k):
-    """Edges of other surfaces lying on surface ``k`` (an occluder touching it: D0 discontinuities).
-
-    Returns
-    -------
-    (m, 2, 3) float
-        In the order of the other surfaces, then of their contours and edges.
-    """
-    return contact_lines(scene)[k]
-
-
-def interior_contact_segments(scene, k):
-    """:func:`contact_segments` of surface ``k`` less those along its own edges (a neighbour's
-    shared edge: it crosses none of the surface's elements and parts none of them), ``(m, 2, 3)``
-    (found once per scene for all surfaces, cached on it)."""
-    if scene._interior_contacts is None:
-        eps = tol.feature * scene.diagonal
-        out = []
-        for j, cs in enumerate(contact_lines(scene)):
-            out.append(cs[~_on_outline(scene.surfaces[j], cs, eps)] if len(cs) else cs)
-        scene._interior_contacts = out
-    return scene._interior_contacts[k]
-
-
-def contact_lines(scene):
-    """:func:`contact_segments` of every surface, found once per scene (cached on it) through a
-    k-d tree of the edges' midpoints: a surface tests only the edges whose midpoint lies in its
-    bounding sphere, so the search grows as ``n log n`` with the surfaces, not ``n**2``.
-
-    Returns
-    -------
-    list of (m, 2, 3) float, one per surface
-    """
-    if scene._contacts is not None:
-        return scene._contacts
-    from scipy.spatial import cKDTree
-
-    eps = tol.contact * scene.diagonal
-    a, b, owner = [], [], []
-    for j, t in enumerate(scene.surfaces):
-        for c in [t.outer] + list(t.holes):
-            a.append(c)
-            b.append(np.roll(c, -1, axis=0))
-            owner.append(np.full(len(c), j))
-    a, b, owner = np.concatenate(a), np.concatenate(b), np.concatenate(owner)
-    normals = np.array([t.normal for t in scene.surfaces])
-    tree = cKDTree(0.5 * (a + b))
-    out = []
-    for k, s in enumerate(scene.surfaces):
-        pts = np.concatenate([s.outer] + list(s.holes))
-        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
-        radius = float(np.linalg.norm(pts - centre, axis=1).max()) + eps
-        cand = np.sort(np.asarray(tree.query_ball_point(centre, radius), dtype=np.int64))
-        # parallel surfaces touch along no edge of theirs on this one
-        cand = cand[(owner[cand] != k) & (np.abs(np.abs(normals[owner[cand]] @ s.normal) - 1) >= 1e-9)]
-        da, db = (a[cand] - s.outer[0]) @ s.normal, (b[cand] - s.outer[0]) @ s.normal
-        cand = cand[(np.abs(da) < eps) & (np.abs(db) < eps)]
-        if len(cand):
-            mid = geo.to_2d(0.5 * (a[cand] + b[cand]), s.frame)
-            inside = geo.points_in_contour(mid, s.outer_2d())
-            for hh in s.holes_2d():
-                inside &= ~geo.points_in_contour(mid, hh)
-            cand = cand[inside]
-        out.append(np.stack([a[cand], b[cand]], axis=1).reshape(-1, 2, 3))
-    scene._contacts = out
-    return out

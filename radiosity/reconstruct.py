@@ -27,8 +27,8 @@ from scipy.spatial import cKDTree
 
 from . import geometry as geo
 from .collocation import solution_values
+from .contacts import interior_contact_segments
 from .direct import direct_irradiance
-from .discontinuities import interior_contact_segments
 from .formfactor import quadrature
 from .stats import ExactDirectStats, PointStats
 from .tolerances import tol

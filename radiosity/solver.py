@@ -210,7 +210,7 @@ class _Solver:
         self.B = self.E_s[self.h.surface[: self.h.n]].copy()
         self.evaluated = 0
         self._ops_key = self._ops = None  # operators() cache
-        from .discontinuities import contact_segments
+        from .contacts import contact_segments
 
         self.contact_surfaces = [k for k in range(len(scene.surfaces)) if len(contact_segments(scene, k))]
         self._exposure = np.zeros(0)  # exposure() per node, NaN: not known
@@ -388,7 +388,8 @@ class _Solver:
         int
             Leaves subdivided.
         """
-        from .discontinuities import clip_to_convex, interior_contact_segments
+        from .contacts import interior_contact_segments
+        from .discontinuities import clip_to_convex
 
         h, scene = self.h, self.scene
         segs = {k: geo.to_2d(cs.reshape(-1, 3), scene.surfaces[k].frame).reshape(-1, 2, 2)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from radiosity import geometry as geo
-from radiosity.discontinuities import contact_lines
+from radiosity.contacts import contact_lines
 from radiosity.scene import SceneError, parse_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))

@@ -16,7 +16,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import geometry as geo
-from ..discontinuities import clip_to_convex, contact_segments
+from ..contacts import contact_segments
+from ..discontinuities import clip_to_convex
 from ..options import Option
 from ..shadows import check_shadow, cluster_emitters, shadow, simplify
 from ..tolerances import tol
