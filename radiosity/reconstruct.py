@@ -113,6 +113,43 @@ class SurfaceMesh:
         return out
 
 
+def vertices_on_segments(points, seg, r, tree=None):
+    """The segments each point lies on: within ``r`` of the segment's line, its parameter in
+    ``[0, 1]`` (to 1e-9).
+
+    Candidates come from a k-d tree of the points (``tree``, built when not given): those in a
+    ball around each segment's midpoint; the exact test decides. Linear in the points and the
+    segments near them, not their product.
+
+    Parameters
+    ----------
+    points : (U, 2) float
+    seg : (S, 2, 2) float
+
+    Returns
+    -------
+    dict
+        point index -> ``(k,) int`` its segments, ascending (points on none are absent).
+    """
+    tree = cKDTree(points) if tree is None else tree
+    d = seg[:, 1] - seg[:, 0]
+    ll = np.maximum((d * d).sum(1), 1e-300)
+    near = tree.query_ball_point(0.5 * (seg[:, 0] + seg[:, 1]), 0.5 * np.sqrt(ll) * (1 + 1e-6) + r)
+    sv = np.repeat(np.arange(len(seg)), [len(x) for x in near])
+    uv = np.concatenate([np.asarray(x, dtype=np.int64) for x in near]) if len(sv) else np.zeros(0, np.int64)
+    t = ((points[uv] - seg[sv, 0]) * d[sv]).sum(-1) / ll[sv]
+    perp = np.abs((points[uv, 0] - seg[sv, 0, 0]) * d[sv, 1]
+                  - (points[uv, 1] - seg[sv, 0, 1]) * d[sv, 0]) / np.sqrt(ll[sv])
+    ok = (perp < r) & (t > -1e-9) & (t < 1 + 1e-9)
+    uv, sv = uv[ok], sv[ok]
+    order = np.lexsort((sv, uv))
+    uv, sv = uv[order], sv[order]
+    if len(uv) == 0:
+        return {}
+    cut = np.flatnonzero(np.diff(uv)) + 1
+    return dict(zip(uv[np.r_[0, cut]].tolist(), np.split(sv, cut)))
+
+
 def surface_mesh(surface_index, surface, h, leaves, sharp=()):
     """:class:`SurfaceMesh` of a surface's leaves; ``sharp``: contact lines ``(m, 2, 3)`` on it."""
     frame = surface.frame
@@ -184,19 +221,15 @@ def surface_mesh(surface_index, surface, h, leaves, sharp=()):
     if len(sharp):
         seg = geo.to_2d(np.asarray(sharp, dtype=float).reshape(-1, 3), frame).reshape(-1, 2, 2)
         d = seg[:, 1] - seg[:, 0]
-        ll = np.maximum((d * d).sum(1), 1e-300)
-        t = ((uniq2[:, None, :] - seg[None, :, 0]) * d[None]).sum(-1) / ll
-        perp = np.abs((uniq2[:, None, 0] - seg[None, :, 0, 0]) * d[None, :, 1]
-                      - (uniq2[:, None, 1] - seg[None, :, 0, 1]) * d[None, :, 0]) / np.sqrt(ll)
-        on = (perp < 10 * r) & (t > -1e-9) & (t < 1 + 1e-9)  # (U, S)
-        if on.any():
+        on = vertices_on_segments(uniq2, seg, 10 * r, utree)
+        if on:
             cent2 = geo.to_2d(h.centroid[leaves], frame)
             key, first_side = {}, {}
             new3 = list(uniq3)
             for k, lp in enumerate(loops):
                 for i, vid in enumerate(lp):
-                    segs = np.nonzero(on[vid])[0]
-                    if len(segs) == 0:
+                    segs = on.get(vid)
+                    if segs is None:
                         continue
                     c = cent2[k] - seg[segs, 0]
                     side = tuple(np.sign(d[segs, 0] * c[:, 1] - d[segs, 1] * c[:, 0]).astype(int))

@@ -152,3 +152,29 @@ def test_the_quadratic_interpolant_reproduces_a_quadratic_field_exactly():
     # would miss by this much)
     mid = 0.5 * (pts[faces[:, 0]] + pts[faces[:, 1]])
     assert np.abs(f(mid) - 0.5 * (f(pts[faces[:, 0]]) + f(pts[faces[:, 1]]))).max() > 1e-3
+
+
+def test_vertices_on_contact_lines_are_those_of_the_all_pairs_test():
+    """The display's search for the vertices lying on contact lines (a k-d tree of the vertices,
+    a ball per segment) finds exactly the (vertex, segment) pairs of the test of every pair: 3,000
+    points, a third of them placed on 200 random segments (and at their ends), the rest at random."""
+    from radiosity.reconstruct import vertices_on_segments
+
+    rng = np.random.default_rng(7)
+    seg = rng.random((200, 2, 2)) * 100
+    s = rng.integers(0, 200, 1000)
+    t = np.concatenate([rng.random(900), rng.integers(0, 2, 100).astype(float)])
+    on_line = seg[s, 0] + t[:, None] * (seg[s, 1] - seg[s, 0])
+    pts = np.concatenate([on_line + rng.normal(0, 0.01, on_line.shape), rng.random((2000, 2)) * 100])
+    r = 0.05
+    got = vertices_on_segments(pts, seg, r)
+    d = seg[:, 1] - seg[:, 0]
+    ll = (d * d).sum(1)
+    tt = ((pts[:, None, :] - seg[None, :, 0]) * d[None]).sum(-1) / ll
+    perp = np.abs((pts[:, None, 0] - seg[None, :, 0, 0]) * d[None, :, 1]
+                  - (pts[:, None, 1] - seg[None, :, 0, 1]) * d[None, :, 0]) / np.sqrt(ll)
+    brute = (perp < r) & (tt > -1e-9) & (tt < 1 + 1e-9)
+    assert brute.sum() > 900
+    want = {int(i): np.nonzero(brute[i])[0] for i in np.nonzero(brute.any(axis=1))[0]}
+    assert got.keys() == want.keys()
+    assert all(np.array_equal(got[i], want[i]) for i in want)
