@@ -339,6 +339,14 @@ def clip_to_convex(a, b, poly):
     return lo, hi
 
 
+def _by_receiver(receiver):
+    """The wedges of each receiver: ``-> [(receiver, indices ascending)]``, receivers ascending."""
+    order = np.argsort(receiver, kind="stable")
+    rs, starts = np.unique(receiver[order], return_index=True)
+    ends = np.r_[starts[1:], len(order)]
+    return [(int(r), order[a:b]) for r, a, b in zip(rs, starts, ends)]
+
+
 def _restrict(wd, keep, t0, t1):
     """Wedges ``keep`` with their receiver segment narrowed to ``[t0, t1]`` (and the emitter side with it)."""
     out = {k: v[keep] for k, v in wd.items()}
@@ -402,9 +410,8 @@ def _blocked_intervals(wd, pieces, shafts, eps):
     top = max([int(owner.max())] + [int(sh.max()) for sh in shafts.values() if len(sh)])
     first = np.searchsorted(owner, np.arange(top + 2))  # the pieces of surface k: first[k]:first[k + 1]
     out_w, out_t0, out_t1 = [], [], []
-    for r in np.unique(wd["receiver"]):
-        mine = np.nonzero(wd["receiver"] == r)[0]
-        sh = shafts[int(r)]
+    for r, mine in _by_receiver(wd["receiver"]):
+        sh = shafts[r]
         pc = np.concatenate([np.arange(first[k], first[k + 1]) for k in sh]) if len(sh) else np.zeros(0, np.int64)
         if len(pc) == 0:
             continue
@@ -634,8 +641,7 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=Tr
         # keep the part of each segment over its receiver (the hull of its parts over the pieces)
         t0 = np.full(len(wd["receiver"]), np.inf)
         t1 = np.full(len(wd["receiver"]), -np.inf)
-        for r in np.unique(wd["receiver"]):
-            m = np.nonzero(wd["receiver"] == r)[0]
+        for r, m in _by_receiver(wd["receiver"]):
             a2, b2 = geo.to_2d(wd["x0"][m], frames[r]), geo.to_2d(wd["x1"][m], frames[r])
             for p2 in cpieces[r]:
                 lo, hi = clip_to_convex(a2, b2, p2)
