@@ -77,11 +77,11 @@ def prepare(scene, *, reference=None, variant=None, draw_surface=None, warm=True
     ref = reference if reference is not None else load_reference(scene)
     h, w = ref.image.shape[:2]
     if tuple(scene.camera.resolution) != (w, h):
-        from radiosity.references.render import ReferenceError, regenerate_command
+        from radiosity.references.render import ReferenceError, regenerate_command, scene_argument
 
         raise ReferenceError(f"reference {ref.path} is {w}x{h} but scene {scene.name!r} renders at "
                              f"{scene.camera.resolution[0]}x{scene.camera.resolution[1]}; render it again with: "
-                             f"{regenerate_command(scene.name)}")
+                             f"{regenerate_command(scene_argument(scene))}")
     labels = surface_labels(scene, variant=variant)
     masks = shadow_masks(scene, variant=variant)
     # shadow boundaries are looked for in the penumbrae, dilated: there the light changes
@@ -446,8 +446,12 @@ def _log_record(log, rec, wall):
 
 def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
             display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=None, breakdown=DEFAULT_BREAKDOWN,
-            executor=None, reference=None, denoise=True):
+            executor=None, reference=None, denoise=True, overwrite=False):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
+
+    ``out_dir`` is checked first and written whole at the end (:func:`radiosity.io.atomic_dir`): a
+    folder holding files this project did not write is refused unless ``overwrite``, and those
+    files are never removed.
 
     Every variant and each path-tracing curve (plain, and denoised unless ``denoise`` is False)
     is a task of ``executor`` (an entered :class:`comparisons.executor.Executor`; None: in this
@@ -464,12 +468,13 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         The content of ``report.json``.
     """
     from radiosity import backend
+    from radiosity.io import atomic_dir, check_output_folder
 
     from . import report
     from .executor import Executor, Task
 
     t_start = time.perf_counter()
-    out_dir = Path(out_dir)
+    out_dir = check_output_folder(out_dir, overwrite=overwrite)
     log = log or _say
     ex = Executor(workers=0) if executor is None else executor
     log(f"[compare] {scene.name}: loading the reference and rendering shadow masks")
@@ -501,13 +506,13 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
             log(f"[compare]   {what}: failed: {o.error}" if not o.ok else f"[compare]   {what}: {o.wall_s:.1f} s")
 
     outcomes = ex.run(tasks, label="compare", progress=None if progress and not ex.local else False, on_done=done)
-    records = []
+    records, files = [], {}
     points, pt_errors, compile_s = {}, {}, {}
     for t, o in zip(tasks, outcomes):
         if t.key in by_key:
             if o.ok:
-                rec, files = o.value
-                _write_files(out_dir, files)
+                rec, written = o.value
+                files.update(written)
                 rec["task"] = _task_info(o)
             else:
                 rec = _failed_record(by_key[t.key], o)
@@ -576,6 +581,8 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         "path_tracing_denoised_error": pt_errors.get("path_tracing_denoised"),
         "time_s": {"prepare": ctx.seconds, "total": time.perf_counter() - t_start},
     }
-    report.write_report(data, ctx, out_dir)
+    with atomic_dir(out_dir, overwrite=overwrite, command="compare") as stage:
+        _write_files(stage, files)
+        report.write_report(data, ctx, stage)
     data["time_s"]["total"] = time.perf_counter() - t_start
     return data

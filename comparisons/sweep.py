@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.io import atomic_path
+from radiosity.io import atomic_dir, atomic_path, check_output_folder
 
 #: version of the cached records' layout (part of every key)
 CACHE_LAYOUT = 1
@@ -293,8 +293,11 @@ COLUMNS = ["scene", "scene_hash", "variant", "mesher", "options", "solver", "see
 
 
 def run_sweep(spec, out_dir, *, executor=None, cache_dir=DEFAULT_CACHE, mitsuba_variant=None, log=None,
-              progress=None):
+              progress=None, overwrite=False):
     """Run ``spec`` (:func:`load_spec`): only what the cache lacks; write the table and the summary.
+
+    ``out_dir`` is checked before any work and written whole (:func:`radiosity.io.atomic_dir`: a
+    folder holding files this project did not write is refused unless ``overwrite``).
 
     Returns
     -------
@@ -302,19 +305,20 @@ def run_sweep(spec, out_dir, *, executor=None, cache_dir=DEFAULT_CACHE, mitsuba_
         ``rows`` (list of dicts, :data:`COLUMNS`), ``computed``, ``cached``, ``failed`` (task
         counts), ``files`` (written paths), ``seconds``.
     """
-    from radiosity.references.render import STORE
+    from radiosity.references.render import default_reference_path
 
     from .executor import Executor, Task
     from .harness import _say
 
     t0 = time.perf_counter()
+    check_output_folder(out_dir, overwrite=overwrite)
     log = log or _say
     cache = Cache(cache_dir)
     code = code_version()
     ex = Executor(workers=0) if executor is None else executor
     todo = []  # (key, inputs, meta, kind, scene, args)
     for scene in spec.scenes:
-        ref_path = STORE / f"{scene.name}.exr"
+        ref_path = default_reference_path(scene)
         ref_digest = file_digest(ref_path) if ref_path.exists() else "missing"
         for seed in spec.seeds:
             for v in spec.variants:
@@ -384,8 +388,10 @@ def run_sweep(spec, out_dir, *, executor=None, cache_dir=DEFAULT_CACHE, mitsuba_
             row.update(cached=cached, key=key)
             rows.append(row)
     out_dir = Path(out_dir)
-    files = write_table(rows, out_dir)
-    files += write_summary(spec, rows, out_dir, computed=len(missing), cached=len(todo) - len(missing))
+    with atomic_dir(out_dir, overwrite=overwrite, command="sweep") as stage:
+        written = write_table(rows, stage)
+        written += write_summary(spec, rows, stage, computed=len(missing), cached=len(todo) - len(missing))
+    files = [out_dir / p.relative_to(stage) for p in written]
     secs = time.perf_counter() - t0
     log(f"[sweep] {spec.name}: computed {len(missing)} task(s) ({failed} failed), {len(todo) - len(missing)} "
         f"from the cache; {len(rows)} rows; {secs:.1f} s")

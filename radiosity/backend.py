@@ -145,6 +145,16 @@ def mitsuba(variant=None):
     return mi
 
 
+def require_vectorised(variant, where):
+    """Raise :class:`BackendError` when ``variant`` (None: the default) is a scalar one: the solver's
+    shadow rays and the display's renders are batched, so they need a vectorised variant (a scalar
+    variant path-traces references only)."""
+    v = variant or DEFAULT_VARIANT
+    if v.startswith("scalar"):
+        raise BackendError(f"{where}: Mitsuba variant {v!r} is scalar; the solver and its renders need a vectorised "
+                           f"variant (llvm_ad_rgb, or cuda_ad_rgb with a GPU); {v!r} path-traces references only")
+
+
 def versions():
     """Versions of the rendering stack, for metadata."""
     import drjit

@@ -14,13 +14,18 @@ from .interrupts import Interrupted, deliver
 
 
 def _resolution(text):
+    from .limits import MAX_RENDER_SAMPLES
+
     try:
         w, h = (int(x) for x in text.lower().split("x"))
         if w <= 0 or h <= 0:
             raise ValueError
-        return (w, h)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected WIDTHxHEIGHT, got {text!r}") from None
+    if w * h > MAX_RENDER_SAMPLES:
+        raise argparse.ArgumentTypeError(f"{w} x {h} is {w * h:,} pixels, over the {MAX_RENDER_SAMPLES:,} samples "
+                                         f"Mitsuba renders at once")
+    return (w, h)
 
 
 def cmd_scenes(args):
@@ -34,9 +39,11 @@ def cmd_scenes(args):
 
 
 def cmd_check(args):
+    from .limits import check_lit
     from .scene import load_scene
 
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
+    check_lit(s)
     info = s.summary()
     if args.json:
         print(json.dumps(info, indent=2))
@@ -52,20 +59,32 @@ def cmd_check(args):
 
 
 def cmd_reference(args):
+    from .limits import check_render
     from .options import OptionError
     from .references.render import DEFAULT_PASSES, write_reference
     from .scene import load_scene
 
     for flag, v in (("--spp", args.spp), ("--passes", args.passes)):
         _check_positive(flag, v)
-    if args.passes and args.spp % args.passes:
-        raise OptionError("reference", "--passes", f"must divide --spp ({args.spp} is not a multiple of {args.passes})")
-    if args.passes and args.spp // args.passes < 1:
-        raise OptionError("reference", "--passes", f"must be at most --spp ({args.spp})")
     if args.until is not None and not 0 < args.until < 1:
         raise OptionError("reference", "--until", f"must be in (0, 1), got {args.until}")
+    passes = args.passes or DEFAULT_PASSES
+    given = "--passes" if args.passes else f"--passes (default {DEFAULT_PASSES})"
+    if passes < 2:
+        raise OptionError("reference", "--passes", f"must be at least 2 (the variance comes from the passes' "
+                                                   f"spread), got {passes}")
+    if args.spp // passes < 1:
+        raise OptionError("reference", given, f"must be at most --spp ({args.spp})")
+    if args.spp % passes:
+        raise OptionError("reference", given, f"must divide --spp ({args.spp} is not a multiple of {passes})")
+    if not (0 <= args.seed and (args.seed + 1) * passes <= 2**32):
+        raise OptionError("reference", "--seed", f"must be 0 or more with (seed + 1) x passes under 2^32 (pass k "
+                                                 f"renders with Mitsuba's 32-bit seed seed x passes + k), got "
+                                                 f"{args.seed}")
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
-    path, meta = write_reference(s, args.out, spp=args.spp, passes=args.passes or DEFAULT_PASSES, seed=args.seed,
+    w, h = args.resolution or s.camera.resolution
+    check_render(w, h, args.spp // passes, f"scene {s.name!r}: the reference")
+    path, meta = write_reference(s, args.out, spp=args.spp, passes=passes, seed=args.seed,
                                  resolution=args.resolution, variant=args.variant, until=args.until)
     e = meta["rel_stderr"]
     print(f"wrote {path} (+ .json, .png): {meta['resolution'][0]}x{meta['resolution'][1]}, {meta['spp']} spp "
@@ -124,17 +143,22 @@ def cmd_preview(args):
 
 
 def cmd_solve(args):
-    from .io import check_output
+    from .backend import require_vectorised
+    from .io import check_output_folder
+    from .limits import check_lit, check_render
     from .pipeline import run, summary, write
     from .scene import load_scene
 
     opts = _solve_options(args)
+    require_vectorised(opts.variant, "solve --variant")
     mopts = _mesher_options(args)
     _check_positive("--spp", args.spp)
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
-    out = check_output(args.out or Path("out") / f"{s.name}-{args.mesher}")
+    check_lit(s)
+    check_render(*s.camera.resolution, args.spp, f"scene {s.name!r}: the display render")
+    out = check_output_folder(args.out or Path("out") / f"{s.name}-{args.mesher}", overwrite=args.overwrite)
     res = run(s, args.mesher, mesher_options=mopts, options=opts, display=args.display, spp=args.spp)
-    write(res, out)
+    write(res, out, overwrite=args.overwrite)
     print(summary(res.stats))
     print(f"wrote {out}/image.exr, image.png, mesh.ply, stats.json")
     return 0
@@ -142,26 +166,31 @@ def cmd_solve(args):
 
 def cmd_mesh(args):
     """Draw each surface's initial mesh (the mesher's leaves) with its shadows, as SVG and PNG."""
-    from .io import atomic_dir, check_output
+    from .io import atomic_dir, check_output_folder
     from .meshers import build_mesh
+    from .options import OptionError
     from .scene import load_scene
     from .shadows import cluster_emitters
 
     mopts = _mesher_options(args)
+    if not MIN_DRAWING <= args.size <= MAX_DRAWING:
+        raise OptionError("mesh", "--size", f"must be {MIN_DRAWING} to {MAX_DRAWING} pixels, got {args.size}")
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     names = [x.name for x in s.surfaces]
     if args.surface is not None and args.surface not in names:
-        raise SystemExit(f"radiosity: error: scene {s.name!r} has no surface {args.surface!r} "
-                         f"(surfaces: {', '.join(names)})")
-    if args.size < 16:
-        raise SystemExit(f"radiosity: error: --size must be at least 16 pixels, got {args.size}")
-    final = check_output(args.out)
+        raise OptionError("mesh", "--surface", f"names no surface of scene {s.name!r}: {args.surface!r} "
+                                               f"(surfaces: {', '.join(names)})")
+    final = check_output_folder(args.out, overwrite=args.overwrite)
     res = build_mesh(s, args.mesher, **mopts)
     clusters = cluster_emitters(s)
     todo = [names.index(args.surface)] if args.surface is not None else range(len(s.surfaces))
-    with atomic_dir(final) as tmp:
+    with atomic_dir(final, overwrite=args.overwrite, command="mesh") as tmp:
         _draw_meshes(s, res, clusters, todo, args, Path(tmp), final)
     return 0
+
+
+#: the sides of a mesh drawing, pixels
+MIN_DRAWING, MAX_DRAWING = 16, 8192
 
 
 def _draw_meshes(s, res, clusters, todo, args, out, final):
@@ -203,14 +232,18 @@ def executor_from(args):
 
 def cmd_compare(args):
     """Solve a scene with every variant, score each against the reference, write the report."""
+    from .backend import require_vectorised
     from .comparisons.harness import DEFAULT_PT_SPP, compare
     from .comparisons.report import markdown
     from .comparisons.variants import DEFAULT_FILE, load_variants, select
-    from .io import check_output
+    from .io import check_output_folder
+    from .limits import check_lit, check_render
     from .references.render import load_reference, load_user_reference
     from .scene import load_scene
 
+    require_vectorised(args.variant, "compare --variant")
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
+    check_lit(s)
     vfile = args.variants or DEFAULT_FILE
     variants, _ = load_variants(vfile)
     if args.meshers:
@@ -218,12 +251,14 @@ def cmd_compare(args):
     # the reference first: a missing or stale one is refused before any cluster starts
     ref = load_user_reference(s, args.reference) if args.reference else load_reference(s)
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
-    out = check_output(args.out or Path("out") / f"compare-{s.name}")
+    for n in [16, *pt]:  # the display render's, and each path-tracing point's samples per pixel
+        check_render(*s.camera.resolution, n, f"scene {s.name!r}: the render at {n} spp")
+    out = check_output_folder(args.out or Path("out") / f"compare-{s.name}", overwrite=args.overwrite)
     seed = 0 if args.seed is None else args.seed
     with executor_from(args) as ex:
         data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
                        display=args.display, variants_file=vfile, breakdown=args.breakdown, executor=ex,
-                       reference=ref, denoise=not args.no_denoise)
+                       reference=ref, denoise=not args.no_denoise, overwrite=args.overwrite)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
@@ -233,13 +268,16 @@ def cmd_compare(args):
 
 def cmd_sweep(args):
     """Run a sweep spec: scenes x variants x solver settings x seeds, cached; write the table and summary."""
+    from .backend import require_vectorised
     from .comparisons.sweep import DEFAULT_CACHE, load_spec, run_sweep
-    from .io import check_output
+    from .io import check_output_folder
 
+    require_vectorised(args.variant, "sweep --variant")
     spec = load_spec(args.spec, allow_outside=args.allow_outside_files or None)
-    out = check_output(args.out or Path("out") / f"sweep-{spec.name}")
+    out = check_output_folder(args.out or Path("out") / f"sweep-{spec.name}", overwrite=args.overwrite)
     with executor_from(args) as ex:
-        res = run_sweep(spec, out, executor=ex, cache_dir=args.cache or DEFAULT_CACHE, mitsuba_variant=args.variant)
+        res = run_sweep(spec, out, executor=ex, cache_dir=args.cache or DEFAULT_CACHE, mitsuba_variant=args.variant,
+                        overwrite=args.overwrite)
     print(f"wrote {out}/results.parquet (and .csv), summary.md, summary.html: {len(res['rows'])} rows; "
           f"{res['computed']} task(s) computed, {res['cached']} from the cache"
           + (f"; {res['failed']} FAILED" if res["failed"] else ""))
@@ -329,6 +367,7 @@ def _option_type(opt):
         except OptionError as e:
             raise argparse.ArgumentTypeError(f"{e.problem}") from None
     parse.__name__ = opt.type.__name__
+    parse.option = opt  # the schema behind the flag (the command-line fuzzer draws from it)
     return parse
 
 
@@ -388,6 +427,12 @@ def _add_executor_flags(sp):
                     help="run on an existing Dask cluster instead (e.g. tcp://host:8786)")
 
 
+def _add_overwrite_flag(sp):
+    sp.add_argument("--overwrite", action="store_true",
+                    help="write into an --out folder that holds files this project did not write: this run's files "
+                         "go beside them (they are never removed; without the flag such a folder is refused)")
+
+
 def build_parser():
     p = argparse.ArgumentParser(prog="radiosity", description=__doc__)
     p.add_argument("--allow-outside-files", action="store_true",
@@ -444,6 +489,7 @@ def build_parser():
                          "quadratic (point collocation, P2 elements; default)")
     sp.add_argument("--spp", type=int, default=16, help="samples per pixel of the display render (antialiasing)")
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/SCENE-MESHER)")
+    _add_overwrite_flag(sp)
     sp.set_defaults(func=cmd_solve)
 
     sp = sub.add_parser("mesh", help="draw each surface's initial mesh and its shadows (SVG, PNG, index.html)")
@@ -455,6 +501,7 @@ def build_parser():
                     help="draw only this surface (default: every surface with a penumbra or several elements)")
     sp.add_argument("--size", type=int, default=800, metavar="PX", help="larger side of the plot (default 800)")
     sp.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    _add_overwrite_flag(sp)
     sp.set_defaults(func=cmd_mesh)
 
     sp = sub.add_parser("compare", help="score meshing variants against the path-traced reference; write a report")
@@ -482,6 +529,7 @@ def build_parser():
     _add_executor_flags(sp)
     _add_options(sp, _solver_schema({"seed", "variant"}))
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")
+    _add_overwrite_flag(sp)
     sp.set_defaults(func=cmd_compare)
 
     sp = sub.add_parser("sweep", help="run scenes x variants x solver settings x seeds (cached); write one table "
@@ -492,6 +540,7 @@ def build_parser():
     sp.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")
     _add_executor_flags(sp)
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/sweep-NAME)")
+    _add_overwrite_flag(sp)
     sp.set_defaults(func=cmd_sweep)
 
     sp = sub.add_parser("diff", help="compare two EXR images (with the reference's variance layer, if it has one, "
@@ -511,6 +560,13 @@ def build_parser():
 
 
 _INTERRUPTED = []  # the signals received by this process's main()
+
+
+def _memory_text():
+    from .limits import available_memory
+
+    have = available_memory()
+    return "an unknown amount available" if have is None else f"{have / 2**30:.1f} GiB available now"
 
 
 def _on_signal(signum, frame):
@@ -559,6 +615,14 @@ def main(argv=None, _restore_signals=True):
                 if _INTERRUPTED:
                     raise  # a signal broke what failed (Mitsuba's start-up, say): an interruption
                 print(f"radiosity: error: {e}", file=sys.stderr)
+                return 2
+            except MemoryError as e:  # numpy's "Unable to allocate ..." and the like
+                if _INTERRUPTED:
+                    raise
+                detail = str(e) or "an allocation failed"
+                print(f"radiosity: error: out of memory in {args.command}: {detail}; the machine has "
+                      f"{_memory_text()} (lower the resolution, the samples or the mesh's size, or raise --bf-eps)",
+                      file=sys.stderr)
                 return 2
             except OSError as e:  # writing: a full disk, a folder removed meanwhile
                 if _INTERRUPTED:

@@ -75,10 +75,22 @@ def contact_lines(scene):
             inside = geo.points_in_contour(mid, s.outer_2d())
             for hh in s.holes_2d():
                 inside &= ~geo.points_in_contour(mid, hh)
-            cand = cand[inside]
+            # a midpoint on the surface's outline (a neighbour's shared edge) is in, whatever the
+            # rounding of the containment test there
+            cand = cand[inside | _near_contours(mid, [s.outer_2d()] + s.holes_2d(), eps)]
         out.append(np.stack([a[cand], b[cand]], axis=1).reshape(-1, 2, 3))
     scene._contacts = out
     return out
+
+
+def _near_contours(p, contours, eps):
+    """Which 2D points ``(m, 2)`` lie within ``eps`` of an edge of the ``contours``, ``-> (m,) bool``."""
+    a = np.concatenate(contours)
+    b = np.concatenate([np.roll(c, -1, axis=0) for c in contours])
+    d = b - a
+    ll = np.maximum((d * d).sum(1), 1e-300)
+    t = np.clip(((p[:, None] - a[None]) * d[None]).sum(-1) / ll[None], 0, 1)
+    return (np.linalg.norm(p[:, None] - (a[None] + t[..., None] * d[None]), axis=-1) < eps).any(axis=1)
 
 
 def _on_outline(surface, segs3, eps):

@@ -65,6 +65,8 @@ from .tolerances import tol
 
 #: wedges processed at once in the visibility pass
 CHUNK = 4096
+#: wedge and piece pairs tested at once (each holds its piece's vertices and their distances)
+PAIR_BLOCK = 1 << 18
 
 
 # ----------------------------------------------------------------------------
@@ -88,6 +90,10 @@ class Segments:
         Emitter surface (``-1`` for contact lines).
     apex : (n, 3) float
         The wedge's apex: the emitter vertex (VE), the occluder vertex (EV), NaN (D0).
+    occluder : (n, 2, 3) float
+        The occluder feature: its edge's end points (VE), its vertex twice (EV), NaN (D0).
+    sharpness : (n,) float
+        How sharp the occluder feature is, in [0, 1] (:func:`feature_sharpness`; NaN for D0).
     """
 
     receiver: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -97,8 +103,10 @@ class Segments:
     kind: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype="<U2"))
     emitter: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     apex: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    occluder: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 3)))
+    sharpness: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
-    FIELDS = ("receiver", "a", "b", "degree", "kind", "emitter", "apex")
+    FIELDS = ("receiver", "a", "b", "degree", "kind", "emitter", "apex", "occluder", "sharpness")
 
     def __len__(self):
         return len(self.receiver)
@@ -194,6 +202,26 @@ def _features(scene, skip):
                      [np.array(x, dtype=np.int64) for x in surf_e], [np.array(x, dtype=np.int64) for x in surf_v])
 
 
+def feature_sharpness(feat, kind, k):
+    """How sharply the surfaces fold at occluder feature ``k`` (an edge for ``"VE"``, a vertex for
+    ``"EV"``), in [0, 1]: 1 at a feature of one face only (a plate's edge or corner) or where two
+    faces fold back onto each other, 1/2 at a right angle, 0 where faces continue flat; in between
+    ``(1 + cos)/2`` of the angle between the faces' inward directions at an edge, ``(1 - cos)/2``
+    of the widest angle between the faces' normals at a vertex. A tessellated curved surface has
+    features of sharpness near 0, whose wedges change the light by as little."""
+    if kind == "VE":
+        v = feat.edge_inward[k]
+        if len(v) < 2:
+            return 1.0
+        c = v @ v.T
+        return float((1 + c[np.triu_indices(len(v), 1)].max()) / 2)
+    n = feat.vert_faces[k][:, 0]
+    if len(n) < 2:
+        return 1.0
+    c = n @ n.T
+    return float((1 - c[np.triu_indices(len(n), 1)].min()) / 2)
+
+
 def _parallel(d, dirs, owner, n):
     """Which of ``n`` sets of unit directions hold one parallel to ``d``, ``-> (n,) bool``.
 
@@ -282,7 +310,7 @@ def _wedges(scene, e, eps, cull=True):
                 x1 = v + (pb - v) * hvv / (hvv - ((pb - orr) @ nr)[:, None])
                 deg = np.where(par_ve[iv_, ie_], 1, 2)
                 out.append(dict(receiver=np.full(len(v), r), x0=x0, x1=x1, apex=v, q0=v, q1=v, degree=deg,
-                                kind=np.full(len(v), "VE"), feature=ie_))
+                                kind=np.full(len(v), "VE"), feature=ie_, occ_a=a, occ_b=b))
         # -- EV: emitter edge x occluder vertex
         if len(cv):
             hw = (o_verts[cv] - orr) @ nr
@@ -306,7 +334,7 @@ def _wedges(scene, e, eps, cull=True):
                     x1 = qb + (w - qb) * hb_ / (hb_ - hwv)
                     deg = np.where(par_ev[ie_, iw_], 1, 2)
                     out.append(dict(receiver=np.full(len(w), r), x0=x0, x1=x1, apex=w, q0=qa, q1=qb, degree=deg,
-                                    kind=np.full(len(w), "EV"), feature=iw_))
+                                    kind=np.full(len(w), "EV"), feature=iw_, occ_a=w, occ_b=w))
     if not out:
         return None, feat, shafts
     return {k: np.concatenate([o[k] for o in out]) for k in out[0]}, feat, shafts
@@ -415,16 +443,17 @@ def _blocked_intervals(wd, pieces, shafts, eps):
         pc = np.concatenate([np.arange(first[k], first[k + 1]) for k in sh]) if len(sh) else np.zeros(0, np.int64)
         if len(pc) == 0:
             continue
-        for s0 in range(0, len(mine), CHUNK):
-            wsl = mine[s0:s0 + CHUNK]
+        step = max(1, min(CHUNK, PAIR_BLOCK // len(pc)))  # wedges x pieces tested at once: bounded
+        for s0 in range(0, len(mine), step):
+            wsl = mine[s0:s0 + step]
             cand = np.all(wlo[wsl, None] <= phi[None, pc], axis=2) & np.all(whi[wsl, None] >= plo[None, pc], axis=2)
             wi, pi = np.nonzero(cand)
-            if len(wi) == 0:
-                continue
-            w_, t0_, t1_ = _chord_intervals(wd, P, pn, N, wsl[wi], pc[pi], eps)
-            out_w += w_
-            out_t0 += t0_
-            out_t1 += t1_
+            for c0 in range(0, len(wi), PAIR_BLOCK):
+                w_, t0_, t1_ = _chord_intervals(wd, P, pn, N, wsl[wi[c0:c0 + PAIR_BLOCK]], pc[pi[c0:c0 + PAIR_BLOCK]],
+                                                eps)
+                out_w += w_
+                out_t0 += t0_
+                out_t1 += t1_
     if not out_w:
         return np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
     return np.concatenate(out_w), np.concatenate(out_t0), np.concatenate(out_t1)
@@ -657,8 +686,14 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=Tr
         W = len(wd["receiver"])
         n_wedges += W
         if resolve:
-            bw, b0, b1 = _blocked_intervals(wd, pieces, shafts, eps)
+            # the wedges a surface hides at their own feature first (the edges of a closed mesh that
+            # are no silhouette seen from the apex): the other occluders are tested on the rest only
             iw, i0, i1 = _crossing_intervals(wd, feat, eps)
+            whole = np.zeros(W, bool)
+            whole[iw[(i0 <= 0.0) & (i1 >= 1.0)]] = True
+            rest = np.nonzero(~whole)[0]
+            bw, b0, b1 = _blocked_intervals({k: v[rest] for k, v in wd.items()}, pieces, shafts, eps)
+            bw = rest[bw]
             bw, b0, b1 = np.concatenate([bw, iw]), np.concatenate([b0, i0]), np.concatenate([b1, i1])
             vw, va, vb = _free_intervals(W, bw, b0, b1)
         else:
@@ -671,15 +706,23 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=Tr
         ok = ln > tol.segment_min * diag
         len_after += float(ln[ok].sum())
         vw = vw[ok]
+        sharp = {}
+        for kind, k in zip(wd["kind"][vw], wd["feature"][vw]):
+            if (kind, k) not in sharp:
+                sharp[kind, k] = feature_sharpness(feat, kind, k)
         parts.append(Segments(receiver=wd["receiver"][vw], a=a3[ok], b=b3[ok], degree=wd["degree"][vw],
-                              kind=wd["kind"][vw], emitter=np.full(len(vw), e), apex=wd["apex"][vw]))
+                              kind=wd["kind"][vw], emitter=np.full(len(vw), e), apex=wd["apex"][vw],
+                              occluder=np.stack([wd["occ_a"][vw], wd["occ_b"][vw]], axis=1),
+                              sharpness=np.array([sharp[kind, k] for kind, k in zip(wd["kind"][vw],
+                                                                                    wd["feature"][vw])])))
     # contact lines (those along the receiver's own outline are no discontinuity inside it)
     for r in range(len(scene.surfaces)):
         cs = interior_contact_segments(scene, r)
         if len(cs):
             parts.append(Segments(receiver=np.full(len(cs), r), a=cs[:, 0], b=cs[:, 1],
                                   degree=np.zeros(len(cs), np.int64), kind=np.full(len(cs), "D0"),
-                                  emitter=np.full(len(cs), -1), apex=np.full((len(cs), 3), np.nan)))
+                                  emitter=np.full(len(cs), -1), apex=np.full((len(cs), 3), np.nan),
+                                  occluder=np.full((len(cs), 2, 3), np.nan), sharpness=np.full(len(cs), np.nan)))
     segs = Segments.concat(parts)
     if stats is not None:
         stats["wedges"] = int(n_wedges)
@@ -692,79 +735,3 @@ def critical_segments(scene, emitters=None, *, resolve=True, stats=None, cull=Tr
             if np.abs(h).max() > 1e-6 * diag:
                 raise AssertionError(f"a discontinuity segment leaves its receiver's plane by {np.abs(h).max()!r}")
     return segs
-
-
-def merge_collinear(a, b, eps):
-    """Merge overlapping or touching collinear 2D segments into maximal ones.
-
-    Parameters
-    ----------
-    a, b : (n, 2) float
-    eps : float
-        Distance below which points are on a line.
-
-    Returns
-    -------
-    a, b : (k, 2) float
-    """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = len(a)
-    if n == 0:
-        return a, b
-    d = b - a
-    ln = np.linalg.norm(d, axis=1)
-    u = d / np.maximum(ln, 1e-300)[:, None]
-    # j's end points on i's line
-    da = (a[None, :, 0] - a[:, None, 0]) * u[:, None, 1] - (a[None, :, 1] - a[:, None, 1]) * u[:, None, 0]
-    db = (b[None, :, 0] - a[:, None, 0]) * u[:, None, 1] - (b[None, :, 1] - a[:, None, 1]) * u[:, None, 0]
-    same = (np.abs(da) < eps) & (np.abs(db) < eps)
-    same = same & same.T
-    i, j = np.nonzero(same)
-    _, label = connected_components(coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)
-    oa, ob = [], []
-    for g in np.unique(label):
-        m = np.nonzero(label == g)[0]
-        k = m[np.argmax(ln[m])]
-        o, dirn = a[k], u[k]
-        s0 = (a[m] - o) @ dirn
-        s1 = (b[m] - o) @ dirn
-        lo, hi = np.minimum(s0, s1), np.maximum(s0, s1)
-        order = np.argsort(lo)
-        cur_lo, cur_hi = lo[order[0]], hi[order[0]]
-        for q in order[1:]:
-            if lo[q] <= cur_hi + eps:
-                cur_hi = max(cur_hi, hi[q])
-            else:
-                oa.append(o + cur_lo * dirn)
-                ob.append(o + cur_hi * dirn)
-                cur_lo, cur_hi = lo[q], hi[q]
-        oa.append(o + cur_lo * dirn)
-        ob.append(o + cur_hi * dirn)
-    return np.array(oa), np.array(ob)
-
-
-def surface_segments_2d(scene, segs, r):
-    """The segments on surface ``r`` in its 2D frame, collinear overlaps merged per degree.
-
-    Returns
-    -------
-    a, b : (k, 2) float
-    degree : (k,) int
-    """
-    s = scene.surfaces[r]
-    mine = segs.on(r)
-    oa, ob, od = [], [], []
-    eps = tol.feature * scene.diagonal
-    for deg in (0, 1, 2):
-        m = mine.degree == deg
-        if not m.any():
-            continue
-        a, b = merge_collinear(geo.to_2d(mine.a[m], s.frame), geo.to_2d(mine.b[m], s.frame), 100 * eps)
-        oa.append(a)
-        ob.append(b)
-        od.append(np.full(len(a), deg))
-    if not oa:
-        return np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0, np.int64)
-    return np.concatenate(oa), np.concatenate(ob), np.concatenate(od)

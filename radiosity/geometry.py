@@ -454,6 +454,31 @@ def convex_pieces_hm(outer, holes=()):
     return out
 
 
+def limit_convex_vertices(poly, most):
+    """A convex polygon cut into convex pieces of at most ``most`` vertices, ``(n, d) -> list of (k, d)``.
+
+    Every ``most - 1``-th vertex (every third of them at least) makes an inner polygon; the caps between it and the contour are the
+    other pieces (each ``most`` vertices at most), and the inner polygon is cut the same way while it
+    has too many. The pieces tile the polygon exactly (no vertex is moved or added), each counter-
+    clockwise when the polygon is; caps whose area is zero (collinear vertices) are left out.
+    """
+    if most < 4:
+        raise ValueError(f"pieces need at least 4 vertices to be cut this way, not {most}")
+    p = np.asarray(poly, dtype=float)
+    out = []
+    while len(p) > most:
+        n = len(p)
+        k = min(most - 1, -(-n // 3))  # at least three corners: the inner polygon is a polygon
+        corners = list(range(0, n, k))
+        for a in corners:
+            cap = p[np.arange(a, min(a + k, n) + 1) % n]
+            area = np.linalg.norm(area_vector(cap)) if p.shape[1] == 3 else abs(signed_area_2d(cap))
+            if len(cap) >= 3 and area > tol.area * diameter(cap) ** 2:
+                out.append(cap)
+        p = p[corners]
+    return out + [p]
+
+
 def hole_point_2d(contour):
     """A point strictly inside a simple 2D contour, ``(n, 2) -> (2,)``."""
     c = np.asarray(contour, dtype=float)

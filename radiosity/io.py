@@ -79,19 +79,90 @@ def check_output(path, *, kind="folder", suffix=None):
     return path
 
 
-@contextlib.contextmanager
-def atomic_dir(path):
-    """Yield a temporary folder beside ``path``; on success it replaces ``path`` (an older run there is
-    removed), so the folder is at every moment the old run, the new run or absent, never a mixture."""
+#: the manifest of a run's folder: the files the run wrote (paths relative to the folder)
+MANIFEST = ".radiosity-run.json"
+
+
+def _manifest_files(path):
+    """The files a previous run's manifest in folder ``path`` lists (empty when it has none)."""
+    try:
+        data = json.loads((Path(path) / MANIFEST).read_text(encoding="utf-8"))
+        files = data["files"]
+        if data.get("written_by") != "radiosity" or not all(isinstance(f, str) for f in files):
+            return set()
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return set()
+    return {f for f in files if f and not Path(f).is_absolute() and ".." not in Path(f).parts}
+
+
+def foreign_entries(path):
+    """What folder ``path`` holds that no earlier run of this project wrote: sorted relative paths.
+
+    An entry is the project's when its path is listed in the folder's manifest (:data:`MANIFEST`),
+    or is a folder on the way to a listed file, or is the manifest itself. Everything else (a file,
+    a link, an empty folder, a folder holding anything unlisted) is foreign.
+    """
     path = Path(path)
-    check_output(path)
+    if not path.is_dir():
+        return []
+    ours = _manifest_files(path)
+    parents = {str(q) for f in ours for q in Path(f).parents if str(q) != "."}
+    out = []
+    for root, dirs, files in os.walk(path):
+        rel_root = Path(root).relative_to(path)
+        for d in list(dirs):
+            rel = (rel_root / d).as_posix()
+            if rel not in parents or (Path(root) / d).is_symlink():
+                out.append(rel + "/")
+                dirs.remove(d)  # nothing under a foreign folder is looked at: it is kept whole
+        for f in files:
+            rel = (rel_root / f).as_posix()
+            if rel not in ours and rel != MANIFEST:
+                out.append(rel)
+    return sorted(out)
+
+
+def check_output_folder(path, *, overwrite=False):
+    """Check, before any work, that a run may write its folder ``path``; returns ``Path(path)``.
+
+    A folder may be written when it is absent, empty, or holds only an earlier run's files (those
+    its manifest lists). A folder holding anything else is refused unless ``overwrite``: then the
+    run's files are written into it beside what it holds, which is never removed.
+    """
+    path = check_output(path)
+    foreign = foreign_entries(path)
+    if foreign and not overwrite:
+        shown = ", ".join(foreign[:5]) + (f" and {len(foreign) - 5} more" if len(foreign) > 5 else "")
+        raise OutputError(f"{path}: the folder holds files this project did not write ({shown}); give another "
+                          f"--out, or --overwrite to write this run's files beside them (they are never removed)")
+    return path
+
+
+@contextlib.contextmanager
+def atomic_dir(path, *, overwrite=False, command=None):
+    """Yield a temporary folder beside ``path``; on success its files become the run in ``path``.
+
+    The folder gets a manifest (:data:`MANIFEST`) of the files written. When ``path`` is absent,
+    empty or holds only an earlier run's files, it is replaced whole: at every moment it is the old
+    run, the new run or absent, never a mixture. When it holds anything else (refused unless
+    ``overwrite``, see :func:`check_output_folder`), each file of the run is renamed into it, the
+    earlier run's files that this run did not write are removed, and nothing else is touched.
+    """
+    path = check_output_folder(path, overwrite=overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
     try:
         yield tmp
+        files = sorted(p.relative_to(tmp).as_posix() for p in tmp.rglob("*") if p.is_file() or p.is_symlink())
+        files = [f for f in files if f != MANIFEST]
+        write_json(tmp / MANIFEST, {"written_by": "radiosity", "command": command, "files": files})
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o777 & ~umask)
+        if path.exists() and foreign_entries(path):  # --overwrite (or files that appeared meanwhile)
+            _merge_into(tmp, path, files)
+            shutil.rmtree(tmp, ignore_errors=True)
+            return
         old = None
         if path.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
@@ -102,6 +173,26 @@ def atomic_dir(path):
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+
+
+def _merge_into(tmp, path, files):
+    """Rename the run's ``files`` from ``tmp`` into ``path``, which holds files of others; remove only
+    the earlier run's files that this run did not write (and the folders they leave empty)."""
+    stale = _manifest_files(path) - set(files)
+    for rel in files:
+        target = path / rel
+        if target.is_dir() and not target.is_symlink():
+            raise OutputError(f"{target}: a folder is in the way of this run's file {rel}")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(tmp / rel, target)
+    for rel in sorted(stale, reverse=True):
+        target = path / rel
+        if target.is_file() or target.is_symlink():
+            target.unlink()
+        for q in Path(rel).parents:  # the folders the run made, once empty
+            if str(q) != "." and (path / q).is_dir() and not any((path / q).iterdir()):
+                (path / q).rmdir()
+    os.replace(tmp / MANIFEST, path / MANIFEST)
 
 
 def write_json(path, obj):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .geometry import polygon_area_vectors as geo_area_vectors
 from .tolerances import tol
 
 
@@ -79,3 +80,71 @@ def check_initial_links(scene, n_links, n_roots, clustered=False):
         raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
                         f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
                         f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available ({how})")
+
+
+def lighting_problem(scene):
+    """Why nothing in ``scene`` can be lit, or None: no emitter has another surface strictly in front
+    of it that faces it back (the test of :func:`facing`, on the surfaces' convex pieces; an
+    emitter lights other emitters too). Such a scene solves to its emitters' own light and nothing
+    else, and its path-traced image shows only them."""
+    verts, nv, owner, normal = scene.convex_piece_arrays()
+    valid = np.arange(verts.shape[1])[None, :] < nv[:, None]
+    centre = np.einsum("mvk,mv->mk", verts, valid) / nv[:, None]
+    scale = np.sqrt(np.linalg.norm(geo_area_vectors(verts), axis=1))
+    emitting = np.zeros(len(scene.surfaces), bool)
+    emitting[scene.emitters] = True
+    for e in np.nonzero(emitting[owner])[0]:
+        other = np.nonzero(owner != owner[e])[0]
+        ev = verts[e, :nv[e]]
+        # a vertex of the other piece in front of the emitter, and an emitter vertex in front of it
+        d_r = np.where(valid[other], np.einsum("mvk,k->mv", verts[other] - centre[e], normal[e]), -np.inf).max(axis=1)
+        d_e = (np.einsum("vk,mk->mv", ev, normal[other])
+               - np.einsum("mk,mk->m", centre[other], normal[other])[:, None]).max(axis=1)
+        eps = tol.facing * np.maximum(scale[e], scale[other])
+        if np.any((d_r > eps) & (d_e > eps)):
+            return None
+    if len(scene.surfaces) == len(scene.emitters) == 1:
+        return "its only surface is an emitter, with nothing to light"
+    return ("its emitters face no other surface: none lies in front of an emitter and faces it (an emitter "
+            "shines on its front side only, the side from which its vertices run counter-clockwise)")
+
+
+def check_lit(scene):
+    """Raise :class:`~radiosity.scene.SceneError` naming the scene's file when nothing in it can be
+    lit (:func:`lighting_problem`); called before any work."""
+    from .scenefiles import SceneError
+
+    why = lighting_problem(scene)
+    if why is not None:
+        raise SceneError(scene.path, None, f"nothing to light: {why}")
+
+
+#: Mitsuba renders at most this many samples in one call (its variants index them with 32 bits;
+#: past it Mitsuba's own split fails on sample counts it cannot divide)
+MAX_RENDER_SAMPLES = 2**32 - 1
+#: largest side of a film in pixels (Mitsuba's film sizes are 32-bit integers)
+MAX_FILM_SIDE = 2**31 - 1
+#: memory per pixel of a render, for the up-front check: the film's channels and weights, the
+#: image and its float64 copies, and a reference's two float64 accumulators
+RENDER_BYTES_PER_PIXEL = 160
+
+
+def check_render(width, height, spp, what):
+    """Raise :class:`SizeError` when a render of ``width x height`` pixels at ``spp`` samples per
+    pixel in one call cannot be held: more samples than Mitsuba renders at once
+    (:data:`MAX_RENDER_SAMPLES`), or more memory than is available. ``what`` names the render in
+    the message (``"scene 'x': the reference"``)."""
+    width, height, spp = int(width), int(height), int(spp)
+    if max(width, height) > MAX_FILM_SIDE:
+        raise SizeError(f"{what}: a film of {width:,} x {height:,} pixels is over Mitsuba's limit of "
+                        f"{MAX_FILM_SIDE:,} pixels a side")
+    samples = width * height * max(spp, 1)
+    if samples > MAX_RENDER_SAMPLES:
+        raise SizeError(f"{what}: {width:,} x {height:,} pixels at {spp:,} samples per pixel make {samples:,} "
+                        f"samples in one render, over Mitsuba's limit of {MAX_RENDER_SAMPLES:,} (2^32 - 1); lower "
+                        f"the resolution or the samples per pass")
+    need = width * height * RENDER_BYTES_PER_PIXEL
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise SizeError(f"{what}: a film of {width:,} x {height:,} pixels needs about {need / 2**30:.1f} GiB "
+                        f"({RENDER_BYTES_PER_PIXEL} B a pixel); {have / 2**30:.1f} GiB is available")

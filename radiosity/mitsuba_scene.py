@@ -185,9 +185,15 @@ def render(mi, mscene, *, seed=0, spp=None, integrator=None, sensor=None):
     ``sensor``: another sensor than the scene's (its film's size or crop window sets the shape)."""
     import drjit as dr
 
+    from .limits import check_render
+
     kw = {} if integrator is None else {"integrator": integrator}
     if sensor is not None:
         kw["sensor"] = sensor
+    film = (sensor if sensor is not None else mscene.sensors()[0]).film()
+    w, h = (int(x) for x in film.crop_size())
+    check_render(w, h, spp or (sensor if sensor is not None else mscene.sensors()[0]).sampler().sample_count(),
+                 "the render")
     with native():  # a signal waits for the pass (radiosity.interrupts)
         img = mi.render(mscene, seed=int(seed), spp=int(spp) if spp else 0, **kw)
         out = np.array(img, dtype=np.float32)

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .io import atomic_dir, tonemap, write_exr, write_json, write_ply, write_png
+from .limits import check_lit
 from .meshers import DEFAULT_MESHER, MeshResult, build_mesh
 from .reconstruct import Reconstruction, reconstruct
 from .render import render_reconstruction
@@ -50,6 +51,7 @@ def run(scene, mesh=DEFAULT_MESHER, *, mesher_options=None, options=None, displa
     Result
         ``stats`` is the content of ``stats.json``.
     """
+    check_lit(scene)  # before the mesh
     meter = MemoryMeter()
     t0 = time.perf_counter()
     reused = not isinstance(mesh, str)
@@ -73,13 +75,15 @@ def run(scene, mesh=DEFAULT_MESHER, *, mesher_options=None, options=None, displa
     return Result(sol, recon, img, stats)
 
 
-def write(result: Result, out_dir):
+def write(result: Result, out_dir, *, overwrite=False):
     """Write ``image.exr``, ``image.png``, ``mesh.ply`` and ``stats.json`` into ``out_dir``.
 
-    The folder is written whole: into a temporary folder beside it, renamed onto ``out_dir`` when every
-    file is written (an older run there is replaced), so it never mixes two runs.
+    The folder is written whole (:func:`radiosity.io.atomic_dir`): into a temporary folder beside it,
+    renamed onto ``out_dir`` when every file is written (an older run there is replaced), so it never
+    mixes two runs. A folder holding files this project did not write is refused unless ``overwrite``;
+    those files are never removed.
     """
-    with atomic_dir(out_dir) as tmp:
+    with atomic_dir(out_dir, overwrite=overwrite, command="solve") as tmp:
         _write_files(result, Path(tmp))
     return Path(out_dir)
 

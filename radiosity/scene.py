@@ -22,6 +22,7 @@ import numpy as np
 
 from . import geometry as geo
 from .io import package_path
+from .limits import MAX_RENDER_SAMPLES
 from .scenefiles import (  # noqa: F401
     MAX_MESH_BYTES,
     MAX_SCENE_BYTES,
@@ -41,6 +42,10 @@ BOX_FACES = ("top", "bottom", "left", "right", "front", "back")
 SLAB_DIRECTIONS = 24
 #: polygons of more vertices are cut into convex pieces by Hertel and Mehlhorn's method
 HM_VERTICES = 64
+#: convex pieces of more vertices are cut into pieces of at most this many (the element arrays are
+#: padded to the most vertices of any element: a convex floor of 10,000 vertices would make every
+#: element of the scene 10,000 vertices wide)
+PIECE_VERTICES = 32
 MAX_POLYGON_VERTICES = 50_000  #: vertices of one polygon, holes included
 
 
@@ -139,6 +144,8 @@ class Surface:
                     break
             _, frame, pieces = best
             self._pieces = [geo.to_3d(p, frame) for p in pieces]
+        if any(len(p) > PIECE_VERTICES for p in self._pieces):
+            self._pieces = [q for p in self._pieces for q in geo.limit_convex_vertices(p, PIECE_VERTICES)]
         return self._pieces
 
     def triangles(self):
@@ -504,6 +511,9 @@ class _Parser:
         if (not isinstance(res, list) or len(res) != 2
                 or not all(isinstance(x, int) and not isinstance(x, bool) and x > 0 for x in res)):
             self.fail(obj, f"'resolution' must be [width, height] positive integers, got {res!r}")
+        if res[0] * res[1] > MAX_RENDER_SAMPLES:
+            self.fail(obj, f"'resolution' {res[0]} x {res[1]} is {res[0] * res[1]:,} pixels, over the "
+                           f"{MAX_RENDER_SAMPLES:,} samples Mitsuba renders at once")
         fwd = target - origin
         if np.linalg.norm(fwd) == 0:
             self.fail(obj, "'target' equals 'origin'")

@@ -38,6 +38,7 @@ import scipy.sparse as sp
 
 from . import clusters
 from . import geometry as geo
+from .backend import require_vectorised
 from .collocation import (
     expand_sources,
     front_rays,
@@ -58,7 +59,7 @@ from .formfactor import (
     polygon_vertex_counts,
     quadrature,
 )
-from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, facing, initial_pairs
+from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, check_lit, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
@@ -677,6 +678,8 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     options : SolveOptions, optional
     """
     opt = options or SolveOptions()
+    require_vectorised(opt.variant, f"scene {scene.name!r}: solve")
+    check_lit(scene)
     t1 = time.perf_counter()
     h = mesh.hierarchy.copy()
     clustered = opt.clustering == "on" or (opt.clustering == "auto" and len(h.roots) > clusters.AUTO_ROOTS)

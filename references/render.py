@@ -16,6 +16,7 @@ committed settings).
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -157,6 +158,8 @@ def standard_errors(mean, variance):
     n = lum.size
     out = {"image_mean": float(np.sqrt(vlum.sum()) / n / max(lum.mean(), 1e-30))}
     lit = lum > 0.1 * np.percentile(lum, 99)
+    if not lit.any():  # a black image: no lit region
+        return dict(out, lit_mean=math.nan, lit_pixel_median=math.nan, lit_pixel_p95=math.nan, lit_fraction=0.0)
     out["lit_mean"] = float(np.sqrt(vlum[lit].sum()) / lit.sum() / max(lum[lit].mean(), 1e-30))
     rel = np.sqrt(vlum[lit]) / lum[lit]
     out["lit_pixel_median"] = float(np.median(rel))
@@ -190,6 +193,11 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
     ck = checkpoint_path(path)
     mean, var, seconds, done = render_passes(scene, spp=spp, passes=passes, seed=seed, resolution=resolution,
                                              variant=variant, progress=progress, until=until, checkpoint=ck)
+    if not (mean > 0).any():
+        ck.unlink(missing_ok=True)
+        raise ReferenceError(f"scene {scene.name!r} ({scene.path}): the path-traced image is black: the camera sees "
+                             "no emitter and no lit surface (check the camera and which way the emitters face); "
+                             "nothing was written")
     h, w = mean.shape[:2]
     per = spp // passes
     meta = {
@@ -206,7 +214,7 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
         **{k: v for k, v in backend.versions().items() if k != "libllvm"},
         "render_time_s": round(seconds, 2),
         "rel_stderr": standard_errors(mean, var),
-        "regenerate": regenerate_command(scene.name, spp, seed, passes, until),
+        "regenerate": regenerate_command(scene_argument(scene), spp, seed, passes, until),
     }
     # the preview first, then the image and its sidecar: an interruption between the last two leaves an
     # EXR whose header (scene hash, spp) disagrees with the sidecar, which load_reference refuses
@@ -217,8 +225,14 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
     return path, meta
 
 
+def scene_argument(scene):
+    """How the command line names ``scene``: a built-in's name, else its file."""
+    return scene.name if default_reference_path(scene).parent == STORE else str(scene.path)
+
+
 def load_reference(scene, path=None, *, check_hash=True) -> Reference:
-    """Load the committed reference of ``scene``.
+    """Load the reference of ``scene``: by default the committed one of a built-in scene, or the
+    one ``radiosity reference FILE`` writes for a scene file (:func:`default_reference_path`).
 
     Raises
     ------
@@ -230,30 +244,33 @@ def load_reference(scene, path=None, *, check_hash=True) -> Reference:
 
     from radiosity.io import ImageError, read_exr_file
 
-    path = Path(path) if path else STORE / f"{scene.name}.exr"
+    path = Path(path) if path else default_reference_path(scene)
     side = path.with_suffix(".json")
     if not path.exists() or not side.exists():
         raise ReferenceError(f"no reference for scene {scene.name!r} at {path}; "
-                             f"render it with: {regenerate_command(scene.name)}")
+                             f"render it with: {regenerate_command(scene_argument(scene))}")
     try:
         meta = json.loads(side.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ReferenceError(f"reference sidecar {side} is unreadable or corrupt ({e}); "
-                             f"regenerate it with: {regenerate_command(scene.name)}") from None
+                             f"regenerate it with: {regenerate_command(scene_argument(scene))}") from None
     if not isinstance(meta, dict) or not isinstance(meta.get("scene_hash"), str) \
             or not isinstance(meta.get("resolution"), list):
         raise ReferenceError(f"reference sidecar {side} lacks its scene hash or resolution; "
-                             f"regenerate it with: {regenerate_command(scene.name)}")
+                             f"regenerate it with: {regenerate_command(scene_argument(scene))}")
+    # the sidecar's own command renders a committed reference again; a scene file's is named by its path
+    again = (meta.get("regenerate") if path.parent == STORE else None) or regenerate_command(scene_argument(scene))
     if check_hash and meta.get("scene_hash") != scene.digest:
         raise ReferenceError(
             f"reference {path} is stale: it was rendered from scene hash {meta.get('scene_hash')}, "
             f"the scene file {scene.path} now hashes to {scene.digest}; "
-            f"regenerate it with: {meta.get('regenerate') or regenerate_command(scene.name)}")
+            f"regenerate it with: {again}")
     try:
         image, header = read_exr_file(path)
         variance, _ = read_exr_file(path, "variance.RGB")
     except ImageError as e:
-        raise ReferenceError(f"reference {e}; regenerate it with: {regenerate_command(scene.name)}") from None
+        raise ReferenceError(f"reference {e}; regenerate it with: "
+                             f"{regenerate_command(scene_argument(scene))}") from None
     # the EXR's own header must agree with its sidecar: a file swapped for another scene's, or an EXR and
     # a sidecar from different renders, are refused
     for key, want in (("scene_hash", meta["scene_hash"]), ("spp", meta.get("spp"))):
@@ -261,7 +278,7 @@ def load_reference(scene, path=None, *, check_hash=True) -> Reference:
         if want is not None and (got is None or str(got) != str(want)):
             raise ReferenceError(f"reference {path}: its header's {key} is {got!r} but its sidecar {side} says "
                                  f"{want!r} (files from different renders); regenerate it with: "
-                                 f"{regenerate_command(scene.name)}")
+                                 f"{regenerate_command(scene_argument(scene))}")
     h, w = image.shape[:2]
     if [w, h] != list(meta["resolution"]) or variance.shape != image.shape:
         raise ReferenceError(f"reference {path} is {w}x{h}, its sidecar says {meta['resolution']}")

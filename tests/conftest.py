@@ -56,3 +56,52 @@ def cornell(scene):
 
     s = scene("cornell-box")
     return s, run(s, progress=False), load_reference(s), surface_labels(s)
+
+
+#: a small room (floor, back wall, a box, a lamp) seen at 24 x 18 pixels: the scene of the command
+#: tests that run every command for real (solve, mesh, compare, sweep, reference)
+TINY_SCENE = """description = "A floor, a back wall and a box under a lamp, at 24 x 18 pixels."
+[camera]
+origin = [0.0, 1.0, -3.0]
+target = [0.0, 0.5, 0.0]
+up = [0.0, 1.0, 0.0]
+fov = 50.0
+resolution = [24, 18]
+[materials.w]
+reflectance = [0.6, 0.5, 0.4]
+[materials.lamp]
+reflectance = [0.0, 0.0, 0.0]
+radiance = [5.0, 5.0, 5.0]
+[[polygon]]
+name = "floor"
+material = "w"
+vertices = [[-1.0, 0.0, -1.0], [-1.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 0.0, -1.0]]
+[[polygon]]
+name = "back"
+material = "w"
+vertices = [[-1.0, 0.0, 1.0], [-1.0, 1.5, 1.0], [1.0, 1.5, 1.0], [1.0, 0.0, 1.0]]
+[[box]]
+name = "box"
+material = "w"
+center = [0.1, 0.2, 0.1]
+size = [0.4, 0.4, 0.4]
+rotate_y = 20.0
+faces = ["top", "left", "right", "front", "back"]
+[[polygon]]
+name = "lamp"
+material = "lamp"
+vertices = [[-0.2, 1.4, -0.2], [0.2, 1.4, -0.2], [0.2, 1.4, 0.2], [-0.2, 1.4, 0.2]]
+"""
+
+
+@pytest.fixture(scope="session")
+def tiny(tmp_path_factory):
+    """``(scene file, reference EXR)``: :data:`TINY_SCENE` and a 64-spp reference of it."""
+    from radiosity.references.render import write_reference
+    from radiosity.scene import load_scene
+
+    d = tmp_path_factory.mktemp("tiny")
+    path = d / "tiny.toml"
+    path.write_text(TINY_SCENE)
+    ref, _ = write_reference(load_scene(path), d / "tiny-reference.exr", spp=64, passes=4, progress=False)
+    return path, ref

@@ -14,9 +14,10 @@ import pytest
 from helpers import dist_to_segments
 from radiosity import geometry as geo
 from radiosity.direct import direct_irradiance, visible_parts
-from radiosity.discontinuities import critical_segments, surface_segments_2d
+from radiosity.discontinuities import critical_segments
 from radiosity.scene import parse_scene
 from radiosity.shadows import shadow
+from radiosity.surface_segments import surface_segments_2d
 
 
 def _floor_segments_xz(scene):

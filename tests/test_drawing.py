@@ -114,7 +114,7 @@ def test_cli_mesh_one_surface(tmp_path, capsys):
     rc = main(["mesh", "triangle-occluder", "--mesher", "seed-split", "--surface", "floor",
                "--out", str(tmp_path)])
     assert rc == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["floor.png", "floor.svg"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".radiosity-run.json", "floor.png", "floor.svg"]
     out = capsys.readouterr().out
     assert "floor.png" in out and "elements" in out
     ET.parse(tmp_path / "floor.svg")
@@ -126,7 +126,7 @@ def test_cli_mesh_all_surfaces_and_index(tmp_path):
                  "--size", "200"]) == 0
     names = {p.name for p in tmp_path.iterdir()}
     assert {"floor.png", "floor.svg", "index.html"} <= names
-    assert not any(n.startswith(".") for n in names)  # no temporary files left
+    assert not any(n.startswith(".") for n in names - {".radiosity-run.json"})  # no temporary files left
     page = (tmp_path / "index.html").read_text()
     assert 'src="floor.png"' in page and "http" not in page.replace('xmlns="http', "")
     for png in (n for n in names if n.endswith(".png")):
@@ -136,9 +136,8 @@ def test_cli_mesh_all_surfaces_and_index(tmp_path):
 
 
 def test_cli_mesh_unknown_surface(tmp_path, capsys):
-    with pytest.raises(SystemExit) as e:
-        main(["mesh", "triangle-occluder", "--mesher", "seed-split", "--surface", "no_such_wall",
-              "--out", str(tmp_path)])
-    msg = str(e.value.code)
-    assert "no_such_wall" in msg and "floor" in msg and "back_wall" in msg
+    assert main(["mesh", "triangle-occluder", "--mesher", "seed-split", "--surface", "no_such_wall",
+                 "--out", str(tmp_path)]) == 2
+    msg = capsys.readouterr().err
+    assert "radiosity: error:" in msg and "no_such_wall" in msg and "floor" in msg and "back_wall" in msg
     assert not tmp_path.exists() or not any(tmp_path.iterdir())

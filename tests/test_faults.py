@@ -35,7 +35,7 @@ def _check_solve_folder(out):
     if not out.exists():
         return "absent"
     names = sorted(x.name for x in out.iterdir())
-    assert names == ["image.exr", "image.png", "mesh.ply", "stats.json"], names
+    assert names == [".radiosity-run.json", "image.exr", "image.png", "mesh.ply", "stats.json"], names
     stats = json.loads((out / "stats.json").read_text())
     img, header = read_exr_file(out / "image.exr")
     assert header["scene_hash"] == stats["scene_hash"] and np.isfinite(img).all()

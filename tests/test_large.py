@@ -15,6 +15,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from scaling import room_with_boxes  # noqa: E402
 
 
+def _point_segment(x, p, q):
+    t = min(max(float((x - p) @ (q - p)) / max(float((q - p) @ (q - p)), 1e-300), 0.0), 1.0)
+    return float(np.linalg.norm(x - (p + t * (q - p))))
+
+
 def _brute_contacts(scene, k, eps):
     s = scene.surfaces[k]
     out = []
@@ -24,8 +29,10 @@ def _brute_contacts(scene, k, eps):
         for c in [t.outer] + list(t.holes):
             for a, b in zip(c, np.roll(c, -1, axis=0)):
                 if abs((a - s.outer[0]) @ s.normal) < eps and abs((b - s.outer[0]) @ s.normal) < eps:
-                    mid = geo.to_2d(0.5 * (a + b)[None], s.frame)
-                    if geo.points_in_contour(mid, s.outer_2d())[0]:
+                    mid = geo.to_2d(0.5 * (a + b)[None], s.frame)[0]
+                    c2 = s.outer_2d()
+                    on_edge = any(_point_segment(mid, p, q) < eps for p, q in zip(c2, np.roll(c2, -1, axis=0)))
+                    if on_edge or geo.points_in_contour(mid[None], c2)[0]:
                         out.append((a, b))
     return np.array(out).reshape(-1, 2, 3)
 

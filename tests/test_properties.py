@@ -185,13 +185,8 @@ def _check_mesher(poly, occ, mesher_and_options):
         assert a == pytest.approx(surf.area, rel=1e-6), (mesher, surf.name)
 
 
-#: approx-dm-quality fails: on some generated floors with a hole a convex group of its quality
-#: triangles has an outline whose area differs from its triangles' by 1e-6 .. 2 % of a sliver's
-#: (the group's outline drops a vertex as collinear); an open defect, held here as a known failure
-_AQ_KNOWN = pytest.mark.xfail(strict=True, reason="approx-dm-quality: sliver groups' outlines lose area "
-                              "(an open defect)")
 MESHERS = [("uniform", {}), ("seed-split", {}), ("approx-dm", {}),
-           pytest.param(("approx-dm-quality", {}), marks=_AQ_KNOWN), ("exact-dm", {}), ("exact-dm", {"quality": False})]
+           ("approx-dm-quality", {}), ("exact-dm", {}), ("exact-dm", {"quality": False})]
 MESHER_IDS = ["uniform", "seed-split", "approx-dm", "approx-dm-quality", "exact-dm", "exact-dm-plain"]
 occluders = st.tuples(st.floats(-0.3, 0.3), st.floats(0.2, 0.8))
 #: floors 1 and 1000 units across (at 1e-3 units the approximate meshers' shadow polygons leave

@@ -253,8 +253,8 @@ def test_the_variants_file_checks_values_by_the_same_schema(tmp_path):
     ["mesh", "triangle-occluder", "--out", "afile"],
     ["export", "triangle-occluder", "--mitsuba-xml", "afile/x.xml"],
     ["export", "triangle-occluder", "--mitsuba-xml", "x.png"],
-    ["reference", "triangle-occluder", "--spp", "4", "--passes", "1", "--out", "r.png"],
-    ["reference", "triangle-occluder", "--spp", "4", "--passes", "1", "--out", "afile/r.exr"],
+    ["reference", "triangle-occluder", "--spp", "4", "--passes", "2", "--out", "r.png"],
+    ["reference", "triangle-occluder", "--spp", "4", "--passes", "2", "--out", "afile/r.exr"],
 ])
 def test_unwritable_outputs_are_refused_before_any_work(argv, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -285,15 +285,25 @@ def test_a_solve_folder_is_replaced_whole_or_not_at_all(tmp_path):
     out.mkdir()
     (out / "stats.json").write_text("old")
     (out / "image.png").write_text("old")
-    with pytest.raises(RuntimeError), atomic_dir(out) as tmp:
+    with pytest.raises(RuntimeError), atomic_dir(out, overwrite=True) as tmp:
         (Path(tmp) / "image.png").write_text("new")
         raise RuntimeError("interrupted")
     assert sorted(p.name for p in out.iterdir()) == ["image.png", "stats.json"]
     assert (out / "image.png").read_text() == "old"
-    with atomic_dir(out) as tmp:
+    with pytest.raises(OutputError, match="did not write"):  # not a run of this project's: refused
+        with atomic_dir(out):
+            pass
+    with atomic_dir(out, overwrite=True) as tmp:  # written beside, nothing removed
         (Path(tmp) / "image.png").write_text("new")
-    assert [p.name for p in out.iterdir()] == ["image.png"] and (out / "image.png").read_text() == "new"
+    assert sorted(p.name for p in out.iterdir()) == [".radiosity-run.json", "image.png", "stats.json"]
+    with atomic_dir(out / "run2") as tmp:
+        (Path(tmp) / "image.png").write_text("one")
+    with atomic_dir(out / "run2") as tmp:  # an earlier run of its own: replaced whole
+        (Path(tmp) / "stats.json").write_text("two")
+    assert sorted(p.name for p in (out / "run2").iterdir()) == [".radiosity-run.json", "stats.json"]
+    assert (out / "image.png").read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
+    assert sorted(p.name for p in out.iterdir()) == [".radiosity-run.json", "image.png", "run2", "stats.json"]
     with pytest.raises(OutputError, match="not a folder"):
         with atomic_dir(out / "image.png"):
             pass

@@ -23,12 +23,18 @@ STEINER_PER_VERTEX = 2
 STEINER_MIN = 8
 
 
-def split_segments(segs, eps):
+def split_segments(segs, eps, outline=0):
     """Split 2D segments at their mutual intersections and at vertices lying on them.
 
     Parameters
     ----------
     segs : (m, 2, 2) float
+    eps : float
+        Vertices closer than this are one.
+    outline : int
+        The first ``outline`` segments are the outline of the region: a merged vertex that holds a
+        point of the outline sits on the outline (the region keeps its area to rounding), before
+        any other segment's end point.
 
     Returns
     -------
@@ -78,10 +84,11 @@ def split_segments(segs, eps):
             r = label[r]
         label[k] = r
     uniq, inv = np.unique(label, return_inverse=True)
-    # each merged vertex sits where its first contour vertex is (the segments' own end points
-    # win over cut points, and earlier contours, the outline first, over later ones)
+    # each merged vertex sits where its first outline point is, else its first contour vertex (the
+    # segments' own end points win over cut points, and earlier contours over later ones)
+    rank = np.where(seg < outline, np.where(original, 0, 1), np.where(original, 2, 3))
     rep = np.full(len(uniq), -1)
-    for k in np.argsort(~original, kind="stable"):
+    for k in np.argsort(rank, kind="stable"):
         if rep[inv[k]] < 0:
             rep[inv[k]] = k
     edges = inv[edges].reshape(-1, 2)
@@ -191,8 +198,8 @@ def convex_groups(v, f, max_vertices=8):
         i2 = l2.index(b)
         r2 = l2[i2 + 1:] + l2[:i2 + 1]  # b's successor ... b: a ... b
         merged = r1 + r2[1:-1]
-        if len(merged) > max_vertices + 2:
-            continue
+        if len(merged) > max_vertices + 2 or len(set(merged)) != len(merged):
+            continue  # too many vertices, or the groups meet elsewhere too (the loop would pinch)
         poly = [vl[k] for k in merged]
         if not geo.is_convex_pts(poly) or \
                 (len(poly) > max_vertices and len(geo.remove_collinear_pts(poly)) > max_vertices):
@@ -224,7 +231,7 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
     p2 : (k, 2) float
         The piece, counter-clockwise, in the surface frame.
     segs : (m, 2, 2) float
-        Constraint segments inside the piece, its outline included.
+        Constraint segments inside the piece, its outline's ``len(p2)`` edges first.
     scale : float
         The surface's size: vertices closer than ``tol.pslg_snap * scale`` are one.
     area : float
@@ -243,7 +250,7 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
         return np.zeros((0, 3, 2))  # a crumb of the polygon algebra (area ~1e-17 of the surface): nothing to mesh
     # snap: vertices closer than tol.pslg_snap of the surface's size are one (near-duplicates
     # would make quality refinement insert points without end)
-    verts, edges = split_segments(segs, tol.pslg_snap * scale)
+    verts, edges = split_segments(segs, tol.pslg_snap * scale, outline=len(p2))
     opts = "p"
     if quality:
         opts += f"q{min_angle:g}S{max(STEINER_MIN, STEINER_PER_VERTEX * len(verts))}"

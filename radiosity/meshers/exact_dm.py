@@ -5,7 +5,8 @@ The critical segments of every emitter on every surface
 resolved, and contact lines) become, per surface and per convex piece of it, the constraints
 of a constrained Delaunay triangulation (:func:`radiosity.meshers.cdt.cdt_piece`, with or
 without Triangle's quality refinement) whose other constraints are the piece's outline;
-collinear overlaps are merged first.
+collinear overlaps are merged first. The lines whose visible change is below ``cull`` of the
+brightness there are left out first (:func:`radiosity.significance.cull_segments`).
 """
 
 from __future__ import annotations
@@ -15,15 +16,20 @@ import time
 import numpy as np
 
 from .. import geometry as geo
-from ..discontinuities import clip_to_convex, critical_segments, surface_segments_2d
+from ..discontinuities import clip_to_convex, critical_segments
 from ..options import Option
+from ..significance import cull_segments
+from ..surface_segments import surface_segments_2d
 from ..tolerances import tol
 from .cdt import cdt_piece
 from .registry import register
 from .tree import Tree, hierarchy_from_trees
 
+#: the default culling threshold: the relative change below which a discontinuity line is left out
+CULL = 0.002
 
-def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="tree"):
+
+def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="tree", cull=CULL):
     """The ``exact-dm`` mesher (see the module docstring); :func:`~radiosity.meshers.build_mesh`
     checks its options.
 
@@ -36,6 +42,8 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
     max_area      0        its maximum triangle area, fraction of the surface's (0: none)
     hierarchy     tree     ``tree``: convex pieces > convex groups > triangles;
                            ``flat``: every triangle a root
+    cull          0.002    leave out the lines whose visible change is below this fraction
+                           of the brightness there (:mod:`radiosity.significance`; 0: keep all)
     ============  =======  ==============================================================
 
     Returns the hierarchy; its details: ``segments`` (merged counts per degree ``D0``, ``D1``,
@@ -47,6 +55,9 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
     wst = {}
     segs = critical_segments(scene, stats=wst)
     t_segs = time.perf_counter() - t0
+    raw = len(segs)
+    segs, culled = cull_segments(scene, segs, cull)
+    culled["time_s"] = time.perf_counter() - t0 - t_segs
     trees, per_surface = [], {}
     counts = {0: 0, 1: 0, 2: 0}
     for r, s in enumerate(scene.surfaces):
@@ -72,10 +83,11 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
     stats = {
         "hierarchy": hierarchy,
         "segments": {"D0": counts[0], "D1": counts[1], "D2": counts[2], "total": sum(counts.values()),
-                     "raw": int(len(segs)), "wedges": wst.get("wedges", 0),
+                     "raw": int(raw), "after_culling": int(len(segs)), "wedges": wst.get("wedges", 0),
                      "hidden_length_fraction": wst.get("hidden_length_fraction", 0.0)},
         "segments_per_surface": {scene.surfaces[r].name: int(len(v[0])) for r, v in per_surface.items() if len(v[0])},
         "time_s_segments": t_segs,
+        "culling": culled,
     }
     return h, stats, per_surface
 
@@ -88,4 +100,7 @@ register("exact-dm", "full discontinuity meshing: VE and EV critical surfaces of
              Option("max_area", 0.0, "maximum triangle area with quality on, as a fraction of its surface's area "
                     "(0: none)", low=0.0, high=1.0),
              Option("hierarchy", "tree", "tree: surfaces' convex pieces are roots over their triangles; flat: every "
-                    "triangle a root", choices=("flat", "tree"))))(exact_dm_mesh)
+                    "triangle a root", choices=("flat", "tree")),
+             Option("cull", CULL, "leave out the discontinuity lines whose visible change (the direct light sampled "
+                    "across each) is below this fraction of the brightness there (0: keep every line)",
+                    low=0.0, high=1.0)))(exact_dm_mesh)

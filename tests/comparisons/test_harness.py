@@ -30,25 +30,34 @@ def test_path_tracing_model_and_equal_time():
     assert equal_time(curve, "relmse", -1e-5)["seconds"] == float("inf")
 
 
-def test_compare_without_a_current_reference_says_how_to_render_one(tmp_path, capsys):
-    """A scene whose reference is missing, and one whose committed reference is stale (the
-    scene file changed since), both stop the comparison before any variant runs, with the
-    command that renders the reference."""
+def test_compare_without_a_current_reference_says_how_to_render_one(tmp_path, capsys, monkeypatch):
+    """A scene file whose reference is missing, and one whose reference is stale (the scene file
+    changed since it was rendered), both stop the comparison before any variant runs, with the
+    command that renders the reference; a scene file's reference is looked for where that command
+    writes it (``out/references/NAME.exr``)."""
+    import shutil
+
+    from radiosity.references.render import STORE
     from radiosity.scene import SCENE_DIR
 
+    monkeypatch.chdir(tmp_path)
     text = (SCENE_DIR / "triangle-occluder.toml").read_text()
     other = tmp_path / "my-scene.toml"
     other.write_text(text)
     assert main(["compare", str(other), "--meshers", "uniform", "--out", str(tmp_path / "a")]) == 2
     err = capsys.readouterr().err
-    assert "no reference for scene 'my-scene'" in err and "radiosity reference my-scene" in err
+    assert "no reference for scene 'my-scene' at out/references/my-scene.exr" in err
+    assert f"radiosity reference {other}" in err
     stale = tmp_path / "triangle-occluder.toml"
     changed = text.replace("reflectance = [0.78, 0.78, 0.78]", "reflectance = [0.7, 0.78, 0.78]", 1)
     assert changed != text
     stale.write_text(changed)
+    (tmp_path / "out" / "references").mkdir(parents=True)
+    for ext in (".exr", ".json"):  # the reference of the file as it was
+        shutil.copy(STORE / f"triangle-occluder{ext}", tmp_path / "out" / "references" / f"triangle-occluder{ext}")
     assert main(["compare", str(stale), "--meshers", "uniform", "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
-    assert "is stale" in err and "radiosity reference triangle-occluder" in err
+    assert "is stale" in err and "radiosity reference" in err
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 

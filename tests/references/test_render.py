@@ -40,7 +40,7 @@ def test_stale_reference_names_the_regeneration_command(tmp_path):
     doc["materials"]["white"]["reflectance"] = [0.5, 0.5, 0.5]
     scene = parse_scene(doc, tmp_path / "cornell-box.toml", name="cornell-box")
     with pytest.raises(ReferenceError, match=r"stale.*radiosity reference cornell-box --spp \d+ --seed \d+"):
-        load_reference(scene)
+        load_reference(scene, STORE / "cornell-box.exr")
 
 
 @pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
