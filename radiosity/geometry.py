@@ -457,9 +457,9 @@ def convex_pieces_hm(outer, holes=()):
 def limit_convex_vertices(poly, most):
     """A convex polygon cut into convex pieces of at most ``most`` vertices, ``(n, d) -> list of (k, d)``.
 
-    Every ``most - 1``-th vertex (every third of them at least) makes an inner polygon; the caps between it and the contour are the
-    other pieces (each ``most`` vertices at most), and the inner polygon is cut the same way while it
-    has too many. The pieces tile the polygon exactly (no vertex is moved or added), each counter-
+    Every ``most - 1``-th vertex (every third of them at least) makes an inner polygon; the caps
+    between it and the contour are the other pieces (each ``most`` vertices at most), and the inner
+    polygon is cut the same way while it has too many. The pieces tile the polygon exactly (no vertex is moved or added), each counter-
     clockwise when the polygon is; caps whose area is zero (collinear vertices) are left out.
     """
     if most < 4:

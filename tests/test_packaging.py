@@ -105,7 +105,8 @@ def test_the_wheel_works_from_any_directory(tmp_path):
     assert r.returncode == 0 and str(target) in r.stdout, r.stdout + r.stderr
     r = _run(["-m", "radiosity", "solve", "cornell-box", "--bf-eps", "1e-3", "--spp", "4", "--out", "o"], work, env)
     assert r.returncode == 0, r.stderr
-    assert {p.name for p in (work / "o").iterdir()} == {".radiosity-run.json", "image.exr", "image.png", "mesh.ply", "stats.json"}
+    assert {p.name for p in (work / "o").iterdir()} == {".radiosity-run.json", "image.exr", "image.png", "mesh.ply",
+                                                       "stats.json"}
 
 
 @pytest.mark.parametrize("name", ["references", "comparisons", "scenes"])
