@@ -459,8 +459,9 @@ def limit_convex_vertices(poly, most):
 
     Every ``most - 1``-th vertex (every third of them at least) makes an inner polygon; the caps
     between it and the contour are the other pieces (each ``most`` vertices at most), and the inner
-    polygon is cut the same way while it has too many. The pieces tile the polygon exactly (no vertex is moved or added), each counter-
-    clockwise when the polygon is; caps whose area is zero (collinear vertices) are left out.
+    polygon is cut the same way while it has too many. The pieces tile the polygon exactly (no
+    vertex is moved or added), each counter-clockwise when the polygon is; caps whose area is zero
+    (collinear vertices) are left out.
     """
     if most < 4:
         raise ValueError(f"pieces need at least 4 vertices to be cut this way, not {most}")
