@@ -59,9 +59,10 @@ def cmd_check(args):
 
 
 def cmd_reference(args):
+    from .comparisons.masks import shadow_masks
     from .limits import check_render
     from .options import OptionError
-    from .references.render import DEFAULT_PASSES, write_reference
+    from .references.render import DEFAULT_PASSES, valid_sample_count, write_reference
     from .scene import load_scene
 
     for flag, v in (("--spp", args.spp), ("--passes", args.passes)):
@@ -77,6 +78,13 @@ def cmd_reference(args):
         raise OptionError("reference", given, f"must be at most --spp ({args.spp})")
     if args.spp % passes:
         raise OptionError("reference", given, f"must divide --spp ({args.spp} is not a multiple of {passes})")
+    if not valid_sample_count(args.sampler, args.spp // passes):
+        raise OptionError("reference", "--spp", f"/ {given} is {args.spp // passes} samples per pass, which the "
+                                                f"{args.sampler} sampler cannot render exactly (squares for "
+                                                "stratified, a x b grids with a the root rounded down for multijitter, "
+                                                "primes squared for orthogonal, powers of four for ldsampler)")
+    if args.until_penumbra is not None and not args.until_penumbra > 0:
+        raise OptionError("reference", "--until-penumbra", f"must be positive, got {args.until_penumbra}")
     if not (0 <= args.seed and (args.seed + 1) * passes <= 2**32):
         raise OptionError("reference", "--seed", f"must be 0 or more with (seed + 1) x passes under 2^32 (pass k "
                                                  f"renders with Mitsuba's 32-bit seed seed x passes + k), got "
@@ -84,13 +92,22 @@ def cmd_reference(args):
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     w, h = args.resolution or s.camera.resolution
     check_render(w, h, args.spp // passes, f"scene {s.name!r}: the reference")
+    pen = None  # the penumbra's pixels, for the noise figure (the masks are the camera's resolution)
+    if args.resolution is None or tuple(args.resolution) == tuple(s.camera.resolution):
+        masks = shadow_masks(s, variant=args.variant)
+        pen = masks.any_penumbra if masks.penumbra else None
+    if args.until_penumbra is not None and pen is None:
+        raise OptionError("reference", "--until-penumbra", "needs the scene's own resolution and a penumbra in view")
     path, meta = write_reference(s, args.out, spp=args.spp, passes=passes, seed=args.seed,
-                                 resolution=args.resolution, variant=args.variant, until=args.until)
-    e = meta["rel_stderr"]
+                                 resolution=args.resolution, variant=args.variant, until=args.until,
+                                 sampler=args.sampler, until_penumbra=args.until_penumbra, penumbra=pen)
+    e, nz = meta["rel_stderr"], meta["noise"]
+    pen_noise = "no penumbra" if nz["penumbra"] is None else f"penumbra {nz['penumbra']:.2e}"
     print(f"wrote {path} (+ .json, .png): {meta['resolution'][0]}x{meta['resolution'][1]}, {meta['spp']} spp "
-          f"in {meta['passes']} passes, "
+          f"({meta['sampler']}) in {meta['passes']} passes, "
           f"{meta['render_time_s']} s; relative standard error: image mean {e['image_mean']:.2e}, "
-          f"lit-region mean {e['lit_mean']:.2e}, lit pixel median {e['lit_pixel_median']:.2e}")
+          f"lit-region mean {e['lit_mean']:.2e}, lit pixel median {e['lit_pixel_median']:.2e}; noise in relMSE "
+          f"units: image {nz['image']:.2e}, {pen_noise}")
     return 0
 
 
@@ -434,6 +451,10 @@ def _add_overwrite_flag(sp):
 
 
 def build_parser():
+    from .references.render import DEFAULT_SPP as DEFAULT_REF_SPP
+    from .references.render import SAMPLER as REF_SAMPLER
+    from .references.render import SAMPLERS as REF_SAMPLERS
+
     p = argparse.ArgumentParser(prog="radiosity", description=__doc__)
     p.add_argument("--allow-outside-files", action="store_true",
                    help="let a scene's mesh files lie outside the scene file's folder (by default a scene may only "
@@ -450,13 +471,19 @@ def build_parser():
 
     sp = sub.add_parser("reference", help="path-trace a reference image with Mitsuba 3")
     sp.add_argument("scene")
-    sp.add_argument("--spp", type=int, default=2048, help="samples per pixel (default 2048)")
+    sp.add_argument("--spp", type=int, default=DEFAULT_REF_SPP, help=f"samples per pixel (default {DEFAULT_REF_SPP})")
     sp.add_argument("--passes", type=int, default=None,
                     help="independent passes of spp / passes samples each, for the variance (default 16); an "
                          "interrupted render resumes from its last pass when run again with the same settings")
+    sp.add_argument("--sampler", choices=REF_SAMPLERS, default=REF_SAMPLER,
+                    help=f"Mitsuba's pixel sampler (default {REF_SAMPLER}, which measured best; spp / passes must be "
+                         "a count it renders exactly)")
     sp.add_argument("--until", type=float, default=None, metavar="REL",
                     help="stop early, after at least 16 passes, once the median relative standard error of the "
                          "lit pixels is at most REL (e.g. 0.005)")
+    sp.add_argument("--until-penumbra", type=float, default=None, metavar="RELVAR",
+                    help="stop early, after at least 16 passes, once the reference's noise over the penumbra (in "
+                         "the comparisons' relMSE units) is at most RELVAR (e.g. 2e-6); with --until, both")
     sp.add_argument("--seed", type=int, default=0)
     sp.add_argument("--resolution", type=_resolution, default=None, help="WIDTHxHEIGHT (default: the scene camera's)")
     sp.add_argument("--variant", default=None, help="Mitsuba variant (default llvm_ad_rgb)")

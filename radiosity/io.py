@@ -219,7 +219,9 @@ def write_exr(path, rgb, *, variance=None, header=None):
     ----------
     rgb : (h, w, 3) float
     variance : (h, w, 3) float, optional
-        Stored as the layer ``variance.RGB`` in half precision.
+        Stored as the layer ``variance.RGB``, single precision with the mantissa rounded to 10 bits
+        (half precision's; its range is too narrow for the variances of clean references, whose
+        darker pixels it would round to 0).
     header : dict of str -> str, optional
         Extra string attributes.
     """
@@ -230,12 +232,20 @@ def write_exr(path, rgb, *, variance=None, header=None):
         raise ValueError(f"expected an (h, w, 3) image, got shape {rgb.shape}")
     channels = {"RGB": rgb}
     if variance is not None:
-        channels["variance.RGB"] = np.ascontiguousarray(variance, dtype=np.float16)
+        channels["variance.RGB"] = _round_mantissa(np.ascontiguousarray(variance, dtype=np.float32), 10)
     hdr = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     for k, v in (header or {}).items():
         hdr[k] = str(v)
     with atomic_path(path) as tmp:
         OpenEXR.File(hdr, channels).write(tmp)
+
+
+def _round_mantissa(x, bits):
+    """float32 ``x`` rounded to ``bits`` mantissa bits (to nearest; the rest zero: compresses well)."""
+    u = x.view(np.uint32).astype(np.uint64)
+    drop = 23 - bits
+    u = ((u + (1 << (drop - 1))) >> drop) << drop
+    return u.astype(np.uint32).view(np.float32)
 
 
 def read_exr(path, layer="RGB"):

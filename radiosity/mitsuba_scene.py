@@ -108,35 +108,43 @@ def triangle_mesh(mi, name, vertices, faces, *, bsdf, emitter=None, attributes=N
     attributes : dict of name -> (n, 3) or (m, 3) float, optional
         ``vertex_*`` or ``face_*`` mesh attributes (e.g. ``vertex_color``).
     """
-    props = mi.Properties()
-    props["bsdf"] = bsdf
-    if emitter is not None:
-        props["emitter"] = emitter
-    props["face_normals"] = True
-    mesh = mi.Mesh(name, len(vertices), len(faces), props=props, has_vertex_normals=False)
-    params = mi.traverse(mesh)
-    params["vertex_positions"] = mi.Float(np.asarray(vertices, dtype=np.float32).ravel())
-    params["faces"] = mi.UInt32(np.asarray(faces, dtype=np.uint32).ravel())
-    for aname, values in (attributes or {}).items():
-        v = np.asarray(values, dtype=np.float32)
-        mesh.add_attribute(aname, v.shape[1], mi.Float(v.ravel()))
-    params.update()
+    with native():  # every call into Mitsuba runs as a native section (radiosity.interrupts)
+        props = mi.Properties()
+        props["bsdf"] = bsdf
+        if emitter is not None:
+            props["emitter"] = emitter
+        props["face_normals"] = True
+        mesh = mi.Mesh(name, len(vertices), len(faces), props=props, has_vertex_normals=False)
+        params = mi.traverse(mesh)
+        params["vertex_positions"] = mi.Float(np.asarray(vertices, dtype=np.float32).ravel())
+        params["faces"] = mi.UInt32(np.asarray(faces, dtype=np.uint32).ravel())
+        for aname, values in (attributes or {}).items():
+            v = np.asarray(values, dtype=np.float32)
+            mesh.add_attribute(aname, v.shape[1], mi.Float(v.ravel()))
+        params.update()
     return mesh
 
 
+def load(mi, d):
+    """``mi.load_dict(d)`` as a native section (a signal waits for it: radiosity.interrupts)."""
+    with native():
+        return mi.load_dict(d)
+
+
 def diffuse(mi, rgb):
-    return mi.load_dict({"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(x) for x in rgb]}})
+    return load(mi, {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(x) for x in rgb]}})
 
 
-def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None):
-    """The scene for unbiased path tracing (diffuse BSDFs, area emitters, all bounces)."""
+def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None, sampler="independent"):
+    """The scene for unbiased path tracing (diffuse BSDFs, area emitters, all bounces); ``sampler``
+    the pixel sampler (a render with its own seed is an independent scramble of any of them)."""
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": int(max_depth)},
-         "sensor": sensor_dict(mi, scene.camera, spp, resolution, points=_vertices(scene))}
+         "sensor": sensor_dict(mi, scene.camera, spp, resolution, points=_vertices(scene), sampler=sampler)}
     for i, (s, (name, v, f)) in enumerate(zip(scene.surfaces, surface_triangles(scene))):
         m = scene.material_of(s)
         em = None
         if m.emissive:
-            em = mi.load_dict({"type": "area", "radiance": {"type": "rgb", "value": m.radiance.tolist()}})
+            em = load(mi, {"type": "area", "radiance": {"type": "rgb", "value": m.radiance.tolist()}})
         d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=diffuse(mi, m.reflectance), emitter=em)
     with native():
         return mi.load_dict(d)
@@ -163,12 +171,12 @@ def emissive_scene(mi, camera, vertices, faces, *, vertex_radiance=None, face_ra
     if (vertex_radiance is None) == (face_radiance is None):
         raise ValueError("give exactly one of vertex_radiance and face_radiance")
     name, values = ("vertex_color", vertex_radiance) if vertex_radiance is not None else ("face_color", face_radiance)
-    em = mi.load_dict({"type": "area", "radiance": {"type": "mesh_attribute", "name": name}})
+    em = load(mi, {"type": "area", "radiance": {"type": "mesh_attribute", "name": name}})
     mesh = triangle_mesh(mi, "solution", vertices, faces, bsdf=diffuse(mi, [0.0, 0.0, 0.0]), emitter=em,
                          attributes={name: values})
-    return mi.load_dict({"type": "scene", "integrator": {"type": "path", "max_depth": 1},
-                         "sensor": sensor_dict(mi, camera, spp, resolution, points=vertices, sampler=sampler),
-                         "solution": mesh})
+    return load(mi, {"type": "scene", "integrator": {"type": "path", "max_depth": 1},
+                     "sensor": sensor_dict(mi, camera, spp, resolution, points=vertices, sampler=sampler),
+                     "solution": mesh})
 
 
 def aov_integrator(mi):
@@ -177,7 +185,7 @@ def aov_integrator(mi):
     normal. About 6 % of a path-traced render's time at the same spp (the Vega room); rendering
     them inside the path tracer's pass (``aov`` around ``path``) instead costs twice the plain
     render."""
-    return mi.load_dict({"type": "aov", "aovs": "albedo:albedo,nn:sh_normal"})
+    return load(mi, {"type": "aov", "aovs": "albedo:albedo,nn:sh_normal"})
 
 
 def render(mi, mscene, *, seed=0, spp=None, integrator=None, sensor=None):

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from . import backend
-from .mitsuba_scene import display_sampler, emissive_scene, render, sensor_dict
+from .mitsuba_scene import display_sampler, emissive_scene, load, render, sensor_dict
 from .reconstruct import reconstruct
 
 #: pixels left non-finite by the display render are rendered again in this many passes of
@@ -65,8 +65,8 @@ def render_reconstruction(scene, recon, *, spp=16, seed=0, resolution=None, vari
         H, W = bad.shape
         (y0, y1), (x0, x1) = (_window(a.min(), a.max() + 1, n) for a, n in ((ys, H), (xs, W)))
         per = max(spp // PASSES, 1)
-        sensor = mi.load_dict(sensor_dict(mi, scene.camera, per, resolution, points=recon.vertices,
-                                          sampler=display_sampler(per), crop=(x0, y0, x1 - x0, y1 - y0)))
+        sensor = load(mi, sensor_dict(mi, scene.camera, per, resolution, points=recon.vertices,
+                                      sampler=display_sampler(per), crop=(x0, y0, x1 - x0, y1 - y0)))
         win = bad[y0:y1, x0:x1]
         total, count = np.zeros((*win.shape, 3)), np.zeros(win.shape, np.int64)
         for k in range(PASSES):

@@ -30,9 +30,51 @@ from radiosity.progress import Progress
 
 #: the committed references (package data of ``radiosity.references``)
 STORE = package_path("radiosity.references", "store")
-DEFAULT_SPP = 2048
+DEFAULT_SPP = 4096
 DEFAULT_PASSES = 16
 DEFAULT_SEED = 0
+#: the pixel sampler of references (and of the path tracer the comparisons race): ``multijitter``
+#: measured best at equal time among the unbiased samplers on the built-in scenes
+#: (``benchmarks/samplers.py``: 2.7 times less penumbra error than ``independent`` at 256 spp on the
+#: Vega room). ``stratified`` is as fast but biased: its images are 0.65 to 0.73 % too bright at 16
+#: spp per render on the triangle occluder and the Vega room, 1.7 % too dark at 4 (Mitsuba 3.9).
+#: A pass rendered with its own seed is an independent scramble, so the passes' spread still gives
+#: the variance of their mean.
+SAMPLER = "multijitter"
+SAMPLERS = ("independent", "stratified", "multijitter", "orthogonal", "ldsampler")
+
+
+def valid_sample_count(sampler, spp):
+    """Whether ``sampler`` renders exactly ``spp`` samples per pixel: a square for ``stratified``, an
+    ``a x ceil(spp / a)`` grid for ``multijitter`` (``a`` the square root rounded down: every square,
+    12, 20, 30, ..., not 512), a prime squared for ``orthogonal``, a power of four for
+    ``ldsampler`` (Mitsuba rounds other counts up), any count for ``independent``."""
+    import math
+
+    spp = int(spp)
+    if spp < 1:
+        return False
+    r = math.isqrt(spp)
+    if sampler == "stratified":
+        return r * r == spp
+    if sampler == "multijitter":  # an a x b grid, a the root rounded down, b = ceil(spp / a)
+        return r * -(-spp // r) == spp
+    if sampler == "orthogonal":
+        return r * r == spp and r >= 2 and all(r % q for q in range(2, math.isqrt(r) + 1))
+    if sampler == "ldsampler":  # a power of four
+        return spp & (spp - 1) == 0 and r * r == spp
+    return True
+
+
+def noise(mean, variance, mask=None):
+    """The reference's own noise in the comparisons' relMSE units (``mean(var / (r^2 + 0.01))``, what
+    an exact image scores against it): ``{"image": float, "penumbra": float or None}``, the second
+    over ``mask`` (the penumbra's pixels) when given."""
+    def relvar(m):
+        e = (np.asarray(variance, np.float64) / (np.asarray(mean, np.float64) ** 2 + 0.01)).mean(axis=-1)
+        e = e if m is None else e[m]
+        return float(e.mean()) if e.size else float("nan")
+    return {"image": relvar(None), "penumbra": relvar(mask) if mask is not None and mask.any() else None}
 
 
 class ReferenceError(RuntimeError):
@@ -47,12 +89,17 @@ class Reference:
     path: Path
 
 
-def regenerate_command(scene_name, spp=DEFAULT_SPP, seed=DEFAULT_SEED, passes=DEFAULT_PASSES, until=None):
+def regenerate_command(scene_name, spp=DEFAULT_SPP, seed=DEFAULT_SEED, passes=DEFAULT_PASSES, until=None,
+                       sampler=SAMPLER, until_penumbra=None):
     cmd = f"radiosity reference {scene_name} --spp {spp} --seed {seed}"
     if passes != DEFAULT_PASSES:
         cmd += f" --passes {passes}"
+    if sampler != SAMPLER:
+        cmd += f" --sampler {sampler}"
     if until is not None:
         cmd += f" --until {until:g}"
+    if until_penumbra is not None:
+        cmd += f" --until-penumbra {until_penumbra:g}"
     return cmd
 
 
@@ -88,16 +135,19 @@ def _save_checkpoint(ck, key, s1, s2, done, seconds):
 
 
 def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resolution=None, variant=None,
-                  progress=True, mscene=None, until=None, checkpoint=None):
-    """Path trace ``scene`` in independent passes of ``spp / passes`` samples.
+                  progress=True, mscene=None, until=None, checkpoint=None, sampler=SAMPLER, until_penumbra=None,
+                  penumbra=None):
+    """Path trace ``scene`` in independent passes of ``spp / passes`` samples of ``sampler``.
 
-    Pass ``k`` renders with seed ``seed * passes + k``, so a reference is reproducible pass by
-    pass. ``until``: stop early, once at least :data:`MIN_PASSES` passes are done, when the
-    median relative standard error of the lit pixels (:func:`standard_errors`) is at most
-    ``until``. ``checkpoint``: a file where the passes so far are kept after each pass; a later
-    call with the same scene, settings and checkpoint resumes from it (an interrupted render
-    loses at most one pass). ``mscene`` renders an already loaded Mitsuba scene instead (e.g. one
-    read from an exported XML file); its sampler's spp is replaced by ``spp / passes``.
+    Pass ``k`` renders with seed ``seed * passes + k`` (an independent scramble of the sampler's
+    pattern), so a reference is reproducible pass by pass. ``until``: stop early, once at least
+    :data:`MIN_PASSES` passes are done, when the median relative standard error of the lit pixels
+    (:func:`standard_errors`) is at most ``until``; ``until_penumbra``: when the reference's noise
+    over the ``penumbra`` mask (``(h, w)`` bool; :func:`noise`) is at most that (both must hold
+    when both are given). ``checkpoint``: a file where the passes so far are kept after each pass;
+    a later call with the same scene, settings and checkpoint resumes from it (an interrupted
+    render loses at most one pass). ``mscene`` renders an already loaded Mitsuba scene instead
+    (e.g. one read from an exported XML file); its sampler's spp is replaced by ``spp / passes``.
 
     Returns
     -------
@@ -111,13 +161,17 @@ def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resol
     """
     if passes < 2 or spp % passes:
         raise ValueError(f"spp ({spp}) must be a multiple of passes ({passes}), with at least 2 passes")
+    if mscene is None and not valid_sample_count(sampler, spp // passes):
+        raise ValueError(f"the {sampler} sampler cannot render exactly {spp // passes} samples per pass")
+    if until_penumbra is not None and penumbra is None:
+        raise ValueError("until_penumbra needs the penumbra mask")
     mi = backend.mitsuba(variant)
     per = spp // passes
     if mscene is not None and checkpoint is not None:
         raise ValueError("a checkpoint describes a render of the scene itself, not of a given Mitsuba scene")
     if mscene is None:
-        mscene = path_scene(mi, scene, per, resolution=resolution)
-    key = f"{scene.digest}|{per}|{passes}|{seed}|{resolution}|{mi.variant()}"
+        mscene = path_scene(mi, scene, per, resolution=resolution, sampler=sampler)
+    key = f"{scene.digest}|{per}|{passes}|{seed}|{resolution}|{mi.variant()}|{sampler}"
     state = _load_checkpoint(checkpoint, key)
     s1 = s2 = None
     done, seconds = 0, 0.0
@@ -131,9 +185,11 @@ def render_passes(scene, *, spp, passes=DEFAULT_PASSES, seed=DEFAULT_SEED, resol
 
     with Progress(f"reference {scene.name}", passes, enabled=None if progress else False) as bar:
         while done < passes:
-            if until is not None and done >= MIN_PASSES and \
-                    standard_errors(*stats(s1, s2, done))["lit_pixel_median"] <= until:
-                break
+            if (until is not None or until_penumbra is not None) and done >= MIN_PASSES:
+                m, v = stats(s1, s2, done)
+                if (until is None or standard_errors(m, v)["lit_pixel_median"] <= until) and \
+                        (until_penumbra is None or noise(m, v, penumbra)["penumbra"] <= until_penumbra):
+                    break
             t0 = time.perf_counter()
             img = render(mi, mscene, seed=seed * passes + done, spp=per).astype(np.float64)
             s1 = img if s1 is None else s1 + img
@@ -180,19 +236,23 @@ def default_reference_path(scene):
 
 
 def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES, seed=DEFAULT_SEED,
-                    resolution=None, variant=None, progress=True, until=None):
+                    resolution=None, variant=None, progress=True, until=None, sampler=SAMPLER, until_penumbra=None,
+                    penumbra=None):
     """Render and store a reference (EXR with variance, JSON sidecar, PNG preview).
 
     The passes so far are kept in :func:`checkpoint_path` beside the output while rendering, so
     an interrupted render resumes where it stopped when called again with the same settings;
     the outputs are written, each whole, only when the render has finished (then the checkpoint
-    goes). ``until``: see :func:`render_passes`.
+    goes). ``until``, ``until_penumbra``, ``sampler``: see :func:`render_passes`. ``penumbra``
+    (``(h, w)`` bool, the pixels partly lit by some emitter): the sidecar gives the reference's
+    noise over it (:func:`noise`), the figure the comparisons' penumbra errors must exceed.
     """
     path = check_output(Path(path) if path else default_reference_path(scene), kind="file", suffix=".exr")
     mi = backend.mitsuba(variant)
     ck = checkpoint_path(path)
     mean, var, seconds, done = render_passes(scene, spp=spp, passes=passes, seed=seed, resolution=resolution,
-                                             variant=variant, progress=progress, until=until, checkpoint=ck)
+                                             variant=variant, progress=progress, until=until, checkpoint=ck,
+                                             sampler=sampler, until_penumbra=until_penumbra, penumbra=penumbra)
     if not (mean > 0).any():
         ck.unlink(missing_ok=True)
         raise ReferenceError(f"scene {scene.name!r} ({scene.path}): the path-traced image is black: the camera sees "
@@ -207,6 +267,7 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
         "passes": done,
         "spp_per_pass": per,
         "seed": seed,
+        "sampler": sampler,
         "resolution": [w, h],
         "integrator": "path (max_depth -1, Russian roulette from depth 5)",
         "pixel_filter": "box",
@@ -214,7 +275,9 @@ def write_reference(scene, path=None, *, spp=DEFAULT_SPP, passes=DEFAULT_PASSES,
         **{k: v for k, v in backend.versions().items() if k != "libllvm"},
         "render_time_s": round(seconds, 2),
         "rel_stderr": standard_errors(mean, var),
-        "regenerate": regenerate_command(scene_argument(scene), spp, seed, passes, until),
+        "noise": {**noise(mean, var, penumbra), "units": "mean(var / (r^2 + 0.01)): the relMSE an exact image "
+                                                         "scores against this reference"},
+        "regenerate": regenerate_command(scene_argument(scene), spp, seed, passes, until, sampler, until_penumbra),
     }
     # the preview first, then the image and its sidecar: an interruption between the last two leaves an
     # EXR whose header (scene hash, spp) disagrees with the sidecar, which load_reference refuses

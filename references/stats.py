@@ -64,3 +64,49 @@ def welch_test(ref, ref_var, ref_dof, test, test_var, test_dof, *, block=8, alph
     k = int(np.argmin(p))
     return TestResult(bool(p.min() >= threshold), float(p.min()), float(threshold), np.unravel_index(k, p.shape),
                       blocks)
+
+
+#: Mitsuba's render tests: a test passes when this fraction of its pixels accepts
+PIXEL_ACCEPT = 0.9975
+#: the smallest variance a pixel's is taken to be (a pixel with no variance in either image, a black
+#: background, accepts any difference below this scale's noise); Mitsuba's tests use 1e-4 on values
+#: of about 1
+VARIANCE_FLOOR = 1e-6
+
+
+@dataclass
+class PixelTestResult:
+    passed: bool
+    accepted_fraction: float
+    threshold: float  #: the Sidak-corrected significance level of one pixel
+    required: float  #: the fraction of pixels that must accept
+    worst_pixel: tuple  #: (row, col) of the smallest p-value
+    pixels: int
+
+
+def pixel_z_test(ref, ref_var, test, test_var, *, alpha=0.01, accept=PIXEL_ACCEPT, floor=VARIANCE_FLOOR):
+    """Per-pixel Z-test of ``test`` against ``ref``, as Mitsuba 3's render tests do: per pixel and
+    channel ``z = |test - ref| / sqrt(var(test) + var(ref))`` (each the variance of its mean, at
+    least ``floor``), its two-sided p-value, the Sidak-corrected level ``1 - (1 - alpha)^(1 /
+    pixels)``; a pixel accepts when all its channels' p-values reach it, and the image passes when
+    at least ``accept`` of its pixels do. It finds a reference that is wrong in places (a corrupted
+    block, another scene's image); a bias of a few percent spread over the image is the per-block
+    :func:`welch_test`'s to find.
+
+    Parameters
+    ----------
+    ref, test : (h, w, 3) float
+    ref_var, test_var : (h, w, 3) float
+    """
+    ref, test = np.asarray(ref, np.float64), np.asarray(test, np.float64)
+    if ref.shape != test.shape or np.shape(ref_var) != ref.shape or np.shape(test_var) != ref.shape:
+        raise ValueError(f"shapes differ: {ref.shape}, {np.shape(ref_var)}, {test.shape}, {np.shape(test_var)}")
+    var = np.maximum(np.asarray(ref_var, np.float64) + np.asarray(test_var, np.float64), floor)
+    z = np.abs(test - ref) / np.sqrt(var)
+    p = 2.0 * stats.norm.sf(z)
+    n = ref.shape[0] * ref.shape[1]
+    threshold = 1.0 - (1.0 - alpha) ** (1.0 / n)
+    ok = (p >= threshold).all(axis=-1)
+    k = np.unravel_index(int(np.argmin(p.min(axis=-1))), ok.shape)
+    frac = float(ok.mean())
+    return PixelTestResult(frac >= accept, frac, float(threshold), float(accept), (int(k[0]), int(k[1])), int(n))

@@ -68,7 +68,7 @@ def _files(root):
                                      .replace("[-0.2, 1.4, -0.2], [0.2, 1.4, -0.2], [0.2, 1.4, 0.2], [-0.2, 1.4, 0.2]",
                                               "[-0.2, 1.4, -0.2], [-0.2, 1.4, 0.2], [0.2, 1.4, 0.2], [0.2, 1.4, -0.2]"))
     (root / "adir.toml").mkdir()
-    ref, _ = write_reference(load_scene(tiny), root / "tiny-ref.exr", spp=16, passes=2, progress=False)
+    ref, _ = write_reference(load_scene(tiny), root / "tiny-ref.exr", spp=16, passes=4, progress=False)
     f["ref"] = str(ref)
     import numpy as np
     write_exr(root / "other-size.exr", np.ones((5, 7, 3), np.float32))

@@ -15,7 +15,7 @@ import pytest
 from radiosity.io import read_exr_file
 
 SOLVE = ["solve", "triangle-occluder", "--bf-eps", "1e-3", "--spp", "1"]
-REFERENCE = ["reference", "triangle-occluder", "--spp", "512", "--passes", "16", "--resolution", "128x96"]
+REFERENCE = ["reference", "triangle-occluder", "--spp", "512", "--passes", "32", "--resolution", "128x96"]
 
 
 def _run_and_interrupt(argv, delay, sig, cwd):

@@ -20,7 +20,7 @@ def test_exported_xml_renders_the_same_image(tmp_path):
     mi = backend.mitsuba()
     from_xml = mi.load_file(str(xml))
     a, va, _, _ = render_passes(scene, spp=64, passes=8, seed=11, progress=False, mscene=from_xml)
-    b, vb, _, _ = render_passes(scene, spp=64, passes=8, seed=12, progress=False)
+    b, vb, _, _ = render_passes(scene, spp=64, passes=8, seed=12, progress=False, sampler="independent")
     res = welch_test(b, vb, 7, a, va, 7, block=8)
     assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
     assert abs(a.mean() / b.mean() - 1) < 0.01

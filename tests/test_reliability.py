@@ -253,8 +253,8 @@ def test_the_variants_file_checks_values_by_the_same_schema(tmp_path):
     ["mesh", "triangle-occluder", "--out", "afile"],
     ["export", "triangle-occluder", "--mitsuba-xml", "afile/x.xml"],
     ["export", "triangle-occluder", "--mitsuba-xml", "x.png"],
-    ["reference", "triangle-occluder", "--spp", "4", "--passes", "2", "--out", "r.png"],
-    ["reference", "triangle-occluder", "--spp", "4", "--passes", "2", "--out", "afile/r.exr"],
+    ["reference", "triangle-occluder", "--spp", "8", "--passes", "2", "--out", "r.png"],
+    ["reference", "triangle-occluder", "--spp", "8", "--passes", "2", "--out", "afile/r.exr"],
 ])
 def test_unwritable_outputs_are_refused_before_any_work(argv, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)

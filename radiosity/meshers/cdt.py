@@ -210,8 +210,17 @@ def convex_groups(v, f, max_vertices=8):
         del loops[g2]
         owner[g2] = g1
     out = []
+    tri_area = 0.5 * np.abs((v[f[:, 1], 0] - v[f[:, 0], 0]) * (v[f[:, 2], 1] - v[f[:, 0], 1])
+                            - (v[f[:, 2], 0] - v[f[:, 0], 0]) * (v[f[:, 1], 1] - v[f[:, 0], 1]))
     for g, loop in loops.items():
-        out.append({"polygon": np.array(geo.remove_collinear_pts([vl[k] for k in loop])), "triangles": members[g]})
+        poly = geo.remove_collinear_pts([vl[k] for k in loop])
+        a = sum(tri_area[k] for k in members[g])
+        if len(members[g]) > 1 and abs(geo.signed_area_pts(poly) - a) > tol.area_sum * 1e-3 * a:
+            # dropping "collinear" vertices of a group of slivers changed its area: its triangles
+            # stay groups of their own
+            out.extend({"polygon": np.array([vl[int(i)] for i in f[k]]), "triangles": [k]} for k in members[g])
+            continue
+        out.append({"polygon": np.array(poly), "triangles": members[g]})
     return out
 
 

@@ -126,7 +126,7 @@ def test_written_reference_round_trips(tmp_path):
     from radiosity.references.render import write_reference
 
     scene = load_scene("triangle-occluder")
-    path, meta = write_reference(scene, tmp_path / "t.exr", spp=8, passes=4, seed=5, resolution=(48, 32),
+    path, meta = write_reference(scene, tmp_path / "t.exr", spp=16, passes=4, seed=5, resolution=(48, 32),
                                  progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.exr", "t.json", "t.png"]
     ref = load_reference(scene, path)
