@@ -304,7 +304,7 @@ def _curve_point(bf_eps, stats, metrics):
             "penumbra_relmse_unbiased": pen.get("relmse_unbiased", float("nan"))}
 
 
-def at_equal_elements(records, *, key="penumbra_relmse"):
+def at_equal_elements(records, *, key="penumbra_relmse_unbiased"):
     """Each variant's ``key`` against the uniform grid's at the same number of elements.
 
     The baseline is the ``uniform`` variant with the same solver settings but bf_eps (the same
@@ -323,7 +323,7 @@ def at_equal_elements(records, *, key="penumbra_relmse"):
         if not cands:
             continue
         u = cands[0]
-        pts = sorted((p["elements"], p[key]) for p in u["sweep"] if "error" not in p and p[key] > 0)
+        pts = sorted((p["elements"], p[key]) for p in u["sweep"] if "error" not in p and p.get(key, 0) > 0)
         if len(pts) < 2:
             continue
         x = np.log([p[0] for p in pts])
@@ -339,7 +339,11 @@ def at_equal_elements(records, *, key="penumbra_relmse"):
 
 
 def get_metric(rec, key):
-    where, name = ("penumbra", "relmse") if key == "penumbra_relmse" else ("image", key)
+    """A variant's ``key``: ``relmse``, ``relmse_unbiased``, or either prefixed ``penumbra_`` or ``umbra_``."""
+    where, name = "image", key
+    for region in ("penumbra", "umbra"):
+        if key.startswith(region + "_"):
+            where, name = region, key[len(region) + 1:]
     return (rec["metrics"].get(where) or {}).get(name, float("nan"))
 
 
@@ -398,6 +402,49 @@ def path_tracing_task(ctx, spp_list, indices, kwargs):
     return path_tracing_points(ctx, spp_list, indices, **kwargs)
 
 
+def _equal_times(rec, curve, dcurve):
+    """``rec["equal_time"]`` and ``rec["equal_time_denoised"]``: for the image's and the penumbra's
+    noise-corrected relMSE, :func:`equal_time` with the speed-up over the variant's total time and,
+    where path tracing had not reached the variant's error by its last point, the measured lower
+    bound of the speed-up."""
+    for field, c in (("equal_time", curve), ("equal_time_denoised", dcurve)):
+        if c is None:
+            continue
+        rec[field] = {}
+        total = rec["time_s"]["total"]
+        for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra")):
+            et = equal_time(c, key, (rec["metrics"][where] or {}).get("relmse_unbiased", math.nan))
+            sec = et["seconds"]
+            et["speedup"] = sec / total if math.isfinite(sec) else sec
+            lb = et.get("lower_bound_seconds")
+            et["speedup_lower_bound"] = lb / total if lb is not None else None
+            rec[field][key] = et
+
+
+def _assess(ctx, records, files, log):
+    """:func:`comparisons.uncertainty.assess` of the records, from the images in ``files``; a
+    failure is the assessment's own (``{"error": ...}``), never the report's."""
+    import tempfile
+
+    from radiosity.io import read_exr
+
+    from .uncertainty import assess
+
+    try:
+        images = {}
+        with tempfile.TemporaryDirectory(prefix="radiosity-assess-") as tmp:
+            for r in records:
+                data = files.get(f"variants/{r['name']}/image.exr") if r["status"] == "ok" else None
+                if data:
+                    path = Path(tmp) / f"{len(images)}.exr"
+                    path.write_bytes(data)
+                    images[r["name"]] = read_exr(path)
+        return assess(ctx, records, images)
+    except Exception as e:  # the intervals are lost, not the report
+        log(f"[compare] the intervals failed: {type(e).__name__}: {e}")
+        return {"error": f"{type(e).__name__}: {e}", "traceback": traceback.format_exc(limit=8)}
+
+
 def _write_files(out_dir, files):
     from radiosity.io import atomic_path
 
@@ -444,10 +491,39 @@ def _log_record(log, rec, wall):
         log(f"[compare]   {rec['name']}: failed: {rec['error']}")
 
 
+def seed_task(ctx, variant, kwargs):
+    """One more seed of a variant on a worker: its default point only, no files: ``-> (seed's
+    figures, None)`` (:func:`seed_figures`)."""
+    _warm_once(ctx, kwargs.get("mitsuba_variant"))
+    rec = run_variant(ctx, variant, **dict(kwargs, sweep=(), breakdown="none"))
+    if rec["status"] != "ok":
+        raise RuntimeError(rec["error"])
+    return seed_figures(rec), None
+
+
+def seed_figures(rec):
+    """The figures of a variant's record that the seeds' spread is given for."""
+    m = rec["metrics"]
+    return {"penumbra": (m.get("penumbra") or {}).get("relmse_unbiased"),
+            "umbra": (m.get("umbra") or {}).get("relmse_unbiased"),
+            "image": m["image"].get("relmse_unbiased"), "flip": m["image"].get("flip"),
+            "hd95_px": (m.get("boundary") or {}).get("hd95_px"), "elements": rec["mesh"]["elements"],
+            "total_s": rec["time_s"]["total"]}
+
+
+#: the seeds of a comparison: the first is solved in full (error curves, breakdown, files), the
+#: others at each variant's default point, for the spread over seeds
+DEFAULT_SEEDS = (0, 1, 2)
+
+
 def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
             display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=None, breakdown=DEFAULT_BREAKDOWN,
-            executor=None, reference=None, denoise=True, overwrite=False):
+            executor=None, reference=None, denoise=True, overwrite=False, seeds=None, default_variant=None):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
+
+    ``seeds``: the seeds every variant runs at (default ``(seed,)``); the first is the main one
+    (error curves, breakdown, images), the others give each headline figure's spread over seeds.
+    The main seed's images give the intervals and the verdicts (:mod:`comparisons.uncertainty`).
 
     ``out_dir`` is checked first and written whole at the end (:func:`radiosity.io.atomic_dir`): a
     folder holding files this project did not write is refused unless ``overwrite``, and those
@@ -484,8 +560,14 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
     shared = ex.share(ctx)
     kw = dict(sweep=sweep, seed=seed, mitsuba_variant=mitsuba_variant, display=display, breakdown=breakdown,
               progress=progress and ex.local)
+    seeds = [int(seed)] if seeds is None else [int(x) for x in seeds]
+    seed = seeds[0]
+    kw["seed"] = seed
     tasks = [Task(f"variant:{v.name}", variant_task, (shared, v, kw), cost=costs.get(f"variant:{v.name}", 10.0))
              for v in variants]
+    for s_ in seeds[1:]:
+        tasks += [Task(f"seed:{s_}:{v.name}", seed_task, (shared, v, dict(kw, seed=s_, progress=False)),
+                       cost=costs.get(f"seed:{s_}:{v.name}", 5.0)) for v in variants]
     pt_kinds = [("path_tracing", False)] + ([("path_tracing_denoised", True)] if denoise else []) if pt_spp else []
     spp_list = list(pt_spp or [])
     # one task per sample count (both curves from the same render): the long renders spread over the workers
@@ -501,14 +583,21 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
                 _log_record(log, o.value[0], o.wall_s or math.nan)
             else:
                 log(f"[compare]   {by_key[o.key].name}: failed: {o.error}")
+        elif o.key.startswith("seed:"):
+            if not o.ok:
+                log(f"[compare]   {o.key[5:]}: failed: {o.error}")
         else:
             what = f"path tracing{' (and denoised)' if denoise else ''} at {o.key[3:]} spp"
             log(f"[compare]   {what}: failed: {o.error}" if not o.ok else f"[compare]   {what}: {o.wall_s:.1f} s")
 
     outcomes = ex.run(tasks, label="compare", progress=None if progress and not ex.local else False, on_done=done)
-    records, files = [], {}
+    records, files, extra = [], {}, {}
     points, pt_errors, compile_s = {}, {}, {}
     for t, o in zip(tasks, outcomes):
+        if t.key.startswith("seed:"):
+            _, s_, name = t.key.split(":", 2)
+            extra.setdefault(name, {})[int(s_)] = o.value[0] if o.ok else {"error": o.error}
+            continue
         if t.key in by_key:
             if o.ok:
                 rec, written = o.value
@@ -525,37 +614,50 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
                 compile_s[kind] = max(compile_s.get(kind, 0.0), o.value[1])
             else:
                 pt_errors.setdefault(kind, []).append(f"{n} spp: {o.error}")
+    # every part after the tasks is guarded: a part that fails is named in the report, which is written
+    failures = {}
+
+    def guard(part, fn, *a):
+        try:
+            return fn(*a)
+        except Exception as e:
+            failures[part] = f"{type(e).__name__}: {e}"
+            log(f"[compare] {part} failed: {failures[part]}")
+            return None
+
     curves = {}
     for kind, dn in pt_kinds:
         if len(points.get(kind, [])) >= 2:  # a curve with a missing point still stands; the report says so
-            curves[kind] = path_tracing_assemble(ctx, points[kind], compile_s[kind], dn)
+            c = guard(f"the {kind.replace('_', ' ')} curve", path_tracing_assemble, ctx, points[kind],
+                      compile_s[kind], dn)
+            if c is not None:
+                curves[kind] = c
     pt_errors = {k: "; ".join(v) for k, v in pt_errors.items()}
-    at_equal_elements(records)
+    for rec in records:
+        if rec["status"] == "ok":
+            rec["seeds"] = {seed: seed_figures(rec), **extra.get(rec["name"], {})}
+    guard("the comparison at equal elements", at_equal_elements, records)
+    assessment = _assess(ctx, records, files, log)
     curve = curves.get("path_tracing")
     dcurve = curves.get("path_tracing_denoised")
     for rec in records:
-        if rec["status"] != "ok":
-            continue
-        for field, c in (("equal_time", curve), ("equal_time_denoised", dcurve)):
-            if c is None:
-                continue
-            rec[field] = {}
-            for key, where in (("relmse", "image"), ("penumbra_relmse", "penumbra")):
-                et = equal_time(c, key, (rec["metrics"][where] or {}).get("relmse_unbiased", math.nan))
-                sec = et["seconds"]
-                et["speedup"] = sec / rec["time_s"]["total"] if math.isfinite(sec) else sec
-                rec[field][key] = et
+        if rec["status"] == "ok":
+            guard(f"the equal times of {rec['name']}", _equal_times, rec, curve, dcurve)
     ref = ctx.reference
     cores = sorted({o.cores for o in outcomes if o.cores})
     data = {
         "scene": scene.name,
         "scene_hash": scene.digest,
         "reference": {"path": str(ref.path), "spp": ref.meta.get("spp"), "resolution": ref.meta.get("resolution"),
+                      "sampler": ref.meta.get("sampler"), "passes": ref.meta.get("passes"),
+                      "noise": {"penumbra": M.reference_relvar(ref.image, ref.variance, mask=ctx.masks.any_penumbra)
+                                if ctx.masks.penumbra else None,
+                                "image": M.reference_relvar(ref.image, ref.variance)},
                       "rel_stderr": ref.meta.get("rel_stderr"), "render_time_s": ref.meta.get("render_time_s"),
                       "scene_hash": ref.meta.get("scene_hash"),
                       "hash_checked": ref.meta.get("hash_checked", True),
                       "committed": ref.meta.get("committed", True)},
-        "settings": {"seed": seed, "display": display,
+        "settings": {"seed": seed, "seeds": seeds, "default_variant": default_variant, "display": display,
                      "sweep_factors": None if sweep is None else list(sweep), "pt_spp": list(pt_spp or []),
                      "denoise": bool(denoise and pt_spp),
                      "mitsuba_variant": mitsuba_variant or backend.DEFAULT_VARIANT,
@@ -579,6 +681,8 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         "path_tracing_error": pt_errors.get("path_tracing"),
         "path_tracing_denoised": dcurve,
         "path_tracing_denoised_error": pt_errors.get("path_tracing_denoised"),
+        "uncertainty": assessment,
+        "failures": failures,
         "time_s": {"prepare": ctx.seconds, "total": time.perf_counter() - t_start},
     }
     with atomic_dir(out_dir, overwrite=overwrite, command="compare") as stage:

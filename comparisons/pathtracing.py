@@ -13,8 +13,19 @@ import numpy as np
 
 from . import metrics as M
 
-#: path-tracing sample counts of the equal-time curve
-DEFAULT_PT_SPP = (1, 2, 4, 8, 16, 32, 64, 128, 256)
+#: path-tracing sample counts of the equal-time curve (squares: the sampler's own grids)
+DEFAULT_PT_SPP = (1, 4, 16, 64, 256, 1024)
+#: an equal time whose sample count lies more than this many times past the last measured one is
+#: said to be so in the report (it gives the measured lower bound first)
+EXTRAPOLATION_LIMIT = 4.0
+
+
+def pt_sampler():
+    """The path tracer's pixel sampler: the references' (:data:`radiosity.references.render.SAMPLER`),
+    the best unbiased one measured; the race is against path tracing as one would run it today."""
+    from radiosity.references.render import SAMPLER
+
+    return SAMPLER
 
 
 def path_tracing_curve(ctx, spp_list=DEFAULT_PT_SPP, *, seed=1000, mitsuba_variant=None, progress=False,
@@ -64,7 +75,7 @@ def _pt_scene(ctx, mitsuba_variant, denoise, seed):
     if key in _pt_scenes:
         return (*_pt_scenes[key], 0.0)
     mi = backend.mitsuba(mitsuba_variant)
-    ms = path_scene(mi, ctx.scene, 1)
+    ms = path_scene(mi, ctx.scene, 1, sampler=pt_sampler())
     integrator = aov_integrator(mi) if denoise else None
     oidn = _oidn() if denoise else None
     t0 = time.perf_counter()
@@ -127,7 +138,7 @@ def path_tracing_assemble(ctx, points, compile_s, denoise):
     relvar = {"image": M.reference_relvar(ctx.image, var),
               "penumbra": M.reference_relvar(ctx.image, var, mask=pen) if pen is not None else float("nan")}
     out = {"points": pts, "compile_s": compile_s, "fit": fit_curve(pts), "reference_relvar": relvar,
-           "denoised": bool(denoise)}
+           "denoised": bool(denoise), "sampler": pt_sampler()}
     if denoise:
         out["denoiser"] = f"Intel Open Image Denoise through pyoidn {_version('pyoidn')} (RT filter, HDR, " \
                           "quality high; albedo and normal from a first-hit pass at the same spp)"
@@ -168,17 +179,17 @@ def _version(pkg):
 def fit_curve(points):
     """Models of path tracing's error and time against the sample count ``n``.
 
-    * error: ``relMSE_unbiased = c / n`` (Monte Carlo: the variance falls as 1/n; the
-      reference's own noise removed), ``c`` by least squares in log space over the points
-      with a positive value, for ``relmse`` and ``penumbra_relmse``;
+    * error: ``relMSE_unbiased = c n^-alpha`` (the reference's own noise removed), by least squares
+      in log space over the larger half of the sample counts with a positive value (a stratified
+      sampler's error falls faster than the independent one's ``1 / n`` at first, then as ``1 / n``);
+      ``alpha`` is kept in [0.5, 2];
     * time: ``seconds = a + b n`` by least squares;
-    * for the plots, the free log-log slope of relMSE against seconds over the larger half of
-      the sample counts (about -1; below 8 spp a render's fixed cost bends it).
+    * for the plots, the free log-log slope of relMSE against seconds over the same points.
 
     Returns
     -------
     dict
-        ``time`` {``a``, ``b``}; per key {``c``, ``slope``, ``intercept``}.
+        ``time`` {``a``, ``b``}; per key {``c``, ``alpha``, ``slope``, ``intercept``}.
     """
     pts = sorted(points, key=lambda p: p["spp"])
     n = np.array([p["spp"] for p in pts], dtype=float)
@@ -186,19 +197,22 @@ def fit_curve(points):
     out = {}
     if len(pts) >= 2:
         b, a = np.polyfit(n, t, 1)
-        out["time"] = {"a": float(max(a, 0.0)), "b": float(b)}
-    upper = pts[len(pts) // 2:] if len(pts) >= 4 else pts
+        out["time"] = {"a": float(max(a, 0.0)), "b": float(max(b, 0.0))}
+    upper = slice(len(pts) // 2, None) if len(pts) >= 4 else slice(None)
     for key in ("relmse", "penumbra_relmse"):
-        e = np.array([p.get(key + "_unbiased", p[key]) for p in pts], dtype=float)
+        e = np.array([p.get(key + "_unbiased", p[key]) for p in pts], dtype=float)[upper]
+        nn, tt = n[upper], t[upper]
         ok = np.isfinite(e) & (e > 0)
         if not ok.any():
             continue
-        entry = {"c": float(np.exp(np.mean(np.log(e[ok] * n[ok]))))}
-        eu = np.array([p[key] for p in upper], dtype=float)
-        tu = np.array([p["seconds"] for p in upper], dtype=float)
-        okk = np.isfinite(eu) & (eu > 0)
-        if okk.sum() >= 2:
-            slope, icpt = np.polyfit(np.log(tu[okk]), np.log(eu[okk]), 1)
+        if ok.sum() >= 2:
+            slope_n, icpt_n = np.polyfit(np.log(nn[ok]), np.log(e[ok]), 1)
+            alpha = float(np.clip(-slope_n, 0.5, 2.0))
+        else:
+            alpha = 1.0
+        entry = {"alpha": alpha, "c": float(np.exp(np.mean(np.log(e[ok]) + alpha * np.log(nn[ok]))))}
+        if ok.sum() >= 2:
+            slope, icpt = np.polyfit(np.log(tt[ok]), np.log(e[ok]), 1)
             entry.update(slope=float(slope), intercept=float(icpt))
         out[key] = entry
     return out
@@ -207,49 +221,56 @@ def fit_curve(points):
 def equal_time(curve, key, value):
     """Seconds of path tracing for ``key`` (``relmse`` or ``penumbra_relmse``) to reach ``value``.
 
-    ``value`` is a bias-corrected error (the reference's own noise removed); the sample count
-    that reaches it is ``c / value`` and its time ``a + b n`` (:func:`fit_curve`).
-    ``extrapolated`` says whether that count lies outside the measured ones; a value at or
-    below zero (within the reference's noise) needs unbounded time.
+    ``value`` is a noise-corrected error (the reference's own noise removed). Between measured
+    points the sample count and the time are interpolated log-log (``measured``). Past the last
+    point the count is extrapolated, by the error model ``c n^-alpha`` of :func:`fit_curve` for plain
+    path tracing, along the last segment's log-log slope of error against time for the denoised
+    curve, which has no model (``extrapolated``); ``lower_bound_seconds`` is then the last point's
+    time, which path tracing needs at least, and ``beyond`` how many times past the last measured
+    count the extrapolation lies. An error at or below zero (within the reference's noise) needs
+    unbounded time; one above the first point's error is reached within its time.
+
+    Returns
+    -------
+    dict
+        ``seconds``, ``spp``, ``extrapolated``, ``measured``, ``lower_bound_seconds``, ``beyond``.
     """
-    if curve.get("denoised"):
-        return _equal_time_measured(curve, key, value)
-    fit = curve["fit"].get(key)
-    tm = curve["fit"].get("time")
-    if fit is None or tm is None or not math.isfinite(value):
-        return {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True}
-    if value <= 0:
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    n = fit["c"] / value
-    spps = [p["spp"] for p in curve["points"]]
-    return {"seconds": tm["a"] + tm["b"] * n, "spp": n, "extrapolated": not (min(spps) <= n <= max(spps))}
-
-
-def _equal_time_measured(curve, key, value):
-    """:func:`equal_time` for a curve without a model (denoised path tracing: its error does not fall
-    as 1 / spp): the time where the measured points' bias-corrected error, interpolated log-log in
-    seconds, first falls to ``value``. Past the last point it is extrapolated along the last
-    segment (``extrapolated``; unbounded when that segment does not descend); a ``value`` above the
-    first point's error is reached by the first point's time, at most (``extrapolated`` too)."""
-    pts = sorted((p["seconds"], p["spp"], p.get(key + "_unbiased", math.nan)) for p in curve["points"])
-    pts = [p for p in pts if math.isfinite(p[2])]
-    nan = {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True}
+    nan = {"seconds": float("nan"), "spp": float("nan"), "extrapolated": True, "measured": False,
+           "lower_bound_seconds": None, "beyond": None}
+    pts = sorted((p["spp"], p["seconds"], p.get(key + "_unbiased", math.nan)) for p in curve["points"])
+    pts = [x for x in pts if math.isfinite(x[2])]
     if not pts or not math.isfinite(value):
         return nan
     if value <= 0:
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
+        return dict(nan, seconds=math.inf, spp=math.inf, lower_bound_seconds=pts[-1][1])
     if pts[0][2] <= value:
-        return {"seconds": pts[0][0], "spp": pts[0][1], "extrapolated": True}
-    for (t0, n0, e0), (t1, n1, e1) in zip(pts, pts[1:]):
+        return dict(nan, seconds=pts[0][1], spp=pts[0][0], extrapolated=False, measured=True)
+    for (n0, t0, e0), (n1, t1, e1) in zip(pts, pts[1:]):
         if e1 <= value < e0 and e1 > 0:
             f = math.log(e0 / value) / math.log(e0 / e1)
-            return {"seconds": math.exp(math.log(t0) + f * math.log(t1 / t0)),
-                    "spp": math.exp(math.log(n0) + f * math.log(n1 / n0)), "extrapolated": False}
-    if len(pts) < 2:
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    (t0, n0, e0), (t1, n1, e1) = pts[-2], pts[-1]
-    if not (0 < e1 < e0):
-        return {"seconds": math.inf, "spp": math.inf, "extrapolated": True}
-    f = math.log(e0 / value) / math.log(e0 / e1)
-    return {"seconds": math.exp(math.log(t0) + f * math.log(t1 / t0)),
-            "spp": math.exp(math.log(n0) + f * math.log(n1 / n0)), "extrapolated": True}
+            return dict(nan, seconds=math.exp(math.log(t0) + f * math.log(t1 / t0)),
+                        spp=math.exp(math.log(n0) + f * math.log(n1 / n0)), extrapolated=False, measured=True)
+    n_last, t_last, _ = pts[-1]
+    out = dict(nan, lower_bound_seconds=t_last)
+    if not curve.get("denoised"):
+        fit, tm = curve["fit"].get(key), curve["fit"].get("time")
+        if fit is None or tm is None:
+            return out
+        log_n = (math.log(fit["c"]) - math.log(value)) / fit["alpha"]
+        n = _exp(log_n)
+        out.update(spp=n, seconds=tm["a"] + tm["b"] * n if math.isfinite(n) else math.inf)
+    else:
+        if len(pts) < 2:
+            return dict(out, seconds=math.inf, spp=math.inf)
+        (n0, t0, e0), (n1, t1, e1) = pts[-2], pts[-1]
+        if not (0 < e1 < e0):
+            return dict(out, seconds=math.inf, spp=math.inf)
+        f = math.log(e0 / value) / math.log(e0 / e1)
+        out.update(seconds=_exp(math.log(t0) + f * math.log(t1 / t0)), spp=_exp(math.log(n0) + f * math.log(n1 / n0)))
+    out["beyond"] = out["spp"] / n_last if math.isfinite(out["spp"]) else math.inf
+    return out
+
+
+def _exp(x):
+    """``exp(x)``, infinite instead of an overflow."""
+    return math.exp(x) if x < 700 else math.inf

@@ -17,18 +17,43 @@ import numpy as np
 from radiosity.io import atomic_path, tonemap, write_json, write_png
 
 
-def _equal_time(rec):
-    et = get(rec, ("equal_time", "penumbra_relmse"))
+def speedup_text(et):
+    """A speed-up as the table shows it: measured (path tracing reached the variant's error within its
+    points); past the last point, the measured lower bound ``>= X`` and the extrapolation beside it,
+    which says how far past the last measured sample count it lies when that is more than
+    :data:`comparisons.pathtracing.EXTRAPOLATION_LIMIT` times."""
+    from .pathtracing import EXTRAPOLATION_LIMIT
+
+    if not et:
+        return "\u2013"
+    if et.get("measured", not et.get("extrapolated")):
+        return _fmt(et.get("speedup"), ".3g")
+    lb, ex, beyond = et.get("speedup_lower_bound"), et.get("speedup"), et.get("beyond")
+    if lb is None:
+        return _fmt(ex, ".3g") + " (extr.)"
+    far = beyond is not None and (not math.isfinite(beyond) or beyond > EXTRAPOLATION_LIMIT)
+    how = f"extr. {_fmt(ex, '.3g')}" + (f", {_fmt(beyond, '.0f')}x past the last point" if far else "")
+    return f"\u2265 {_fmt(lb, '.3g')} ({how})"
+
+
+def _equal_time(rec, field="equal_time"):
+    et = get(rec, (field, "penumbra_relmse"))
     if not et:
         return None, False
-    return et.get("speedup"), bool(et.get("extrapolated"))
+    if et.get("measured", not et.get("extrapolated")):
+        return et.get("speedup"), False
+    return (et.get("speedup_lower_bound") if et.get("speedup_lower_bound") is not None else et.get("speedup")), True
 
 
 def _equal_time_denoised(rec):
-    et = get(rec, ("equal_time_denoised", "penumbra_relmse"))
-    if not et:
+    return _equal_time(rec, "equal_time_denoised")
+
+
+def _interval(rec, region="penumbra"):
+    u = get(rec, ("uncertainty", region))
+    if not u:
         return None, False
-    return et.get("speedup"), bool(et.get("extrapolated"))
+    return u["interval"], False
 
 
 def _hd95(rec):
@@ -50,16 +75,21 @@ COLUMNS = [
     ("slivers20", "<20\u00b0", ("mesh", "slivers", "min_angle_lt_20", "count"), "min", "d"),
     ("obtuse150", "max angle >150\u00b0", ("mesh", "slivers", "max_angle_gt_150", "count"), "min", "d"),
     ("radius_ratio", "median radius ratio", ("mesh", "median_radius_ratio"), "max", ".3f"),
-    ("rmse", "RMSE", ("metrics", "image", "rmse"), "min", ".3g"),
-    ("relmse", "relMSE", ("metrics", "image", "relmse"), "min", ".3g"),
+    ("pen_relmse_unbiased", "penumbra relMSE \u2212 var(ref)", ("metrics", "penumbra", "relmse_unbiased"), "min",
+     ".3g"),
+    ("pen_interval", "its 95 % interval", _interval, None, "interval"),
+    ("pen_vs_uniform", "penumbra relMSE \u2212 var(ref) / uniform's at equal elements", ("vs_uniform", "ratio"),
+     "min", ".2f"),
+    ("umb_relmse_unbiased", "umbra relMSE \u2212 var(ref)", ("metrics", "umbra", "relmse_unbiased"), "min", ".3g"),
     ("relmse_unbiased", "relMSE \u2212 var(ref)", ("metrics", "image", "relmse_unbiased"), "min", ".3g"),
+    ("rmse", "RMSE", ("metrics", "image", "rmse"), "min", ".3g"),
+    ("relmse", "relMSE (raw)", ("metrics", "image", "relmse"), "min", ".3g"),
     ("mape", "MAPE", ("metrics", "image", "mape"), "min", ".3g"),
     ("flip", "HDR-FLIP", ("metrics", "image", "flip"), "min", ".4f"),
     ("ssim", "SSIM", ("metrics", "image", "ssim"), "max", ".4f"),
-    ("pen_relmse", "penumbra relMSE", ("metrics", "penumbra", "relmse"), "min", ".3g"),
-    ("pen_vs_uniform", "penumbra relMSE / uniform's at equal elements", ("vs_uniform", "ratio"), "min", ".2f"),
+    ("pen_relmse", "penumbra relMSE (raw)", ("metrics", "penumbra", "relmse"), "min", ".3g"),
     ("pen_flip", "penumbra FLIP", ("metrics", "penumbra", "flip"), "min", ".4f"),
-    ("umb_relmse", "umbra relMSE", ("metrics", "umbra", "relmse"), "min", ".3g"),
+    ("umb_relmse", "umbra relMSE (raw)", ("metrics", "umbra", "relmse"), "min", ".3g"),
     ("chamfer", "boundary Chamfer px", ("metrics", "boundary", "chamfer_px"), "min", ".2f"),
     ("hd95", "boundary HD95 px", _hd95, "min", ".2f"),
     ("time_mesh", "mesh s", ("time_s", "mesh"), "min", ".2f"),
@@ -103,9 +133,34 @@ def best_per_column(records):
     return out
 
 
+def tied_columns(records):
+    """The columns whose best value is tied with another (several variants share it, or, for the
+    noise-corrected errors, the best one's interval overlaps another's): no best is marked there."""
+    out = set()
+    ok = [r for r in records if r["status"] == "ok"]
+    best = best_per_column(records)
+    for key, _, where, _better, _ in COLUMNS:
+        if key not in best:
+            continue
+        vals = [cell_value(r, where)[0] for r in ok]
+        if sum(1 for v in vals if _finite(v) and v == best[key]) > 1:
+            out.add(key)
+    for key, region in (("pen_relmse_unbiased", "penumbra"), ("umb_relmse_unbiased", "umbra"),
+                        ("relmse_unbiased", "image")):
+        ivs = {r["name"]: get(r, ("uncertainty", region, "interval")) for r in ok}
+        top = [r for r in ok if key in best and get(r, ("uncertainty", region, "value")) == best[key]]
+        if top and ivs.get(top[0]["name"]):
+            lo, hi = ivs[top[0]["name"]]
+            if any(iv and iv[0] <= hi and n != top[0]["name"] for n, iv in ivs.items()):
+                out.add(key)
+    return out
+
+
 def _fmt(v, f):
     if v is None:
         return "\u2013"
+    if f == "interval":
+        return f"[{_fmt(v[0], '.3g')}, {_fmt(v[1], '.3g')}]"
     if isinstance(v, float) and math.isinf(v):
         return "\u221e"
     if isinstance(v, float) and not math.isfinite(v):
@@ -121,6 +176,7 @@ def table_rows(records):
     """``(header list, rows)``; each row is ``(name, cells, error)`` with cells a list of
     ``(text, is_best)``; a failed variant has no cells and its error."""
     best = best_per_column(records)
+    tied = tied_columns(records)
     header = ["variant"] + [c[1] for c in COLUMNS]
     rows = []
     for r in records:
@@ -130,8 +186,13 @@ def table_rows(records):
         cells = []
         for key, _, where, better, f in COLUMNS:
             v, flag = cell_value(r, where)
-            text = _fmt(v, f) + (" (extr.)" if flag and key.endswith("_speedup") else " (none)" if flag else "")
-            cells.append((text, better is not None and not flag and _finite(v) and key in best and v == best[key]))
+            if key.endswith("_speedup"):
+                text = speedup_text(get(r, ("equal_time" if key == "pt_speedup" else "equal_time_denoised",
+                                            "penumbra_relmse")))
+            else:
+                text = _fmt(v, f) + (" (none)" if flag else "")
+            win = better is not None and not flag and _finite(v) and key in best and v == best[key]
+            cells.append((text, win and key not in tied))
         rows.append((r["name"], cells, None))
     return header, rows
 
@@ -193,6 +254,76 @@ BREAKDOWN_NOTE = ("Penumbra relMSE, per variant: the same solution shown by each
                   "same element count with the same settings (the mesh's part; below 1 the mesh pays).")
 
 
+def verdict_lines(data):
+    """The answers at the top of the report, one line each: the reference's noise against the best
+    error, which variant has the lowest penumbra error and which it is tied with, the default variant
+    against each other one, against the uniform grid at equal elements, and the equal-time races;
+    every error noise-corrected, with its interval."""
+    from .uncertainty import best, verdict
+
+    recs = [r for r in data["variants"] if r["status"] == "ok"]
+    if not recs:
+        return ["No variant ran."]
+    out = []
+    un = data.get("uncertainty") or {}
+    if un.get("error"):
+        out.append(f"The intervals could not be computed ({un['error']}); no variant is ranked.")
+    level = int(round(100 * un.get("level", 0.95)))
+    names = [r["name"] for r in recs]
+    by = {r["name"]: r for r in recs}
+
+    def value(name, region="penumbra"):
+        u = get(by[name], ("uncertainty", region))
+        if u:
+            return f"{_fmt(u['value'], '.3g')} [{_fmt(u['interval'][0], '.3g')}, {_fmt(u['interval'][1], '.3g')}]"
+        return _fmt(get(by[name], ("metrics", region, "relmse_unbiased")), ".3g")
+
+    top, tied = best(un, "penumbra", names)
+    ref = data["reference"]
+    noise = (ref.get("noise") or {}).get("penumbra")
+    if top and noise is not None:
+        v = get(by[top], ("metrics", "penumbra", "relmse_unbiased"))
+        out.append(f"Reference: its noise over the penumbra is {noise:.3g} in relMSE units, "
+                   f"{_fmt(noise / v if v and v > 0 else None, '.2g')} times the lowest penumbra error "
+                   f"({ref.get('sampler') or 'independent'} sampler, {ref.get('spp')} spp).")
+    if top:
+        seeds = data["settings"].get("seeds") or [data["settings"].get("seed")]
+        line = (f"Lowest penumbra error (relMSE with the reference's noise removed, {level} % interval, "
+                f"{len(seeds)} seed{'s' if len(seeds) != 1 else ''}): {top}, {value(top)}")
+        line += f"; tied with {', '.join(tied)} (no winner among them)." if tied else \
+            ", lower than every other variant's with confidence."
+        out.append(line)
+    default = data["settings"].get("default_variant")
+    if default in by:
+        for n in names:
+            if n == default or by[n]["mesher"] == "uniform":
+                continue
+            p = verdict(un, "penumbra", default, n)
+            if not p:
+                continue
+            sign = 1 if p["a"] == default else -1
+            d = sign * p["difference"]
+            lo, hi = sorted(sign * x for x in p["interval"])
+            who = ("tied" if p["verdict"] == "tied" else f"{p['verdict']} lower")
+            out.append(f"{default} against {n} in the penumbra: {default} {value(default)}, {n} {value(n)}; "
+                       f"difference {_fmt(d, '.3g')} [{_fmt(lo, '.3g')}, {_fmt(hi, '.3g')}]: {who}"
+                       + ("" if p["seeds_agree"] else " (the seeds disagree)") + ".")
+        vs = by[default].get("vs_uniform")
+        if vs:
+            out.append(f"{default} at equal elements: {vs['ratio']:.2f} times the uniform grid's penumbra error "
+                       f"({'pays' if vs['ratio'] < 1 else 'loses'}"
+                       f"{'' if vs['inside'] else '; outside the grid curve, extrapolated'}).")
+        for field, what in (("equal_time", "path tracing"), ("equal_time_denoised", "denoised path tracing")):
+            et = get(by[default], (field, "penumbra_relmse"))
+            pt = data.get("path_tracing" if field == "equal_time" else "path_tracing_denoised") or {}
+            if et:
+                out.append(f"{default} against {what} ({pt.get('sampler', 'independent')} sampler) at equal time in "
+                           f"the penumbra: {speedup_text(et)} times faster.")
+    if data.get("failures"):
+        out.append("Parts that failed: " + "; ".join(f"{k}: {v}" for k, v in data["failures"].items()) + ".")
+    return out
+
+
 def reference_note(data):
     """What the reference is, and whether its scene hash was checked."""
     ref = data["reference"]
@@ -209,7 +340,9 @@ def markdown(data):
     header, rows = table_rows(data["variants"])
     lines = [f"# {_md_text(data['scene'])}: meshing variants against the path-traced reference", "",
              f"Reference: {data['reference']['spp']} spp, {data['reference']['resolution']}; "
-             f"scene hash {data['scene_hash']}; {_md_text(reference_note(data))}. Best value per column in **bold**.",
+             f"scene hash {data['scene_hash']}; {_md_text(reference_note(data))}. Best value per column in **bold** "
+             "(none where the best is tied).",
+             "", "Verdict:", ""] + [f"- {_md_text(x)}" for x in verdict_lines(data)] + [
              "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for name, cells, err in rows:
@@ -493,7 +626,9 @@ def html_page(data):
              f"{'; ' + _e(data['masks']['note']) if data['masks'].get('note') else ''}): "
              f"{data['masks']['penumbra_pixels']} penumbra and {data['masks']['umbra_pixels']} umbra pixels; "
              "the mesh drawings show surface "
-             f"<code>{_e(data['masks']['drawn_surface'])}</code>. Best value per column in green.</p>",
+             f"<code>{_e(data['masks']['drawn_surface'])}</code>. Best value per column in green (none where "
+             "the best is tied).</p>",
+             "<h2>Verdict</h2><ul id='verdict'>" + "".join(f"<li>{_e(x)}</li>" for x in verdict_lines(data)) + "</ul>",
              "<h2>Metrics</h2><div style='overflow-x:auto'><table id='metrics'><thead><tr>"]
     parts += [f"<th>{_e(h)}</th>" for h in header]
     parts.append("</tr></thead><tbody>")
@@ -522,7 +657,7 @@ def html_page(data):
                  "<p><img src='plots/error_vs_time.png' alt='error against time'></p>"
                  "<p><img src='plots/error_vs_elements.png' alt='error against elements'></p>"
                  "<p><img src='plots/slivers.png' alt='sliver histograms'></p></div>")
-    parts.append("<h2>Equal element count</h2><ul>")
+    parts.append("<h2>Equal element count</h2>")
     lines = equal_elements_lines(data)
     parts.append(f"<p>{_e(lines[0])}</p><ul>")
     parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
@@ -586,16 +721,34 @@ def _clean(o):
 
 
 def write_report(data, ctx, out_dir):
-    """Write ``report.json``, ``report.md``, ``report.html``, ``reference.png`` and ``plots/`` into ``out_dir``."""
+    """Write ``report.json``, ``report.md``, ``report.html``, ``reference.png`` and ``plots/`` into ``out_dir``.
+
+    ``report.json`` comes first, whatever happens to the rest; a part that fails (a plot, a page) is
+    named in ``data["failures"]`` (and in ``report.json``, written again), and the other parts are
+    written all the same.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    failures = data.setdefault("failures", {})
     write_json(out / "report.json", _clean(data))  # every number first, whatever happens to the pictures
-    write_png(out / "reference.png", tonemap(ctx.image))
-    plot_error_vs_time(data, out / "plots" / "error_vs_time.png")
-    plot_error_vs_elements(data, out / "plots" / "error_vs_elements.png")
-    plot_slivers(data, out / "plots" / "slivers.png")
-    with atomic_path(out / "report.md") as tmp:
-        Path(tmp).write_text(markdown(data))
-    with atomic_path(out / "report.html") as tmp:
-        Path(tmp).write_text(html_page(data))
+
+    def text(path, make):
+        with atomic_path(path) as tmp:
+            Path(tmp).write_text(make(), encoding="utf-8")
+
+    parts = (("reference.png", lambda: write_png(out / "reference.png", tonemap(ctx.image))),
+             ("plots/error_vs_time.png", lambda: plot_error_vs_time(data, out / "plots" / "error_vs_time.png")),
+             ("plots/error_vs_elements.png",
+              lambda: plot_error_vs_elements(data, out / "plots" / "error_vs_elements.png")),
+             ("plots/slivers.png", lambda: plot_slivers(data, out / "plots" / "slivers.png")),
+             ("report.md", lambda: text(out / "report.md", lambda: markdown(data))),
+             ("report.html", lambda: text(out / "report.html", lambda: html_page(data))))
+    before = dict(failures)
+    for name, make in parts:
+        try:
+            make()
+        except Exception as e:  # the report stands without this part
+            failures[name] = f"{type(e).__name__}: {e}"
+    if failures != before:
+        write_json(out / "report.json", _clean(data))
     return out

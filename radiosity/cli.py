@@ -250,19 +250,21 @@ def executor_from(args):
 def cmd_compare(args):
     """Solve a scene with every variant, score each against the reference, write the report."""
     from .backend import require_vectorised
-    from .comparisons.harness import DEFAULT_PT_SPP, compare
+    from .comparisons.harness import DEFAULT_PT_SPP, DEFAULT_SEEDS, compare
+    from .comparisons.pathtracing import pt_sampler
     from .comparisons.report import markdown
     from .comparisons.variants import DEFAULT_FILE, load_variants, select
     from .io import check_output_folder
     from .limits import check_lit, check_render
-    from .references.render import load_reference, load_user_reference
+    from .options import OptionError
+    from .references.render import load_reference, load_user_reference, valid_sample_count
     from .scene import load_scene
 
     require_vectorised(args.variant, "compare --variant")
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     check_lit(s)
     vfile = args.variants or DEFAULT_FILE
-    variants, _ = load_variants(vfile)
+    variants, default_variant = load_variants(vfile)
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
     # the reference first: a missing or stale one is refused before any cluster starts
@@ -271,11 +273,21 @@ def cmd_compare(args):
     for n in [16, *pt]:  # the display render's, and each path-tracing point's samples per pixel
         check_render(*s.camera.resolution, n, f"scene {s.name!r}: the render at {n} spp")
     out = check_output_folder(args.out or Path("out") / f"compare-{s.name}", overwrite=args.overwrite)
-    seed = 0 if args.seed is None else args.seed
+    if args.seed is not None and args.seeds is not None:
+        raise OptionError("compare", "--seed", "give either --seed (one seed) or --seeds (several), not both")
+    seeds = list(args.seeds) if args.seeds else [args.seed] if args.seed is not None else list(DEFAULT_SEEDS)
+    if len(set(seeds)) != len(seeds) or any(x < 0 or x >= 2**32 for x in seeds):
+        raise OptionError("compare", "--seeds", f"must be distinct integers in [0, 2^32), got {seeds}")
+    sampler = pt_sampler()
+    bad = [n for n in pt if not valid_sample_count(sampler, n)]
+    if bad:
+        raise OptionError("compare", "--pt-spp", f"{', '.join(map(str, bad))} spp: the path tracer's {sampler} "
+                                                 "sampler renders exact grids only (1, 4, 16, 64, 256, 1024, ...)")
     with executor_from(args) as ex:
-        data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seed=seed, mitsuba_variant=args.variant,
+        data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seeds=seeds, mitsuba_variant=args.variant,
                        display=args.display, variants_file=vfile, breakdown=args.breakdown, executor=ex,
-                       reference=ref, denoise=not args.no_denoise, overwrite=args.overwrite)
+                       reference=ref, denoise=not args.no_denoise, overwrite=args.overwrite,
+                       default_variant=default_variant)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
@@ -354,6 +366,17 @@ def _check_positive(flag, value):
 
     if value is not None and value <= 0:
         raise OptionError("command line", flag, f"must be a positive integer, got {value}")
+
+
+def _seed_list(text):
+    """An argparse type: a comma-separated list of seeds (integers)."""
+    try:
+        out = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+    if not out:
+        raise argparse.ArgumentTypeError("expected at least one seed")
+    return out
 
 
 def _positive_list(kind):
@@ -538,7 +561,8 @@ def build_parser():
     sp.add_argument("--variants", type=Path, default=None, metavar="FILE",
                     help="variants file (default: the built-in comparisons/variants.toml)")
     sp.add_argument("--pt-spp", type=_positive_list(int), default=None, metavar="N,N,...",
-                    help="path-tracing sample counts of the equal-time curve (default 1,2,...,256; '' to skip)")
+                    help="path-tracing sample counts of the equal-time curve (default 1,4,16,64,256,1024; up to "
+                         "4096 takes minutes more; '' to skip)")
     sp.add_argument("--sweep", type=_positive_list(float), default=None, metavar="F,F,...",
                     help="bf_eps factors of every variant's error curve (default: each variant's own, else 10,3; "
                          "'' for none)")
@@ -553,6 +577,10 @@ def build_parser():
                          "its sidecar JSON's scene hash is checked when there is one")
     sp.add_argument("--no-denoise", action="store_true",
                     help="leave denoised path tracing (Intel Open Image Denoise) out of the equal-time race")
+    sp.add_argument("--seeds", type=_seed_list, default=None, metavar="S,S,...",
+                    help="the seeds every variant runs at (default 0,1,2): the first in full (error curves, "
+                         "breakdown, images, intervals), the others at each variant's default point, for the spread "
+                         "over seeds (--seed S: that seed alone)")
     _add_executor_flags(sp)
     _add_options(sp, _solver_schema({"seed", "variant"}))
     sp.add_argument("--out", type=Path, default=None, help="output folder (default out/compare-SCENE)")

@@ -23,6 +23,10 @@ STEINER_PER_VERTEX = 2
 STEINER_MIN = 8
 
 
+#: segments whose directions' sine is below this are parallel (split_segments)
+PARALLEL_SIN = 1e-9
+
+
 def split_segments(segs, eps, outline=0):
     """Split 2D segments at their mutual intersections and at vertices lying on them.
 
@@ -47,7 +51,10 @@ def split_segments(segs, eps, outline=0):
     # pairwise proper intersections
     i, j = np.triu_indices(m, k=1)
     den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
-    ok = np.abs(den) > 1e-300
+    # nearly parallel pairs do not cross (their crossing point is rounding; an overlap of collinear
+    # segments is found by the end points lying on the other below)
+    ln = np.linalg.norm(d, axis=1)
+    ok = np.abs(den) > PARALLEL_SIN * ln[i] * ln[j]
     w = a[j] - a[i]
     with np.errstate(divide="ignore", invalid="ignore"):
         t = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
