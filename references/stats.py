@@ -84,7 +84,8 @@ class PixelTestResult:
     pixels: int
 
 
-def pixel_z_test(ref, ref_var, test, test_var, *, alpha=0.01, accept=PIXEL_ACCEPT, floor=VARIANCE_FLOOR):
+def pixel_z_test(ref, ref_var, test, test_var, *, ref_spp=None, test_spp=None, alpha=0.01, accept=PIXEL_ACCEPT,
+                 floor=VARIANCE_FLOOR):
     """Per-pixel Z-test of ``test`` against ``ref``, as Mitsuba 3's render tests do: per pixel and
     channel ``z = |test - ref| / sqrt(var(test) + var(ref))`` (each the variance of its mean, at
     least ``floor``), its two-sided p-value, the Sidak-corrected level ``1 - (1 - alpha)^(1 /
@@ -92,6 +93,12 @@ def pixel_z_test(ref, ref_var, test, test_var, *, alpha=0.01, accept=PIXEL_ACCEP
     at least ``accept`` of its pixels do. It finds a reference that is wrong in places (a corrupted
     block, another scene's image); a bias of a few percent spread over the image is the per-block
     :func:`welch_test`'s to find.
+
+    A pixel lit only by rare paths shows no light in most low-spp passes, so the test's own variance
+    there is near zero where the reference's is not. Mitsuba's tests take the test image's variance
+    from the reference's per-sample variance; with ``ref_spp`` and ``test_spp`` given the test's
+    variance is at least the reference's times ``ref_spp / test_spp`` (per-sample variance over
+    the test's samples; a stratified reference's understates it, never by zero).
 
     Parameters
     ----------
@@ -101,7 +108,10 @@ def pixel_z_test(ref, ref_var, test, test_var, *, alpha=0.01, accept=PIXEL_ACCEP
     ref, test = np.asarray(ref, np.float64), np.asarray(test, np.float64)
     if ref.shape != test.shape or np.shape(ref_var) != ref.shape or np.shape(test_var) != ref.shape:
         raise ValueError(f"shapes differ: {ref.shape}, {np.shape(ref_var)}, {test.shape}, {np.shape(test_var)}")
-    var = np.maximum(np.asarray(ref_var, np.float64) + np.asarray(test_var, np.float64), floor)
+    test_var = np.asarray(test_var, np.float64)
+    if ref_spp and test_spp:
+        test_var = np.maximum(test_var, np.asarray(ref_var, np.float64) * (ref_spp / test_spp))
+    var = np.maximum(np.asarray(ref_var, np.float64) + test_var, floor)
     z = np.abs(test - ref) / np.sqrt(var)
     p = 2.0 * stats.norm.sf(z)
     n = ref.shape[0] * ref.shape[1]

@@ -69,10 +69,13 @@ def newell(contour):
 
 
 def fresh_render(scene, spp=64, passes=16, seed=1234):
-    """A path-traced render in independent passes, ``-> (mean, variance, degrees of freedom)``."""
+    """A path-traced render in independent passes, ``-> (mean, variance, degrees of freedom)``, with
+    Mitsuba's ``independent`` sampler: its estimates are unbiased at any count (the stratifying
+    samplers' renders of a few samples per pixel are not: the multijitter sampler's image of the Vega
+    room at 4 spp a pass is 14 % dark in a block; see docs/comparisons.md)."""
     from radiosity.references.render import render_passes
 
-    mean, var, _, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False)
+    mean, var, _, _ = render_passes(scene, spp=spp, passes=passes, seed=seed, progress=False, sampler="independent")
     return mean, var, passes - 1
 
 

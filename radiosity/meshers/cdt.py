@@ -231,8 +231,20 @@ def convex_groups(v, f, max_vertices=8):
     return out
 
 
-#: pieces whose constraints Triangle refused (triangulated by their outline alone), this process
+#: pieces whose constraints Triangle refused (triangulated by their outline alone, or without
+#: quality refinement where it left the piece), this process
 REFUSED = [0]
+
+
+def _tiles(out, p2):
+    """Whether Triangle's output ``out`` covers the convex piece ``p2`` and nothing else: its
+    triangles' area equals the piece's (to ``tol.area_sum``)."""
+    tv, tf = out.get("vertices"), out.get("triangles")
+    if tv is None or tf is None or not len(tf):
+        return True  # nothing to judge: the caller's fallbacks handle an empty result
+    e1, e2 = tv[tf[:, 1]] - tv[tf[:, 0]], tv[tf[:, 2]] - tv[tf[:, 0]]
+    a = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum()
+    return abs(a - abs(geo.signed_area_2d(p2))) <= 0.1 * tol.area_sum * abs(geo.signed_area_2d(p2))
 
 
 def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_area=0.0, hierarchy="tree",
@@ -277,6 +289,13 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
     except TriangleCrash:  # quality refinement crashed on every try: the plain constrained triangulation
         out = triangulate({"vertices": verts, "segments": edges}, "p")
     except ValueError:
+        out = None
+    if out is not None and "p" != opts and not _tiles(out, p2):
+        # quality refinement put points outside the piece (a constraint nearly along its outline
+        # left a gap Triangle's refinement walked through): the plain constrained triangulation
+        REFUSED[0] += 1
+        out = triangulate({"vertices": verts, "segments": edges}, "p")
+    if out is not None and not _tiles(out, p2):
         out = None
     if out is None or len(out.get("triangles", ())) == 0:
         # Triangle refused the constraints (segments meeting at near-coincident points it cannot

@@ -1,5 +1,6 @@
 """The committed path-traced references: current, statistically consistent, reproducible."""
 
+import dataclasses
 import json
 import tomllib
 
@@ -8,7 +9,7 @@ import pytest
 
 from helpers import fresh_render
 from radiosity.references.render import STORE, ReferenceError, load_reference, render_passes
-from radiosity.references.stats import welch_test
+from radiosity.references.stats import pixel_z_test, welch_test
 from radiosity.scene import builtin_scenes, load_scene, parse_scene
 
 FAST = ["cornell-box", "vega-room"]
@@ -43,15 +44,46 @@ def test_stale_reference_names_the_regeneration_command(tmp_path):
         load_reference(scene, STORE / "cornell-box.exr")
 
 
+def _gate(ref, mean, var, dof):
+    """The statistical gate of a reference: a fresh render passes the per-block (16 x 16) Welch t-test
+    (alpha 0.01, Sidak over the blocks) and the per-pixel Z-test of Mitsuba's render tests (alpha
+    0.01, Sidak over the pixels, 99.75 % of the pixels accepting)."""
+    blocks = welch_test(ref.image, ref.variance, ref.meta.get("passes", 16) - 1, mean, var, dof, block=16)
+    pixels = pixel_z_test(ref.image, ref.variance, mean, var, ref_spp=ref.meta.get("spp"), test_spp=64)
+    return blocks, pixels
+
+
 @pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
                                           if n not in FAST])
 def test_fresh_render_agrees_with_reference(name):
-    """A fresh 64 spp render passes a per-block (16 x 16) Welch t-test against the reference (alpha 0.01, Sidak)."""
+    """A fresh 64 spp render (16 passes of 4, the references' sampler) passes the gate."""
     scene = load_scene(name)
     ref = load_reference(scene)
     mean, var, dof = fresh_render(scene)
-    res = welch_test(ref.image, ref.variance, ref.meta["passes"] - 1, mean, var, dof, block=16)
-    assert res.passed, f"min p {res.min_p:.3g} < {res.threshold:.3g} at block {res.worst_block}"
+    blocks, pixels = _gate(ref, mean, var, dof)
+    assert blocks.passed, f"min p {blocks.min_p:.3g} < {blocks.threshold:.3g} at block {blocks.worst_block}"
+    assert pixels.passed, f"{pixels.accepted_fraction:.4f} of the pixels accept, worst {pixels.worst_pixel}"
+
+
+def test_the_gate_fails_on_a_reference_made_wrong():
+    """A reference corrupted in a block, one 3 % too bright everywhere, and another scene's (a stale
+    one) each fail the gate against a fresh render of the Cornell box: the corrupted block and the
+    other scene fail both tests, the uniform bias the per-block test (no pixel alone shows 3 %)."""
+    scene = load_scene("cornell-box")
+    ref = load_reference(scene)
+    mean, var, dof = fresh_render(scene)
+    blocks, pixels = _gate(ref, mean, var, dof)
+    assert blocks.passed and pixels.passed
+    corrupted = dataclasses.replace(ref, image=ref.image.copy())
+    corrupted.image[200:264, 200:264] *= 1.5
+    b, p = _gate(corrupted, mean, var, dof)
+    assert not b.passed and not p.passed
+    biased = dataclasses.replace(ref, image=ref.image * 1.03)
+    b, p = _gate(biased, mean, var, dof)
+    assert not b.passed
+    other = load_reference(load_scene("triangle-occluder"))
+    b, p = _gate(other, mean, var, dof)
+    assert not b.passed and not p.passed
 
 
 def test_same_seed_is_bit_identical():
