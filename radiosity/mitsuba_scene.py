@@ -131,8 +131,23 @@ def load(mi, d):
         return mi.load_dict(d)
 
 
+def diffuse_dict(rgb):
+    return {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(x) for x in rgb]}}
+
+
 def diffuse(mi, rgb):
-    return load(mi, {"type": "diffuse", "reflectance": {"type": "rgb", "value": [float(x) for x in rgb]}})
+    return load(mi, diffuse_dict(rgb))
+
+
+def two_sided(scene):
+    """The two-sided surfaces that path tracing renders as one mesh: ``{front: back}`` of the pairs
+    of :meth:`radiosity.scene.Scene.twins` neither of which emits (an emitter shines from its front
+    alone, so an emitting pair stays two meshes)."""
+    out = {}
+    for i, j in scene.twins():
+        if not (scene.material_of(scene.surfaces[i]).emissive or scene.material_of(scene.surfaces[j]).emissive):
+            out[i] = j
+    return out
 
 
 def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None, sampler="independent"):
@@ -140,12 +155,19 @@ def path_scene(mi, scene, spp, *, max_depth=-1, resolution=None, sampler="indepe
     the pixel sampler (a render with its own seed is an independent scramble of any of them)."""
     d = {"type": "scene", "integrator": {"type": "path", "max_depth": int(max_depth)},
          "sensor": sensor_dict(mi, scene.camera, spp, resolution, points=_vertices(scene), sampler=sampler)}
+    back = two_sided(scene)
     for i, (s, (name, v, f)) in enumerate(zip(scene.surfaces, surface_triangles(scene))):
+        if i in back.values():
+            continue  # the back of a two-sided surface: its front's mesh carries it
         m = scene.material_of(s)
         em = None
         if m.emissive:
             em = load(mi, {"type": "area", "radiance": {"type": "rgb", "value": m.radiance.tolist()}})
-        d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=diffuse(mi, m.reflectance), emitter=em)
+        bsdf = diffuse(mi, m.reflectance)
+        if i in back:  # one mesh with Mitsuba's two-sided BSDF: two coincident meshes would z-fight
+            bsdf = load(mi, {"type": "twosided", "front": diffuse_dict(m.reflectance),
+                             "back": diffuse_dict(scene.material_of(scene.surfaces[back[i]]).reflectance)})
+        d[shape_id(i, name)] = triangle_mesh(mi, name, v, f, bsdf=bsdf, emitter=em)
     with native():
         return mi.load_dict(d)
 

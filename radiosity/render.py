@@ -14,6 +14,7 @@ import numpy as np
 from . import backend
 from .mitsuba_scene import display_sampler, emissive_scene, load, render, sensor_dict
 from .reconstruct import reconstruct
+from .tolerances import tol
 
 #: pixels left non-finite by the display render are rendered again in this many passes of
 #: spp / PASSES samples (see render_reconstruction): a pass of fewer samples meets a sliver less
@@ -100,9 +101,10 @@ def surface_labels(scene, *, spp=16, variant=None):
     mi = backend.mitsuba(variant)
     verts, faces, vals = [], [], []
     base = 0
+    lift = tol.ray_offset * scene.diagonal  # off their surfaces: the two sides of a two-sided one part
     for k, s in enumerate(scene.surfaces):
         v, f = s.triangles()
-        verts.append(v)
+        verts.append(v + lift * s.normal)
         faces.append(f + base)
         vals.append(np.tile([k + 1.0, (k + 1.0) ** 2, 1.0], (len(f), 1)))
         base += len(v)

@@ -197,6 +197,26 @@ class Scene:
     _surface_bvh: object = field(init=False, default=None, repr=False, compare=False)
     _bbox: tuple = field(init=False, default=None, repr=False, compare=False)
     _interior_contacts: list = field(init=False, default=None, repr=False, compare=False)
+    _twins: list = field(init=False, default=None, repr=False, compare=False)
+
+    def twins(self):
+        """The two-sided surfaces: pairs ``(i, j)``, ``i < j``, of surfaces that are one polygon seen
+        from both sides (the same contours within ``tol.merge`` of the scene's size, opposite
+        normals), as importers and scene files write a thin two-sided plate (computed once)."""
+        if self._twins is None:
+            q = tol.merge * self.diagonal * 1e3
+            seen, out = {}, []
+            for k, srf in enumerate(self.surfaces):
+                pts = np.concatenate([srf.outer] + list(srf.holes))
+                key = (len(srf.outer), len(srf.holes), tuple(sorted(map(tuple, np.round(pts / q).astype(np.int64)))))
+                j = seen.get(key)
+                if j is not None and float(self.surfaces[j].normal @ srf.normal) < -1 + 1e-9:
+                    out.append((j, k))
+                    del seen[key]
+                else:
+                    seen[key] = k
+            self._twins = out
+        return list(self._twins)
 
     def material_of(self, surface) -> Material:
         return self.materials[surface.material]
