@@ -7,17 +7,22 @@ moved within stated ranges, for the hold-out runs (``benchmarks/suite.py --layou
 metres. Every scene is a closed room seen from inside at 256 x 192 pixels (the suite's references
 cost a sixteenth of a 512 x 512 one per sample, so many configurations fit the time of one).
 
-| scene | what it tests |
-| --- | --- |
-| ``cove`` | an emitter 1 cm in front of a wall, facing it (cove lighting): light reaches the room only through the gap at its edges; a small lamp by the back wall |
-| ``ceiling-lamp`` | a lamp 2 cm below the ceiling, facing down: the ceiling around it and the corners next to it lit only indirectly, beside an emitter's plane |
-| ``wall-lamp`` | a small warm lamp 2 cm off a side wall, facing up: the wall and the ceiling lit at grazing angles, the corner where they meet |
-| ``plank`` | a thin tilted double-sided plank (two polygons back to back) over a table: a thin, tilted occluder and its shadow |
-| ``legs`` | a table and four chairs: many small occluders (legs, rails) and their contact shadows |
-| ``colours`` | three coloured lights over boxes and a column: overlapping penumbrae of several emitters |
-| ``contact`` | boxes standing and a slab leaning on the floor and on each other: contact shadows and D0 lines |
-| ``window`` | a large window-like area light in a wall, sofa-like boxes in the room: a large emitter, soft shadows |
-| ``studio`` | a 4 x 3 x 5 m room with a ceiling lamp 2 cm below the ceiling, a warm wall lamp 2 cm off a side wall, a rotated square pillar and a tilted double-sided plank |
+What each scene tests:
+
+* ``cove``: an emitter 3 cm in front of a wall, facing it (cove lighting): its light reaches the
+  room only through the gap at its edges; a lamp by the back wall over a shelf.
+* ``ceiling-lamp``: a lamp 2 cm below the ceiling, facing down, and a smaller one by a corner: the
+  ceiling and the corners next to them lit only indirectly, beside the emitters' planes.
+* ``wall-lamp``: a small warm lamp 2 cm off a side wall, facing up: the wall and the ceiling lit at
+  grazing angles, the corner where they meet; a ceiling light over a sideboard.
+* ``plank``: a thin tilted double-sided plank (two polygons back to back) over a table.
+* ``legs``: a table and four chairs: many small occluders (legs) and their contact shadows.
+* ``colours``: three coloured lights over a column and a block: overlapping penumbrae.
+* ``contact``: boxes standing on the floor and on each other, a slab leaning on a wall: contact
+  shadows and contact lines.
+* ``window``: a large window-like area light set into a wall, sofa-like boxes: soft shadows.
+* ``studio``: a 4 x 3 x 5 m room with a ceiling lamp 2 cm below the ceiling, a warm wall lamp 2 cm
+  off a side wall, a rotated square pillar and a tilted double-sided plank.
 
 The Vega room (``vega-room``, built in) is the suite's small distant light.
 """
