@@ -560,6 +560,25 @@ def _p2_batch(meshes, face_leaves, pv, k, links=None, leaf_links=None):
     return out
 
 
+#: whether the quadratic display limits each P2 element to its nodes' range (it rings otherwise:
+#: bright creases along steep gradients); a list so that a measurement can switch it off
+CLAMP = [True]
+
+
+class _EdgeNodes(dict):
+    """``k -> [(g,) bool per edge]``: the sub-grid nodes on each edge of a triangle (corners excluded)."""
+
+    def __missing__(self, k):
+        ij, _, _ = p2_weights(k)
+        i, j = ij[:, 0], ij[:, 1]
+        corner = ((i == 0) & (j == 0)) | ((i == k) & (j == 0)) | ((i == 0) & (j == k))
+        self[k] = [(j == 0) & ~corner, (i + j == k) & ~corner, (i == 0) & ~corner]
+        return self[k]
+
+
+_EDGE_NODES = _EdgeNodes()
+
+
 def _p2_assemble(pts, faces, vals, edge, mval, k):
     """The P2 triangles' sub-grid from the node values at vertices and edge midpoints."""
     F, U, E = len(faces), len(pts), len(mval)
@@ -592,7 +611,20 @@ def _p2_assemble(pts, faces, vals, edge, mval, k):
     vnode = np.concatenate([vals[faces], mval[edge]], axis=1)  # (F, 6, 3): v0 v1 v2 m01 m12 m20
     out_val = np.empty((total, 3))
     out_pos = np.empty((total, 3))
-    out_val[gid.reshape(-1)] = np.einsum("gn,fnc->fgc", shape, vnode).reshape(-1, 3)
+    grid = np.einsum("gn,fnc->fgc", shape, vnode)  # (F, g, 3)
+    if CLAMP[0]:
+        # no ringing: a sub-node takes no value outside its element's nodes' range (an edge's
+        # sub-nodes outside the range of the edge's three nodes, so that the two triangles on it
+        # agree; the interior ones outside the triangle's six)
+        lo, hi = vnode.min(axis=1, keepdims=True), vnode.max(axis=1, keepdims=True)
+        glo, ghi = np.repeat(lo, g, axis=1), np.repeat(hi, g, axis=1)
+        for e, (a, b, m) in enumerate(((0, 1, 3), (1, 2, 4), (2, 0, 5))):
+            on = _EDGE_NODES[k][e]
+            tri = vnode[:, [a, b, m]]
+            glo[:, on] = tri.min(axis=1, keepdims=True)
+            ghi[:, on] = tri.max(axis=1, keepdims=True)
+        grid = np.clip(grid, glo, ghi)
+    out_val[gid.reshape(-1)] = grid.reshape(-1, 3)
     l = np.stack([1.0 - (i + j) / k, i / k, j / k], axis=1)  # (g, 3)
     out_pos[gid.reshape(-1)] = np.einsum("gv,fvc->fgc", l, pts[faces]).reshape(-1, 3)
     out_pos[:U], out_val[:U] = pts, vals

@@ -255,7 +255,8 @@ def _fuzz(tmp_path_factory, n):
     outcomes = collections.Counter()
     t0 = time.perf_counter()
 
-    @settings(max_examples=n, deadline=None, suppress_health_check=list(HealthCheck), database=None)
+    @settings(max_examples=n, deadline=None, suppress_health_check=list(HealthCheck), database=None,
+              derandomize=True)  # the same cases on every run and machine
     @given(st.data())
     def run(data):
         command, code = _case(files, root, data, parser)

@@ -58,8 +58,8 @@ def test_a_render_past_mitsubas_sample_limit_is_refused_with_the_limit(tmp_path,
     check_render(2048, 2048, 1000, "test")  # 4.19e9 samples: under the limit
     with pytest.raises(SizeError, match="GiB"):
         check_render(60000, 60000, 1, "test")  # 576 GB of film
-    _refused(["reference", "triangle-occluder", "--spp", "4096", "--passes", "2", "--resolution", "2048x2048",
-              "--out", "r.exr"], capsys, "8,589,934,592 samples", "2^32 - 1")
+    _refused(["reference", "triangle-occluder", "--spp", "8192", "--passes", "2", "--resolution", "2048x2048",
+              "--out", "r.exr"], capsys, "17,179,869,184 samples", "2^32 - 1")
     _refused(["reference", "triangle-occluder", "--spp", "2", "--passes", "2", "--resolution", "70000x70000",
               "--out", "r.exr"], capsys, "4,294,967,295")
     _refused(["reference", "triangle-occluder", "--resolution", "99999999999x2", "--out", "r.exr"], capsys,

@@ -162,5 +162,5 @@ def test_written_reference_round_trips(tmp_path):
                                  progress=False)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.exr", "t.json", "t.png"]
     ref = load_reference(scene, path)
-    assert ref.image.shape == (32, 48, 3) and ref.meta["spp"] == 8 and ref.meta["scene_hash"] == scene.digest
+    assert ref.image.shape == (32, 48, 3) and ref.meta["spp"] == 16 and ref.meta["scene_hash"] == scene.digest
     assert np.all(ref.variance >= 0) and ref.variance.max() > 0
