@@ -119,7 +119,8 @@ def score(ctx: Context, image, *, full=True):
     metrics : dict
         ``image``, ``penumbra``, ``umbra`` (each :func:`comparisons.metrics.image_metrics`),
         ``boundary`` (:func:`comparisons.metrics.boundary_distances`) and ``per_emitter``
-        (penumbra and umbra relMSE and FLIP of each emitter cluster). With ``full=False``
+        (penumbra and umbra relMSE and FLIP of each emitter cluster), ``bias``
+        (:func:`comparisons.metrics.bias_figures`, with each surface's name). With ``full=False``
         only the relMSE of the image and of the penumbra (for error curves).
     flip_image : (h, w, 3) uint8 or None
         FLIP's false-colour error map.
@@ -141,6 +142,9 @@ def score(ctx: Context, image, *, full=True):
         out[key] = M.image_metrics(ref, image, mask=mask, **kw) if mask is not None else None
     test_edges = M.shadow_edges(image, ctx.boundary_region, exclude=ctx.exclude)
     out["boundary"] = M.boundary_distances(ctx.reference_edges, test_edges)
+    out["bias"] = M.bias_figures(ref, image, ctx.labels, penumbra=pen)
+    for srf in out["bias"]["surfaces"]:
+        srf["name"] = ctx.scene.surfaces[srf["surface"]].name
     out["per_emitter"] = []
     for k, (names, p) in enumerate(zip(ctx.masks.clusters, ctx.masks.penumbra)):
         u = ctx.masks.near_umbra(k)

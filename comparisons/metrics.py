@@ -347,3 +347,64 @@ def surface_means(image, labels, *, erode=2, min_pixels=200):
         if n >= min_pixels:
             out[int(k)] = (np.asarray(image, dtype=np.float64)[m].mean(axis=0), n)
     return out
+
+
+BIAS_BLOCK = 32  #: block side (pixels) of the block bias
+LARGE_SURFACE = 0.02  #: a surface covering at least this fraction of the image is a large one
+
+
+def bias_figures(reference, test, labels, *, penumbra=None, block=BIAS_BLOCK, large=LARGE_SURFACE):
+    """Where ``test`` is too bright or too dark on average, the errors that noise-free metrics
+    such as relMSE hide among the pixels: relative differences of luminance means.
+
+    Parameters
+    ----------
+    reference, test : (h, w, 3) float
+    labels : (h, w) int
+        Surface index per pixel (``-1``: none), :func:`radiosity.render.surface_labels`.
+    penumbra : (h, w) bool or None
+        Pixels left out of the blocks (there the error is the meshing's, not a bias).
+    block : int
+        Side of the square blocks.
+    large : float
+        Smallest fraction of the image a surface covers to be listed.
+
+    Returns
+    -------
+    dict
+        ``image_mean`` (mean(test) / mean(reference) - 1 over every pixel), ``surfaces`` (one
+        ``{"surface", "fraction", "bias"}`` per large surface, its interior pixels, see
+        :func:`surface_means`), ``worst_surface`` (the largest ``|bias|`` of those, signed),
+        ``worst_block`` (the largest ``|bias|`` of the blocks outside the penumbra, signed; a block
+        counts when at least half its pixels are outside it and its reference mean is at least 5 %
+        of the image mean) and ``worst_block_at`` (its top-left pixel, ``[x, y]``).
+    """
+    r = luminance(np.asarray(reference, np.float64))
+    t = luminance(np.asarray(test, np.float64))
+    h, w = r.shape
+    out = {"image_mean": float(t.mean() / r.mean() - 1.0) if r.mean() > 0 else float("nan")}
+    sm_r = surface_means(reference, labels, min_pixels=max(1, int(large * h * w)))
+    sm_t = surface_means(test, labels, min_pixels=max(1, int(large * h * w)))
+    surfaces = []
+    for k, (mr, n) in sorted(sm_r.items()):
+        lr, lt = float(luminance(mr[None, None])[0, 0]), float(luminance(sm_t[k][0][None, None])[0, 0])
+        if lr > 0:
+            surfaces.append({"surface": k, "fraction": n / (h * w), "bias": lt / lr - 1.0})
+    out["surfaces"] = surfaces
+    out["worst_surface"] = max((s["bias"] for s in surfaces), key=abs, default=float("nan"))
+    keep = np.ones((h, w), bool) if penumbra is None else ~np.asarray(penumbra, bool)
+    worst, at = float("nan"), None
+    floor = 0.05 * r.mean()
+    for y in range(0, h - block + 1, block):
+        for x in range(0, w - block + 1, block):
+            k = keep[y:y + block, x:x + block]
+            if k.mean() < 0.5:
+                continue
+            mr = r[y:y + block, x:x + block][k].mean()
+            if mr < floor:
+                continue
+            b = t[y:y + block, x:x + block][k].mean() / mr - 1.0
+            if not abs(b) <= abs(worst):
+                worst, at = float(b), [x, y]
+    out["worst_block"], out["worst_block_at"] = worst, at
+    return out

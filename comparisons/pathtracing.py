@@ -228,7 +228,8 @@ def equal_time(curve, key, value):
     curve, which has no model (``extrapolated``); ``lower_bound_seconds`` is then the last point's
     time, which path tracing needs at least, and ``beyond`` how many times past the last measured
     count the extrapolation lies. An error at or below zero (within the reference's noise) needs
-    unbounded time; one above the first point's error is reached within its time.
+    unbounded time; one above the first point's error is reached within its time (an upper
+    bound, ``upper_bound``, marked as extrapolated).
 
     Returns
     -------
@@ -243,8 +244,8 @@ def equal_time(curve, key, value):
         return nan
     if value <= 0:
         return dict(nan, seconds=math.inf, spp=math.inf, lower_bound_seconds=pts[-1][1])
-    if pts[0][2] <= value:
-        return dict(nan, seconds=pts[0][1], spp=pts[0][0], extrapolated=False, measured=True)
+    if pts[0][2] <= value:  # reached within the first point: its time is an upper bound, marked
+        return dict(nan, seconds=pts[0][1], spp=pts[0][0], upper_bound=True)
     for (n0, t0, e0), (n1, t1, e1) in zip(pts, pts[1:]):
         if e1 <= value < e0 and e1 > 0:
             f = math.log(e0 / value) / math.log(e0 / e1)

@@ -28,6 +28,8 @@ def speedup_text(et):
         return "\u2013"
     if et.get("measured", not et.get("extrapolated")):
         return _fmt(et.get("speedup"), ".3g")
+    if et.get("upper_bound"):  # path tracing reached the error at its first point already
+        return "\u2264 " + _fmt(et.get("speedup"), ".3g")
     lb, ex, beyond = et.get("speedup_lower_bound"), et.get("speedup"), et.get("beyond")
     if lb is None:
         return _fmt(ex, ".3g") + " (extr.)"

@@ -16,8 +16,11 @@ DEFAULT_FILE = package_path("radiosity.comparisons", "thresholds.toml")
 METRICS = {
     "image_flip": ("metrics", "image", "flip"),
     "image_relmse": ("metrics", "image", "relmse"),
+    "image_relmse_unbiased": ("metrics", "image", "relmse_unbiased"),
     "image_ssim": ("metrics", "image", "ssim"),
     "penumbra_relmse": ("metrics", "penumbra", "relmse"),
+    "penumbra_relmse_unbiased": ("metrics", "penumbra", "relmse_unbiased"),
+    "image_mean_bias": ("metrics", "bias", "image_mean"),
     "penumbra_flip": ("metrics", "penumbra", "flip"),
     "umbra_relmse": ("metrics", "umbra", "relmse"),
     "boundary_hd95_px": ("metrics", "boundary", "hd95_px"),

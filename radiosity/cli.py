@@ -261,18 +261,34 @@ def cmd_compare(args):
     from .scene import load_scene
 
     require_vectorised(args.variant, "compare --variant")
-    s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
-    check_lit(s)
+    if args.suite and args.scene is not None:
+        raise OptionError("compare", "--suite", f"runs the suite's own scenes; leave out the scene ({args.scene!r})")
+    if not args.suite and args.scene is None:
+        raise OptionError("compare", "scene", "give a scene, or --suite for the scene suite")
+    if args.suite and args.reference is not None:
+        raise OptionError("compare", "--reference", "scores one scene; the suite uses each scene's committed one")
+    if args.suite:
+        from .comparisons.suite import suite_scenes
+        scenes = [load_scene(n) for n in suite_scenes()]
+    else:
+        scenes = [load_scene(args.scene, allow_outside=args.allow_outside_files or None)]
+    for s in scenes:
+        check_lit(s)
     vfile = args.variants or DEFAULT_FILE
     variants, default_variant = load_variants(vfile)
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
-    # the reference first: a missing or stale one is refused before any cluster starts
-    ref = load_user_reference(s, args.reference) if args.reference else load_reference(s)
+    # the references first: a missing or stale one is refused before any cluster starts
+    ref = load_user_reference(scenes[0], args.reference) if args.reference else None
+    for s in scenes if ref is None else ():
+        load_reference(s)
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
-    for n in [16, *pt]:  # the display render's, and each path-tracing point's samples per pixel
-        check_render(*s.camera.resolution, n, f"scene {s.name!r}: the render at {n} spp")
-    out = check_output_folder(args.out or Path("out") / f"compare-{s.name}", overwrite=args.overwrite)
+    for s in scenes:
+        for n in [16, *pt]:  # the display render's, and each path-tracing point's samples per pixel
+            check_render(*s.camera.resolution, n, f"scene {s.name!r}: the render at {n} spp")
+    s = scenes[0]
+    default_out = Path("out") / ("compare-suite" if args.suite else f"compare-{s.name}")
+    out = check_output_folder(args.out or default_out, overwrite=args.overwrite)
     if args.seed is not None and args.seeds is not None:
         raise OptionError("compare", "--seed", "give either --seed (one seed) or --seeds (several), not both")
     seeds = list(args.seeds) if args.seeds else [args.seed] if args.seed is not None else list(DEFAULT_SEEDS)
@@ -283,11 +299,21 @@ def cmd_compare(args):
     if bad:
         raise OptionError("compare", "--pt-spp", f"{', '.join(map(str, bad))} spp: the path tracer's {sampler} "
                                                  "sampler renders exact grids only (1, 4, 16, 64, 256, 1024, ...)")
+    kw = dict(pt_spp=pt, sweep=args.sweep, seeds=seeds, mitsuba_variant=args.variant, display=args.display,
+              variants_file=vfile, breakdown=args.breakdown, denoise=not args.no_denoise,
+              default_variant=default_variant)
+    if args.suite:
+        from .comparisons.suite import markdown as suite_markdown
+        from .comparisons.suite import run_suite
+        with executor_from(args) as ex:
+            res = run_suite([x.name for x in scenes], variants, out, overwrite=args.overwrite, executor=ex, **kw)
+        print(suite_markdown(res["summary"], res["rows"]))
+        failed = [r["scene"] for r in res["rows"] if r.get("error")]
+        print(f"wrote {out}/summary.html, summary.json, summary.md and a report per scene ({len(scenes)} scenes)"
+              + (f"; FAILED: {', '.join(failed)}" if failed else ""))
+        return 1 if failed else 0
     with executor_from(args) as ex:
-        data = compare(s, variants, out, pt_spp=pt, sweep=args.sweep, seeds=seeds, mitsuba_variant=args.variant,
-                       display=args.display, variants_file=vfile, breakdown=args.breakdown, executor=ex,
-                       reference=ref, denoise=not args.no_denoise, overwrite=args.overwrite,
-                       default_variant=default_variant)
+        data = compare(s, variants, out, executor=ex, reference=ref, overwrite=args.overwrite, **kw)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
@@ -555,7 +581,10 @@ def build_parser():
     sp.set_defaults(func=cmd_mesh)
 
     sp = sub.add_parser("compare", help="score meshing variants against the path-traced reference; write a report")
-    sp.add_argument("scene")
+    sp.add_argument("scene", nargs="?", default=None, help="the scene (omitted with --suite)")
+    sp.add_argument("--suite", action="store_true",
+                    help="compare every scene of the scene suite (the suite-* built-ins and vega-room), each with "
+                         "its report, and write a summary across them (default out/compare-suite)")
     sp.add_argument("--meshers", default=None, metavar="A,B,...",
                     help="variants (or meshers) to run, in order (default: every variant of the file)")
     sp.add_argument("--variants", type=Path, default=None, metavar="FILE",

@@ -164,3 +164,27 @@ def test_noise_does_not_make_shadow_edges():
     x = np.linspace(1 / 3, 1.0, 128)
     img = np.broadcast_to(x[None, :, None], (96, 128, 3)) * (1 + 0.02 * rng.standard_normal((96, 128, 3)))
     assert M.shadow_edges(img, np.ones((96, 128), bool)).sum() == 0
+
+
+def test_bias_figures_find_a_scaled_surface_and_the_worst_block():
+    """A test image 2 % brighter on one surface and 10 % brighter in one 32-pixel block elsewhere:
+    the image mean, that surface's mean and that block come out with those ratios (to rounding)."""
+    h, w = 96, 128
+    r = _img(h, w)
+    labels = np.zeros((h, w), int)
+    labels[:, 64:] = 1  # two surfaces, half the image each
+    t = r.copy()
+    t[:, :64] *= 1.02
+    t[64:96, 96:128] *= 1.10  # one block on surface 1
+    b = M.bias_figures(r, t, labels)
+    lum = M.luminance
+    expect = lum(t).mean() / lum(r).mean() - 1
+    assert b["image_mean"] == pytest.approx(expect, rel=1e-12)
+    s = {x["surface"]: x["bias"] for x in b["surfaces"]}
+    assert s[0] == pytest.approx(0.02, abs=1e-12)
+    assert b["worst_block"] == pytest.approx(0.10, abs=1e-12) and b["worst_block_at"] == [96, 64]
+    # the block inside the penumbra is left out: the worst is then the 2 % of surface 0
+    pen = np.zeros((h, w), bool)
+    pen[64:96, 96:128] = True
+    b = M.bias_figures(r, t, labels, penumbra=pen)
+    assert b["worst_block"] == pytest.approx(0.02, abs=1e-12)

@@ -1,0 +1,57 @@
+"""The scene suite's summary: which targets each scene meets, from its report's figures."""
+
+import math
+
+import pytest
+
+from radiosity.comparisons import suite as S
+from radiosity.scene import load_scene
+
+
+def _rec(name, mesher, pen, flip, ratio=None, mean=0.0, surface=0.0, block=0.0, speedup=None):
+    rec = {"name": name, "mesher": mesher, "status": "ok", "mesh": {"elements": 1000},
+           "metrics": {"penumbra": {"relmse_unbiased": pen}, "image": {"flip": flip},
+                       "bias": {"image_mean": mean, "worst_block": block,
+                                "surfaces": [{"surface": 0, "name": "floor", "fraction": 0.3, "bias": surface}]}}}
+    if ratio is not None:
+        rec["vs_uniform"] = {"ratio": ratio}
+    if speedup is not None:
+        rec["equal_time_denoised"] = {"penumbra_relmse": {"measured": True, "speedup": speedup}}
+    return rec
+
+
+def _data(scene, dm):
+    return {"scene": scene, "settings": {"default_variant": "exact-dm"},
+            "reference": {"noise": {"penumbra": 1e-6}, "spp": 4096},
+            "variants": [_rec("uniform", "uniform", 1e-3, 0.05), dm]}
+
+
+def test_a_scene_row_checks_every_target():
+    good = S.scene_row(_data("a", _rec("exact-dm", "exact-dm", 2e-4, 0.04, ratio=0.3, mean=0.004,
+                                       surface=-0.004, block=0.02, speedup=2.0)))
+    assert all(good["checks"].values()), good["checks"]
+    bad = S.scene_row(_data("b", _rec("exact-dm", "exact-dm", 8e-4, 0.06, ratio=0.8, mean=0.006,
+                                      surface=0.01, block=-0.04, speedup=0.5)))
+    assert not any(bad["checks"].values()), bad["checks"]
+    summary = S.summarize([good, bad])
+    assert summary["scenes_passing"] == ["a"] and set(summary["failing"]) == {"b"}
+    assert len(summary["failing"]["b"]) == len(S.TARGETS)
+    assert summary["geomean_ratio"] == pytest.approx(math.sqrt(0.3 * 0.8), rel=1e-12)
+    assert not summary["geomean_ok"]
+    md = S.markdown(summary, [good, bad])
+    assert "1 of 2 scenes meet every target (a)" in md and "b fails:" in md
+    assert "html" in S.html_page(summary, [good, bad])
+
+
+def test_a_missing_figure_fails_its_target():
+    row = S.scene_row(_data("c", _rec("exact-dm", "exact-dm", 2e-4, 0.04)))  # no ratio, no race
+    assert not row["checks"]["ratio"] and not row["checks"]["race"] and row["checks"]["flip"]
+    assert S.summarize([row])["geomean_ratio"] is None
+
+
+def test_the_suite_has_its_configurations_each_described():
+    names = S.suite_scenes()
+    assert len(names) >= 9 and names[-1] == "vega-room"
+    for n in names:
+        s = load_scene(n)
+        assert s.description and len(s.description) > 40, n
