@@ -35,7 +35,7 @@ from .variants import Variant
 
 #: bf_eps factors of each variant's error curve (the default point is the variant's own bf_eps)
 DEFAULT_SWEEP = (10.0, 3.0)
-#: the display of the comparison, unless told otherwise (radiosity.reconstruct.DISPLAYS)
+#: the display of the comparison, unless told otherwise (radiosity.reconstruct.display_names)
 DEFAULT_DISPLAY = "quadratic"
 #: shadow rays per link of the breakdown's visibility run (against the variant's own, 16 by default)
 BREAKDOWN_RAYS = 128
@@ -181,7 +181,7 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
 
     ``breakdown`` (one of :data:`BREAKDOWNS`): what the reconstruction and the visibility each
     contribute, apart from the mesh (``rec["breakdown"]``): with ``"displays"``, the same
-    solution shown by every display of :data:`radiosity.reconstruct.DISPLAYS`; with ``"full"``,
+    solution shown by every display of :func:`radiosity.reconstruct.display_names`; with ``"full"``,
     also the same mesh solved with :data:`BREAKDOWN_RAYS` shadow rays per link (shown by
     ``display``); each scored by the relMSE of the image and of the penumbra (and their
     bias-corrected values).
@@ -278,11 +278,11 @@ def _breakdown(ctx, res, opts, display, metrics, mitsuba_variant, rays=True):
     import dataclasses
 
     from radiosity.pipeline import run
-    from radiosity.reconstruct import DISPLAYS, reconstruct
+    from radiosity.reconstruct import display_names, reconstruct
     from radiosity.render import render_reconstruction
 
     out = {"display": {}, "rays": {}, "main_display": display}
-    for d in DISPLAYS:
+    for d in display_names():
         if d == display:
             out["display"][d] = _short(metrics)
             continue

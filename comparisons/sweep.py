@@ -94,7 +94,7 @@ def _list_of(path, key, value, kind, check=None):
 
 def load_spec(path, *, allow_outside=None):
     """Read and check a sweep spec (see the module's docstring), ``-> Spec``."""
-    from radiosity.reconstruct import DISPLAYS
+    from radiosity.reconstruct import display_names
     from radiosity.scene import load_scene
 
     from .variants import DEFAULT_FILE, VariantError, _solver_schema, load_variants, select
@@ -130,8 +130,8 @@ def load_spec(path, *, allow_outside=None):
             raise SweepError(path, str(e)) from None
     seeds = _list_of(path, "seeds", doc.get("seeds", [0]), int, lambda v: 0 <= v < 2**31)
     display = doc.get("display", "quadratic")
-    if display not in DISPLAYS:
-        raise SweepError(path, f"'display' must be one of {', '.join(DISPLAYS)}, not {display!r}")
+    if display not in display_names():
+        raise SweepError(path, f"'display' must be one of {', '.join(display_names())}, not {display!r}")
     pt = _list_of(path, "path_tracing", doc["path_tracing"], int, lambda v: 0 < v <= 1 << 16) \
         if doc.get("path_tracing") not in (None, []) else []
     denoise = doc.get("denoise", True)

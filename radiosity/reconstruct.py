@@ -33,10 +33,8 @@ from .formfactor import quadrature
 from .stats import ExactDirectStats, PointStats
 from .tolerances import tol
 
-#: ``point``: values evaluated at the display's vertices (point collocation, exact direct light),
-#: interpolated linearly; ``quadratic``: also at the edges' midpoints, interpolated by
-#: piecewise-quadratic (P2) triangles
-DISPLAYS = ("constant", "gouraud", "point", "quadratic")
+#: name -> :class:`Display`, the registered displays (:func:`register_display`)
+DISPLAY_REGISTRY: dict = {}
 #: each quadratic triangle is rendered as this many squared sub-triangles (even: the edge
 #: midpoints are sub-vertices)
 QUADRATIC_SUBDIVISIONS = 4
@@ -334,20 +332,68 @@ def gouraud_mesh(scene, h, leaves, values, *, return_surface=False, vertex_add=N
     return res + (np.concatenate(out_s),) if return_surface else res
 
 
+@dataclass(frozen=True)
+class Display:
+    """A registered display: ``build(solution) -> Reconstruction``."""
+
+    name: str
+    description: str
+    build: object
+
+
+def register_display(name, description):
+    """Register ``fn(solution) -> Reconstruction`` as display ``name`` (like the meshers'
+    :func:`radiosity.meshers.register`): ``reconstruct``, ``solve --display``, ``compare --display``
+    and the report's breakdown by display then know it."""
+    def deco(fn):
+        if name in DISPLAY_REGISTRY:
+            raise ValueError(f"display {name!r} is registered already")
+        DISPLAY_REGISTRY[name] = Display(name, description, fn)
+        return fn
+    return deco
+
+
+def display_names():
+    """The registered displays' names, in order of registration."""
+    return tuple(DISPLAY_REGISTRY)
+
+
 def reconstruct(solution, display="gouraud") -> Reconstruction:
-    """The triangles and radiosity values of a solution's leaves for ``display``
-    (with the solver's ``exact_direct`` option, exact direct lighting at the display's points)."""
-    if display not in DISPLAYS:
-        raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
-    if display in ("point", "quadratic"):
+    """The triangles and radiosity values of a solution's leaves for ``display`` (a name of
+    :func:`display_names`; with the solver's ``exact_direct`` option, exact direct lighting at the
+    display's points)."""
+    if display not in DISPLAY_REGISTRY:
+        raise ValueError(f"unknown display {display!r} (choose from {', '.join(display_names())})")
+    return DISPLAY_REGISTRY[display].build(solution)
+
+
+def _leaf_display(display):
+    def build(solution):
+        if getattr(solution.options, "exact_direct", False):
+            (v, f, c, per_vertex), st = _exact_direct_mesh(solution, display)
+            return Reconstruction(v, f, c, per_vertex, display, st)
+        v, f, c, per_vertex = _display_mesh(solution, display)
+        return Reconstruction(v, f, c, per_vertex, display)
+    return build
+
+
+def _point_display(display, quadratic):
+    def build(solution):
         t0 = time.perf_counter()
-        v, f, c, n = point_mesh(solution, quadratic=display == "quadratic")
+        v, f, c, n = point_mesh(solution, quadratic=quadratic)
         return Reconstruction(v, f, c, True, display, points=PointStats(points=n, time_s=time.perf_counter() - t0))
-    if getattr(solution.options, "exact_direct", False):
-        (v, f, c, per_vertex), st = _exact_direct_mesh(solution, display)
-        return Reconstruction(v, f, c, per_vertex, display, st)
-    v, f, c, per_vertex = _display_mesh(solution, display)
-    return Reconstruction(v, f, c, per_vertex, display)
+    return build
+
+
+register_display("constant", "each leaf's radiosity, flat")(_leaf_display("constant"))
+register_display("gouraud", "radiosity averaged at the vertices, interpolated linearly (kept apart across "
+                 "contact lines)")(_leaf_display("gouraud"))
+register_display("point", "radiosity evaluated at the display's vertices (point collocation, exact direct "
+                 "light), interpolated linearly")(_point_display("point", False))
+register_display("quadratic", "also at the edges' midpoints, interpolated by piecewise-quadratic (P2) "
+                 "triangles limited to their nodes' range")(_point_display("quadratic", True))
+#: the built-in displays (:func:`display_names` also lists those registered later)
+DISPLAYS = display_names()
 
 
 def _display_mesh(solution, display, values=None, vertex_add=None):
@@ -365,7 +411,7 @@ def _display_mesh(solution, display, values=None, vertex_add=None):
         v, f, c, surf = gouraud_mesh(solution.scene, h, leaves, B, return_surface=True, vertex_add=vertex_add)
         normals = np.array([s.normal for s in solution.scene.surfaces])
         return v + off * normals[surf], f, c, True
-    raise ValueError(f"unknown display {display!r} (choose from {', '.join(DISPLAYS)})")
+    raise ValueError(f"{display!r} is not a per-leaf display (constant, gouraud)")
 
 
 def _exact_direct_mesh(solution, display):

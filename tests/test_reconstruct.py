@@ -178,3 +178,27 @@ def test_vertices_on_contact_lines_are_those_of_the_all_pairs_test():
     want = {int(i): np.nonzero(brute[i])[0] for i in np.nonzero(brute.any(axis=1))[0]}
     assert got.keys() == want.keys()
     assert all(np.array_equal(got[i], want[i]) for i in want)
+
+
+def test_a_registered_display_is_reconstructed_and_a_second_of_one_name_refused(solution):
+    """The displays are a registry like the meshers': a display registered by a user is what
+    ``reconstruct`` builds; each built-in is there; a name cannot be registered twice."""
+    from radiosity.reconstruct import DISPLAY_REGISTRY, Reconstruction, display_names, register_display
+
+    assert {"constant", "gouraud", "point", "quadratic"} <= set(display_names())
+
+    def halved(sol):
+        r = reconstruct(sol, "constant")
+        return Reconstruction(r.vertices, r.faces, 0.5 * r.values, r.per_vertex, "halved")
+
+    register_display("halved", "the constant display at half the radiosity")(halved)
+    try:
+        assert "halved" in display_names()
+        a, b = reconstruct(solution, "constant"), reconstruct(solution, "halved")
+        assert b.display == "halved" and np.array_equal(b.values, 0.5 * a.values)
+        with pytest.raises(ValueError, match="registered already"):
+            register_display("halved", "again")(halved)
+    finally:
+        del DISPLAY_REGISTRY["halved"]
+    with pytest.raises(ValueError, match="unknown display 'halved'"):
+        reconstruct(solution, "halved")

@@ -12,7 +12,8 @@ from radiosity.references.render import STORE, ReferenceError, load_reference, r
 from radiosity.references.stats import pixel_z_test, welch_test
 from radiosity.scene import builtin_scenes, load_scene, parse_scene
 
-FAST = ["cornell-box", "vega-room"]
+#: scenes whose gate runs by default: two 512 x 512 ones and the suite (256 x 192, a few seconds each)
+FAST = ["cornell-box", "vega-room"] + [n for n in builtin_scenes() if n.startswith("suite-")]
 
 
 @pytest.mark.parametrize("name", builtin_scenes())
@@ -56,7 +57,8 @@ def _gate(ref, mean, var, dof):
 @pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
                                           if n not in FAST])
 def test_fresh_render_agrees_with_reference(name):
-    """A fresh 64 spp render (16 passes of 4, the references' sampler) passes the gate."""
+    """A fresh 64 spp render (16 passes of 4, the independent sampler: unbiased at any count)
+    passes the gate."""
     scene = load_scene(name)
     ref = load_reference(scene)
     mean, var, dof = fresh_render(scene)
