@@ -36,6 +36,7 @@ from .scenefiles import (
     read_bytes_file,
     read_text_file,
 )
+from .tolerances import tol
 
 
 class ImportNote(UserWarning):
@@ -50,7 +51,8 @@ _IGNORED_XML = {"integrator": "the solver computes the light transport itself",
                 "rfilter": "the renderer's own pixel filter is used"}
 #: film and sensor properties with no meaning for the solver's images
 _IGNORED_PROPS = {"near_clip", "far_clip", "pixel_format", "component_format", "file_format", "banner",
-                  "sample_border", "high_quality_edges", "shutter_open", "shutter_close"}
+                  "sample_border", "high_quality_edges", "shutter_open", "shutter_close",
+                  "focus_distance"}  # a pinhole camera: the focus distance does not change its image
 _ID = re.compile(r"^[sm]\d{5} (.+)$", re.S)
 #: OBJ statements the solver has no use for (texture coordinates, normals, smoothing groups...)
 _OBJ_IGNORED = {"vt", "vn", "vp", "s", "mg", "lod", "usemap", "maplib", "shadow_obj", "trace_obj"}
@@ -160,6 +162,56 @@ def mesh_loops(vertices, faces, normal):
         return None
     holes = [V[lp] for i, lp in enumerate(loops) if i != outers[0]]
     return [(V[loops[outers[0]]], holes)]
+
+
+def clean_faces(polys):
+    """Faces as Mitsuba renders them: zero-area faces and repeated ones (the same vertices) dropped,
+    non-planar faces of more than three vertices split into a fan of triangles from their first
+    vertex (as Mitsuba's OBJ loader triangulates every face).
+
+    Parameters
+    ----------
+    polys : list of (name, material, (k, 3) float)
+
+    Returns
+    -------
+    polys : list of (name, material, (k, 3) float)
+    counts : dict
+        ``degenerate``, ``duplicate`` and ``split`` face counts.
+    """
+    out, seen = [], set()
+    counts = {"degenerate": 0, "duplicate": 0, "split": 0}
+    for name, mat, P in polys:
+        P = np.asarray(P, dtype=float)
+        d = geo.diameter(P)
+        av = geo.area_vector(P)
+        if not d > 0 or np.linalg.norm(av) <= tol.area * d * d:
+            counts["degenerate"] += 1
+            continue
+        key = tuple(sorted(map(tuple, P.round(12).tolist())))
+        if key in seen:
+            counts["duplicate"] += 1
+            continue
+        seen.add(key)
+        n = av / np.linalg.norm(av)
+        if len(P) > 3 and np.abs((P - P.mean(axis=0)) @ n).max() > tol.planarity * d:
+            counts["split"] += 1
+            for k in range(1, len(P) - 1):
+                t = P[[0, k, k + 1]]
+                td = geo.diameter(t)
+                if np.linalg.norm(geo.area_vector(t)) > tol.area * td * td:
+                    out.append((f"{name}.t{k - 1}", mat, t))
+            continue
+        out.append((name, mat, P))
+    return out, counts
+
+
+def _clean_note(path, counts):
+    parts = [f"{counts['degenerate']} zero-area face(s) dropped" if counts["degenerate"] else "",
+             f"{counts['duplicate']} repeated face(s) dropped" if counts["duplicate"] else "",
+             f"{counts['split']} non-planar face(s) split into triangles" if counts["split"] else ""]
+    parts = [x for x in parts if x]
+    return [f"{path.name}: " + "; ".join(parts) + " (as Mitsuba renders them)"] if parts else []
 
 
 def triangle_polygons(vertices, faces):
@@ -274,6 +326,8 @@ def read_obj(path, data, *, with_materials=True):
              "do not enter a flat-polygon solution)" for k, n in sorted(ignored.items())]
     if not with_materials and (libs or any(p[1] for p in polys)):
         notes.append(f"{path.name}: usemtl/mtllib ignored (the XML shape's BSDF applies)")
+    polys, counts = clean_faces(polys)
+    notes += _clean_note(path, counts)
     return polys, libs, notes
 
 
@@ -391,6 +445,7 @@ class _XmlImport:
         self.path, self.allow_outside = path, allow_outside
         self.notes, self.defaults = [], {}
         self.bsdfs = {}  # id -> (reflectance, twosided)
+        self.emitters = {}  # id -> radiance of a top-level area emitter
 
     def fail(self, el, problem):
         raise SceneError(self.path, self.where(el), problem)
@@ -398,6 +453,8 @@ class _XmlImport:
     def where(self, el):
         if el is None:
             return None
+        if el.get("type") is None and el.get("name") is not None:  # a property: <float name='fov'>
+            return f"<{el.tag} name={el.get('name')!r}>"
         ident = el.get("id") or el.get("name")
         return f"<{el.tag} type={el.get('type')!r}{f' id={ident!r}' if ident else ''}>"
 
@@ -438,7 +495,7 @@ class _XmlImport:
         if root.tag != "scene":
             self.fail(root, "the root element must be <scene>")
         camera, polygons, order = None, [], []
-        for el in root:
+        for el in self.expand(root):
             if el.tag == "default":
                 self.defaults[self.attr(el, "name")] = self.attr(el, "value")
             elif el.tag in _IGNORED_XML:
@@ -455,6 +512,8 @@ class _XmlImport:
                 camera = self.sensor(el)
             elif el.tag == "shape":
                 polygons.append(self.shape(el, len(polygons)))
+            elif el.tag == "emitter" and el.get("type") == "area" and el.get("id") is not None:
+                self.emitters[el.get("id")] = self.area_emitter(el)  # for the shapes that refer to it
             elif el.tag == "emitter":
                 self.fail(el, f"emitter {el.get('type')!r} is not supported: light comes from area emitters on "
                               "shapes only")
@@ -464,6 +523,32 @@ class _XmlImport:
         if camera is None:
             self.fail(root, "no <sensor>: the scene needs a camera")
         return self.assemble(camera, polygons, order)
+
+    def expand(self, root, depth=0):
+        """The elements of ``root`` with each ``<include filename=...>`` replaced by the elements of
+        the scene file it names (relative to this file's folder, as Mitsuba resolves it)."""
+        for el in root:
+            if el.tag != "include":
+                yield el
+                continue
+            if depth >= 8:
+                self.fail(el, "includes nest more than 8 deep")
+            name = self.attr(el, "filename")
+            f, data = _read_near(self.path, name, self.allow_outside, f"included file {name!r}", MAX_SCENE_BYTES)
+            try:
+                sub = ET.fromstring(_decode(data))
+            except ET.ParseError as e:
+                self.fail(el, f"{f} is not valid XML: {e}")
+            if sub.tag != "scene":
+                self.fail(el, f"{f}: the root element must be <scene>")
+            self.notes.append(f"<include> {name}: its elements read in place")
+            yield from self.expand(sub, depth + 1)
+
+    def area_emitter(self, el):
+        rad = [x for x in el if x.get("name") == "radiance"]
+        if len(rad) != 1 or len(el) != 1:
+            self.fail(el, "an area emitter is read with one property, 'radiance'")
+        return self.rgb(rad[0])
 
     def assemble(self, camera, shapes, order):
         """Materials (one per BSDF and radiance: a BSDF used with two radiances makes two) and
@@ -516,6 +601,16 @@ class _XmlImport:
         if el.tag == "float":
             return [float(self.attr(el, "value"))] * 3
         if el.tag == "spectrum":
+            text = self.attr(el, "value")
+            if ":" in text:  # wavelength:value pairs; a flat one is a constant
+                try:
+                    xs = sorted({float(p.split(":")[1]) for p in text.replace(",", " ").split()})
+                except (IndexError, ValueError):
+                    self.fail(el, f"value={text!r} is not a list of wavelength:value pairs")
+                if len(xs) != 1:
+                    self.fail(el, "only a constant spectrum (one value, or the same value at every wavelength) "
+                                  "is read: give an <rgb>")
+                return xs * 3
             xs = self.numbers(el)
             if len(xs) != 1:
                 self.fail(el, "only a constant spectrum (one value) is read: give an <rgb>")
@@ -654,16 +749,16 @@ class _XmlImport:
                 bsdf = (f"{name}.bsdf" if c.get("id") is None else c.get("id"), refl, two)
             elif c.tag == "ref":
                 bid = self.attr(c, "id")
-                if bid not in self.bsdfs:
-                    self.fail(c, f"refers to {bid!r}, which is no BSDF defined before it")
-                bsdf = (bid, *self.bsdfs[bid])
+                if bid in self.emitters:
+                    radiance = self.emitters[bid]
+                elif bid in self.bsdfs:
+                    bsdf = (bid, *self.bsdfs[bid])
+                else:
+                    self.fail(c, f"refers to {bid!r}, which is no BSDF or area emitter defined before it")
             elif c.tag == "emitter":
                 if c.get("type") != "area":
                     self.fail(c, f"emitter {c.get('type')!r} on a shape is not supported (area only)")
-                rad = [x for x in c if x.get("name") == "radiance"]
-                if len(rad) != 1 or len(c) != 1:
-                    self.fail(c, "an area emitter is read with one property, 'radiance'")
-                radiance = self.rgb(rad[0])
+                radiance = self.area_emitter(c)
             elif n == "filename" and t in ("obj", "ply"):
                 filename = self.attr(c, "value")
             elif n == "flip_normals":
@@ -723,4 +818,14 @@ class _XmlImport:
             self.fail(el, f"cannot read {f}: {type(e).__name__}: {e}")
         if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
             self.fail(el, f"{f} has no faces")
-        return triangle_polygons(np.asarray(m.vertices, dtype=float), np.asarray(m.faces))
+        V, F = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
+        T = V[F]  # (m, 3, 3)
+        d = np.max(np.linalg.norm(T - np.roll(T, 1, axis=1), axis=-1), axis=1)
+        area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+        ok = (d > 0) & (area > tol.area * d * d)
+        _, first = np.unique(np.sort(F[ok], axis=1), axis=0, return_index=True)
+        counts = {"degenerate": int((~ok).sum()), "duplicate": int(ok.sum() - len(first)), "split": 0}
+        self.notes += _clean_note(f, counts)
+        if not len(first):
+            self.fail(el, f"{f} has no face of non-zero area")
+        return triangle_polygons(V, F[ok][np.sort(first)])

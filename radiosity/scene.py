@@ -183,6 +183,24 @@ class Surface:
         return self.triangles()
 
 
+def twin_pairs(surfaces, diagonal):
+    """Pairs ``(i, j)``, ``i < j``, of surfaces that are one polygon seen from both sides: the same
+    contours within ``tol.merge`` of ``diagonal`` (rounded to a grid a thousand times coarser),
+    opposite normals."""
+    q = tol.merge * diagonal * 1e3
+    seen, out = {}, []
+    for k, srf in enumerate(surfaces):
+        pts = np.concatenate([srf.outer] + list(srf.holes))
+        key = (len(srf.outer), len(srf.holes), tuple(sorted(map(tuple, np.round(pts / q).astype(np.int64)))))
+        j = seen.get(key)
+        if j is not None and float(surfaces[j].normal @ srf.normal) < -1 + 1e-9:
+            out.append((j, k))
+            del seen[key]
+        else:
+            seen[key] = k
+    return out
+
+
 @dataclass
 class Scene:
     name: str
@@ -204,18 +222,7 @@ class Scene:
         from both sides (the same contours within ``tol.merge`` of the scene's size, opposite
         normals), as importers and scene files write a thin two-sided plate (computed once)."""
         if self._twins is None:
-            q = tol.merge * self.diagonal * 1e3
-            seen, out = {}, []
-            for k, srf in enumerate(self.surfaces):
-                pts = np.concatenate([srf.outer] + list(srf.holes))
-                key = (len(srf.outer), len(srf.holes), tuple(sorted(map(tuple, np.round(pts / q).astype(np.int64)))))
-                j = seen.get(key)
-                if j is not None and float(self.surfaces[j].normal @ srf.normal) < -1 + 1e-9:
-                    out.append((j, k))
-                    del seen[key]
-                else:
-                    seen[key] = k
-            self._twins = out
+            self._twins = twin_pairs(self.surfaces, self.diagonal)
         return list(self._twins)
 
     def material_of(self, surface) -> Material:
@@ -447,9 +454,13 @@ class _Parser:
     def check_overlaps(self, surfaces):
         """Refuse two surfaces that face the same way in one plane and overlap: their energy would count
         twice (a surface lying on another facing the other way, like a box standing on the floor, is
-        allowed)."""
+        allowed, and so is a side of a two-sided plate: :func:`twin_pairs`)."""
         if len(surfaces) < 2:
             return
+        allp = np.concatenate([s.outer for s in surfaces])
+        # the sides of a two-sided plate (an importer's twins) lying on another surface are no double
+        # count: its back faces the other's front only where the plate covers it
+        paired = {k for pair in twin_pairs(surfaces, float(np.linalg.norm(allp.max(0) - allp.min(0)))) for k in pair}
         info = []
         for s in surfaces:
             av = geo.area_vector(s.outer)
@@ -475,6 +486,8 @@ class _Parser:
                      & np.all(lo[j] <= hi[i] + pad, axis=1) & np.all(hi[j] >= lo[i] - pad, axis=1)]
             for k in cand:
                 t = surfaces[k]
+                if i in paired or k in paired:
+                    continue
                 if np.abs(t.outer @ n - d).max() > tol.planarity * max(dm, info[k][4]):
                     continue
                 frame = geo.plane_frame(n, s.outer[0], s.outer[1] - s.outer[0])

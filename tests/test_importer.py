@@ -101,7 +101,7 @@ def test_a_mitsuba_scene_imports_with_its_transforms_materials_and_camera(tmp_pa
     (('<bsdf type="diffuse" id="grey">', '<bsdf type="conductor" id="grey">'), "BSDF 'conductor' is not supported"),
     (('<integrator type="path"/>', '<emitter type="point"/>'), "emitter 'point' is not supported"),
     (('<ref id="grey"/>\n  </shape>\n  <shape type="cube"', '<ref id="nothing"/>\n  </shape>\n  <shape type="cube"'),
-     "no BSDF defined"),
+     "no BSDF or area emitter defined"),
     (('<float name="fov" value="30"/>', '<float name="fov" value="30"/><float name="aperture" value="1"/>'),
      "sensor property 'aperture'"),
     (('value="$res"', 'value="$width"'), "no <default>"),
@@ -213,3 +213,56 @@ def test_a_mirrored_rectangle_faces_where_mitsuba_says(tmp_path, scale, normal):
     f.write_text(XML.replace('<scale value="0.25"/>', '<scale value="0.25"/><scale y="-1"/>'))
     with pytest.raises(SceneError, match="mirroring"):
         load_scene(f)
+
+
+def test_what_mitsuba_renders_imports_unmodified(tmp_path):
+    """An <include>, a sensor's focus_distance, a top-level area emitter referred to by a shape, a
+    flat wavelength spectrum, and an OBJ with a non-planar quad (split as Mitsuba splits it), a
+    zero-area and a repeated face (dropped, counted) all import, each with a note; the split quad
+    keeps its area (to 1e-12)."""
+    (tmp_path / "lights.xml").write_text(
+        '<scene version="3.0.0"><emitter type="area" id="lamp-light">'
+        '<rgb name="radiance" value="10, 9, 8"/></emitter></scene>')
+    (tmp_path / "wall.obj").write_text(
+        "v 0 0 0\nv 1 0 0\nv 1 1 0.01\nv 0 1 0\nv 2 2 0\nv 3 3 0\nv 4 4 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\n"
+        "f 1 2 3 4\nf 5 6 7\nf 8 9 10\nf 8 9 10\n")
+    xml = XML.replace('<integrator type="path"/>', '<integrator type="path"/><include filename="lights.xml"/>')
+    xml = xml.replace('<float name="fov" value="30"/>', '<float name="fov" value="30"/>'
+                      '<float name="focus_distance" value="6"/>')
+    xml = xml.replace('<emitter type="area"><rgb name="radiance" value="10, 9, 8"/></emitter>',
+                      '<ref id="lamp-light"/>')
+    xml = xml.replace('<float name="reflectance" value="0.6"/>',
+                      '<spectrum name="reflectance" value="400:0.6, 500:0.6, 600:0.6"/>')
+    xml = xml.replace("</scene>", '<shape type="obj" id="wall"><string name="filename" value="wall.obj"/>'
+                      '<ref id="grey"/></shape></scene>')
+    f = tmp_path / "s.xml"
+    f.write_text(xml)
+    data, notes = import_scene(f)
+    s = parse_scene(data, f)
+    assert s.material_of(s.surfaces[s.surface_index("lamp")]).radiance.tolist() == [10, 9, 8]
+    assert s.materials["card"].reflectance.tolist() == [0.6, 0.6, 0.6]
+    wall = [x for x in s.surfaces if x.name.startswith("wall")]
+    quad = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0.01], [0, 1, 0]], float)
+    tri_area = 0.5 * (np.linalg.norm(np.cross(quad[1] - quad[0], quad[2] - quad[0]))
+                      + np.linalg.norm(np.cross(quad[2] - quad[0], quad[3] - quad[0])))
+    assert sum(x.area for x in wall) == pytest.approx(tri_area + 0.5, rel=1e-12)
+    text = " ".join(notes)
+    assert "include" in text and "focus_distance" in text
+    assert "1 zero-area face(s) dropped" in text and "1 repeated face(s) dropped" in text
+    assert "1 non-planar face(s) split" in text
+
+
+def test_a_two_sided_box_on_a_two_sided_floor_imports(tmp_path):
+    """The twins a two-sided BSDF gives never trip the importer's own overlap check: a cube
+    standing on a floor, both two-sided (its bottom's twin faces up, on the floor)."""
+    xml = XML.replace('<scale value="0.25"/><rotate y="1" angle="30"/><translate value="0.5 0.25 0.5"/>',
+                      '<scale value="0.25"/><translate value="0.5 0.25 0.5"/>')
+    xml = xml.replace('<shape type="rectangle" id="floor">', '<shape type="rectangle" id="floor"><ref id="card"/>')
+    xml = xml.replace('<ref id="grey"/>\n  </shape>\n  <shape type="cube"', '\n  </shape>\n  <shape type="cube"')
+    xml = xml.replace('<scale value="0.25"/><translate value="0.5 0.25 0.5"/>\n    </transform>\n    <ref id="grey"/>',
+                      '<scale value="0.25"/><translate value="0.5 0.25 0.5"/>\n    </transform>\n    <ref id="card"/>')
+    f = tmp_path / "s.xml"
+    f.write_text(xml)
+    s = load_scene(f)
+    assert "floor.back" in [x.name for x in s.surfaces]
+    assert sum(1 for x in s.surfaces if x.name.startswith("block.") and x.name.endswith(".back")) == 6
