@@ -166,7 +166,7 @@ class Surface:
     def loop_triangles(self):
         """A triangulation on the contours' own vertices: ``vertices`` are the outer contour's
         then each hole's, in order (no vertex added), ``-> (k, 3) float, (t, 3) int`` counter-
-        clockwise seen from the front; :func:`radiosity.importer.mesh_loops` recovers the contours
+        clockwise seen from the front; :func:`radiosity.facets.mesh_loops` recovers the contours
         from it exactly. Falls back to :meth:`triangles` where the triangulation does not cover
         the surface's area."""
         import manifold3d

@@ -144,9 +144,22 @@ def test_the_quadratic_interpolant_reproduces_a_quadratic_field_exactly():
         def values(self, points, leaves, toward=None):
             return f(np.asarray(points))
 
-    pos, sub, val = _p2_triangles(pts, faces, f(pts), np.zeros(len(faces), int), Field(), QUADRATIC_SUBDIVISIONS)
+    from radiosity import reconstruct as R
+
+    R.CLAMP[0] = False  # the plain P2 element (the display limits it to its nodes' range: below)
+    try:
+        pos, sub, val = _p2_triangles(pts, faces, f(pts), np.zeros(len(faces), int), Field(),
+                                      QUADRATIC_SUBDIVISIONS)
+    finally:
+        R.CLAMP[0] = True
     assert len(sub) == len(faces) * QUADRATIC_SUBDIVISIONS ** 2
     np.testing.assert_allclose(val, f(pos), rtol=0, atol=1e-12 * np.abs(f(pts)).max())
+    # limited to its nodes' range, the element cannot ring: within the nodes' extremes, and the
+    # same field wherever the field stays within them
+    _, _, clamped = _p2_triangles(pts, faces, f(pts), np.zeros(len(faces), int), Field(), QUADRATIC_SUBDIVISIONS)
+    nodes = np.concatenate([f(pts), f(0.5 * (pts[faces[:, [0, 1, 2]]] + pts[faces[:, [1, 2, 0]]]).reshape(-1, 3))])
+    assert (clamped >= nodes.min(axis=0) - 1e-12).all() and (clamped <= nodes.max(axis=0) + 1e-12).all()
+    assert np.mean(np.all(np.abs(clamped - val) < 1e-12, axis=1)) > 0.9
     assert len(np.unique(np.round(pos, 12), axis=0)) == len(pos)
     # the field curves: the edges' midpoints are off their ends' mean (a linear interpolant
     # would miss by this much)

@@ -8,13 +8,16 @@ from helpers import dist_to_segments
 from radiosity import geometry as geo
 from radiosity.meshers import build_mesh
 from radiosity.scene import builtin_scenes
+from radiosity.tolerances import tol
 
 
 @pytest.mark.parametrize("scene_name", builtin_scenes(large=False))
 def test_every_scene_meshes(scene, scene_name):
     """exact-dm tiles every surface (leaf areas sum to the surface's within 1e-7) and every
     discontinuity segment runs along element edges (the triangulation's constraints): points along
-    it lie within 1e-6 of the surface's size of a leaf edge."""
+    it lie within ``tol.pslg_snap`` (1e-5) of the surface's size of a leaf edge, the distance
+    within which the triangulation takes a vertex to lie on a segment (two segments meeting at a
+    hundredth of a radian, on the contact suite's floor, snap so)."""
     s = scene(scene_name)
     res = build_mesh(s, "exact-dm")
     h = res.hierarchy
@@ -33,7 +36,7 @@ def test_every_scene_meshes(scene, scene_name):
         t = np.linspace(0.1, 0.9, 3)[:, None, None]
         pts = (a[None] * (1 - t) + b[None] * t).reshape(-1, 2)
         scale = geo.diameter(surf.outer_2d())
-        assert dist_to_segments(pts, ea, eb).max() < 1e-6 * scale, surf.name
+        assert dist_to_segments(pts, ea, eb).max() < tol.pslg_snap * scale, surf.name
 
 
 def test_flat_hierarchy_and_quality_off(scene):
