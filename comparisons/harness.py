@@ -522,7 +522,8 @@ DEFAULT_SEEDS = (0, 1, 2)
 
 def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed=0, mitsuba_variant=None,
             display=DEFAULT_DISPLAY, progress=True, variants_file=None, log=None, breakdown=DEFAULT_BREAKDOWN,
-            executor=None, reference=None, denoise=True, overwrite=False, seeds=None, default_variant=None):
+            executor=None, reference=None, denoise=True, overwrite=False, seeds=None, default_variant=None,
+            thresholds=None):
     """Run every variant, score it, time path tracing, and write the report into ``out_dir``.
 
     ``seeds``: the seeds every variant runs at (default ``(seed,)``); the first is the main one
@@ -541,6 +542,10 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
 
     ``reference``: a :class:`radiosity.references.render.Reference` to score against instead
     of the committed one (:func:`load_user_reference`).
+
+    ``thresholds``: ``(variant name, [Limit], source)`` (:func:`comparisons.thresholds.load_thresholds`):
+    the limits are held against that variant's record, ``data["thresholds"]`` says which hold,
+    and ``thresholds.xml`` (JUnit) is written beside the report.
 
     Returns
     -------
@@ -689,8 +694,26 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         "failures": failures,
         "time_s": {"prepare": ctx.seconds, "total": time.perf_counter() - t_start},
     }
+    junit = None
+    if thresholds is not None:
+        from .thresholds import evaluate, junit_xml
+
+        tv, limits, source = thresholds
+        rec = next((r for r in records if r["name"] == tv), None)
+        if rec is None or rec["status"] != "ok":
+            results = [{"metric": lim.metric, "value": None, "min": lim.min, "max": lim.max,
+                        "measured": lim.measured, "passed": False,
+                        "message": f"variant {tv!r} " + ("did not run" if rec is None else f"failed: {rec.get('error')}")}
+                       for lim in limits]
+        else:
+            results = evaluate(rec, limits)
+        data["thresholds"] = {"variant": tv, "source": str(source), "results": results,
+                              "passed": all(r["passed"] for r in results)}
+        junit = junit_xml(scene.name, tv, results, source)
     with atomic_dir(out_dir, overwrite=overwrite, command="compare") as stage:
         _write_files(stage, files)
+        if junit is not None:
+            (Path(stage) / "thresholds.xml").write_text(junit, encoding="utf-8")
         report.write_report(data, ctx, stage)
     data["time_s"]["total"] = time.perf_counter() - t_start
     return data

@@ -321,6 +321,12 @@ def verdict_lines(data):
             if et:
                 out.append(f"{default} against {what} ({pt.get('sampler', 'independent')} sampler) at equal time in "
                            f"the penumbra: {speedup_text(et)} times faster.")
+    th = data.get("thresholds")
+    if th:
+        bad = [r for r in th["results"] if not r["passed"]]
+        out.append(f"Thresholds ({th['source']}, {th['variant']}): {len(th['results']) - len(bad)} of "
+                   f"{len(th['results'])} limits hold" + (": " + "; ".join(r["message"] for r in bad) if bad else "")
+                   + " (thresholds.xml: JUnit).")
     if data.get("failures"):
         out.append("Parts that failed: " + "; ".join(f"{k}: {v}" for k, v in data["failures"].items()) + ".")
     return out

@@ -87,3 +87,40 @@ def check(record, limits):
         if lim.min is not None and v < lim.min:
             out.append(f"{where} = {v:.6g} is below its limit {lim.min:.6g} (calibrated from {lim.measured:.6g})")
     return out
+
+
+def evaluate(record, limits):
+    """Each limit against ``record``: ``[{"metric", "value", "min", "max", "measured", "passed",
+    "message"}]`` (``message``: :func:`check`'s, or None when it holds)."""
+    from .report import get
+
+    out = []
+    for lim in limits:
+        msgs = check(record, [lim])
+        v = get(record, METRICS[lim.metric])
+        out.append({"metric": lim.metric, "value": v if isinstance(v, (int, float)) else None, "min": lim.min,
+                    "max": lim.max, "measured": lim.measured, "passed": not msgs,
+                    "message": "; ".join(msgs) or None})
+    return out
+
+
+def junit_xml(scene, variant, results, source=None):
+    """A JUnit XML report of :func:`evaluate`'s ``results``, one test case per limit, as CI
+    systems display them (GitHub, GitLab, Jenkins)."""
+    import xml.etree.ElementTree as ET
+
+    failures = sum(not r["passed"] for r in results)
+    suite = ET.Element("testsuite", name=f"radiosity thresholds: {scene} {variant}", tests=str(len(results)),
+                       failures=str(failures), errors="0")
+    if source:
+        props = ET.SubElement(suite, "properties")
+        ET.SubElement(props, "property", name="thresholds_file", value=str(source))
+    for r in results:
+        case = ET.SubElement(suite, "testcase", classname=f"radiosity.{scene}.{variant}", name=r["metric"])
+        if not r["passed"]:
+            f = ET.SubElement(case, "failure", message=r["message"] or "", type="threshold")
+            f.text = r["message"]
+        else:
+            out = ET.SubElement(case, "system-out")
+            out.text = f"{r['metric']} = {r['value']!r} within [{r['min']}, {r['max']}]"
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(suite, encoding="unicode") + "\n"

@@ -265,6 +265,8 @@ def cmd_compare(args):
         raise OptionError("compare", "--suite", f"runs the suite's own scenes; leave out the scene ({args.scene!r})")
     if not args.suite and args.scene is None:
         raise OptionError("compare", "scene", "give a scene, or --suite for the scene suite")
+    if args.suite and args.thresholds is not None:
+        raise OptionError("compare", "--thresholds", "holds one scene's limits; give the scene, not --suite")
     if args.suite and args.reference is not None:
         raise OptionError("compare", "--reference", "scores one scene; the suite uses each scene's committed one")
     if args.suite:
@@ -299,6 +301,19 @@ def cmd_compare(args):
     if bad:
         raise OptionError("compare", "--pt-spp", f"{', '.join(map(str, bad))} spp: the path tracer's {sampler} "
                                                  "sampler renders exact grids only (1, 4, 16, 64, 256, 1024, ...)")
+    thresholds = None
+    if args.thresholds is not None:
+        from .comparisons.thresholds import load_thresholds
+
+        t_scene, t_variant, limits = load_thresholds(args.thresholds)
+        if t_scene != s.name:
+            raise OptionError("compare", "--thresholds", f"{args.thresholds} holds limits for scene {t_scene!r}, "
+                                                         f"not {s.name!r}")
+        t_variant = t_variant or default_variant
+        if t_variant not in [v.name for v in variants]:
+            raise OptionError("compare", "--thresholds", f"{args.thresholds} holds variant {t_variant!r}, which "
+                                                         f"this comparison does not run (--meshers)")
+        thresholds = (t_variant, limits, args.thresholds)
     kw = dict(pt_spp=pt, sweep=args.sweep, seeds=seeds, mitsuba_variant=args.variant, display=args.display,
               variants_file=vfile, breakdown=args.breakdown, denoise=not args.no_denoise,
               default_variant=default_variant)
@@ -313,12 +328,21 @@ def cmd_compare(args):
               + (f"; FAILED: {', '.join(failed)}" if failed else ""))
         return 1 if failed else 0
     with executor_from(args) as ex:
-        data = compare(s, variants, out, executor=ex, reference=ref, overwrite=args.overwrite, **kw)
+        data = compare(s, variants, out, executor=ex, reference=ref, overwrite=args.overwrite,
+                       thresholds=thresholds, **kw)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]
     print(f"wrote {out}/report.html, report.json, report.md ({len(data['variants'])} variants, "
           f"{data['time_s']['total']:.1f} s)" + (f"; FAILED: {', '.join(failed)}" if failed else ""))
-    return 1 if failed else 0
+    if failed:
+        return 1
+    th = data.get("thresholds")
+    if th and not th["passed"]:
+        bad = [r["metric"] for r in th["results"] if not r["passed"]]
+        print(f"radiosity: thresholds broken ({args.thresholds}): {', '.join(bad)}; see {out}/thresholds.xml",
+              file=sys.stderr)
+        return 3
+    return 0
 
 
 def cmd_sweep(args):
@@ -606,6 +630,9 @@ def build_parser():
                          "its sidecar JSON's scene hash is checked when there is one")
     sp.add_argument("--no-denoise", action="store_true",
                     help="leave denoised path tracing (Intel Open Image Denoise) out of the equal-time race")
+    sp.add_argument("--thresholds", type=Path, default=None, metavar="FILE",
+                    help="hold the limits of FILE (the format of comparisons/thresholds.toml: scene, variant, "
+                         "limits) and write thresholds.xml (JUnit) beside the report; exit status 3 when one breaks")
     sp.add_argument("--seeds", type=_seed_list, default=None, metavar="S,S,...",
                     help="the seeds every variant runs at (default 0,1,2): the first in full (error curves, "
                          "breakdown, images, intervals), the others at each variant's default point, for the spread "

@@ -123,3 +123,40 @@ def test_compare_against_a_users_reference(tmp_path, capsys):
     data = json.loads((tmp_path / "c" / "report.json").read_text())
     assert data["reference"]["hash_checked"] is True
     assert "its sidecar's scene hash checked" in (tmp_path / "c" / "report.md").read_text()
+
+
+def test_a_users_thresholds_are_held_with_a_junit_report_and_exit_status_3(tmp_path, capsys):
+    """``compare --thresholds FILE`` (the thresholds file format, for any scene and variant): limits
+    that hold exit 0; a broken one exits 3, names the metric, and ``thresholds.xml`` is a JUnit
+    suite with one test case per limit and a failure for the broken one. A file for another scene
+    is refused before any work."""
+    import json
+    import xml.etree.ElementTree as ET
+
+    argv = ["compare", "triangle-occluder", "--meshers", "uniform", "--pt-spp", "", "--sweep", "", "--breakdown",
+            "none", "--workers", "0", "--seed", "0"]
+    good = tmp_path / "good.toml"
+    good.write_text('scene = "triangle-occluder"\nvariant = "uniform"\n[limits]\n'
+                    'elements = { min = 1, max = 1000000, measured = 100 }\n'
+                    'image_flip = { max = 1.0, measured = 0.1 }\n')
+    assert main(argv + ["--thresholds", str(good), "--out", str(tmp_path / "a")]) == 0
+    suite = ET.parse(tmp_path / "a" / "thresholds.xml").getroot()
+    assert suite.tag == "testsuite" and suite.get("tests") == "2" and suite.get("failures") == "0"
+    bad = tmp_path / "bad.toml"
+    bad.write_text('scene = "triangle-occluder"\nvariant = "uniform"\n[limits]\n'
+                   'elements = { min = 1, max = 1000000, measured = 100 }\n'
+                   'image_flip = { max = 1e-9, measured = 1e-9 }\n')
+    capsys.readouterr()
+    assert main(argv + ["--thresholds", str(bad), "--out", str(tmp_path / "b")]) == 3
+    assert "image_flip" in capsys.readouterr().err
+    suite = ET.parse(tmp_path / "b" / "thresholds.xml").getroot()
+    cases = {c.get("name"): c for c in suite.iter("testcase")}
+    assert suite.get("failures") == "1" and cases["image_flip"].find("failure") is not None
+    assert cases["elements"].find("failure") is None
+    data = json.loads((tmp_path / "b" / "report.json").read_text())
+    assert data["thresholds"]["passed"] is False
+    assert "1 of 2 limits hold" in (tmp_path / "b" / "report.md").read_text()
+    other = tmp_path / "other.toml"
+    other.write_text('scene = "vega-room"\n[limits]\nelements = { max = 10, measured = 5 }\n')
+    assert main(argv + ["--thresholds", str(other), "--out", str(tmp_path / "c")]) == 2
+    assert "not 'triangle-occluder'" in capsys.readouterr().err and not (tmp_path / "c").exists()
