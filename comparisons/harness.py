@@ -701,10 +701,9 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
         tv, limits, source = thresholds
         rec = next((r for r in records if r["name"] == tv), None)
         if rec is None or rec["status"] != "ok":
+            why = f"variant {tv!r} " + ("did not run" if rec is None else f"failed: {rec.get('error')}")
             results = [{"metric": lim.metric, "value": None, "min": lim.min, "max": lim.max,
-                        "measured": lim.measured, "passed": False,
-                        "message": f"variant {tv!r} " + ("did not run" if rec is None else f"failed: {rec.get('error')}")}
-                       for lim in limits]
+                        "measured": lim.measured, "passed": False, "message": why} for lim in limits]
         else:
             results = evaluate(rec, limits)
         data["thresholds"] = {"variant": tv, "source": str(source), "results": results,
