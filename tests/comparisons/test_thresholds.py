@@ -39,13 +39,14 @@ def default_record(runs):
 
 def test_default_variant_holds_the_thresholds(default_record, runs):
     """Every limit of comparisons/thresholds.toml holds for the default variant on the Vega room
-    (whole-image HDR-FLIP and relMSE, penumbra relMSE, boundary HD95, slivers, elements)."""
+    (whole-image HDR-FLIP and noise-corrected relMSE, noise-corrected penumbra relMSE, the image
+    mean's bias, boundary HD95, slivers, elements; calibrated over seeds 0-3)."""
     rec, limits = default_record
     assert rec["status"] == "ok", rec.get("traceback")
     assert runs.ctx["vega-room"].masks.method == "exact"  # the limits are those of the exact masks
     held = {lim.metric for lim in limits}
-    assert {"image_flip", "image_relmse", "penumbra_relmse", "boundary_hd95_px", "slivers_lt_10",
-            "elements"} <= held
+    assert {"image_flip", "image_relmse_unbiased", "penumbra_relmse_unbiased", "image_mean_bias",
+            "boundary_hd95_px", "slivers_lt_10", "elements"} <= held
     failures = check(rec, limits)
     assert not failures, "accuracy thresholds broken:\n" + "\n".join(failures)
 
