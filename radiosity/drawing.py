@@ -39,10 +39,11 @@ STYLE = {
     "penumbra": {"color": (0, 70, 255), "width": 2.0},
     "umbra": {"color": (225, 0, 0), "width": 2.0},
     "discontinuities": {"color": (0, 150, 70), "width": 1.4},
+    "culled": {"color": (255, 150, 0), "width": 1.0},
     "title": (0, 0, 0),
 }
 #: Layers drawn as closed polylines, back to front.
-LAYERS = ("elements", "outline", "holes", "discontinuities", "penumbra", "umbra")
+LAYERS = ("elements", "outline", "holes", "culled", "discontinuities", "penumbra", "umbra")
 DEFAULT_SIZE = 800
 
 
@@ -73,7 +74,8 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         element), ``outline`` (the outer contour), ``holes``, ``penumbra`` and ``umbra``
         (every contour of every emitter cluster's shadow, outer and inner),
         ``discontinuities`` (two-point polylines: the discontinuity segments of a mesher that
-        records them, ``exact-dm``'s ``segments``; empty otherwise).
+        records them, ``exact-dm``'s ``segments``; empty otherwise), ``culled`` (those it left
+        out as not worth their elements, drawn in orange).
         ``clusters`` names the emitter clusters whose shadows were drawn.
     """
     r = int(surface_index)
@@ -101,12 +103,15 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
 
     segs = (mesh_result.segments or {}).get(r)  # exact-dm: (a, b, degree) in the frame
     discontinuities = [] if segs is None else [np.stack([a, b]) for a, b in zip(segs[0], segs[1])]
+    cut = (getattr(mesh_result, "culled", None) or {}).get(r)  # exact-dm: the lines left out
+    culled = [] if cut is None else [np.stack([a, b]) for a, b in zip(cut[0], cut[1])]
 
     outline = surf.outer_2d()
     mesher = mesh_result.stats.mesher
     angle = "-" if min_angle is None else f"{min_angle:.1f}\u00b0"
     title = [f"{surf.name} \u2014 {mesher}",
-             f"{len(ids)} element{'s' if len(ids) != 1 else ''}, smallest angle {angle}"]
+             f"{len(ids)} element{'s' if len(ids) != 1 else ''}, smallest angle {angle}"
+             + (f", {len(culled)} line{'s' if len(culled) != 1 else ''} culled (orange)" if culled else "")]
     return {
         "surface": surf.name,
         "surface_index": r,
@@ -121,6 +126,7 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
         "penumbra": penumbra,
         "umbra": umbra,
         "discontinuities": discontinuities,
+        "culled": culled,
         "clusters": drawn,
     }
 

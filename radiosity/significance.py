@@ -235,7 +235,8 @@ def _on_receivers(scene, points, receivers):
 
 
 def cull_segments(scene, segs, threshold):
-    """The segments whose visible change reaches ``threshold`` (contact lines always), and counts.
+    """The segments whose visible change reaches ``threshold`` (contact lines always), counts, and
+    the segments culled.
 
     Returns
     -------
@@ -243,6 +244,8 @@ def cull_segments(scene, segs, threshold):
     dict
         ``threshold``, ``culled`` and ``kept`` per degree (``D1``, ``D2``), ``unsampled`` (culled
         past the sampling budget), ``culled_length_fraction``.
+    Segments
+        The culled ones.
     """
     stats = {"threshold": float(threshold)}
     if threshold <= 0 or not len(segs):
@@ -259,4 +262,4 @@ def cull_segments(scene, segs, threshold):
     stats["unsampled"] = int(unsampled.sum())
     tot = float(ln[segs.degree > 0].sum())
     stats["culled_length_fraction"] = float(ln[~keep].sum() / tot) if tot > 0 else 0.0
-    return segs.select(keep), stats
+    return segs.select(keep), stats, segs.select(~keep)

@@ -141,3 +141,21 @@ def test_cli_mesh_unknown_surface(tmp_path, capsys):
     msg = capsys.readouterr().err
     assert "radiosity: error:" in msg and "no_such_wall" in msg and "floor" in msg and "back_wall" in msg
     assert not tmp_path.exists() or not any(tmp_path.iterdir())
+
+
+def test_the_lines_exact_dm_culls_are_drawn_and_counted():
+    """exact-dm's culled lines (``cull``) come back with the mesh, one per culled segment piece,
+    and the drawing shows them in their own layer, counted in its title; with ``cull=0`` none."""
+    from radiosity.drawing import surface_drawing
+    from radiosity.meshers import build_mesh
+    from radiosity.scene import load_scene
+
+    s = load_scene("vega-room")
+    res = build_mesh(s, "exact-dm", cull=0.01)
+    n = res.stats.details["culling"]["D1"]["culled"] + res.stats.details["culling"]["D2"]["culled"]
+    assert n > 0 and res.culled
+    drawn = [surface_drawing(s, res, r) for r in res.culled]
+    assert sum(len(d["culled"]) for d in drawn) > 0
+    assert all(("culled (orange)" in d["title"][1]) == bool(d["culled"]) for d in drawn)
+    none = build_mesh(s, "exact-dm", cull=0.0)
+    assert not none.culled

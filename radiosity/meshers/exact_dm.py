@@ -56,7 +56,7 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
     segs = critical_segments(scene, stats=wst)
     t_segs = time.perf_counter() - t0
     raw = len(segs)
-    segs, culled = cull_segments(scene, segs, cull)
+    segs, culled, dropped = cull_segments(scene, segs, cull)
     culled["time_s"] = time.perf_counter() - t0 - t_segs
     trees, per_surface = [], {}
     counts = {0: 0, 1: 0, 2: 0}
@@ -89,7 +89,9 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
         "time_s_segments": t_segs,
         "culling": culled,
     }
-    return h, stats, per_surface
+    dropped_per_surface = {r: surface_segments_2d(scene, dropped, r) for r in range(len(scene.surfaces))}
+    dropped_per_surface = {r: v for r, v in dropped_per_surface.items() if len(v[0])}
+    return h, stats, per_surface, dropped_per_surface
 
 
 register("exact-dm", "full discontinuity meshing: VE and EV critical surfaces of every emitter, visibility "

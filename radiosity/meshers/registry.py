@@ -30,6 +30,8 @@ class MeshResult:
     #: discontinuity segments per surface index: ``((k, 2) a, (k, 2) b, (k,) degree)`` in the
     #: surface's frame (``exact-dm``); None when the mesher records none
     segments: dict | None = None
+    #: the segments left out as not worth their elements (``exact-dm``'s ``cull``), the same form
+    culled: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -60,10 +62,11 @@ DEFAULT_MESHER = "exact-dm"
 def register(name, help, options=()):
     """Decorator registering ``func(scene, **options)`` as mesher ``name``.
 
-    ``func`` returns ``(hierarchy, details)`` or ``(hierarchy, details, segments)``: the
-    :class:`~radiosity.hierarchy.Hierarchy` it built, a dict of its own figures (the
-    ``details`` of :class:`~radiosity.stats.MeshStats`) and optionally the discontinuity
-    segments of :attr:`MeshResult.segments`. ``options`` are :class:`~radiosity.options.Option`
+    ``func`` returns ``(hierarchy, details)``, ``(hierarchy, details, segments)`` or
+    ``(hierarchy, details, segments, culled)``: the :class:`~radiosity.hierarchy.Hierarchy` it
+    built, a dict of its own figures (the ``details`` of :class:`~radiosity.stats.MeshStats`) and
+    optionally the discontinuity segments of :attr:`MeshResult.segments` and those it left out
+    (:attr:`MeshResult.culled`). ``options`` are :class:`~radiosity.options.Option`
     objects; :func:`build_mesh` checks every value against them before calling ``func``.
     """
     options = tuple(options)
@@ -112,7 +115,8 @@ def build_mesh(scene, name="uniform", **options) -> MeshResult:
     out = m.func(scene, **opts)
     hierarchy, details, *rest = out
     segments = rest[0] if rest else None
+    culled = rest[1] if len(rest) > 1 else None
     t = time.perf_counter() - t0
     stats = MeshStats(mesher=name, options=opts, roots=int(len(hierarchy.roots)), time_s=t,
                       quality=mesh_quality(hierarchy), details=dict(details))
-    return MeshResult(hierarchy, stats, segments)
+    return MeshResult(hierarchy, stats, segments, culled)
