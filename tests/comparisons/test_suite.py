@@ -55,3 +55,23 @@ def test_the_suite_has_its_configurations_each_described():
     for n in names:
         s = load_scene(n)
         assert s.description and len(s.description) > 40, n
+
+
+@pytest.mark.parametrize("name", ["suite-contact", "suite-legs"])
+def test_on_suite_scenes_dm_beats_the_grid_at_equal_elements_with_the_mean_held(name):
+    """Two suite scenes whose references resolve the penumbra (noise under half the default
+    variant's error): at seeds 0 and 1 the default variant's noise-corrected penumbra relMSE is at
+    most 0.7 times the uniform grid's at equal elements (measured 0.10 and 0.42 at seed 0) and its
+    image mean within 0.5 % of the reference's (measured -0.09 % and -0.08 %)."""
+    from radiosity.comparisons.harness import at_equal_elements, prepare, run_variant
+    from radiosity.comparisons.variants import load_variants
+
+    vs, default = load_variants()
+    variants = {v.name: v for v in vs}
+    ctx = prepare(load_scene(name))
+    for seed in (0, 1):
+        uni = run_variant(ctx, variants["uniform"], sweep=(10.0, 3.0, 0.3), breakdown="none", seed=seed)
+        dm = run_variant(ctx, variants[default], sweep=(), breakdown="none", seed=seed)
+        at_equal_elements([uni, dm])
+        assert dm["vs_uniform"]["ratio"] <= 0.7, (seed, dm["vs_uniform"])
+        assert abs(dm["metrics"]["bias"]["image_mean"]) <= 0.005, (seed, dm["metrics"]["bias"])
