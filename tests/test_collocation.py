@@ -308,3 +308,36 @@ def test_interpolation_refinement_subdivides_where_the_interpolant_misses():
     for k, surf in enumerate(s.surfaces):
         lv = h.leaves[h.surface[h.leaves] == k]
         assert h.area[lv].sum() == pytest.approx(surf.area, rel=1e-9)
+
+
+def test_points_on_the_crease_and_in_the_corner_of_an_emitting_wall_get_its_closed_form():
+    """A floor meeting an emitting wall at a right angle: at the crease a point sees the wall fill
+    half of its hemisphere, cosine-weighted (F = 1/2), so B = rho pi L F, within 1e-4 relative. At
+    the end of the crease, the wall's corner, the value is that of the limit along the direction the
+    point is moved in: along the diagonal of the floor's corner the wall fills 135 of the 360
+    degrees of azimuth (F = 3/8). A point exactly on the wall's edge would lose that edge from
+    Lambert's contour sum (F = 0): the display's points are moved a hair's breadth into their own
+    element first (``toward``)."""
+    doc = {"camera": CAMERA,
+           "materials": {"white": {"reflectance": [0.6, 0.6, 0.6]},
+                         "lamp": {"reflectance": [0.0] * 3, "radiance": [2.0, 2.0, 2.0]}},
+           "polygon": [{"name": "floor", "material": "white",
+                        "vertices": [[0, 0, 0], [0, 0, 1], [1, 0, 1], [1, 0, 0]]},
+                       {"name": "wall", "material": "lamp",
+                        "vertices": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]]}]}
+    s = parse_scene(doc, "crease.toml")
+    sol = solve(s, build_mesh(s), progress=False)
+    h = sol.hierarchy
+    floor = h.leaves[h.surface[h.leaves] == 0]
+    pts = np.array([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.25, 0.0, 0.0]])
+    owner = np.array([next(e for e in floor if _inside(h, e, p)) for p in pts])
+    toward = pts + np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 0.0, 1.0]])  # across, and the diagonal
+    for exact_direct in (True, False):
+        pv = solution_values(sol, exact_direct=exact_direct)
+        got = pv.values(pts, owner, toward=toward)[:, 0]
+        np.testing.assert_allclose(got, 0.6 * math.pi * 2.0 * np.array([0.5, 0.375, 0.5]), rtol=1e-4)
+    # the contour sum on the edge itself, and a hair's breadth inside it
+    n = np.array([[0.0, 1.0, 0.0]])
+    wall = np.array([s.surfaces[1].outer])
+    assert point_to_polygons(np.array([[[0.5, 0.0, 0.0]]]), n, wall)[0, 0] == 0.0
+    assert point_to_polygons(np.array([[[0.5, 0.0, 1e-9]]]), n, wall)[0, 0] == pytest.approx(0.5, rel=1e-6)
