@@ -69,6 +69,8 @@ def test_mesh_invariants(scene, scene_name, mesher, opts):
 
 
 FAST = {"triangle-occluder", "vega-room"}
+#: scenes whose light comes through a gap the uniform grid's elements straddle
+LEAKY = {"suite-cove"}
 
 
 @pytest.mark.parametrize("scene_name", [s if s in FAST else pytest.param(s, marks=pytest.mark.slow)
@@ -76,7 +78,8 @@ FAST = {"triangle-occluder", "vega-room"}
 @pytest.mark.parametrize("mesher", mesher_names())
 def test_every_mesher_solves_every_scene(scene_name, mesher):
     """Each mesher's hierarchy solves; its leaves cover every surface exactly, and the floor's mean
-    radiosity is within 10 % of the uniform mesher's (same scene, same coarse settings)."""
+    radiosity is within 10 % of the uniform mesher's (same scene, same coarse settings; of
+    exact-dm's where the grid leaks)."""
     scene = load_scene(scene_name)
     opts = SolveOptions(bf_eps=1e-3)
     sol = solve(scene, build_mesh(scene, mesher), opts, progress=False)
@@ -86,5 +89,10 @@ def test_every_mesher_solves_every_scene(scene_name, mesher):
         assert s.area == pytest.approx(scene.surfaces[scene.surface_index(name)].area, rel=1e-7)
         assert np.all(np.isfinite(s.radiosity))
     assert st.residual < 1e-6
-    ref = solve(scene, build_mesh(scene), opts, progress=False).stats.surfaces["floor"].radiosity
+    # the cove's light comes through a 3 cm gap, which the grid's elements straddle: it leaks
+    # (+16 % on the floor against the reference, docs/suite.md), so there exact-dm is the baseline
+    baseline = "exact-dm" if scene_name in LEAKY else "uniform"
+    if mesher == "uniform" and scene_name in LEAKY:
+        pytest.xfail("the uniform grid leaks through the cove's gap (docs/suite.md)")
+    ref = solve(scene, build_mesh(scene, baseline), opts, progress=False).stats.surfaces["floor"].radiosity
     assert np.allclose(st.surfaces["floor"].radiosity, ref, rtol=0.10)
