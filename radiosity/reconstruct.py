@@ -449,6 +449,10 @@ def _exact_direct_mesh(solution, display):
             return rho_s[s] * direct_irradiance(scene, p, n, np.full(len(p), s), toward=toward)
 
         res = _display_mesh(solution, display, values=base, vertex_add=add)
+    # no negative radiosity: the hierarchical direct part subtracted from a leaf's (its sources'
+    # moments gathered with the kernel's gradient) can exceed the exact part added where the leaf
+    # is partly in shadow
+    res = (res[0], res[1], np.maximum(res[2], 0.0), res[3])
     t = time.perf_counter() - t0
     plain = _display_mesh(solution, display)[2]
     change = float(np.abs(res[2] - plain).sum() / max(float(np.abs(plain).sum()), 1e-300))
