@@ -66,8 +66,15 @@ def _interruptions(n, seed, longest):
 
 
 def _solve_faults(tmp_path, n, seed):
+    """``n`` solves, each stopped at a seeded moment within the time a whole solve takes on this
+    machine (measured first), so that the moments fall in the run however fast the machine is."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "radiosity", *SOLVE, "--out", str(tmp_path / "timed")], cwd=tmp_path,
+                   check=True, capture_output=True)
+    whole = time.perf_counter() - t0
     outcomes = []
     for k, (delay, sig) in enumerate(_interruptions(n, seed, 8.0)):
+        delay = delay / 8.0 * 0.95 * whole  # the same seeded fractions of the run
         out = tmp_path / f"run{k}"
         if k % 2:  # an older run in the folder: it must stay whole or be replaced whole
             subprocess.run([sys.executable, "-m", "radiosity", *SOLVE, "--out", str(out)], cwd=tmp_path, check=True,
@@ -82,7 +89,7 @@ def _solve_faults(tmp_path, n, seed):
             if code == 130:
                 assert (out / "stats.json").read_text() == before
         outcomes.append((round(delay, 2), sig.name, code, state))
-    assert _leftovers(tmp_path, {f"run{k}" for k in range(n)}) == []
+    assert _leftovers(tmp_path, {f"run{k}" for k in range(n)} | {"timed"}) == []
     return outcomes
 
 

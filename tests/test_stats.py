@@ -24,6 +24,15 @@ def test_records_write_plain_json():
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the peak is reset through /proc (Linux)")
+def _give_back():
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except OSError:  # not glibc
+        pass
+
+
 def test_memory_meter_measures_the_run_not_the_process():
     """A first run touches 300 MB, a second run 100 MB: each meter reports its own run's peak
     (the kernel's high-water mark is reset when a meter starts), within 30 MB."""
@@ -31,6 +40,7 @@ def test_memory_meter_measures_the_run_not_the_process():
     a = np.ones(300 * 2**20 // 8)
     big = first.stats()
     del a
+    _give_back()  # the first run's pages back to the system (another test may have set malloc's thresholds)
     second = MemoryMeter()
     b = np.ones(100 * 2**20 // 8)
     small = second.stats()
