@@ -32,6 +32,7 @@ import suite  # noqa: E402
 from radiosity.comparisons.harness import at_equal_elements, prepare, run_variant  # noqa: E402
 from radiosity.comparisons.masks import shadow_masks  # noqa: E402
 from radiosity.comparisons.metrics import reference_relvar  # noqa: E402
+from radiosity.comparisons.report import get  # noqa: E402
 from radiosity.comparisons.variants import load_variants  # noqa: E402
 from radiosity.references.render import Reference, render_passes  # noqa: E402
 from radiosity.scene import load_scene  # noqa: E402
@@ -56,9 +57,7 @@ def measure(scene, variants, default, spp):
     at_equal_elements([uni, dm])
 
     def fig(rec, *path):
-        for k in path:
-            rec = rec.get(k) if isinstance(rec, dict) else None
-        return rec
+        return get(rec, path)
 
     return {"scene": scene.name, "reference_s": seconds, "wall_s": time.perf_counter() - t0, "noise": noise,
             "uniform_penumbra": fig(uni, "metrics", "penumbra", "relmse_unbiased"),

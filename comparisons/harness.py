@@ -700,12 +700,9 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
 
         tv, limits, source = thresholds
         rec = next((r for r in records if r["name"] == tv), None)
-        if rec is None or rec["status"] != "ok":
-            why = f"variant {tv!r} " + ("did not run" if rec is None else f"failed: {rec.get('error')}")
-            results = [{"metric": lim.metric, "value": None, "min": lim.min, "max": lim.max,
-                        "measured": lim.measured, "passed": False, "message": why} for lim in limits]
-        else:
-            results = evaluate(rec, limits)
+        why = None if rec is not None and rec["status"] == "ok" else \
+            f"variant {tv!r} " + ("did not run" if rec is None else f"failed: {rec.get('error')}")
+        results = evaluate(rec, limits, missing=why)
         data["thresholds"] = {"variant": tv, "source": str(source), "results": results,
                               "passed": all(r["passed"] for r in results)}
         junit = junit_xml(scene.name, tv, results, source)

@@ -16,6 +16,8 @@ from pathlib import Path
 
 from radiosity.io import atomic_dir, atomic_path, write_json
 
+from .report import get
+
 #: the suite's targets, each ``key: (what, test)``; a figure that is missing fails its target
 TARGETS = {
     "ratio": ("penumbra relMSE / uniform's at equal elements <= 0.7", lambda v: v <= 0.7),
@@ -36,18 +38,10 @@ def suite_scenes():
     return [n for n in builtin_scenes() if n.startswith("suite-")] + ["vega-room"]
 
 
-def _get(d, *path):
-    for k in path:
-        if not isinstance(d, dict) or d.get(k) is None:
-            return None
-        d = d[k]
-    return d
-
-
 def _speedup(rec):
     """The measured speed-up over denoised path tracing, or its measured lower bound past the last
     point; an upper bound (reached at the first point) only when it already loses."""
-    et = _get(rec, "equal_time_denoised", "penumbra_relmse")
+    et = get(rec, ("equal_time_denoised", "penumbra_relmse"))
     if not et:
         return None
     if et.get("measured", not et.get("extrapolated")):
@@ -69,21 +63,21 @@ def scene_row(data):
     def figures(rec):
         if rec is None:
             return None
-        b = _get(rec, "metrics", "bias") or {}
+        b = get(rec, ("metrics", "bias")) or {}
         worst = max(b.get("surfaces", []), key=lambda s: abs(s["bias"]), default=None)
-        return {"name": rec["name"], "elements": _get(rec, "mesh", "elements"),
-                "penumbra": _get(rec, "metrics", "penumbra", "relmse_unbiased"),
-                "interval": _get(rec, "uncertainty", "penumbra", "interval"),
-                "flip": _get(rec, "metrics", "image", "flip"),
-                "ratio": _get(rec, "vs_uniform", "ratio"), "mean": b.get("image_mean"),
+        return {"name": rec["name"], "elements": get(rec, ("mesh", "elements")),
+                "penumbra": get(rec, ("metrics", "penumbra", "relmse_unbiased")),
+                "interval": get(rec, ("uncertainty", "penumbra", "interval")),
+                "flip": get(rec, ("metrics", "image", "flip")),
+                "ratio": get(rec, ("vs_uniform", "ratio")), "mean": b.get("image_mean"),
                 "surface": None if worst is None else worst["bias"],
                 "surface_name": None if worst is None else worst.get("name"),
                 "block": b.get("worst_block"), "race": _speedup(rec)}
 
     row = {"scene": data["scene"], "description": data.get("description"),
-           "reference_noise": _get(data, "reference", "noise", "penumbra"),
-           "reference_spp": _get(data, "reference", "spp"), "dm": figures(dm), "uniform": figures(uni),
-           "path_tracing_sampler": _get(data, "path_tracing_denoised", "sampler")}
+           "reference_noise": get(data, ("reference", "noise", "penumbra")),
+           "reference_spp": get(data, ("reference", "spp")), "dm": figures(dm), "uniform": figures(uni),
+           "path_tracing_sampler": get(data, ("path_tracing_denoised", "sampler"))}
     checks = {}
     f = row["dm"] or {}
     for key, (_, test) in TARGETS.items():
@@ -199,10 +193,12 @@ def html_page(summary, rows):
             "</p><ul>" + descs + "</ul>")
 
 
-def run_suite(scenes, variants, out_dir, *, overwrite=False, log=None, **compare_kw):
+def run_suite(scenes, variants, out_dir, *, overwrite=False, log=None, references=None, **compare_kw):
     """Compare ``variants`` on every scene of ``scenes`` (names), each into ``out_dir/NAME``, and
     write the summary; the whole folder appears at the end (:func:`radiosity.io.atomic_dir`).
-    ``compare_kw``: passed to :func:`comparisons.harness.compare` (executor, seeds, pt_spp, ...).
+    ``references``: each scene's :class:`~radiosity.references.render.Reference`, already loaded
+    (default: the committed one, loaded by the comparison). ``compare_kw``: passed to
+    :func:`comparisons.harness.compare` (executor, seeds, pt_spp, ...).
 
     Returns
     -------
@@ -217,11 +213,12 @@ def run_suite(scenes, variants, out_dir, *, overwrite=False, log=None, **compare
     log = log or _say
     rows = []
     with atomic_dir(out_dir, overwrite=overwrite, command="compare --suite") as stage:
-        for name in scenes:
+        for k, name in enumerate(scenes):
             scene = load_scene(name)
             log(f"[suite] {name}")
             try:
-                data = compare(scene, variants, Path(stage) / name, log=log, **compare_kw)
+                data = compare(scene, variants, Path(stage) / name, log=log,
+                               reference=None if references is None else references[k], **compare_kw)
             except Exception as ex:  # a scene that fails is a failed row; the others still run
                 rows.append({"scene": name, "description": scene.description, "error": f"{type(ex).__name__}: {ex}",
                              "dm": None, "uniform": None, "reference_noise": None, "reference_spp": None,

@@ -89,13 +89,18 @@ def check(record, limits):
     return out
 
 
-def evaluate(record, limits):
+def evaluate(record, limits, *, missing=None):
     """Each limit against ``record``: ``[{"metric", "value", "min", "max", "measured", "passed",
-    "message"}]`` (``message``: :func:`check`'s, or None when it holds)."""
+    "message"}]`` (``message``: :func:`check`'s, or None when it holds). ``missing``: why there
+    is no record (every limit then fails with that message)."""
     from .report import get
 
     out = []
     for lim in limits:
+        if missing is not None:
+            out.append({"metric": lim.metric, "value": None, "min": lim.min, "max": lim.max,
+                        "measured": lim.measured, "passed": False, "message": missing})
+            continue
         msgs = check(record, [lim])
         v = get(record, METRICS[lim.metric])
         out.append({"metric": lim.metric, "value": v if isinstance(v, (int, float)) else None, "min": lim.min,

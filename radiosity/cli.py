@@ -281,9 +281,7 @@ def cmd_compare(args):
     if args.meshers:
         variants = select(variants, [x.strip() for x in args.meshers.split(",") if x.strip()], vfile)
     # the references first: a missing or stale one is refused before any cluster starts
-    ref = load_user_reference(scenes[0], args.reference) if args.reference else None
-    for s in scenes if ref is None else ():
-        load_reference(s)
+    refs = [load_user_reference(scenes[0], args.reference)] if args.reference else [load_reference(s) for s in scenes]
     pt = DEFAULT_PT_SPP if args.pt_spp is None else args.pt_spp
     for s in scenes:
         for n in [16, *pt]:  # the display render's, and each path-tracing point's samples per pixel
@@ -321,14 +319,15 @@ def cmd_compare(args):
         from .comparisons.suite import markdown as suite_markdown
         from .comparisons.suite import run_suite
         with executor_from(args) as ex:
-            res = run_suite([x.name for x in scenes], variants, out, overwrite=args.overwrite, executor=ex, **kw)
+            res = run_suite([x.name for x in scenes], variants, out, overwrite=args.overwrite, executor=ex,
+                            references=refs, **kw)
         print(suite_markdown(res["summary"], res["rows"]))
         failed = [r["scene"] for r in res["rows"] if r.get("error")]
         print(f"wrote {out}/summary.html, summary.json, summary.md and a report per scene ({len(scenes)} scenes)"
               + (f"; FAILED: {', '.join(failed)}" if failed else ""))
         return 1 if failed else 0
     with executor_from(args) as ex:
-        data = compare(s, variants, out, executor=ex, reference=ref, overwrite=args.overwrite,
+        data = compare(s, variants, out, executor=ex, reference=refs[0], overwrite=args.overwrite,
                        thresholds=thresholds, **kw)
     print(markdown(data))
     failed = [r["name"] for r in data["variants"] if r["status"] != "ok"]

@@ -99,7 +99,7 @@ def clean_faces(polys):
     return out, counts
 
 
-def _clean_note(path, counts):
+def clean_note(path, counts):
     parts = [f"{counts['degenerate']} zero-area face(s) dropped" if counts["degenerate"] else "",
              f"{counts['duplicate']} repeated face(s) dropped" if counts["duplicate"] else "",
              f"{counts['split']} non-planar face(s) split into triangles" if counts["split"] else ""]
@@ -137,3 +137,16 @@ def triangle_polygons(vertices, faces):
             loops = mesh_polygons(buf, "ply")
         out.extend(loops)
     return out
+
+
+def clean_triangles(vertices, faces):
+    """:func:`clean_faces` for a triangle mesh, as arrays: zero-area triangles and repeats (the
+    same three vertex indices) dropped, ``-> (faces (k, 3) int, counts)``."""
+    V, F = np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int64)
+    T = V[F]  # (m, 3, 3)
+    d = np.max(np.linalg.norm(T - np.roll(T, 1, axis=1), axis=-1), axis=1)
+    area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
+    ok = (d > 0) & (area > tol.area * d * d)
+    _, first = np.unique(np.sort(F[ok], axis=1), axis=0, return_index=True)
+    counts = {"degenerate": int((~ok).sum()), "duplicate": int(ok.sum() - len(first)), "split": 0}
+    return F[ok][np.sort(first)], counts

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .facets import _clean_note, clean_faces, mesh_loops, triangle_polygons  # noqa: F401 (mesh_loops: API)
+from .facets import clean_faces, clean_note, clean_triangles, mesh_loops, triangle_polygons  # noqa: F401
 from .scenefiles import (
     MAX_MESH_BYTES,
     MAX_SCENE_BYTES,
@@ -35,7 +35,6 @@ from .scenefiles import (
     read_bytes_file,
     read_text_file,
 )
-from .tolerances import tol
 
 
 class ImportNote(UserWarning):
@@ -194,7 +193,7 @@ def read_obj(path, data, *, with_materials=True):
     if not with_materials and (libs or any(p[1] for p in polys)):
         notes.append(f"{path.name}: usemtl/mtllib ignored (the XML shape's BSDF applies)")
     polys, counts = clean_faces(polys)
-    notes += _clean_note(path, counts)
+    notes += clean_note(path, counts)
     return polys, libs, notes
 
 
@@ -685,14 +684,9 @@ class _XmlImport:
             self.fail(el, f"cannot read {f}: {type(e).__name__}: {e}")
         if not isinstance(m, trimesh.Trimesh) or len(m.faces) == 0:
             self.fail(el, f"{f} has no faces")
-        V, F = np.asarray(m.vertices, dtype=float), np.asarray(m.faces, dtype=np.int64)
-        T = V[F]  # (m, 3, 3)
-        d = np.max(np.linalg.norm(T - np.roll(T, 1, axis=1), axis=-1), axis=1)
-        area = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1)
-        ok = (d > 0) & (area > tol.area * d * d)
-        _, first = np.unique(np.sort(F[ok], axis=1), axis=0, return_index=True)
-        counts = {"degenerate": int((~ok).sum()), "duplicate": int(ok.sum() - len(first)), "split": 0}
-        self.notes += _clean_note(f, counts)
-        if not len(first):
+        V = np.asarray(m.vertices, dtype=float)
+        F, counts = clean_triangles(V, m.faces)
+        self.notes += clean_note(f, counts)
+        if not len(F):
             self.fail(el, f"{f} has no face of non-zero area")
-        return triangle_polygons(V, F[ok][np.sort(first)])
+        return triangle_polygons(V, F)
