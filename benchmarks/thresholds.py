@@ -17,7 +17,7 @@ import os
 os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
 from radiosity.comparisons.harness import prepare, run_variant  # noqa: E402
-from radiosity.comparisons.report import get  # noqa: E402
+from radiosity.comparisons.registry import number  # noqa: E402
 from radiosity.comparisons.thresholds import METRICS, load_thresholds  # noqa: E402
 from radiosity.comparisons.variants import load_variants  # noqa: E402
 from radiosity.scene import load_scene  # noqa: E402
@@ -39,8 +39,8 @@ def main(argv=None):
     for s in seeds:
         rec = run_variant(ctx, variant, sweep=(), breakdown="none", seed=s)
         assert rec["status"] == "ok", rec.get("traceback")
-        for m, where in METRICS.items():
-            values[m].append(get(rec, where))
+        for m in METRICS:
+            values[m].append(number(rec, m))
         print(f"seed {s}: " + ", ".join(f"{m} {v[-1]:.6g}" for m, v in values.items() if v[-1] is not None),
               flush=True)
     print(f"\n{scene_name}, {variant.name}, seeds {seeds}, margin {a.margin:.0%}:")

@@ -235,7 +235,7 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
             write_json(d / "stats.json", st.to_json())
             files = {"image": f"variants/{variant.name}/image.png", "exr": f"variants/{variant.name}/image.exr",
                      "flip": f"variants/{variant.name}/flip.png", "stats": f"variants/{variant.name}/stats.json"}
-            if _draw_mesh(ctx, res.mesh, d / "mesh.png"):
+            if _draw_mesh(ctx, res.mesh, d / "mesh.png", label=variant.name):
                 files["mesh"] = f"variants/{variant.name}/mesh.png"
         rec["files"] = files
     except Exception as e:  # a failing variant is reported; the others still run
@@ -351,11 +351,11 @@ def get_metric(rec, key):
     return (rec["metrics"].get(where) or {}).get(name, float("nan"))
 
 
-def _draw_mesh(ctx, mesh, path):
-    """A variant's initial mesh on the report's surface, with its shadows, as a PNG."""
+def _draw_mesh(ctx, mesh, path, label=None):
+    """A variant's initial mesh on the report's surface, with its shadows, as a PNG titled ``label``."""
     from radiosity import drawing
 
-    d = drawing.surface_drawing(ctx.scene, mesh, ctx.draw_surface)
+    d = drawing.surface_drawing(ctx.scene, mesh, ctx.draw_surface, label=label)
     drawing.to_png(d, path, 520)
     return path
 

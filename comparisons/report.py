@@ -16,149 +16,120 @@ import numpy as np
 
 from radiosity.io import atomic_path, tonemap, write_json, write_png
 
+from .registry import FORMATS, FULL_COLUMNS, KEY_COLUMNS, KEY_HEADERS, METRICS, finite, fmt_value, get
 
-def speedup_text(et):
-    """A speed-up as the table shows it: measured (path tracing reached the variant's error within its
-    points); past the last point, the measured lower bound ``>= X`` and the extrapolation beside it,
-    which says how far past the last measured sample count it lies when that is more than
-    :data:`comparisons.pathtracing.EXTRAPOLATION_LIMIT` times."""
+
+def speedup_parts(et):
+    """A speed-up as the tables show it, ``(main text, note or None)``: measured (path tracing reached
+    the variant's error within its points); past the last point, the measured lower bound ``>= X``
+    with the extrapolation as the note, which says how far past the last measured sample count it
+    lies when that is more than :data:`comparisons.pathtracing.EXTRAPOLATION_LIMIT` times; at the
+    first point already, an upper bound ``<= X``."""
     from .pathtracing import EXTRAPOLATION_LIMIT
 
     if not et:
-        return "\u2013"
-    if et.get("measured", not et.get("extrapolated")):
-        return _fmt(et.get("speedup"), ".3g")
+        return "\u2013", None
+    x = "x"
     if et.get("upper_bound"):  # path tracing reached the error at its first point already
-        return "\u2264 " + _fmt(et.get("speedup"), ".3g")
+        return "\u2264 " + fmt_value(et.get("speedup"), x), "reached at path tracing's first point"
+    if et.get("measured", not et.get("extrapolated")):
+        return fmt_value(et.get("speedup"), x), None
     lb, ex, beyond = et.get("speedup_lower_bound"), et.get("speedup"), et.get("beyond")
     if lb is None:
-        return _fmt(ex, ".3g") + " (extr.)"
+        return fmt_value(ex, x), "extrapolated"
     far = beyond is not None and (not math.isfinite(beyond) or beyond > EXTRAPOLATION_LIMIT)
-    how = f"extr. {_fmt(ex, '.3g')}" + (f", {_fmt(beyond, '.0f')}x past the last point" if far else "")
-    return f"\u2265 {_fmt(lb, '.3g')} ({how})"
+    how = f"extr. {fmt_value(ex, x)}" + (f", {fmt_value(beyond, 'x')}\u00d7 past the last spp" if far else "")
+    return f"\u2265 {fmt_value(lb, x)}", how
 
 
-def _equal_time(rec, field="equal_time"):
-    et = get(rec, (field, "penumbra_relmse"))
-    if not et:
-        return None, False
-    if et.get("measured", not et.get("extrapolated")):
-        return et.get("speedup"), False
-    return (et.get("speedup_lower_bound") if et.get("speedup_lower_bound") is not None else et.get("speedup")), True
+def speedup_text(et):
+    """:func:`speedup_parts` in one string: ``main (note)``."""
+    main, note = speedup_parts(et)
+    return main + (f" ({note})" if note else "")
 
 
-def _equal_time_denoised(rec):
-    return _equal_time(rec, "equal_time_denoised")
-
-
-def _interval(rec, region="penumbra"):
-    u = get(rec, ("uncertainty", region))
-    if not u:
-        return None, False
-    return u["interval"], False
-
-
-def _hd95(rec):
-    b = get(rec, ("metrics", "boundary"))
-    if not b:
-        return None, False
-    return b.get("hd95_px"), bool(b.get("empty"))
-
-
-#: the metric table: (key, header, where: a path into a variant record or a function giving
-#: (value, flagged), better ("min" | "max" | None), format); a flagged value (extrapolated, or a
-#: boundary missing from an image) is shown with a mark and never marked best
-COLUMNS = [
-    ("initial", "initial elements", ("mesh", "initial_elements"), None, "d"),
-    ("elements", "elements", ("mesh", "elements"), None, "d"),
-    ("links", "links", ("mesh", "links"), None, "d"),
-    ("rays", "rays", ("mesh", "rays"), None, "d"),
-    ("slivers10", "min angle <10\u00b0", ("mesh", "slivers", "min_angle_lt_10", "count"), "min", "d"),
-    ("slivers20", "<20\u00b0", ("mesh", "slivers", "min_angle_lt_20", "count"), "min", "d"),
-    ("obtuse150", "max angle >150\u00b0", ("mesh", "slivers", "max_angle_gt_150", "count"), "min", "d"),
-    ("radius_ratio", "median radius ratio", ("mesh", "median_radius_ratio"), "max", ".3f"),
-    ("pen_relmse_unbiased", "penumbra relMSE \u2212 var(ref)", ("metrics", "penumbra", "relmse_unbiased"), "min",
-     ".3g"),
-    ("pen_interval", "its 95 % interval", _interval, None, "interval"),
-    ("pen_vs_uniform", "penumbra relMSE \u2212 var(ref) / uniform's at equal elements", ("vs_uniform", "ratio"),
-     "min", ".2f"),
-    ("umb_relmse_unbiased", "umbra relMSE \u2212 var(ref)", ("metrics", "umbra", "relmse_unbiased"), "min", ".3g"),
-    ("relmse_unbiased", "relMSE \u2212 var(ref)", ("metrics", "image", "relmse_unbiased"), "min", ".3g"),
-    ("rmse", "RMSE", ("metrics", "image", "rmse"), "min", ".3g"),
-    ("relmse", "relMSE (raw)", ("metrics", "image", "relmse"), "min", ".3g"),
-    ("mape", "MAPE", ("metrics", "image", "mape"), "min", ".3g"),
-    ("flip", "HDR-FLIP", ("metrics", "image", "flip"), "min", ".4f"),
-    ("ssim", "SSIM", ("metrics", "image", "ssim"), "max", ".4f"),
-    ("pen_relmse", "penumbra relMSE (raw)", ("metrics", "penumbra", "relmse"), "min", ".3g"),
-    ("pen_flip", "penumbra FLIP", ("metrics", "penumbra", "flip"), "min", ".4f"),
-    ("umb_relmse", "umbra relMSE (raw)", ("metrics", "umbra", "relmse"), "min", ".3g"),
-    ("chamfer", "boundary Chamfer px", ("metrics", "boundary", "chamfer_px"), "min", ".2f"),
-    ("hd95", "boundary HD95 px", _hd95, "min", ".2f"),
-    ("time_mesh", "mesh s", ("time_s", "mesh"), "min", ".2f"),
-    ("time_total", "total s", ("time_s", "total"), "min", ".2f"),
-    ("pt_speedup", "speed-up over path tracing (penumbra)", _equal_time, "max", ".3g"),
-    ("dn_speedup", "speed-up over denoised path tracing (penumbra)", _equal_time_denoised, "max", ".3g"),
-    ("mem", "memory +MB", ("memory", "run_increase_mb"), "min", ".0f"),
-]
-
-
-def get(rec, path):
-    x = rec
-    for k in path:
-        if not isinstance(x, dict) or k not in x or x[k] is None:
-            return None
-        x = x[k]
-    return x
-
-
-def cell_value(rec, where):
-    """``(value, flagged)`` of a column for a variant record."""
-    if callable(where):
-        return where(rec)
-    return get(rec, where), False
+_FIELD = {"speedup_pt": "equal_time", "speedup_denoised": "equal_time_denoised"}
+_REGION = {"penumbra_relmse_unbiased": "penumbra", "umbra_relmse_unbiased": "umbra",
+           "image_relmse_unbiased": "image"}
 
 
 def _finite(x):
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return finite(x)
 
 
-def best_per_column(records):
-    """Column key -> value of the best variant (only columns with a direction; flagged values
-    never win)."""
-    out = {}
+def column_marks(records, name, assessment=None):
+    """``{variant name: "best" | "tie"}`` of a registry metric's column.
+
+    Only ranked metrics with a direction are marked, and only among comparable values: a flagged
+    value (extrapolated, a bound, a boundary missing) never wins, and in the race columns nothing is
+    marked unless every value was measured. The noise-corrected errors are tied where the intervals
+    of ``assessment`` (:func:`comparisons.uncertainty.assess`) cannot tell the best from another;
+    other columns where the best value prints the same for several variants.
+    """
+    from .uncertainty import best
+
+    m = METRICS[name]
     ok = [r for r in records if r["status"] == "ok"]
-    for key, _, where, better, _ in COLUMNS:
-        vals = [cell_value(r, where) for r in ok]
-        vals = [v for v, flag in vals if _finite(v) and not flag]
-        if better and vals:
-            out[key] = min(vals) if better == "min" else max(vals)
-    return out
+    if not m.better or not m.rank or not ok:
+        return {}
+    vals = {r["name"]: m.value(r) for r in ok}
+    if m.group == "race" and any(flag or not finite(v) for v, flag in vals.values()):
+        return {}
+    good = {n: v for n, (v, flag) in vals.items() if finite(v) and not flag}
+    if not good:
+        return {}
+    region = _REGION.get(name)
+    if region and assessment and region in (assessment.get("regions") or {}):
+        top, tied = best(assessment, region, list(good))
+        if top:
+            return {top: "tie" if tied else "best", **{n: "tie" for n in tied}}
+    target = min(good.values()) if m.better == "lower" else max(good.values())
+    text = fmt_value(target, m.fmt)
+    winners = [n for n, v in good.items() if fmt_value(v, m.fmt) == text]
+    return {n: "best" if len(winners) == 1 else "tie" for n in winners}
 
 
-def tied_columns(records):
-    """The columns whose best value is tied with another (several variants share it, or, for the
-    noise-corrected errors, the best one's interval overlaps another's): no best is marked there."""
-    out = set()
-    ok = [r for r in records if r["status"] == "ok"]
-    best = best_per_column(records)
-    for key, _, where, _better, _ in COLUMNS:
-        if key not in best:
+def metric_cell(rec, name, mark=None):
+    """One cell of a registry metric: ``{"text", "sub", "cls"}`` (``sub``: an interval, a bound's
+    extrapolation, or a mark that the value is outside what was measured)."""
+    m = METRICS[name]
+    v, flag = m.value(rec)
+    sub = None
+    if name in _FIELD:
+        text, sub = speedup_parts(get(rec, (_FIELD[name], "penumbra_relmse")))
+    else:
+        text = fmt_value(v, m.fmt)
+        if flag:
+            text += " (none)"
+        region = _REGION.get(name)
+        iv = get(rec, ("uncertainty", region, "interval")) if region else None
+        if iv:
+            sub = f"[{fmt_value(iv[0], m.fmt)}, {fmt_value(iv[1], m.fmt)}]"
+        if name == "penumbra_vs_uniform" and get(rec, ("vs_uniform", "inside")) is False:
+            sub = "extrapolated"
+    return {"text": text, "sub": sub, "cls": mark or "", "value": True}
+
+
+def table_rows(records, names, assessment=None):
+    """``(columns, rows)`` of a table of registry metrics ``names``: each row ``{"name", "cells",
+    "failed"}``, ``cells`` from :func:`metric_cell` after the variant's own cell; a failed variant
+    has its error and no metric cells."""
+    marks = {n: column_marks(records, n, assessment) for n in names}
+    rows = []
+    for r in records:
+        first = {"text": r["name"], "href": f"#v-{r['name']}"}
+        if r["status"] != "ok":
+            rows.append({"name": r["name"], "cells": [first], "failed": r.get("error", "failed")})
             continue
-        vals = [cell_value(r, where)[0] for r in ok]
-        if sum(1 for v in vals if _finite(v) and v == best[key]) > 1:
-            out.add(key)
-    for key, region in (("pen_relmse_unbiased", "penumbra"), ("umb_relmse_unbiased", "umbra"),
-                        ("relmse_unbiased", "image")):
-        ivs = {r["name"]: get(r, ("uncertainty", region, "interval")) for r in ok}
-        top = [r for r in ok if key in best and get(r, ("uncertainty", region, "value")) == best[key]]
-        if top and ivs.get(top[0]["name"]):
-            lo, hi = ivs[top[0]["name"]]
-            if any(iv and iv[0] <= hi and n != top[0]["name"] for n, iv in ivs.items()):
-                out.add(key)
-    return out
+        rows.append({"name": r["name"], "failed": None,
+                     "cells": [first] + [metric_cell(r, n, marks[n].get(r["name"])) for n in names]})
+    return names, rows
 
 
 def _fmt(v, f):
+    """A number in a format spec (``.3g``) or a registry format (:data:`comparisons.registry.FORMATS`)."""
+    if f in FORMATS:
+        return fmt_value(v, f)
     if v is None:
         return "\u2013"
     if f == "interval":
@@ -172,31 +143,6 @@ def _fmt(v, f):
     text = format(v, f)
     # a value rounded to zero from below prints as 0, not -0
     return text[1:] if text.startswith("-") and float(text) == 0 else text
-
-
-def table_rows(records):
-    """``(header list, rows)``; each row is ``(name, cells, error)`` with cells a list of
-    ``(text, is_best)``; a failed variant has no cells and its error."""
-    best = best_per_column(records)
-    tied = tied_columns(records)
-    header = ["variant"] + [c[1] for c in COLUMNS]
-    rows = []
-    for r in records:
-        if r["status"] != "ok":
-            rows.append((r["name"], None, r.get("error", "failed")))
-            continue
-        cells = []
-        for key, _, where, better, f in COLUMNS:
-            v, flag = cell_value(r, where)
-            if key.endswith("_speedup"):
-                text = speedup_text(get(r, ("equal_time" if key == "pt_speedup" else "equal_time_denoised",
-                                            "penumbra_relmse")))
-            else:
-                text = _fmt(v, f) + (" (none)" if flag else "")
-            win = better is not None and not flag and _finite(v) and key in best and v == best[key]
-            cells.append((text, win and key not in tied))
-        rows.append((r["name"], cells, None))
-    return header, rows
 
 
 def _md_text(text):
@@ -218,7 +164,7 @@ def per_emitter_rows(records):
     for r in ok:
         cells = []
         for p in r["metrics"]["per_emitter"]:
-            cells += [_fmt(p["penumbra_relmse"], ".3g"), _fmt(p["umbra_relmse"], ".3g")]
+            cells += [fmt_value(p["penumbra_relmse"], "sci"), fmt_value(p["umbra_relmse"], "sci")]
         rows.append([r["name"]] + cells)
     return header, rows
 
@@ -242,18 +188,23 @@ def breakdown_rows(records):
     for r in ok:
         b = r["breakdown"]
         cells = [r["name"], _fmt(r["mesh"]["elements"], "d")]
-        cells += [_fmt(b["display"][d]["penumbra_relmse"], ".3g") for d in displays]
-        cells += [_fmt(b["rays"].get(str(n), {}).get("penumbra_relmse"), ".3g") for n in rays]
+        cells += [fmt_value(b["display"][d]["penumbra_relmse"], "sci") for d in displays]
+        cells += [fmt_value(b["rays"].get(str(n), {}).get("penumbra_relmse"), "sci") for n in rays]
         vs = r.get("vs_uniform") or {}
         cells.append(_fmt(vs.get("ratio"), ".2f") + ("" if vs.get("inside", True) else " (extrapolated)"))
         rows.append(cells)
     return header, rows
 
 
-BREAKDOWN_NOTE = ("Penumbra relMSE, per variant: the same solution shown by each display (the reconstruction's "
-                  "part), the same mesh solved with more shadow rays per link (the visibility's part; "
-                  "`radiosity compare --breakdown full`), and the variant's error over the uniform grid's at the "
-                  "same element count with the same settings (the mesh's part; below 1 the mesh pays).")
+def breakdown_note(header):
+    """What the breakdown table shows, naming only the columns it has."""
+    rays = any("rays/link" in h for h in header)
+    return ("Penumbra relMSE, per variant: the same solution shown by each display (the reconstruction's part), "
+            + ("the same mesh solved with more shadow rays per link (the visibility's part), " if rays else "")
+            + "and the variant's error over the uniform grid's at the same element count with the same settings "
+            "(the mesh's part; below 1 the mesh pays)."
+            + ("" if rays else " The visibility's part (more shadow rays per link) is measured with the option "
+                               "--breakdown full."))
 
 
 def verdict_lines(data):
@@ -277,8 +228,8 @@ def verdict_lines(data):
     def value(name, region="penumbra"):
         u = get(by[name], ("uncertainty", region))
         if u:
-            return f"{_fmt(u['value'], '.3g')} [{_fmt(u['interval'][0], '.3g')}, {_fmt(u['interval'][1], '.3g')}]"
-        return _fmt(get(by[name], ("metrics", region, "relmse_unbiased")), ".3g")
+            return f"{_fmt(u['value'], 'sci')} [{_fmt(u['interval'][0], 'sci')}, {_fmt(u['interval'][1], 'sci')}]"
+        return _fmt(get(by[name], ("metrics", region, "relmse_unbiased")), "sci")
 
     top, tied = best(un, "penumbra", names)
     ref = data["reference"]
@@ -308,7 +259,7 @@ def verdict_lines(data):
             lo, hi = sorted(sign * x for x in p["interval"])
             who = ("tied" if p["verdict"] == "tied" else f"{p['verdict']} lower")
             out.append(f"{default} against {n} in the penumbra: {default} {value(default)}, {n} {value(n)}; "
-                       f"difference {_fmt(d, '.3g')} [{_fmt(lo, '.3g')}, {_fmt(hi, '.3g')}]: {who}"
+                       f"difference {_fmt(d, 'sci')} [{_fmt(lo, 'sci')}, {_fmt(hi, 'sci')}]: {who}"
                        + ("" if p["seeds_agree"] else " (the seeds disagree)") + ".")
         vs = by[default].get("vs_uniform")
         if vs:
@@ -332,6 +283,118 @@ def verdict_lines(data):
     return out
 
 
+def _speedup_interval(data, rec, field):
+    """The speed-up over (plain or denoised) path tracing at the two ends of the variant's penumbra
+    interval, ``(low, high, extrapolated)``, or None."""
+    from .pathtracing import equal_time
+
+    curve = data.get("path_tracing" if field == "equal_time" else "path_tracing_denoised")
+    iv = get(rec, ("uncertainty", "penumbra", "interval"))
+    total = get(rec, ("time_s", "total"))
+    if not curve or not iv or not total:
+        return None
+    ends = [equal_time(curve, "penumbra_relmse", e) for e in (iv[1], iv[0])]
+    return (ends[0]["seconds"] / total, ends[1]["seconds"] / total, any(not e.get("measured") for e in ends))
+
+
+def verdict_summary(data):
+    """The report's first lines, one per question, each ``{"text", "kind"}`` (kind ``win``, ``tie``,
+    ``lose`` or ``info``): which variant has the lowest penumbra error (or which are tied), who wins at
+    equal elements against the uniform grid, and who wins the equal-time races against plain and
+    against denoised path tracing; every error with the reference's noise removed, with its interval."""
+    from .uncertainty import best
+
+    recs = [r for r in data["variants"] if r["status"] == "ok"]
+    if not recs:
+        return [{"text": "No variant ran.", "kind": "lose"}]
+    un = data.get("uncertainty") or {}
+    level = int(round(100 * un.get("level", 0.95)))
+    by = {r["name"]: r for r in recs}
+    seeds = data["settings"].get("seeds") or [data["settings"].get("seed")]
+    out = []
+
+    def val(name):
+        c = metric_cell(by[name], "penumbra_relmse_unbiased")
+        return c["text"] + (f" {c['sub']}" if c["sub"] else "")
+
+    top, tied = best(un, "penumbra", [r["name"] for r in recs])
+    how = f"relMSE with the reference's noise removed, {level} % intervals, {len(seeds)} seed" + \
+        ("s" if len(seeds) != 1 else "")
+    if un.get("error"):
+        out.append({"text": f"Penumbra: no variant ranked (the intervals failed: {un['error']}).", "kind": "info"})
+    elif top and tied:
+        out.append({"text": f"Penumbra error ({how}): tied, no winner: {top} {val(top)}, "
+                            + ", ".join(f"{n} {val(n)}" for n in tied) + ".", "kind": "tie"})
+    elif top:
+        out.append({"text": f"Penumbra error ({how}): {top} wins, {val(top)}, lower than every other variant's "
+                            "with confidence.", "kind": "win"})
+    default = data["settings"].get("default_variant")
+    rated = [r for r in recs if get(r, ("vs_uniform", "ratio")) is not None and r["mesher"] != "uniform"]
+    if rated:
+        low = min(rated, key=lambda r: r["vs_uniform"]["ratio"])
+        names = [low["name"]] + ([default] if default in by and default != low["name"] and
+                                 get(by[default], ("vs_uniform", "ratio")) is not None else [])
+        parts = []
+        for n in names:
+            vs = by[n]["vs_uniform"]
+            iv = get(by[n], ("uncertainty", "penumbra", "interval"))
+            v = get(by[n], ("metrics", "penumbra", "relmse_unbiased"))
+            span = ""
+            if iv and finite(v) and v > 0:
+                span = f" [{fmt_value(vs['ratio'] * iv[0] / v, 'f2')}, {fmt_value(vs['ratio'] * iv[1] / v, 'f2')}]"
+            parts.append(f"{n} {fmt_value(vs['ratio'], 'f2')}\u00d7{span}"
+                         + ("" if vs.get("inside", True) else " (extrapolated)")
+                         + (" (default)" if n == default else ""))
+        r0 = low["vs_uniform"]["ratio"]
+        out.append({"text": "At equal elements, penumbra error over the uniform grid's: " + "; ".join(parts)
+                            + (". Discontinuity meshing pays." if r0 < 1 else ". The uniform grid wins."),
+                    "kind": "win" if r0 < 1 else "lose"})
+    if default in by:
+        for field, what in (("equal_time", "path tracing"), ("equal_time_denoised", "denoised path tracing")):
+            et = get(by[default], (field, "penumbra_relmse"))
+            pt = data.get("path_tracing" if field == "equal_time" else "path_tracing_denoised") or {}
+            if not et:
+                continue
+            main, note = speedup_parts(et)
+            span = _speedup_interval(data, by[default], field)
+            lo = et.get("speedup_lower_bound") if not et.get("measured") else et.get("speedup")
+            if et.get("upper_bound"):
+                lo = None
+            hi = et.get("speedup")
+            text = f"Against {what} ({pt.get('sampler', 'independent')} sampler) at equal time in the penumbra: " \
+                   f"{default} is {main}\u00d7 as fast" + (f" ({note})" if note else "")
+            if span:
+                text += (f"; over its error interval {fmt_value(span[0], 'x')} to {fmt_value(span[1], 'x')}"
+                         + (" (extrapolated)" if span[2] else ""))
+            if lo is not None and finite(lo) and lo > 1 and (not span or span[0] > 1 or not et.get("measured")):
+                kind, who = "win", "radiosity wins"
+            elif finite(hi) and hi < 1 and (not span or span[1] < 1):
+                kind, who = "lose", f"{what} wins"
+            else:
+                kind, who = "tie", "no winner"
+            out.append({"text": text + f": {who}.", "kind": kind})
+    ref = data["reference"]
+    noise = (ref.get("noise") or {}).get("penumbra")
+    if top and noise is not None:
+        v = get(by[top], ("metrics", "penumbra", "relmse_unbiased"))
+        ratio = noise / v if v and v > 0 else None
+        out.append({"text": f"Reference: {ref.get('sampler') or 'independent'} sampler, {ref.get('spp')} spp; its "
+                            f"penumbra noise is {fmt_value(noise, 'sci')}, {fmt_value(ratio, 'f2')}\u00d7 the lowest "
+                            "penumbra error" + (" (the ranking is limited by it)." if ratio and ratio > 1 else "."),
+                    "kind": "info"})
+    th = data.get("thresholds")
+    if th:
+        bad = [r for r in th["results"] if not r["passed"]]
+        out.append({"text": f"Thresholds ({Path(str(th['source'])).name}, {th['variant']}): "
+                            f"{len(th['results']) - len(bad)} of {len(th['results'])} limits hold"
+                            + (": " + "; ".join(r["message"] for r in bad) if bad else "") + ".",
+                    "kind": "lose" if bad else "win"})
+    if data.get("failures"):
+        out.append({"text": "Parts that failed: " + "; ".join(f"{k}: {v}" for k, v in data["failures"].items())
+                            + ".", "kind": "lose"})
+    return out
+
+
 def reference_note(data):
     """What the reference is, and whether its scene hash was checked."""
     ref = data["reference"]
@@ -343,21 +406,35 @@ def reference_note(data):
             "NOT checked against the scene")
 
 
+def _md_table(data, names):
+    """A registry table as Markdown lines: the best value in **bold**, tied best values marked (tied)."""
+    _, rows = table_rows(data["variants"], names, data.get("uncertainty"))
+    header = ["variant"] + [METRICS[n].header + (f" ({METRICS[n].unit})" if METRICS[n].unit else "")
+                            + (f" {METRICS[n].arrow()}" if METRICS[n].arrow() else "") for n in names]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for row in rows:
+        if row["failed"]:
+            lines.append(f"| {_md_text(row['name'])} | failed: {_md_text(row['failed'])} |" + " |" * (len(header) - 2))
+            continue
+        cells = []
+        for c in row["cells"][1:]:
+            t = _md_text(c["text"] + (f" {c['sub']}" if c["sub"] else ""))
+            cells.append(f"**{t}**" if c["cls"] == "best" else f"{t} (tied)" if c["cls"] == "tie" else t)
+        lines.append("| " + " | ".join([_md_text(row["name"])] + cells) + " |")
+    return lines
+
+
 def markdown(data):
-    """The metric table (and the equal-time finding) as Markdown."""
-    header, rows = table_rows(data["variants"])
+    """The report as Markdown: the verdict, the key table, the full table and the findings."""
     lines = [f"# {_md_text(data['scene'])}: meshing variants against the path-traced reference", "",
              f"Reference: {data['reference']['spp']} spp, {data['reference']['resolution']}; "
-             f"scene hash {data['scene_hash']}; {_md_text(reference_note(data))}. Best value per column in **bold** "
-             "(none where the best is tied).",
-             "", "Verdict:", ""] + [f"- {_md_text(x)}" for x in verdict_lines(data)] + [
-             "",
-             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for name, cells, err in rows:
-        if cells is None:
-            lines.append(f"| {_md_text(name)} | failed: {_md_text(err)} |" + " |" * (len(header) - 2))
-        else:
-            lines.append("| " + " | ".join([_md_text(name)] + [f"**{t}**" if b else t for t, b in cells]) + " |")
+             f"scene hash {data['scene_hash']}; {_md_text(reference_note(data))}.",
+             "", "## Verdict", ""] + [f"- {_md_text(x['text'])}" for x in verdict_summary(data)]
+    lines += ["", "## Key table", "", "Best value per column in **bold**; tied best values marked (tied); "
+              "\u2193 lower is better, \u2191 higher. Penumbra errors with their interval.", ""]
+    lines += _md_table(data, KEY_COLUMNS)
+    lines += ["", "## Verdict in detail", ""] + [f"- {_md_text(x)}" for x in verdict_lines(data)]
+    lines += ["", "## Full table", ""] + _md_table(data, FULL_COLUMNS)
     eh, erows = per_emitter_rows(data["variants"])
     if erows:
         lines += ["", "Per emitter (each cluster's own penumbra and umbra masks):", "",
@@ -365,7 +442,7 @@ def markdown(data):
         lines += ["| " + " | ".join([_md_text(r[0])] + r[1:]) + " |" for r in erows]
     bh, brows = breakdown_rows(data["variants"])
     if brows:
-        lines += ["", "What each part contributes. " + BREAKDOWN_NOTE, "",
+        lines += ["", "What each part contributes. " + breakdown_note(bh), "",
                   "| " + " | ".join(bh) + " |", "|" + "---|" * len(bh)]
         lines += ["| " + " | ".join([_md_text(r[0])] + r[1:]) + " |" for r in brows]
     lines += ["", "Formulas:", ""]
@@ -373,20 +450,28 @@ def markdown(data):
     lines += ["", *equal_elements_lines(data), "", *equal_time_lines(data), "", *equal_time_denoised_lines(data)]
     if data.get("executor"):
         lines += ["", executor_line(data)]
-    for key, title in (("path_tracing", "Path tracing (Mitsuba, same camera), error against time:"),
+    for t in pt_tables(data):
+        lines += ["", t["title"], "", "| " + " | ".join(t["header"]) + " |", "|" + "---|" * len(t["header"])]
+        lines += ["| " + " | ".join(r) + " |" for r in t["rows"]]
+    return "\n".join(lines) + "\n"
+
+
+def pt_tables(data):
+    """The path-tracing points as tables, plain and denoised: ``[{"title", "header", "rows"}]``."""
+    out = []
+    for key, title in (("path_tracing", "Path tracing (Mitsuba, same camera), error against time"),
                        ("path_tracing_denoised", "Denoised path tracing (the same renders, OIDN), error "
-                                                 "against time:")):
+                                                 "against time")):
         pt = data.get(key)
         if not pt:
             continue
-        lines += ["", title, "",
-                  "| spp | seconds | relMSE | relMSE \u2212 var(ref) | penumbra relMSE "
-                  "| penumbra relMSE \u2212 var(ref) "
-                  "| HDR-FLIP |", "|---|---|---|---|---|---|---|"]
-        for p in pt["points"]:
-            lines.append(f"| {p['spp']} | {p['seconds']:.3g} | {p['relmse']:.3g} | {p['relmse_unbiased']:.3g} | "
-                         f"{p['penumbra_relmse']:.3g} | {p['penumbra_relmse_unbiased']:.3g} | {p['flip']:.4f} |")
-    return "\n".join(lines) + "\n"
+        header = ["spp", "seconds", "relMSE", "relMSE \u2212 var(ref)", "penumbra relMSE",
+                  "penumbra relMSE \u2212 var(ref)", "HDR-FLIP"]
+        rows = [[f"{p['spp']:,}", fmt_value(p["seconds"], "f2"), fmt_value(p["relmse"], "sci"),
+                 fmt_value(p["relmse_unbiased"], "sci"), fmt_value(p["penumbra_relmse"], "sci"),
+                 fmt_value(p["penumbra_relmse_unbiased"], "sci"), fmt_value(p["flip"], "f4")] for p in pt["points"]]
+        out.append({"title": f"{title} ({pt.get('sampler', 'independent')} sampler)", "header": header, "rows": rows})
+    return out
 
 
 def equal_elements_lines(data):
@@ -496,23 +581,29 @@ def _save(fig, path):
     _plt().close(fig)
 
 
-def _variant_curves(ax, data, xkey, key):
-    """Each variant's error curve over bf_eps: ``key`` against ``xkey`` of its sweep points."""
+def _variant_curves(ax, data, xkey, key, *, mark=None):
+    """Each variant's error curve over bf_eps: ``key`` against ``xkey`` of its sweep points; with
+    ``mark`` (``(x path, y path)`` into the record), the point its table row gives, circled."""
     for n, r in enumerate(data["variants"]):
         if r["status"] != "ok":
             continue
-        pts = sorted((p[xkey], p[key]) for p in r["sweep"] if "error" not in p and _finite(p[key]) and p[key] > 0)
+        pts = sorted((p[xkey], p[key]) for p in r["sweep"]
+                     if "error" not in p and _finite(p.get(key)) and p[key] > 0)
         if pts:
             x, y = zip(*pts)
             ax.plot(x, y, "-", label=r["name"], ms=5, **_style(n))
+        if mark:
+            x, y = get(r, mark[0]), get(r, mark[1])
+            if _finite(x) and _finite(y) and y > 0:
+                ax.plot([x], [y], "o", ms=11, mfc="none", mec=_style(n)["color"], mew=1.6)
 
 
-def _error_axes(fig, axes, path, xlabel, title):
+def _error_axes(fig, axes, path, xlabel, title, ylabel="relMSE \u2212 var(ref)"):
     for ax, what in zip(axes, ("whole image", "penumbra")):
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(xlabel)
-        ax.set_ylabel("relMSE")
+        ax.set_ylabel(ylabel)
         ax.set_title(f"{title}: {what}")
         ax.grid(True, which="both", alpha=0.3)
     if axes[1].get_legend_handles_labels()[0]:
@@ -520,31 +611,63 @@ def _error_axes(fig, axes, path, xlabel, title):
     _save(fig, path)
 
 
+_KEYS = (("relmse_unbiased", "image"), ("penumbra_relmse_unbiased", "penumbra"))
+
+
+def _noise_floor(ax, data, region):
+    noise = ((data.get("reference") or {}).get("noise") or {}).get(region)
+    if _finite(noise) and noise > 0:
+        ax.axhline(noise, color="0.55", lw=1.2, ls="-", zorder=0, label="reference's noise (var(ref))")
+
+
 def plot_error_vs_elements(data, path):
     fig, axes = _plt().subplots(1, 2, figsize=(11, 4.2))
-    for ax, key in zip(axes, ("relmse", "penumbra_relmse")):
-        _variant_curves(ax, data, "elements", key)
-    _error_axes(fig, axes, path, "elements (leaves)", "relMSE against elements")
+    for ax, (key, region) in zip(axes, _KEYS):
+        _variant_curves(ax, data, "elements", key,
+                        mark=(("mesh", "elements"), ("metrics", region, "relmse_unbiased")))
+        _noise_floor(ax, data, region)
+    _error_axes(fig, axes, path, "elements (leaves)", "error against elements")
+
+
+def _pt_model(ax, pt, key, t_max):
+    """Path tracing's fitted model from its last point out to ``t_max`` seconds, dotted, over a
+    shaded band: the extrapolated part."""
+    fit, tm = pt["fit"].get(key.replace("_unbiased", "")), pt["fit"].get("time")
+    pts = sorted(pt["points"], key=lambda p: p["spp"])
+    if not pts or not fit or not tm or tm["b"] <= 0:
+        return
+    t_last = pts[-1]["seconds"]
+    if not _finite(t_max) or t_max <= t_last:
+        return
+    n = np.geomspace(pts[-1]["spp"], max(pts[-1]["spp"] * 1.01, (t_max - tm["a"]) / tm["b"]), 50)
+    ax.plot(tm["a"] + tm["b"] * n, fit["c"] * n ** -fit["alpha"], "k:", lw=1.2, label="path tracing, extrapolated")
+    ax.axvspan(t_last, tm["a"] + tm["b"] * n[-1], color="0.85", alpha=0.5, zorder=0, lw=0)
 
 
 def plot_error_vs_time(data, path):
     fig, axes = _plt().subplots(1, 2, figsize=(11, 4.2))
     pt = data.get("path_tracing")
-    for ax, key in zip(axes, ("relmse", "penumbra_relmse")):
+    for ax, (key, region) in zip(axes, _KEYS):
         if pt:
-            x = [p["seconds"] for p in pt["points"]]
-            y = [p[key] for p in pt["points"]]
-            fit = pt["fit"].get(key)
-            lab = "path tracing" + (f" (slope {fit['slope']:.2f})" if fit else "")
-            ax.plot(x, y, "k^--", label=lab, ms=5)
-            for p in pt["points"]:
+            pts = [p for p in pt["points"] if _finite(p.get(key)) and p[key] > 0]
+            fit = pt["fit"].get(key.replace("_unbiased", ""))
+            lab = pt.get("sampler", "path tracing") + " path tracing" + \
+                (f" (relMSE ~ spp^-{fit['alpha']:.2f})" if fit else "")
+            ax.plot([p["seconds"] for p in pts], [p[key] for p in pts], "k^--", label=lab, ms=5)
+            for p in pts:
                 ax.annotate(f"{p['spp']}", (p["seconds"], p[key]), fontsize=6, xytext=(3, 3),
                             textcoords="offset points")
+            field = "relmse" if region == "image" else "penumbra_relmse"
+            need = [get(r, ("equal_time", field, "seconds")) for r in data["variants"] if r["status"] == "ok"]
+            need = [x for x in need if _finite(x)]
+            _pt_model(ax, pt, key, max(need, default=float("nan")))
         dn = data.get("path_tracing_denoised")
         if dn:
-            ax.plot([p["seconds"] for p in dn["points"]], [p[key] for p in dn["points"]], "s-", color="0.45",
+            pts = [p for p in dn["points"] if _finite(p.get(key)) and p[key] > 0]
+            ax.plot([p["seconds"] for p in pts], [p[key] for p in pts], "s-", color="0.45",
                     label="path tracing + OIDN", ms=4)
-        _variant_curves(ax, data, "time_s", key)
+        _variant_curves(ax, data, "time_s", key, mark=(("time_s", "total"), ("metrics", region, "relmse_unbiased")))
+        _noise_floor(ax, data, region)
     _error_axes(fig, axes, path, "seconds (solve + render; path tracing: render)", "error against time")
 
 
@@ -572,147 +695,146 @@ def plot_slivers(data, path):
 
 
 # ----------------------------------------------------------------------------
+# The penumbra inspector's images
+# ----------------------------------------------------------------------------
+
+#: the signed relative difference view spans -DIFF_RANGE to +DIFF_RANGE
+DIFF_RANGE = 0.25
+#: the inspector's pane size (CSS pixels) and its starting magnification
+INSPECTOR_PANE = 240
+INSPECTOR_ZOOM = 3
+
+
+def signed_difference(reference, image, *, span=DIFF_RANGE, eps=0.01):
+    """``(h, w, 3) uint8``: the luminance's signed relative difference ``(test - ref) / (ref + eps)``,
+    clipped to [-span, span], in a diverging colour map (blue darker than the reference, red brighter)."""
+    from matplotlib import colormaps
+
+    from .metrics import luminance
+
+    r, t = luminance(reference), luminance(image)
+    d = np.clip((t - r) / (np.abs(r) + eps) / span, -1, 1)
+    return (colormaps["RdBu_r"](0.5 + 0.5 * d)[..., :3] * 255 + 0.5).astype(np.uint8)
+
+
+def colour_bar(cmap, width=256, height=14):
+    """``(height, width, 3) uint8``: a colour map from left (0) to right (1)."""
+    from matplotlib import colormaps
+
+    row = (colormaps[cmap](np.linspace(0, 1, width))[:, :3] * 255 + 0.5).astype(np.uint8)
+    return np.repeat(row[None], height, axis=0)
+
+
+def mask_outline(mask):
+    """``(h, w, 4) uint8``: the boundary pixels of ``mask`` (h, w) bool in opaque yellow, the rest
+    transparent."""
+    from scipy import ndimage
+
+    edge = mask & ~ndimage.binary_erosion(mask, border_value=0)
+    out = np.zeros(mask.shape + (4,), np.uint8)
+    out[edge] = (255, 220, 0, 255)
+    return out
+
+
+def inspector_view(mask, *, pane=INSPECTOR_PANE, zoom=INSPECTOR_ZOOM):
+    """The starting window of the inspector: the ``pane / zoom`` pixel square holding the most
+    penumbra pixels, ``{"x", "y", "zoom"}`` (its top-left corner in image pixels)."""
+    h, w = mask.shape
+    n = max(1, min(h, w, int(pane // zoom)))
+    ii = np.pad(mask.astype(np.int64).cumsum(0).cumsum(1), ((1, 0), (1, 0)))
+    counts = ii[n:, n:] - ii[:-n, n:] - ii[n:, :-n] + ii[:-n, :-n]
+    y, x = np.unravel_index(int(np.argmax(counts)), counts.shape)
+    return {"x": int(x), "y": int(y), "zoom": zoom}
+
+
+def write_inspector(data, ctx, out):
+    """The inspector's files under ``out``: each variant's signed difference
+    (``variants/NAME/diff.png``), the penumbra outline and the colour bars (``inspector/``);
+    ``-> {"view", "outline", "diff_bar", "flip_bar", "range", "panes"}``."""
+    from radiosity.io import read_exr
+
+    mask = ctx.masks.any_penumbra if ctx.masks.penumbra else np.zeros(ctx.image.shape[:2], bool)
+    write_png(out / "inspector" / "outline.png", mask_outline(mask))
+    write_png(out / "inspector" / "diff_bar.png", colour_bar("RdBu_r"))
+    write_png(out / "inspector" / "flip_bar.png", colour_bar("magma"))
+    panes = []
+    for r in data["variants"]:
+        if r["status"] != "ok" or "exr" not in r.get("files", {}):
+            continue
+        img = read_exr(out / r["files"]["exr"])
+        diff = f"variants/{r['name']}/diff.png"
+        write_png(out / diff, signed_difference(ctx.image, img))
+        panes.append({"name": r["name"], "image": r["files"]["image"], "diff": diff})
+    h, w = ctx.image.shape[:2]
+    return {"view": inspector_view(mask), "outline": "inspector/outline.png", "diff_bar": "inspector/diff_bar.png",
+            "flip_bar": "inspector/flip_bar.png", "range": DIFF_RANGE, "panes": panes, "width": w, "height": h,
+            "pane": INSPECTOR_PANE, "penumbra_pixels": int(mask.sum())}
+
+
+# ----------------------------------------------------------------------------
 # HTML
 # ----------------------------------------------------------------------------
 
-_CSS = """
-body { font-family: system-ui, sans-serif; margin: 1.5em; color: #222; background: #fafafa; }
-h1 { font-size: 1.4em; } h2 { font-size: 1.15em; margin-top: 1.6em; }
-table { border-collapse: collapse; font-size: 0.82em; background: white; }
-th, td { border: 1px solid #ccc; padding: 3px 6px; text-align: right; white-space: nowrap; }
-th { background: #eee; position: sticky; top: 0; } td:first-child, th:first-child { text-align: left; }
-td.best { background: #d6f5d6; font-weight: bold; } tr.failed td { color: #a00; text-align: left; }
-.cards { display: flex; flex-wrap: wrap; gap: 14px; }
-.card { background: white; border: 1px solid #ccc; padding: 8px; width: 1090px; }
-.card h3 { margin: 0 0 4px 0; font-size: 1em; } .card p { margin: 2px 0 6px 0; font-size: 0.85em; color: #555; }
-.row { display: flex; gap: 8px; align-items: flex-start; }
-.swap { position: relative; width: 350px; height: 350px; cursor: pointer; }
-.swap img { position: absolute; left: 0; top: 0; width: 350px; height: 350px; image-rendering: pixelated; }
-.swap .ref { opacity: 0; } .swap.showref .ref { opacity: 1; }
-.swap .tag { position: absolute; left: 4px; bottom: 4px; background: rgba(0,0,0,.6); color: #fff;
-             font-size: 11px; padding: 1px 4px; z-index: 2; }
-.fig img { width: 350px; } .plots img { max-width: 100%; } .small { font-size: 0.8em; color: #555; }
-code { background: #eee; padding: 0 3px; }
-"""
+def _columns(names, headers=None):
+    from .pages import column, metric_column
 
-_JS_HEAD = """
-window.__reportErrors = [];
-window.addEventListener('error', function (e) {
-  var what = e.target && e.target.src ? ('failed to load ' + e.target.src) : (e.message || 'error');
-  window.__reportErrors.push(what);
-  document.documentElement.setAttribute('data-report-errors', window.__reportErrors.length);
-}, true);
-"""
-
-_JS_BODY = """
-document.querySelectorAll('.swap').forEach(function (el) {
-  el.addEventListener('click', function () {
-    el.classList.toggle('showref');
-    var tag = el.querySelector('.tag');
-    if (tag) tag.textContent = el.classList.contains('showref') ? tag.dataset.ref : tag.dataset.test;
-  });
-});
-document.documentElement.setAttribute('data-report-ready', '1');
-"""
+    headers = headers or {}
+    return [column("variant", "the variant's name (a link to its images)")] + [
+        metric_column(n, headers.get(n)) for n in names]
 
 
-def _e(x):
-    return html.escape(str(x))
+def _groups(names):
+    out = [("", 1)]
+    for n in names:
+        g = METRICS[n].group
+        if out[-1][0] == g:
+            out[-1] = (g, out[-1][1] + 1)
+        else:
+            out.append((g, 1))
+    return out
 
 
-def html_page(data):
-    header, rows = table_rows(data["variants"])
-    pt = data.get("path_tracing")
-    parts = ["<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
-             f"<title>{_e(data['scene'])}: meshing comparison</title>",
-             f"<script>{_JS_HEAD}</script><style>{_CSS}</style></head><body>",
-             f"<h1>{_e(data['scene'])}: meshing variants against the path-traced reference</h1>",
-             f"<p class='small'>Reference <code>{_e(Path(data['reference']['path']).name)}</code>: "
-             f"{_e(data['reference']['spp'])} spp, {_e(data['reference']['resolution'])}, scene hash "
-             f"<code>{_e(data['scene_hash'])}</code>; {_e(reference_note(data))}. "
-             f"Shadow masks ({_e(data['masks']['method'])}"
-             f"{'; ' + _e(data['masks']['note']) if data['masks'].get('note') else ''}): "
-             f"{data['masks']['penumbra_pixels']} penumbra and {data['masks']['umbra_pixels']} umbra pixels; "
-             "the mesh drawings show surface "
-             f"<code>{_e(data['masks']['drawn_surface'])}</code>. Best value per column in green (none where "
-             "the best is tied).</p>",
-             "<h2>Verdict</h2><ul id='verdict'>" + "".join(f"<li>{_e(x)}</li>" for x in verdict_lines(data)) + "</ul>",
-             "<h2>Metrics</h2><div style='overflow-x:auto'><table id='metrics'><thead><tr>"]
-    parts += [f"<th>{_e(h)}</th>" for h in header]
-    parts.append("</tr></thead><tbody>")
-    for name, cells, err in rows:
-        if cells is None:
-            parts.append(f"<tr class='failed'><td>{_e(name)}</td><td colspan='{len(header) - 1}'>failed: "
-                         f"{_e(err)}</td></tr>")
-            continue
-        parts.append(f"<tr><td><a href='#v-{_e(name)}'>{_e(name)}</a></td>")
-        parts += [f"<td class='best'>{_e(t)}</td>" if b else f"<td>{_e(t)}</td>" for t, b in cells]
-        parts.append("</tr>")
-    parts.append("</tbody></table></div>")
+def html_page(data, inspector=None):
+    """``report.html``: the verdict and the key table first, then the full table, the findings, the
+    plots, the penumbra inspector and each variant's images (template ``report.html.j2``)."""
+    from .pages import column, render
+
+    un = data.get("uncertainty")
+    _, key_rows = table_rows(data["variants"], KEY_COLUMNS, un)
+    _, full_rows = table_rows(data["variants"], FULL_COLUMNS, un)
     eh, erows = per_emitter_rows(data["variants"])
-    if erows:
-        parts.append("<h3>Per emitter</h3><table><thead><tr>" + "".join(f"<th>{_e(h)}</th>" for h in eh) +
-                     "</tr></thead><tbody>")
-        parts += ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in erows]
-        parts.append("</tbody></table>")
     bh, brows = breakdown_rows(data["variants"])
-    if brows:
-        parts.append(f"<h3>What each part contributes</h3><p class='small'>{_e(BREAKDOWN_NOTE)}</p><table><thead><tr>"
-                     + "".join(f"<th>{_e(h)}</th>" for h in bh) + "</tr></thead><tbody>")
-        parts += ["<tr>" + "".join(f"<td>{_e(c)}</td>" for c in r) + "</tr>" for r in brows]
-        parts.append("</tbody></table>")
-    parts.append("<h2>Plots</h2><div class='plots'>"
-                 "<p><img src='plots/error_vs_time.png' alt='error against time'></p>"
-                 "<p><img src='plots/error_vs_elements.png' alt='error against elements'></p>"
-                 "<p><img src='plots/slivers.png' alt='sliver histograms'></p></div>")
-    parts.append("<h2>Equal element count</h2>")
-    lines = equal_elements_lines(data)
-    parts.append(f"<p>{_e(lines[0])}</p><ul>")
-    parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
-    parts.append("</ul><h2>Equal time</h2>")
-    lines = equal_time_lines(data)
-    parts.append(f"<p>{_e(lines[0])}</p><ul>")
-    parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
-    parts.append("</ul>")
-    lines = equal_time_denoised_lines(data)
-    parts.append(f"<p>{_e(lines[0])}</p><ul>")
-    parts += [f"<li>{_e(x[2:])}</li>" for x in lines[2:]]
-    parts.append("</ul>")
-    if data.get("executor"):
-        parts.append(f"<p class='small'>{_e(executor_line(data))}</p>")
-    if pt:
-        parts.append(f"<p class='small'>Path-tracing kernels compile once in {pt['compile_s']:.2f} s (not counted; "
-                     f"the solver's are compiled by a warm-up solve before the first variant).</p>")
-    parts.append("<h2>Variants</h2><p class='small'>Click an image to switch between the variant and the "
-                 "reference.</p>"
-                 "<div class='cards'>")
+    masks = data["masks"]
+    ref = data["reference"]
+    lists = []
+    for lines in (equal_elements_lines(data), equal_time_lines(data), equal_time_denoised_lines(data)):
+        lists.append({"intro": lines[0], "entries": [x[2:] for x in lines[2:] if x.startswith("- ")]})
+    cards = []
     for r in data["variants"]:
-        parts.append(f"<div class='card' id='v-{_e(r['name'])}'><h3>{_e(r['name'])}</h3>"
-                     f"<p>{_e(r['mesher'])} {_e(json.dumps(r['options']) if r['options'] else '')} "
-                     f"{_e(json.dumps(r['solver']) if r['solver'] else '')} \u2014 {_e(r['description'])}</p>")
-        if r["status"] != "ok":
-            parts.append(f"<pre>{_e(r.get('error'))}</pre></div>")
-            continue
-        f = r["files"]
-        m = r["metrics"]
-        parts.append("<div class='row'>"
-                     f"<div class='swap'><img class='test' src='{_e(f['image'])}' alt='{_e(r['name'])}'>"
-                     "<img class='ref' src='reference.png' alt='reference'>"
-                     f"<span class='tag' data-test='{_e(r['name'])}' data-ref='reference'>{_e(r['name'])}</span></div>"
-                     f"<div class='fig'><img src='{_e(f['flip'])}' alt='FLIP error map'><br>"
-                     f"<span class='small'>HDR-FLIP error map (mean {m['image']['flip']:.4f})</span></div>")
-        if "mesh" in f:
-            parts.append(f"<div class='fig'><img src='{_e(f['mesh'])}' alt='mesh'><br><span class='small'>initial "
-                         f"mesh of {_e(data['masks']['drawn_surface'])} (penumbra blue, umbra red)</span></div>")
-        parts.append("</div></div>")
-    parts.append("</div>")
-    parts.append("<h2>Formulas</h2><ul class='small'>")
-    parts += [f"<li><b>{_e(k)}</b>: {_e(v)}</li>" for k, v in data["formulas"].items()]
-    parts.append("</ul><h2>Settings and versions</h2><pre class='small'>")
-    parts.append(_e(json.dumps({"settings": data["settings"], "versions": data["versions"],
-                                "reference": data["reference"], "masks": data["masks"]}, indent=1)))
-    parts.append(f"</pre><script>{_JS_BODY}</script></body></html>")
-    return "\n".join(parts)
+        opts = " ".join(json.dumps(x) for x in (r["options"], r["solver"]) if x)
+        card = {"name": r["name"], "what": f"{r['mesher']} {opts}".strip(), "description": r["description"],
+                "error": None if r["status"] == "ok" else r.get("error"), "files": r.get("files") or {},
+                "flip_mean": get(r, ("metrics", "image", "flip"))}
+        cards.append(card)
+    pt = data.get("path_tracing")
+    tables = [{"title": "Per emitter", "note": "each emitter cluster's own penumbra and umbra masks, relMSE (raw)",
+               "columns": [column(h) for h in eh], "rows": erows}] if erows else []
+    if brows:
+        tables.append({"title": "What each part contributes", "note": breakdown_note(bh),
+                       "columns": [column(h) for h in bh], "rows": brows})
+    for t in pt_tables(data):
+        tables.append({"title": t["title"], "note": None, "columns": [column(h) for h in t["header"]],
+                       "rows": t["rows"]})
+    return render(
+        "report.html.j2", title=f"{data['scene']}: meshing comparison", data=data, scene=data["scene"],
+        reference_file=Path(ref["path"]).name, reference_note=reference_note(data), masks=masks,
+        verdict=verdict_summary(data), details=verdict_lines(data),
+        key_columns=_columns(KEY_COLUMNS, KEY_HEADERS), key_rows=key_rows,
+        full_columns=_columns(FULL_COLUMNS), full_rows=full_rows, full_groups=_groups(FULL_COLUMNS),
+        tables=tables, lists=lists, executor=executor_line(data) if data.get("executor") else None,
+        compile_s=pt["compile_s"] if pt else None, cards=cards, inspector=inspector,
+        metrics=[METRICS[n] for n in FULL_COLUMNS], formulas=data["formulas"],
+        settings={"settings": data["settings"], "versions": data["versions"], "reference": ref, "masks": masks})
 
 
 def _clean(o):
@@ -744,13 +866,19 @@ def write_report(data, ctx, out_dir):
         with atomic_path(path) as tmp:
             Path(tmp).write_text(make(), encoding="utf-8")
 
+    inspector = {}
+
+    def make_inspector():
+        inspector.update(write_inspector(data, ctx, out))
+
     parts = (("reference.png", lambda: write_png(out / "reference.png", tonemap(ctx.image))),
+             ("inspector", make_inspector),
              ("plots/error_vs_time.png", lambda: plot_error_vs_time(data, out / "plots" / "error_vs_time.png")),
              ("plots/error_vs_elements.png",
               lambda: plot_error_vs_elements(data, out / "plots" / "error_vs_elements.png")),
              ("plots/slivers.png", lambda: plot_slivers(data, out / "plots" / "slivers.png")),
              ("report.md", lambda: text(out / "report.md", lambda: markdown(data))),
-             ("report.html", lambda: text(out / "report.html", lambda: html_page(data))))
+             ("report.html", lambda: text(out / "report.html", lambda: html_page(data, inspector or None))))
     before = dict(failures)
     for name, make in parts:
         try:

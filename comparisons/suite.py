@@ -10,7 +10,6 @@ figure checked against the suite's targets (:data:`TARGETS`).
 
 from __future__ import annotations
 
-import html
 import math
 from pathlib import Path
 
@@ -176,21 +175,23 @@ def markdown(summary, rows):
 
 
 def html_page(summary, rows):
+    """``summary.html``: the verdict, the table (green: the figure meets its target; red: it misses
+    it), each scene's link and description."""
+    from .pages import column, render
+
     header, body = table(rows)
-    e = html.escape
-    trs = "".join("<tr>" + "".join(
-        f"<td class=\"{'bad' if ok is False else 'good' if ok else ''}\">" + (
-            f"<a href=\"{e(cells[0][0])}/report.html\">{e(t)}</a>" if i == 0 else e(t)) + "</td>"
-        for i, (t, ok) in enumerate(cells)) + "</tr>" for cells in body)
-    items = "".join(f"<li>{e(x)}</li>" for x in verdict_lines(summary, rows))
-    descs = "".join(f"<li><b>{e(r['scene'])}</b>: {e(r.get('description') or '')}</li>" for r in rows)
-    return ("<!doctype html><meta charset=\"utf-8\"><title>Scene suite</title><style>body{font-family:sans-serif;"
-            "margin:2em}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:3px 6px;"
-            "text-align:right}td:first-child{text-align:left}.bad{background:#f8d0d0}.good{background:#d8f0d8}"
-            "</style><h1>Scene suite</h1><ul>" + items + "</ul><table><tr>"
-            + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>" + trs + "</table><p>Green: the figure meets "
-            "its target; red: it misses it. Targets: " + e("; ".join(t for t, _ in TARGETS.values())) + "."
-            "</p><ul>" + descs + "</ul>")
+    cells = [[{"text": t, "cls": "bad" if ok is False else "good" if ok else "",
+               "href": f"{row[0][0]}/report.html" if i == 0 else None} for i, (t, ok) in enumerate(row)]
+             for row in body]
+    note = ("Green: the figure meets its target; red: it misses it. Targets: "
+            + "; ".join(t for t, _ in TARGETS.values()) + f"; geometric mean of the equal-element ratio at most "
+            f"{GEOMEAN_TARGET}. Errors are relMSE with the reference's noise removed; biases are relative "
+            "differences of luminance means.")
+    return render("summary.html.j2", title="Scene suite", verdict=verdict_lines(summary, rows), intro=[],
+                  sections=[{"title": None, "columns": [column(h) for h in header], "rows": cells, "note": note,
+                             "plot": None}],
+                  items=[{"label": r["scene"], "href": f"{r['scene']}/report.html",
+                          "text": r.get("description") or ""} for r in rows])
 
 
 def run_suite(scenes, variants, out_dir, *, overwrite=False, log=None, references=None, **compare_kw):

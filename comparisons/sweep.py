@@ -37,7 +37,6 @@ import dataclasses
 import hashlib
 import itertools
 import json
-import math
 import time
 import tomllib
 from pathlib import Path
@@ -45,6 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from radiosity.io import atomic_dir, atomic_path, check_output_folder
+
+from . import registry
 
 #: version of the cached records' layout (part of every key)
 CACHE_LAYOUT = 1
@@ -233,29 +234,12 @@ class Cache:
 # Tasks
 # ----------------------------------------------------------------------------
 
-def _num(x):
-    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) else None
-
-
 def variant_row(rec):
-    """The table's columns of a :func:`comparisons.harness.run_variant` record."""
-    from .report import get
-
-    def g(*p):
-        return _num(get(rec, p))
-
-    return {"status": rec["status"], "error": rec.get("error"),
-            "elements": g("mesh", "elements"), "links": g("mesh", "links"), "rays": g("mesh", "rays"),
-            "initial_elements": g("mesh", "initial_elements"),
-            "slivers_lt10": g("mesh", "slivers", "min_angle_lt_10", "count"),
-            "relmse": g("metrics", "image", "relmse"), "relmse_unbiased": g("metrics", "image", "relmse_unbiased"),
-            "flip": g("metrics", "image", "flip"), "ssim": g("metrics", "image", "ssim"),
-            "penumbra_relmse": g("metrics", "penumbra", "relmse"),
-            "penumbra_relmse_unbiased": g("metrics", "penumbra", "relmse_unbiased"),
-            "penumbra_flip": g("metrics", "penumbra", "flip"), "umbra_relmse": g("metrics", "umbra", "relmse"),
-            "chamfer_px": g("metrics", "boundary", "chamfer_px"), "hd95_px": g("metrics", "boundary", "hd95_px"),
-            "time_s": g("time_s", "total"), "time_mesh_s": g("time_s", "mesh"),
-            "memory_mb": g("memory", "run_increase_mb")}
+    """The table's columns of a :func:`comparisons.harness.run_variant` record: ``status``,
+    ``error`` and every metric of :data:`comparisons.registry.SWEEP_COLUMNS` under its registry name."""
+    row = {"status": rec["status"], "error": rec.get("error")}
+    row.update({name: registry.number(rec, name) for name in registry.SWEEP_COLUMNS})
+    return row
 
 
 def sweep_variant_task(ctx, variant, seed, display, mitsuba_variant):
@@ -276,9 +260,10 @@ def sweep_pt_task(ctx, spp, seed, denoise, mitsuba_variant):
     pts, _ = path_tracing_points(ctx, spp, range(len(spp)), seed=1000 + 7919 * seed,
                                  mitsuba_variant=mitsuba_variant, denoise=denoise)
     return [{"status": "ok", "error": None, "variant": "path-tracing+oidn" if kind == "denoised" else "path-tracing",
-             "options": json.dumps({"denoise": kind == "denoised"}), "spp": p["spp"], "relmse": p["relmse"],
-             "relmse_unbiased": p["relmse_unbiased"], "flip": p["flip"], "penumbra_relmse": p["penumbra_relmse"],
-             "penumbra_relmse_unbiased": p["penumbra_relmse_unbiased"], "time_s": p["seconds"]}
+             "options": json.dumps({"denoise": kind == "denoised"}), "spp": p["spp"], "image_relmse": p["relmse"],
+             "image_relmse_unbiased": p["relmse_unbiased"], "image_flip": p["flip"],
+             "penumbra_relmse": p["penumbra_relmse"], "penumbra_relmse_unbiased": p["penumbra_relmse_unbiased"],
+             "time_total_s": p["seconds"]}
             for kind in ("plain", "denoised") if pts[kind] is not None for p in pts[kind]]
 
 
@@ -286,10 +271,10 @@ def sweep_pt_task(ctx, spp, seed, denoise, mitsuba_variant):
 # The sweep
 # ----------------------------------------------------------------------------
 
-COLUMNS = ["scene", "scene_hash", "variant", "mesher", "options", "solver", "seed", "spp", "status", "error",
-           "elements", "links", "rays", "initial_elements", "slivers_lt10", "relmse", "relmse_unbiased", "flip",
-           "ssim", "penumbra_relmse", "penumbra_relmse_unbiased", "penumbra_flip", "umbra_relmse", "chamfer_px",
-           "hd95_px", "time_s", "time_mesh_s", "memory_mb", "task_wall_s", "cores", "host", "cached", "key"]
+#: the table's columns: what ran, then every metric of the registry's ``SWEEP_COLUMNS`` under its
+#: registry name, then where and how it ran
+COLUMNS = (["scene", "scene_hash", "variant", "mesher", "options", "solver", "seed", "spp", "status", "error"]
+           + list(registry.SWEEP_COLUMNS) + ["task_wall_s", "cores", "host", "cached", "key"])
 
 
 def run_sweep(spec, out_dir, *, executor=None, cache_dir=DEFAULT_CACHE, mitsuba_variant=None, log=None,
@@ -424,8 +409,10 @@ def write_table(rows, out_dir):
 
 
 #: the summary's metrics: (column, header)
-SUMMARY_METRICS = [("penumbra_relmse", "penumbra relMSE"), ("relmse", "relMSE"), ("flip", "HDR-FLIP"),
-                   ("hd95_px", "boundary HD95 px"), ("elements", "elements"), ("time_s", "seconds")]
+SUMMARY_METRICS = [(name, registry.METRICS[name].header + (f" ({registry.METRICS[name].unit})"
+                                                          if registry.METRICS[name].unit else ""))
+                   for name in ("penumbra_relmse_unbiased", "penumbra_relmse", "image_relmse_unbiased", "image_flip",
+                                "boundary_hd95_px", "elements", "time_total_s")]
 
 
 def summarise(rows):
@@ -455,48 +442,81 @@ def summarise(rows):
     return out
 
 
-def _cell(m):
+def _cell(m, name):
+    """A summary cell: mean, and where the seeds differ, the standard deviation and [min, max], in the
+    metric's own format."""
     if not m:
         return "\u2013"
+    fmt = registry.METRICS[name].fmt
+
+    def f(v):
+        return registry.fmt_value(v, fmt)
+
     if m["sd"] == 0 and m["min"] == m["max"]:
-        return f"{m['mean']:.4g}"
-    return f"{m['mean']:.4g} \u00b1 {m['sd']:.2g} [{m['min']:.4g}, {m['max']:.4g}]"
+        return f(m["mean"])
+    return f"{f(m['mean'])} \u00b1 {registry.fmt_value(m['sd'], 'sci' if fmt == 'sci' else fmt)} " \
+           f"[{f(m['min'])}, {f(m['max'])}]"
 
 
 def _label(g):
     return g["variant"] + (f" @ {g['spp']} spp" if g.get("spp") is not None else "")
 
 
-def summary_markdown(spec, groups, computed, cached):
-    lines = [f"# Sweep {spec.name}", "",
-             f"{len(spec.scenes)} scene(s), {len(spec.variants)} variant setting(s), seeds {spec.seeds}"
-             + (f", path tracing at {spec.pt_spp} spp" + (" (plain and OIDN-denoised)" if spec.denoise else "")
-                if spec.pt_spp else "") + f". This run computed {computed} task(s); {cached} came from the cache.",
-             "", "Each cell: mean \u00b1 standard deviation [min, max] over the seeds. The uniform grid and path "
-             "tracing of the same sweep are in the same table; 'vs uniform' is the variant's mean penumbra relMSE "
-             "over the uniform grid's with the same solver settings (below 1 the variant is better).", ""]
+SUMMARY_NOTE = ("Each cell: mean \u00b1 standard deviation [min, max] over the seeds. The uniform grid and path "
+                "tracing of the same sweep are in the same table; 'vs uniform' is the variant's mean penumbra "
+                "relMSE (the reference's noise removed) over the uniform grid's with the same solver settings "
+                "(below 1 the variant is better).")
+
+
+def summary_intro(spec, computed, cached):
+    return (f"{len(spec.scenes)} scene(s), {len(spec.variants)} variant setting(s), seeds {spec.seeds}"
+            + (f", path tracing at {spec.pt_spp} spp" + (" (plain and OIDN-denoised)" if spec.denoise else "")
+               if spec.pt_spp else "") + f". This run computed {computed} task(s); {cached} came from the cache.")
+
+
+def summary_sections(spec, groups):
+    """One section per scene: ``{"title", "columns", "rows", "plot"}``; ``columns`` are
+    :func:`comparisons.pages.column` mappings, ``rows`` lists of cell texts."""
+    from .pages import column, metric_column
+
+    out = []
     for scene in spec.scenes:
         gs = [g for g in groups if g["scene"] == scene.name]
         base = {}
         for g in gs:
-            if g["mesher"] == "uniform" and "penumbra_relmse" in g:
-                base[g["variant"].replace("uniform", "", 1)] = g["penumbra_relmse"]["mean"]
-        lines += [f"## {scene.name}", "", "| variant | seeds | " + " | ".join(h for _, h in SUMMARY_METRICS)
-                  + " | vs uniform |", "|---" * (len(SUMMARY_METRICS) + 3) + "|"]
+            if g["mesher"] == "uniform" and "penumbra_relmse_unbiased" in g:
+                base[g["variant"].replace("uniform", "", 1)] = g["penumbra_relmse_unbiased"]["mean"]
+        cols = ([column("variant", "the variant setting (and path tracing's sample count)"),
+                 column("seeds", "seeds that ran (and how many failed)")]
+                + [metric_column(name) for name, _ in SUMMARY_METRICS]
+                + [metric_column("penumbra_vs_uniform", "vs uniform")])
+        rows = []
         for g in gs:
             if not g["seeds"]:
-                lines.append(f"| {_label(g)} | 0 | failed: {'; '.join(g['errors'])} |"
-                             + " |" * (len(SUMMARY_METRICS)))
+                rows.append([_label(g), "0", "failed: " + "; ".join(g["errors"])] + [""] * len(SUMMARY_METRICS))
                 continue
             ratio = "\u2013"
             suffix = g["variant"].split("[", 1)[1] if "[" in g["variant"] else None
             b = base.get(f"[{suffix}]" if suffix else "")
-            if g["mesher"] not in ("uniform", "path-tracing") and b and "penumbra_relmse" in g:
-                ratio = f"{g['penumbra_relmse']['mean'] / b:.2f}"
+            if g["mesher"] not in ("uniform", "path-tracing") and b and "penumbra_relmse_unbiased" in g:
+                ratio = registry.fmt_value(g["penumbra_relmse_unbiased"]["mean"] / b, "f2")
             fail = f" ({g['failed']} failed)" if g["failed"] else ""
-            lines.append(f"| {_label(g)} | {g['seeds']}{fail} | "
-                         + " | ".join(_cell(g.get(c)) for c, _ in SUMMARY_METRICS) + f" | {ratio} |")
-        lines += ["", f"![{scene.name}](plots/{scene.name}.png)", ""]
+            rows.append([_label(g), f"{g['seeds']}{fail}"] + [_cell(g.get(c), c) for c, _ in SUMMARY_METRICS]
+                        + [ratio])
+        out.append({"title": scene.name, "columns": cols, "rows": rows, "plot": f"plots/{scene.name}.png"})
+    return out
+
+
+def summary_markdown(spec, groups, computed, cached):
+    from .report import _md_text
+
+    lines = [f"# Sweep {spec.name}", "", summary_intro(spec, computed, cached), "", SUMMARY_NOTE, ""]
+    for sec in summary_sections(spec, groups):
+        heads = [c["header"] + (f" ({c['unit']})" if c["unit"] else "") for c in sec["columns"]]
+        lines += [f"## {sec['title']}", "", "| " + " | ".join(heads) + " |",
+                  "|---" * len(sec["columns"]) + "|"]
+        lines += ["| " + " | ".join(_md_text(c) for c in row) + " |" for row in sec["rows"]]
+        lines += ["", f"![{sec['title']}]({sec['plot']})", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -504,13 +524,13 @@ def plot_scene(groups, scene_name, path):
     from .report import _plt, _save, _style
 
     plt = _plt()
-    gs = [g for g in groups if g["scene"] == scene_name and "penumbra_relmse" in g]
+    gs = [g for g in groups if g["scene"] == scene_name and "penumbra_relmse_unbiased" in g]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     n = 0
     for g in gs:
         if g["mesher"] == "path-tracing":
             continue
-        m, t = g["penumbra_relmse"], g.get("time_s")
+        m, t = g["penumbra_relmse_unbiased"], g.get("time_total_s")
         axes[0].errorbar([n], [m["mean"]], yerr=[[m["mean"] - m["min"]], [m["max"] - m["mean"]]], fmt="o",
                          capsize=3, **{"color": _style(n)["color"]})
         if t:
@@ -521,12 +541,12 @@ def plot_scene(groups, scene_name, path):
     names = [g["variant"] for g in gs if g["mesher"] != "path-tracing"]
     axes[0].set_xticks(range(len(names)), names, rotation=60, ha="right", fontsize=7)
     for pt_name, style in (("path-tracing", "k^--"), ("path-tracing+oidn", "ks-")):
-        pts = sorted((g["time_s"]["mean"], g["penumbra_relmse"]["mean"]) for g in gs
-                     if g["variant"] == pt_name and g.get("time_s"))
+        pts = sorted((g["time_total_s"]["mean"], g["penumbra_relmse_unbiased"]["mean"]) for g in gs
+                     if g["variant"] == pt_name and g.get("time_total_s"))
         if pts:
             axes[1].plot(*zip(*pts), style, label=pt_name, ms=5)
     axes[0].set_yscale("log")
-    axes[0].set_ylabel("penumbra relMSE (mean, min to max over seeds)")
+    axes[0].set_ylabel("penumbra relMSE \u2212 var(ref) (mean, min to max over seeds)")
     axes[0].set_title(f"{scene_name}: penumbra relMSE per variant")
     axes[1].set_xscale("log")
     axes[1].set_yscale("log")
@@ -542,8 +562,6 @@ def plot_scene(groups, scene_name, path):
 
 def write_summary(spec, rows, out_dir, *, computed, cached):
     """``summary.md``, ``summary.html``, ``summary.json`` and ``plots/<scene>.png``."""
-    import html
-
     from radiosity.io import write_json
 
     out_dir = Path(out_dir)
@@ -558,38 +576,11 @@ def write_summary(spec, rows, out_dir, *, computed, cached):
                                           "groups": groups})
     with atomic_path(out_dir / "summary.md") as tmp:
         Path(tmp).write_text(md, encoding="utf-8")
-    body = []
-    for line in md.splitlines():  # the Markdown's tables and plots as HTML
-        if line.startswith("# "):
-            body.append(f"<h1>{html.escape(line[2:])}</h1>")
-        elif line.startswith("## "):
-            body.append(f"<h2>{html.escape(line[3:])}</h2>")
-        elif line.startswith("|---"):
-            continue
-        elif line.startswith("| "):
-            cells = [html.escape(c.strip()) for c in line.strip("|").split("|")]
-            tag = "th" if cells and cells[0] == "variant" else "td"
-            body.append("<tr>" + "".join(f"<{tag}>{c}</{tag}>" for c in cells) + "</tr>")
-        elif line.startswith("!["):
-            src = line[line.index("(") + 1:-1]
-            body.append(f"<p><img src='{html.escape(src)}' alt='plot'></p>")
-        elif line:
-            body.append(f"<p>{html.escape(line)}</p>")
-    page, in_table = [], False
-    for b in body:
-        if b.startswith("<tr>") and not in_table:
-            page.append("<table>")
-            in_table = True
-        if not b.startswith("<tr>") and in_table:
-            page.append("</table>")
-            in_table = False
-        page.append(b)
-    if in_table:
-        page.append("</table>")
-    css = ("body{font-family:sans-serif;margin:2em}table{border-collapse:collapse;font-size:13px}"
-           "td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}td:first-child{text-align:left}")
+    from .pages import render
+
+    page = render("summary.html.j2", title=f"Sweep {spec.name}", intro=[summary_intro(spec, computed, cached),
+                                                                      SUMMARY_NOTE],
+                  sections=summary_sections(spec, groups))
     with atomic_path(out_dir / "summary.html") as tmp:
-        Path(tmp).write_text(f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>Sweep "
-                             f"{html.escape(spec.name)}</title><style>{css}</style></head><body>"
-                             + "\n".join(page) + "</body></html>", encoding="utf-8")
+        Path(tmp).write_text(page, encoding="utf-8")
     return files + [out_dir / "summary.md", out_dir / "summary.html", out_dir / "summary.json"]

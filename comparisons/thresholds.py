@@ -8,29 +8,13 @@ from pathlib import Path
 
 from radiosity.io import package_path
 
+from . import registry
 from .variants import VariantError, read_toml
 
 DEFAULT_FILE = package_path("radiosity.comparisons", "thresholds.toml")
 
-#: threshold name -> where its value is in a variant record of :func:`comparisons.harness.run_variant`
-METRICS = {
-    "image_flip": ("metrics", "image", "flip"),
-    "image_relmse": ("metrics", "image", "relmse"),
-    "image_relmse_unbiased": ("metrics", "image", "relmse_unbiased"),
-    "image_ssim": ("metrics", "image", "ssim"),
-    "penumbra_relmse": ("metrics", "penumbra", "relmse"),
-    "penumbra_relmse_unbiased": ("metrics", "penumbra", "relmse_unbiased"),
-    "image_mean_bias": ("metrics", "bias", "image_mean"),
-    "penumbra_flip": ("metrics", "penumbra", "flip"),
-    "umbra_relmse": ("metrics", "umbra", "relmse"),
-    "boundary_hd95_px": ("metrics", "boundary", "hd95_px"),
-    "boundary_chamfer_px": ("metrics", "boundary", "chamfer_px"),
-    "slivers_lt_10": ("mesh", "slivers", "min_angle_lt_10", "count"),
-    "slivers_lt_20": ("mesh", "slivers", "min_angle_lt_20", "count"),
-    "elements": ("mesh", "elements"),
-    "initial_elements": ("mesh", "initial_elements"),
-    "links": ("mesh", "links"),
-}
+#: a threshold's metric: any name of the metric registry (:data:`comparisons.registry.METRICS`)
+METRICS = registry.METRICS
 
 
 @dataclass
@@ -73,11 +57,9 @@ def load_thresholds(path=None):
 
 def check(record, limits):
     """Messages for every limit that ``record`` breaks (empty when all hold)."""
-    from .report import get
-
     out = []
     for lim in limits:
-        v = get(record, METRICS[lim.metric])
+        v, _ = registry.value(record, lim.metric)
         where = f"{record['name']}: {lim.metric}"
         if v is None or (isinstance(v, float) and not math.isfinite(v)):
             out.append(f"{where} has no value (got {v!r})")
@@ -93,8 +75,6 @@ def evaluate(record, limits, *, missing=None):
     """Each limit against ``record``: ``[{"metric", "value", "min", "max", "measured", "passed",
     "message"}]`` (``message``: :func:`check`'s, or None when it holds). ``missing``: why there
     is no record (every limit then fails with that message)."""
-    from .report import get
-
     out = []
     for lim in limits:
         if missing is not None:
@@ -102,7 +82,7 @@ def evaluate(record, limits, *, missing=None):
                         "measured": lim.measured, "passed": False, "message": missing})
             continue
         msgs = check(record, [lim])
-        v = get(record, METRICS[lim.metric])
+        v, _ = registry.value(record, lim.metric)
         out.append({"metric": lim.metric, "value": v if isinstance(v, (int, float)) else None, "min": lim.min,
                     "max": lim.max, "measured": lim.measured, "passed": not msgs,
                     "message": "; ".join(msgs) or None})

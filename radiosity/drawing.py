@@ -51,7 +51,7 @@ DEFAULT_SIZE = 800
 # The drawing: polylines in the surface's 2D frame
 # ----------------------------------------------------------------------------
 
-def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
+def surface_drawing(scene, mesh_result, surface_index, *, clusters=None, label=None):
     """The polylines of one surface's mesh figure, in the surface's 2D frame.
 
     Parameters
@@ -62,6 +62,8 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
     surface_index : int
     clusters : list of tuple of int, optional
         Emitter clusters (default :func:`radiosity.shadows.cluster_emitters`).
+    label : str, optional
+        What the title calls the mesh (a comparison's variant name; default the mesher's name).
 
     Returns
     -------
@@ -109,7 +111,7 @@ def surface_drawing(scene, mesh_result, surface_index, *, clusters=None):
     outline = surf.outer_2d()
     mesher = mesh_result.stats.mesher
     angle = "-" if min_angle is None else f"{min_angle:.1f}\u00b0"
-    title = [f"{surf.name} \u2014 {mesher}",
+    title = [f"{surf.name} \u2014 {label or mesher}",
              f"{len(ids)} element{'s' if len(ids) != 1 else ''}, smallest angle {angle}"
              + (f", {len(culled)} line{'s' if len(culled) != 1 else ''} culled (orange)" if culled else "")]
     return {
@@ -141,7 +143,9 @@ def worth_drawing(drawing):
 # ----------------------------------------------------------------------------
 
 def _font_scale(size_px):
-    return max(1, int(round(size_px / 400)))
+    """The title font's pixel scale: the 5x7 font at least 14 px tall, legible where a report shows a
+    drawing at two thirds of its size."""
+    return max(2, int(round(size_px / 260)))
 
 
 def layout(drawing, size_px=DEFAULT_SIZE):
