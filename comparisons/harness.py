@@ -21,6 +21,7 @@ import numpy as np
 from scipy.ndimage import binary_dilation
 
 from . import metrics as M
+from . import registry
 from .masks import shadow_masks
 from .pathtracing import (  # noqa: F401 - the harness's API
     DEFAULT_PT_SPP,
@@ -311,6 +312,9 @@ def _curve_point(bf_eps, stats, metrics):
 def at_equal_elements(records, *, key="penumbra_relmse_unbiased"):
     """Each variant's ``key`` against the uniform grid's at the same number of elements.
 
+    ``key`` is a metric of the registry (:data:`comparisons.registry.METRICS`) that the error curve's
+    points also hold under its name: ``penumbra_relmse_unbiased`` (the default) or ``penumbra_relmse``.
+
     The baseline is the ``uniform`` variant with the same solver settings but bf_eps (the same
     visibility and reconstruction; else the plain one); its error curve over bf_eps is
     interpolated in log-log at the variant's element count. Sets ``rec["vs_uniform"]`` =
@@ -336,19 +340,11 @@ def at_equal_elements(records, *, key="penumbra_relmse_unbiased"):
         lx = math.log(n)
         j = int(np.clip(np.searchsorted(x, lx), 1, len(x) - 1))
         val = math.exp(y[j - 1] + (y[j] - y[j - 1]) * (lx - x[j - 1]) / max(x[j] - x[j - 1], 1e-12))
-        own = get_metric(r, key)
+        own = registry.number(r, key)
+        own = float("nan") if own is None else own
         r["vs_uniform"] = {"baseline": u["name"], "elements": n, "uniform": val,
                            "ratio": own / val if val > 0 else float("nan"),
                            "inside": bool(x[0] <= lx <= x[-1])}
-
-
-def get_metric(rec, key):
-    """A variant's ``key``: ``relmse``, ``relmse_unbiased``, or either prefixed ``penumbra_`` or ``umbra_``."""
-    where, name = "image", key
-    for region in ("penumbra", "umbra"):
-        if key.startswith(region + "_"):
-            where, name = region, key[len(region) + 1:]
-    return (rec["metrics"].get(where) or {}).get(name, float("nan"))
 
 
 def _draw_mesh(ctx, mesh, path, label=None):

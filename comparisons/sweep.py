@@ -580,7 +580,7 @@ def write_summary(spec, rows, out_dir, *, computed, cached):
 
     page = render("summary.html.j2", title=f"Sweep {spec.name}", intro=[summary_intro(spec, computed, cached),
                                                                       SUMMARY_NOTE],
-                  sections=summary_sections(spec, groups))
+                  sections=summary_sections(spec, groups), verdict=[], items=[])
     with atomic_path(out_dir / "summary.html") as tmp:
         Path(tmp).write_text(page, encoding="utf-8")
     return files + [out_dir / "summary.md", out_dir / "summary.html", out_dir / "summary.json"]

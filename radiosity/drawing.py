@@ -145,7 +145,7 @@ def worth_drawing(drawing):
 def _font_scale(size_px):
     """The title font's pixel scale: the 5x7 font at least 14 px tall, legible where a report shows a
     drawing at two thirds of its size."""
-    return max(2, int(round(size_px / 260)))
+    return max(2, int(round(size_px / 180)))
 
 
 def layout(drawing, size_px=DEFAULT_SIZE):

@@ -77,16 +77,18 @@ def test_a_rerun_with_nothing_changed_computes_nothing(tmp_path, capsys):
     assert g["uniform[bf_eps=0.01]"]["seeds"] == 3
     pen = g["uniform[bf_eps=0.01]"]["penumbra_relmse"]
     assert pen["min"] <= pen["mean"] <= pen["max"] and pen["sd"] >= 0
-    assert (out / "summary.md").read_text().count("uniform[bf_eps=") >= 2
+    assert (out / "summary.md").read_text().count("uniform\\[bf") >= 2  # Markdown-escaped brackets
+    assert (out / "summary.html").read_text().count("uniform[bf_eps=") >= 2
     assert (out / "plots" / "triangle-occluder.png").stat().st_size > 1000
 
 
 def test_summary_statistics_over_seeds():
     rows = [{"scene": "s", "variant": "v", "mesher": "m", "spp": None, "status": "ok", "error": None,
-             "penumbra_relmse": x, "relmse": 2 * x, "flip": None, "hd95_px": None, "elements": 10.0, "time_s": 1.0}
+             "penumbra_relmse": x, "image_relmse": 2 * x, "image_flip": None, "boundary_hd95_px": None,
+             "elements": 10.0, "time_total_s": 1.0}
             for x in (1.0, 2.0, 3.0)]
     rows.append(dict(rows[0], status="failed", error="boom", penumbra_relmse=None))
     (g,) = summarise(rows)
     assert g["seeds"] == 3 and g["failed"] == 1 and g["errors"] == ["boom"]
     assert g["penumbra_relmse"] == {"mean": 2.0, "sd": 1.0, "min": 1.0, "max": 3.0}
-    assert "flip" not in g
+    assert "image_flip" not in g
