@@ -521,7 +521,7 @@ def summary_markdown(spec, groups, computed, cached):
 
 
 def plot_scene(groups, scene_name, path):
-    from .report import _plt, _save, _style
+    from .plots import _plt, _save, _style
 
     plt = _plt()
     gs = [g for g in groups if g["scene"] == scene_name and "penumbra_relmse_unbiased" in g]

@@ -7,13 +7,14 @@ scene and cannot be represented is an error naming the file, the element and the
 is dropped without a note.
 
 Mitsuba XML: ``rectangle``, ``cube``, ``obj`` and ``ply`` shapes with ``to_world`` transforms;
-``diffuse`` BSDFs (``twosided`` gives each polygon a back-facing twin); ``area`` emitters; the
+``diffuse`` BSDFs (``twosided``, with one BSDF or a front and a back, gives each polygon a
+back-facing twin); ``area`` emitters; the
 ``perspective`` sensor and its film. Files written by :func:`radiosity.mitsuba_scene.export_xml`
 come back with the same scene hash (their ids carry the names, their PLY files the contours).
 
 OBJ: faces are polygons (n-gons kept whole); ``usemtl`` picks the MTL material, whose ``Kd`` is
-the reflectance and ``Ke`` the radiance. An OBJ has no camera: one is placed looking along +z at
-the middle of the scene's bounds (edit ``[camera]`` in the written TOML).
+the reflectance and ``Ke`` the radiance. An OBJ has no camera: :func:`default_camera` places one
+where it sees the most front-facing surface (edit ``[camera]`` in the written TOML).
 """
 
 from __future__ import annotations
@@ -52,6 +53,8 @@ _IGNORED_PROPS = {"near_clip", "far_clip", "pixel_format", "component_format", "
                   "sample_border", "high_quality_edges", "shutter_open", "shutter_close",
                   "focus_distance"}  # a pinhole camera: the focus distance does not change its image
 _ID = re.compile(r"^[sm]\d{5} (.+)$", re.S)
+#: the id of an exported two-sided BSDF: the back surface's index and exact name
+_BACK_ID = re.compile(r"^b\d{5} (.+)$", re.S)
 #: OBJ statements the solver has no use for (texture coordinates, normals, smoothing groups...)
 _OBJ_IGNORED = {"vt", "vn", "vp", "s", "mg", "lod", "usemap", "maplib", "shadow_obj", "trace_obj"}
 _MTL_USED = {"newmtl", "kd", "ke"}
@@ -229,16 +232,81 @@ def read_mtl(path, data):
     return mats, notes
 
 
-def default_camera(points):
-    """A camera looking along +z at the middle of the points' bounds, all of them in view."""
-    lo, hi = points.min(axis=0), points.max(axis=0)
+def _fmt3(v):
+    return "(" + ", ".join(f"{x:.3g}" for x in v) + ")"
+
+
+def _first_hits(origin, dirs, tris):
+    """For rays from ``origin`` (3,) along ``dirs`` (k, 3): the index of the first triangle of
+    ``tris`` (m, 3, 3) each hits, -1 for none (Moller-Trumbore, in chunks of triangles)."""
+    best_t = np.full(len(dirs), np.inf)
+    best = np.full(len(dirs), -1)
+    for s0 in range(0, len(tris), 2048):
+        t3 = tris[s0:s0 + 2048]
+        e1, e2 = t3[:, 1] - t3[:, 0], t3[:, 2] - t3[:, 0]
+        p = np.cross(dirs[:, None, :], e2[None])
+        det = (p * e1[None]).sum(-1)
+        ok = np.abs(det) > 1e-12
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        s = origin[None, None, :] - t3[None, :, 0]
+        u = (s * p).sum(-1) * inv
+        q = np.cross(s, e1[None])
+        v = (dirs[:, None, :] * q).sum(-1) * inv
+        t = (q * e2[None]).sum(-1) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
+        t = np.where(hit, t, np.inf)
+        j = np.argmin(t, axis=1)
+        tj = t[np.arange(len(dirs)), j]
+        closer = tj < best_t
+        best_t[closer], best[closer] = tj[closer], s0 + j[closer]
+    return best
+
+
+def default_camera(polygons):
+    """A camera for a file that has none (an OBJ): of eight candidates, four looking at the scene
+    from outside along +-x and +-z and four inside its bounds looking across them, the one whose
+    view rays (32 x 32) hit the most front-facing surface; all points in view from outside.
+    ``polygons``: list of (n, 3) vertex arrays, each counter-clockwise seen from its front."""
+    pts = np.concatenate(polygons)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
     c = 0.5 * (lo + hi)
-    half = 0.5 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1e-9)
     fov = 40.0
-    d = 1.15 * half / math.tan(math.radians(fov / 2))
-    origin = [float(c[0]), float(c[1]), float(lo[2]) - d]
-    return {"origin": origin, "target": [float(x) for x in c], "up": [0.0, 1.0, 0.0], "fov": fov,
-            "resolution": [512, 512]}
+    tris, normals = [], []
+    for poly in polygons:
+        n = np.cross(poly - poly.mean(0), np.roll(poly, -1, 0) - poly.mean(0)).sum(0)
+        if np.linalg.norm(n) == 0:
+            continue
+        for k in range(1, len(poly) - 1):
+            tris.append((poly[0], poly[k], poly[k + 1]))
+            normals.append(n / np.linalg.norm(n))
+    tris, normals = np.asarray(tris, float).reshape(-1, 3, 3), np.asarray(normals, float).reshape(-1, 3)
+    g = np.tan(math.radians(fov / 2)) * np.linspace(-0.95, 0.95, 32)
+    cands = []
+    for axis, sign in ((2, 1.0), (2, -1.0), (0, 1.0), (0, -1.0)):
+        look = np.zeros(3)
+        look[axis] = sign  # the direction the camera looks along
+        side = [k for k in (0, 2) if k != axis][0]
+        half = 0.5 * max(float(hi[side] - lo[side]), float(hi[1] - lo[1]), 1e-9)
+        d = 1.15 * half / math.tan(math.radians(fov / 2))
+        outside = c.copy()
+        outside[axis] = (lo[axis] if sign > 0 else hi[axis]) - sign * d
+        inside = c.copy()
+        inside[axis] = c[axis] - sign * 0.45 * (hi[axis] - lo[axis])
+        cands += [(outside, look), (inside, look)]
+    best, best_score = None, -1
+    for origin, look in cands:
+        right = np.cross(look, [0.0, 1.0, 0.0])
+        dirs = look[None, None] + g[None, :, None] * right[None, None] + g[::-1, None, None] * np.array([0, 1.0, 0])
+        dirs = dirs.reshape(-1, 3)
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        hit = _first_hits(origin, dirs, tris) if len(tris) else np.full(len(dirs), -1)
+        ok = hit >= 0
+        score = int(((normals[hit[ok]] * dirs[ok]).sum(1) < 0).sum())
+        if score > best_score:
+            best, best_score = (origin, look), score
+    origin, _ = best
+    return {"origin": [float(x) for x in origin], "target": [float(x) for x in c], "up": [0.0, 1.0, 0.0],
+            "fov": fov, "resolution": [512, 512]}
 
 
 def _obj_scene(path, allow_outside):
@@ -268,9 +336,11 @@ def _obj_scene(path, allow_outside):
             materials[m] = mats[m]
     if "default" in mats and None in used:
         raise SceneError(path, "material 'default'", "defined in the library and also needed for faces with no usemtl")
-    pts = np.concatenate([p for _, _, p in polys])
-    notes.append(f"{path.name}: an OBJ has no camera: looking along +z at the middle of its bounds")
-    return {"description": f"Imported from {path.name}.", "camera": default_camera(pts), "materials": materials,
+    camera = default_camera([p for _, _, p in polys])
+    notes.append(f"{path.name}: an OBJ has no camera: one placed at {_fmt3(camera['origin'])} looking at "
+                 f"{_fmt3(camera['target'])}, the view of the eight tried that sees the most front-facing surface "
+                 "(edit [camera] in the written scene file)")
+    return {"description": f"Imported from {path.name}.", "camera": camera, "materials": materials,
             "polygon": [{"name": n, "material": m if m is not None else "default", "vertices": p.tolist()}
                         for n, m, p in polys]}, notes
 
@@ -310,7 +380,7 @@ class _XmlImport:
     def __init__(self, path, allow_outside):
         self.path, self.allow_outside = path, allow_outside
         self.notes, self.defaults = [], {}
-        self.bsdfs = {}  # id -> (reflectance, twosided)
+        self.bsdfs = {}  # id -> (reflectance, back: None or (back id, back reflectance, back name))
         self.emitters = {}  # id -> radiance of a top-level area emitter
 
     def fail(self, el, problem):
@@ -370,7 +440,8 @@ class _XmlImport:
                 ident = el.get("id")
                 if ident is None:
                     self.fail(el, "a top-level BSDF needs an id")
-                self.bsdfs[ident] = self.bsdf(el)
+                _, refl, back = self.bsdf(el)
+                self.bsdfs[ident] = (refl, back)
                 order.append(ident)
             elif el.tag == "sensor":
                 if camera is not None:
@@ -422,12 +493,16 @@ class _XmlImport:
         zero = (0.0, 0.0, 0.0)
         used = {}  # bsdf id -> radiances in the order of first use
         refl = {}
-        for _, (bid, r), radiance, _, twosided in shapes:
+        for _, (bid, r), radiance, _, back in shapes:
             refl[bid] = r
             rs = used.setdefault(bid, [])
-            for rad in [tuple(radiance)] + ([zero] if twosided else []):
-                if rad not in rs:
-                    rs.append(rad)
+            if tuple(radiance) not in rs:
+                rs.append(tuple(radiance))
+            if back is not None:  # the back of a two-sided BSDF does not emit
+                bb = back[0] or bid
+                refl.setdefault(bb, back[1])
+                if zero not in used.setdefault(bb, []):
+                    used[bb].append(zero)
         names, materials = {}, {}
         for bid in order + [b for b in used if b not in order]:
             m = _ID.match(bid)
@@ -444,13 +519,14 @@ class _XmlImport:
                 if any(rad):
                     materials[name]["radiance"] = list(rad)
         polys = []
-        for name, (bid, _), radiance, loops, twosided in shapes:
+        for name, (bid, _), radiance, loops, back in shapes:
             mname = names[bid, tuple(radiance)]
             for k, (outer, holes) in enumerate(loops):
                 pname = name if len(loops) == 1 else f"{name}.{k}"
                 sides = [(pname, mname, outer, holes)]
-                if twosided:
-                    sides.append((f"{pname}.back", names[bid, zero], outer[::-1], [h[::-1] for h in holes]))
+                if back is not None:
+                    bname = back[2] if back[2] is not None and len(loops) == 1 else f"{pname}.back"
+                    sides.append((bname, names[back[0] or bid, zero], outer[::-1], [h[::-1] for h in holes]))
                 for pn, mn, o, hs in sides:
                     p = {"name": pn, "material": mn, "vertices": o.tolist()}
                     if hs:
@@ -484,14 +560,38 @@ class _XmlImport:
         self.fail(el, f"a colour must be <rgb>, <float> or a constant <spectrum>, not <{el.tag}>")
 
     def bsdf(self, el):
-        """``(reflectance, twosided)`` of a diffuse or two-sided diffuse BSDF."""
+        """``(front id or None, reflectance, back)`` of a diffuse or two-sided diffuse BSDF.
+
+        ``back`` is None for a one-sided BSDF; for a two-sided one ``(back id or None, back
+        reflectance, back surface name or None)``: Mitsuba's ``twosided`` holds one BSDF (the same on
+        both sides) or two (front, back), nested or as ``<ref>``s to BSDFs defined before; the back's
+        id is None when it is the front's BSDF, and its surface name is read from the two-sided BSDF's
+        own id when :func:`radiosity.mitsuba_scene.export_xml` wrote it (``b00012 NAME``)."""
         t = el.get("type")
         if t == "twosided":
-            inner = [c for c in el if c.tag == "bsdf"]
-            if len(inner) != 1 or any(c.tag != "bsdf" for c in el):
-                self.fail(el, "a two-sided BSDF is read with exactly one nested BSDF (the same on both sides)")
-            refl, _ = self.bsdf(inner[0])
-            return refl, True
+            inner = []
+            for c in el:
+                if c.tag == "bsdf":
+                    _, r, back = self.bsdf(c)
+                    if back is not None:
+                        self.fail(c, "a two-sided BSDF inside a two-sided BSDF")
+                    inner.append((None, r))
+                elif c.tag == "ref":
+                    bid = self.attr(c, "id")
+                    if bid not in self.bsdfs:
+                        self.fail(c, f"refers to {bid!r}, which is no BSDF defined before it")
+                    if self.bsdfs[bid][1] is not None:
+                        self.fail(c, f"refers to {bid!r}, a two-sided BSDF, inside a two-sided BSDF")
+                    inner.append((bid, self.bsdfs[bid][0]))
+                else:
+                    self.fail(c, f"<{c.tag}> in a two-sided BSDF is not read (one or two BSDFs)")
+            if len(inner) not in (1, 2):
+                self.fail(el, f"a two-sided BSDF holds one BSDF (both sides) or two (front, back), not {len(inner)}")
+            m = _BACK_ID.match(el.get("id") or "")
+            (fid, refl), (bid, brefl) = inner[0], inner[-1]
+            if len(inner) == 2 and bid is None:
+                self.fail(el, "the back of a two-sided BSDF is read as a <ref> to a BSDF defined before it")
+            return fid, refl, (None if len(inner) == 1 else bid, brefl, m.group(1) if m else None)
         if t != "diffuse":
             self.fail(el, f"BSDF {t!r} is not supported: the solver's surfaces are diffuse")
         refl = [0.5, 0.5, 0.5]  # Mitsuba's default
@@ -501,7 +601,7 @@ class _XmlImport:
             else:
                 self.fail(c, f"property {c.get('name')!r} of a diffuse BSDF is not read (a texture is not "
                              "supported: give an <rgb>)")
-        return refl, False
+        return None, refl, None
 
     def transform(self, el):
         M = np.eye(4)
@@ -611,8 +711,9 @@ class _XmlImport:
             if c.tag == "transform" and n == "to_world":
                 M = self.transform(c)
             elif c.tag == "bsdf":
-                refl, two = self.bsdf(c)
-                bsdf = (f"{name}.bsdf" if c.get("id") is None else c.get("id"), refl, two)
+                fid, refl, back = self.bsdf(c)
+                own = c.get("id") if c.get("id") is not None and not _BACK_ID.match(c.get("id")) else None
+                bsdf = (fid or own or f"{name}.bsdf", refl, back)
             elif c.tag == "ref":
                 bid = self.attr(c, "id")
                 if bid in self.emitters:
@@ -634,8 +735,8 @@ class _XmlImport:
             else:
                 self.fail(c, f"shape property {n or c.tag!r} is not read")
         if bsdf is None:
-            bsdf = ("default", [0.5, 0.5, 0.5], False)
-            self.bsdfs.setdefault("default", ([0.5, 0.5, 0.5], False))
+            bsdf = ("default", [0.5, 0.5, 0.5], None)
+            self.bsdfs.setdefault("default", ([0.5, 0.5, 0.5], None))
             self.notes.append(f"shape {name!r}: no BSDF, so Mitsuba's default (diffuse 0.5)")
         if t == "rectangle":
             loops = [(np.array([[-1.0, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]]), [])]
@@ -665,8 +766,8 @@ class _XmlImport:
             loops = [(tr(o), [tr(h) for h in hs]) for o, hs in loops]
         if flip:
             loops = [(o[::-1], [h[::-1] for h in hs]) for o, hs in loops]
-        bid, refl, two = bsdf
-        return name, (bid, refl), radiance, loops, two
+        bid, refl, back = bsdf
+        return name, (bid, refl), radiance, loops, back
 
     def mesh(self, el, t, filename):
         f, data = _read_near(self.path, filename, self.allow_outside, f"mesh file {filename!r}", MAX_MESH_BYTES)

@@ -140,13 +140,19 @@ def diffuse(mi, rgb):
 
 
 def two_sided(scene):
-    """The two-sided surfaces that path tracing renders as one mesh: ``{front: back}`` of the pairs
-    of :meth:`radiosity.scene.Scene.twins` neither of which emits (an emitter shines from its front
-    alone, so an emitting pair stays two meshes)."""
+    """The two-sided surfaces that path tracing renders as one mesh with Mitsuba's ``twosided``
+    BSDF: ``{front: back}`` of the pairs of :meth:`radiosity.scene.Scene.twins` of which at most one
+    emits, the emitting one as the front (Mitsuba's area emitter shines from the front alone, as the
+    solver's does). Two coincident one-sided meshes would z-fight. A pair that emits on both sides
+    stays two meshes."""
     out = {}
     for i, j in scene.twins():
-        if not (scene.material_of(scene.surfaces[i]).emissive or scene.material_of(scene.surfaces[j]).emissive):
-            out[i] = j
+        ei, ej = (scene.material_of(scene.surfaces[k]).emissive for k in (i, j))
+        if ei and ej:
+            continue
+        if ej:
+            i, j = j, i
+        out[i] = j
     return out
 
 
@@ -238,7 +244,8 @@ def shape_id(index, name):
 
 
 def xml_id(kind, index, name):
-    """The id of an exported shape (``kind`` ``"s"``) or BSDF (``"m"``): unique by its index, the
+    """The id of an exported shape (``kind`` ``"s"``), BSDF (``"m"``) or two-sided BSDF naming a back
+    surface (``"b"``): unique by its index, the
     exact name after a space (Mitsuba takes any string as an id; XML attributes escape it)."""
     return f"{kind}{index:05d} {name}"
 
@@ -286,13 +293,17 @@ def export_xml(scene, path, *, spp=256):
              '        </film>',
              '    </sensor>']
     # ids carry the exact names after an index that keeps them unique (radiosity.importer reads
-    # them back); a material is one diffuse BSDF, its radiance an area emitter on each shape
+    # them back); a material is one diffuse BSDF, its radiance an area emitter on each shape; a
+    # two-sided surface is one shape whose two-sided BSDF's id names its back
     mat_ids = {}
     for k, (mname, m) in enumerate(scene.materials.items()):
         mat_ids[mname] = xml_id("m", k, mname)
         lines.append(f'    <bsdf type="diffuse" id={quoteattr(mat_ids[mname])}><rgb name="reflectance" '
                      f'value="{vec(m.reflectance)}"/></bsdf>')
+    back = two_sided(scene)  # one mesh with a two-sided BSDF (whose id names the back surface)
     for i, s in enumerate(scene.surfaces):
+        if i in back.values():
+            continue
         m = scene.material_of(s)
         fname = f"{shape_id(i, s.name)}.ply"
         v, f = s.loop_triangles()
@@ -300,8 +311,14 @@ def export_xml(scene, path, *, spp=256):
         rel = os.path.relpath(mesh_dir / fname, path.parent)
         lines += [f'    <shape type="ply" id={quoteattr(xml_id("s", i, s.name))}>',
                   f'        <string name="filename" value={quoteattr(rel)}/>',
-                  '        <boolean name="face_normals" value="true"/>',
-                  f'        <ref id={quoteattr(mat_ids[s.material])}/>']
+                  '        <boolean name="face_normals" value="true"/>']
+        if i in back:
+            b = scene.surfaces[back[i]]
+            refs = [mat_ids[s.material]] + ([mat_ids[b.material]] if b.material != s.material else [])
+            lines.append(f'        <bsdf type="twosided" id={quoteattr(xml_id("b", back[i], b.name))}>'
+                         + "".join(f"<ref id={quoteattr(r)}/>" for r in refs) + "</bsdf>")
+        else:
+            lines.append(f'        <ref id={quoteattr(mat_ids[s.material])}/>')
         if m.emissive:
             lines.append(f'        <emitter type="area"><rgb name="radiance" value="{vec(m.radiance)}"/></emitter>')
         lines.append("    </shape>")

@@ -169,6 +169,46 @@ def test_an_obj_with_its_mtl_imports_as_polygons_with_kd_and_ke(tmp_path):
     assert s.camera.target[2] == pytest.approx(1.0)
 
 
+def _box_obj(open_front):
+    """A Cornell-like box of side 2 (walls facing in), a light under its ceiling; open at +z or not."""
+    v = [(-1, 0, -1), (1, 0, -1), (1, 0, 1), (-1, 0, 1), (-1, 2, -1), (1, 2, -1), (1, 2, 1), (-1, 2, 1),
+         (-0.3, 1.99, -0.3), (0.3, 1.99, -0.3), (0.3, 1.99, 0.3), (-0.3, 1.99, 0.3)]
+    faces = {"floor": (1, 2, 3, 4), "ceiling": (5, 6, 7, 8), "back": (1, 2, 6, 5), "left": (1, 5, 8, 4),
+             "right": (2, 3, 7, 6), "light": (9, 10, 11, 12)}
+    if not open_front:
+        faces["front"] = (4, 8, 7, 3)
+    lines = ["mtllib box.mtl"] + [f"v {x} {y} {z}" for x, y, z in v]
+    for name, f in faces.items():
+        p = np.array([v[k - 1] for k in f], float)
+        if np.cross(p[1] - p[0], p[2] - p[0]) @ ([0, 1, 0] - p.mean(0)) < 0:  # wind it to face the middle
+            f = f[::-1]
+        lines += [f"o {name}", f"usemtl {'lamp' if name == 'light' else 'white'}", "f " + " ".join(map(str, f))]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("open_front", [True, False])
+def test_an_obj_gets_a_camera_that_sees_its_inside(tmp_path, open_front):
+    """An OBJ has no camera: the one placed sees the inside of a box open at its front from in front
+    of it (not from behind its back wall, where the image is black), and a closed box from inside.
+    The walls face in (a box's inside), which the path-traced image shows lit."""
+    from radiosity.references.render import render_passes
+
+    (tmp_path / "box.obj").write_text(_box_obj(open_front))
+    (tmp_path / "box.mtl").write_text("newmtl white\nKd 0.7 0.7 0.7\nnewmtl lamp\nKd 0.5 0.5 0.5\nKe 10 10 10\n")
+    data, _ = import_scene(tmp_path / "box.obj")
+    s = parse_scene(data, tmp_path / "box.obj")
+    for srf in s.surfaces:  # every wall faces the middle of the box
+        assert float(srf.normal @ (np.array([0, 1.0, 0]) - srf.outer.mean(axis=0))) > 0, srf.name
+    o = np.asarray(s.camera.origin)
+    if open_front:
+        assert o[2] > 0.5 and s.camera.target[2] < o[2]  # at the opening or before it, looking in
+    else:
+        assert np.all(np.abs(o - [0, 1, 0]) < 1)  # inside
+    img, _, _, _ = render_passes(s, spp=8, passes=2, resolution=(32, 32), progress=False, sampler="independent")
+    lit = img.mean(axis=-1) > 0.02
+    assert lit.mean() > 0.5  # mostly lit walls, not the black back of one
+
+
 def test_an_obj_statement_it_cannot_read_is_an_error_with_its_line(tmp_path):
     (tmp_path / "a.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 0 1\ncurv 0 1 1 2\nf 1 2 3\n")
     with pytest.raises(SceneError, match=r"line 4.*'curv'"):
