@@ -16,6 +16,13 @@ runs out of time, or is killed. Prints one row per size (element links and clust
 directed; bytes per stored link, everything the links hold included) and the fitted exponent of
 links (and of time) against polygons over the sizes that finished.
 
+``--random``: the randomized rooms of :mod:`radiosity.scenes.rooms` (boxes of random footprints,
+heights and rotations, on a grid or scattered, in a fixed or a growing room, one or several lights:
+:func:`radiosity.scenes.rooms.layout_of_seed`), at each of ``--polygons`` over ``--seeds``; one
+row per run and, per size, the worst case over the seeds (time, peak memory, links, bytes per
+link), with the exponent of the worst links against polygons. A run that fails (a named
+refusal, a crash, the time limit) is the worst case of its size.
+
 ``--studio``: a small studio lit by two ceiling lights (14 polygons: six walls, two lights, a
 bed of five faces and a table top), solved with each mesher of ``--meshers`` at default settings
 in its own process: time, elements, links and peak memory (the discontinuity meshers' many
@@ -157,6 +164,88 @@ def one(n, mesher, clustering="auto", layout="dense"):
     print(json.dumps(row), flush=True)
 
 
+def one_random(n, seed, mesher):
+    """Run one randomized room; prints one JSON line."""
+    from radiosity.limits import SizeError
+    from radiosity.pipeline import run
+    from radiosity.scene import parse_scene
+    from radiosity.scenes.rooms import boxes_room
+    from radiosity.stats import MemoryMeter
+
+    meter = MemoryMeter()
+    t0 = time.perf_counter()
+    data = boxes_room(n, seed)
+    scene = parse_scene(data, f"room-{n}-seed{seed}.toml")
+    row = {"boxes": n, "seed": seed, "layout": data["description"], "polygons": len(scene.surfaces)}
+    try:
+        r = run(scene, mesher, progress=False)
+    except (SizeError, MemoryError) as e:
+        row.update(status=f"refused: {type(e).__name__}", reason=str(e)[:300],
+                   total_s=round(time.perf_counter() - t0, 1), peak_mb=round(meter.stats().run_peak_rss_mb))
+        print(json.dumps(row), flush=True)
+        return
+    st = r.stats
+    stored = (st.solve.links + st.solve.cluster_links) // 2
+    row.update(status="ok", elements=st.solve.elements, links=st.solve.links, cluster_links=st.solve.cluster_links,
+               bytes_per_link=round(st.solve.link_bytes / max(stored, 1)), total_s=round(time.perf_counter() - t0, 1),
+               display_s=round(st.time_s.reconstruct, 1), peak_mb=round(meter.stats().run_peak_rss_mb))
+    print(json.dumps(row), flush=True)
+
+
+def random_benchmark(args):
+    """``--random``: every size over every seed, each run in its own process under the time limit
+    and, with ``--memory-limit-gb``, an address-space limit."""
+    import resource
+
+    def limit():
+        if args.memory_limit_gb:
+            b = int(args.memory_limit_gb * 2**30)
+            resource.setrlimit(resource.RLIMIT_AS, (b, b))
+
+    print(f"{'polygons':>8} {'seed':>4} {'elements':>9} {'links':>10} {'cluster':>9} {'B/link':>6} {'time s':>7} "
+          f"{'display s':>9} {'peak MB':>8}  layout / status")
+    worst = []
+    for target in (int(x) for x in args.polygons.split(",")):
+        n = max(1, round((target - 7) / 5))
+        rows = []
+        for seed in (int(x) for x in args.seeds.split(",")):
+            cmd = [sys.executable, __file__, "--one-random", str(n), "--seed", str(seed), "--mesher", args.mesher]
+            t0 = time.perf_counter()
+            try:
+                p = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, preexec_fn=limit)
+                lines = [ln for ln in p.stdout.splitlines() if ln.startswith("{")]
+                row = json.loads(lines[-1]) if lines else {
+                    "boxes": n, "seed": seed, "polygons": None,
+                    "status": f"failed (exit {p.returncode}): {p.stderr.strip()[-300:]}"}
+            except subprocess.TimeoutExpired:
+                row = {"boxes": n, "seed": seed, "polygons": None, "status": f"over {args.timeout:.0f} s",
+                       "total_s": round(time.perf_counter() - t0, 1)}
+            rows.append(row)
+            print(f"{row.get('polygons') or '':>8} {seed:>4} {row.get('elements', ''):>9} {row.get('links', ''):>10} "
+                  f"{row.get('cluster_links', ''):>9} {row.get('bytes_per_link', ''):>6} {row.get('total_s', ''):>7} "
+                  f"{row.get('display_s', ''):>9} {row.get('peak_mb', ''):>8}  {row.get('layout', '')} "
+                  f"{row['status']}", flush=True)
+        ok = [r for r in rows if r["status"] == "ok"]
+        w = {"target": target, "boxes": n, "runs": len(rows), "failed": len(rows) - len(ok)}
+        if ok:
+            w.update(polygons=max(r["polygons"] for r in ok), time_s=max(r["total_s"] for r in ok),
+                     peak_mb=max(r["peak_mb"] for r in ok), links=max(r["links"] + r["cluster_links"] for r in ok),
+                     bytes_per_link=max(r["bytes_per_link"] for r in ok))
+        worst.append(w)
+    print("\nworst case per size over the seeds (a failed run makes its size fail):")
+    print(f"{'polygons':>8} {'runs':>4} {'failed':>6} {'time s':>7} {'peak MB':>8} {'links':>10} {'B/link':>6}")
+    for w in worst:
+        print(f"{w.get('polygons', w['target']):>8} {w['runs']:>4} {w['failed']:>6} {w.get('time_s', ''):>7} "
+              f"{w.get('peak_mb', ''):>8} {w.get('links', ''):>10} {w.get('bytes_per_link', ''):>6}")
+    full = [w for w in worst if "links" in w]
+    if len(full) >= 2:
+        e = fit([w["polygons"] for w in full], [w["links"] for w in full])
+        print(f"links (both kinds, worst) ~ polygons^{e:.2f}")
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump({"worst": worst}, f, indent=1)
+
+
 def fit(x, y):
     """Slope of log y over log x."""
     return float(np.polyfit(np.log(x), np.log(y), 1)[0])
@@ -165,7 +254,7 @@ def fit(x, y):
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--boxes", default="4,16,32,64,128,256")
-    ap.add_argument("--mesher", default="uniform")
+    ap.add_argument("--mesher", default=None, help="default: uniform; with --random the default mesher")
     ap.add_argument("--timeout", type=float, default=300.0)
     ap.add_argument("--clustering", default="auto", choices=("auto", "on", "off"))
     ap.add_argument("--layout", default="dense", choices=("dense", "spread"),
@@ -173,11 +262,27 @@ def main():
     ap.add_argument("--json", default=None)
     ap.add_argument("--studio", action="store_true", help="the studio with each of --meshers")
     ap.add_argument("--meshers", default="exact-dm,approx-dm-quality")
+    ap.add_argument("--random", action="store_true", help="the randomized rooms, worst case over --seeds")
+    ap.add_argument("--polygons", default="1500,10000", help="with --random: the sizes, in polygons")
+    ap.add_argument("--seeds", default="0,1,2,3,4", help="with --random: the layout seeds")
+    ap.add_argument("--memory-limit-gb", type=float, default=None, help="with --random: each run's address space")
+    ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
+    ap.add_argument("--one-random", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--one-studio", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.mesher is None:
+        from radiosity.meshers import DEFAULT_MESHER
+
+        args.mesher = DEFAULT_MESHER if (args.random or args.one_random is not None) else "uniform"
     if args.one is not None:
         one(args.one, args.mesher, args.clustering, args.layout)
+        return
+    if args.one_random is not None:
+        one_random(args.one_random, args.seed, args.mesher)
+        return
+    if args.random:
+        random_benchmark(args)
         return
     if args.one_studio is not None:
         one_studio(args.one_studio)

@@ -47,7 +47,7 @@ import scipy.sparse as sp
 
 from . import geometry as geo
 from .collocation import node_radii
-from .limits import facing
+from .limits import check_gather, facing
 from .shafts import median_split
 
 #: a cluster has at most this many roots at the bottom of the tree
@@ -67,6 +67,13 @@ AUTO_ROOTS = 100
 UNKNOWN_VISIBILITY = 0.5
 #: bytes per cluster link as stored (the two endpoints and the visible fraction)
 LINK_BYTES = 8 + 8 + 8
+#: the last gather evaluates a cluster link at each receiving member's descendants down to those
+#: whose radius is at most this fraction of their distance from the source's centre (or to the
+#: leaves), and pushes their irradiance to the leaves below: the light of a far cluster is smooth
+#: at that scale (the point source's irradiance changes by about twice this fraction across such a
+#: node), and the rows a link needs are bounded by its geometry, not by how finely the receiver is
+#: refined
+LEAF_FRACTION = 0.05
 
 
 @dataclass
@@ -429,9 +436,9 @@ class Clusters:
         the receiver's centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so
         the source vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)``
         (CSC, column ``d K + k`` for axis ``d`` of link ``k``) holds, per receiving row (a member
-        node, or each leaf under it when ``per_leaf``) and link, the direction from the source's
-        centre times the receiver's cosine over the squared distance; ``t`` ``(K,)`` the links'
-        visibility."""
+        node, or with ``per_leaf`` its descendants down to :data:`LEAF_FRACTION`: :meth:`_descend`)
+        and link, the direction from the source's centre times the receiver's cosine over the
+        squared distance; ``t`` ``(K,)`` the links' visibility."""
         h = self.h
         N0 = h.n
         src = np.concatenate([a, b])
@@ -446,21 +453,11 @@ class Clusters:
         Y0 = (h.area[:N0] * exposure[:N0] / math.pi)[:, None] * h.normal[:N0]
         # each receiver member (or each leaf under it) from the source's centre: its own
         # direction, distance and cosine (the light of a far cluster varies across a large receiver)
+        check_gather(int(self.power(rcv, np.ones(self.h.n)).sum()), K)  # the members, before they are listed
         rr, mr = self.members(rcv)
         if per_leaf:
-            leaves = h.leaves
-            rows, anc = h.ancestors(leaves)
-            order = np.argsort(anc, kind="stable")
-            rows = rows[order]
-            below = np.bincount(anc, minlength=N0)  # per node, its leaves: rows[first : first + below]
-            first = np.cumsum(below) - below
-            cnt = below[mr]
-            rr = np.repeat(rr, cnt)
-            lr = rows[np.repeat(first[mr] - (np.cumsum(cnt) - cnt), cnt) + np.arange(int(cnt.sum()))]
-            mr = leaves[lr]
-            R = len(leaves)
-        else:
-            lr, R = mr, N0  # rows of the member nodes, pushed to their leaves by operator()
+            rr, mr = self._descend(rr, mr, c_src)
+        lr, R = mr, N0  # rows of nodes, pushed to the leaves below by operator()
         u = h.centroid[mr]
         u -= c_src[rr]
         l2 = np.maximum(np.einsum("mk,mk->m", u, u), 1e-300)
@@ -474,6 +471,25 @@ class Clusters:
         indptr = np.concatenate([[0], (np.cumsum(cnt)[None, :] + E * np.arange(3)[:, None]).ravel()]).astype(it)
         P = sp.csc_matrix((u.T.ravel(), np.tile(lr.astype(it), 3), indptr), shape=(R, 3 * K))
         return N0, F, Y0, P, np.concatenate([vis, vis])
+
+    def _descend(self, rr, mr, c_src):
+        """Replace each ``(link, receiving node)`` pair by the pairs of the node's descendants down
+        to those of radius at most :data:`LEAF_FRACTION` times their distance from the link's
+        source centre ``c_src[link]``, or to the leaves: a cut of each node's subtree, so that every
+        leaf below has exactly one row per link."""
+        h = self.h
+        done_r, done_m = [], []
+        while len(mr):
+            d = np.linalg.norm(h.centroid[mr] - c_src[rr], axis=1)
+            deeper = (h.n_children[mr] > 0) & (node_radii(h, mr) > LEAF_FRACTION * d)
+            done_r.append(rr[~deeper])
+            done_m.append(mr[~deeper])
+            check_gather(sum(map(len, done_m)) + int(h.n_children[mr[deeper]].sum()), int(rr.max(initial=0)) + 1)
+            rep, kid = h.children(mr[deeper])
+            rr, mr = rr[deeper][rep], kid
+        rr, mr = np.concatenate(done_r), np.concatenate(done_m)
+        order = np.argsort(rr, kind="stable")  # grouped by link, as the columns need
+        return rr[order], mr[order]
 
     def _terms(self, exposure, per_leaf):
         """The gather's terms of the current links, as blocks of :meth:`_block`.
@@ -518,9 +534,10 @@ class Clusters:
         hierarchy's leaves (in the order of ``h.leaves``) from node radiosities ``x (N, 3)``; with
         the matrices' total size in bytes.
 
-        ``per_leaf``: every leaf under a receiving member takes its own direction, distance and
-        cosine (the last gather and the display); else the member's centroid stands for its
-        leaves, which take its irradiance (the solves before the last, as the push does). The
+        ``per_leaf``: a receiving member's descendants small against their distance from the
+        source (:data:`LEAF_FRACTION`) take their own direction, distance and cosine, pushed to
+        the leaves below (the last gather and the display); else the member's centroid stands for
+        its leaves, which take its irradiance (the solves before the last, as the push does). The
         link terms (:meth:`_terms`) are kept while the links stay, so refinement elsewhere only
         rebuilds the push."""
         h = self.h
@@ -537,17 +554,14 @@ class Clusters:
             return out
 
         mats = [m for _, F, _, P, _ in blocks for m in (F, P)]
-        if per_leaf:
-            apply = through
-        else:
-            leaves = h.leaves
-            rows, anc = h.ancestors(leaves)
-            keep = anc < R
-            push = sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], anc[keep])), shape=(len(leaves), R))
-            mats.append(push)
+        leaves = h.leaves
+        rows, anc = h.ancestors(leaves)
+        keep = anc < R
+        push = sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], anc[keep])), shape=(len(leaves), R))
+        mats.append(push)
 
-            def apply(x):
-                return push @ through(x)
+        def apply(x):
+            return push @ through(x)
 
         nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats)
         nbytes += sum(t.nbytes + Y0.nbytes for _, _, Y0, _, t in blocks)

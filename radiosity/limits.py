@@ -82,6 +82,23 @@ def check_initial_links(scene, n_links, n_roots, clustered=False):
                         f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available ({how})")
 
 
+#: memory per (link, receiving node) pair of the cluster links' gather while its terms are built
+#: (the pair's indices, direction, distance and cosine, and its three matrix entries)
+BYTES_PER_GATHER_PAIR = 160
+
+
+def check_gather(pairs, links):
+    """Raise :class:`SizeError` when the cluster links' gather terms, ``pairs`` (link, receiving
+    node) pairs over ``links`` links, would not fit in available memory: said with the figure
+    before the terms are built, not as an allocation failure inside them."""
+    need = pairs * BYTES_PER_GATHER_PAIR
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise SizeError(f"the gather of {links:,} cluster links reaches {pairs:,} receiving elements, which need "
+                        f"about {need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available (raise bf_eps, or merge "
+                        "small polygons)")
+
+
 def lighting_problem(scene):
     """Why nothing in ``scene`` can be lit, or None: no emitter has another surface strictly in front
     of it that faces it back (the test of :func:`facing`, on the surfaces' convex pieces; an

@@ -150,3 +150,60 @@ def test_clustering_leaves_the_vega_room_as_it_was(scene):
         if area[k] >= 0.01 * total:
             assert d < 0.01, k
         assert d < 2 * spread, k
+
+
+def _far_cluster_over_a_large_receiver(depth):
+    """Eight small squares (a cluster) 6 apart from one square of side 4 facing them, subdivided
+    ``depth`` times: ``(hierarchy, clusters with the one link, the receiver's leaves)``."""
+    from radiosity.hierarchy import Hierarchy
+
+    rng = np.random.default_rng(5)
+    small = squares(rng.uniform(-0.3, 0.3, (8, 3)), rng.normal(size=(8, 3)) * 0.3 + [1, 0, 0], 0.2)
+    big = squares(np.array([[6.0, 0, 0]]), np.array([[-1.0, 0.2, 0]]), 4.0)
+    h = Hierarchy()
+    h.add(np.concatenate([small.verts[:8, :4], big.verts[:1, :4]]), np.arange(9))
+    cl = Clusters(h, np.arange(8))
+    level = np.array([8])
+    for _ in range(depth):
+        h.subdivide(level)
+        _, level = h.children(level)
+    cl.links = ClusterLinks(a=np.array([endpoint(0)]), b=np.array([8]), vis=np.ones(1))
+    return h, cl, level
+
+
+def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receivers_refinement():
+    """The last gather evaluates a far cluster's light at the receiver's descendants down to a
+    radius of LEAF_FRACTION of their distance, then pushes it to the leaves: the link's rows stop
+    growing once the receiver is refined past that (4,096 leaves take the rows of 1,024), and each
+    leaf's irradiance stays within 5 % of the point source evaluated at the leaf itself (measured
+    at most 4.2 %, 1.1 % on average, 0.04 % in total over the receiver)."""
+    rows = {}
+    for depth in (5, 6):
+        h, cl, leaves = _far_cluster_over_a_large_receiver(depth)
+        apply, _ = cl.operator(np.ones(h.n))
+        got = apply(np.ones((h.n, 3)))[np.searchsorted(h.leaves, leaves), 0]
+        (blk,) = cl._terms(np.ones(h.n), True)
+        rows[depth] = blk[3].nnz // 3
+        S = sum(h.area[m] * h.normal[m] / math.pi for m in range(8)
+                if h.normal[m] @ (h.centroid[8] - h.centroid[m]) > 0)
+        u = h.centroid[leaves] - cl.tree.center[0]
+        d2 = (u * u).sum(1)
+        uu = u / np.sqrt(d2)[:, None]
+        ref = np.maximum(0, uu @ S) * np.maximum(0, -(h.normal[leaves] * uu).sum(1)) / d2
+        rel = np.abs(got / ref - 1)
+        assert rel.max() < 0.05 and rel.mean() < 0.015, (depth, rel.max(), rel.mean())
+        assert abs(got @ h.area[leaves] / (ref @ h.area[leaves]) - 1) < 1e-3
+    assert rows[6] == rows[5] < 1024
+
+
+def test_a_gather_that_would_not_fit_is_a_named_error_before_it_is_built(monkeypatch):
+    """With less memory available than the link's terms need, the gather refuses with the figure
+    (a SizeError, which the command line prints as a named error), before allocating them."""
+    import pytest
+
+    from radiosity import limits
+
+    h, cl, _ = _far_cluster_over_a_large_receiver(5)
+    monkeypatch.setattr(limits, "available_memory", lambda: 4096)
+    with pytest.raises(limits.SizeError, match=r"cluster links reaches .* receiving elements, which need about"):
+        cl.operator(np.ones(h.n))
