@@ -21,9 +21,12 @@ irradiance of a leaf ``y`` under ``Y`` (centroid ``p_y``, normal ``n_y``) is ::
 with ``u_y`` the unit vector from ``c_X`` to ``p_y`` (``S_X . u`` is the source's radiant
 intensity toward ``u`` while its members face that way; ``e``: a member's exposed fraction;
 ``V``: the link's visible fraction, by shadow rays between points sampled on both endpoints'
-members in proportion to area times cosine toward the other). Every receiving leaf takes its own
-direction, distance and cosine; the source is a point, so the error falls as the source's radius
-over the distance (``tests/test_clusters.py`` measures it).
+members in proportion to area times cosine toward the other). In the last gather every receiving
+node down to a radius of :data:`LEAF_FRACTION` of its distance takes its own direction, distance
+and cosine, and gives its irradiance to the leaves below; the source is a point, so the error falls
+as the source's radius over the distance (``tests/test_clusters.py`` measures it). A link is a few
+numbers: the gather evaluates it on the fly in a compiled loop (:func:`_gather`), so its memory does
+not depend on how many elements lie under its endpoints.
 
 A link is admissible only when its endpoints are well separated (their centres farther apart
 than :data:`SEPARATION` times the sum of their radii). It is accepted when it is admissible and
@@ -40,14 +43,17 @@ clusters: the solver's element links take it from there, as without clustering.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 
 from . import geometry as geo
 from .collocation import node_radii
-from .limits import check_gather, facing
+from .limits import facing
 from .shafts import median_split
 
 #: a cluster has at most this many roots at the bottom of the tree
@@ -139,11 +145,6 @@ def build_tree(h, roots, leaf_size=LEAF_SIZE) -> ClusterTree:
     return ClusterTree(members, start, end, left, right, center, radius, area)
 
 
-def _index_type(nnz):
-    """The index type of a sparse matrix with ``nnz`` entries."""
-    return np.int32 if nnz < 2**31 - 1 else np.int64
-
-
 def endpoint(c):
     """Endpoint code of clusters ``c``."""
     return -1 - np.asarray(c)
@@ -202,8 +203,7 @@ class Clusters:
         self.h = h
         self.tree = build_tree(h, roots)
         self.links = ClusterLinks()
-        self._leaf_terms = None  # _terms(per_leaf=True): (key, exposure, [block])
-        self._blocks, self._blocks_version = [], None  # _terms(per_leaf=False)
+        self._radius, self._radius_n = np.zeros(0), 0  # the nodes' radii, for the gather
         self._fans = None  # (h.n, geometry.fan_table of the nodes), for sample()
 
     # -- endpoints ------------------------------------------------------------------------------
@@ -421,151 +421,121 @@ class Clusters:
         return np.concatenate(outs_a), np.concatenate(outs_b)
 
     # -- the gather -----------------------------------------------------------------------------
-    def _by_link(self, rep, node, K):
-        """A 0/1 sparse matrix with one row per link (``K``; CSR, ``(K, N0)``) from ``(rep, node)``
-        pairs grouped by link (as :meth:`members` returns them)."""
-        cnt = np.bincount(rep, minlength=K)
-        it = _index_type(len(node))
-        indptr = np.concatenate([[0], np.cumsum(cnt)]).astype(it)
-        return sp.csr_matrix((np.ones(len(node)), node.astype(it), indptr), shape=(K, self.h.n))
-
-    def _block(self, a, b, vis, exposure, per_leaf):
-        """The gather's terms of links ``(a, b)`` with visibility ``vis``: ``(N0, F, Y0, P, t)``.
-
-        ``F`` ``(K, N0)`` marks, per directed link (``K = 2 len(a)``), the source members that face
-        the receiver's centre; ``Y0`` ``(N0, 3)`` is each node's area x exposure x normal / pi, so
-        the source vector of link ``k`` is ``sum_m F[k, m] Y0[m] (x) x[m]``; ``P`` ``(R, 3K)``
-        (CSC, column ``d K + k`` for axis ``d`` of link ``k``) holds, per receiving row (a member
-        node, or with ``per_leaf`` its descendants down to :data:`LEAF_FRACTION`: :meth:`_descend`)
-        and link, the direction from the source's centre times the receiver's cosine over the
-        squared distance; ``t`` ``(K,)`` the links' visibility."""
-        h = self.h
-        N0 = h.n
-        src = np.concatenate([a, b])
-        rcv = np.concatenate([b, a])
-        K = len(src)
-        c_src, c_rcv = self.centers(src), self.centers(rcv)
-        # the source as a vector: the sum of its members' area x exposure x normal / pi over those
-        # facing the receiver's centre (its radiant intensity toward u is S . u, radiosity-weighted)
-        rs, ms = self.members(src)
-        front = np.einsum("mk,mk->m", h.normal[ms], c_rcv[rs] - h.centroid[ms]) > 0
-        F = self._by_link(rs[front], ms[front], K)
-        Y0 = (h.area[:N0] * exposure[:N0] / math.pi)[:, None] * h.normal[:N0]
-        # each receiver member (or each leaf under it) from the source's centre: its own
-        # direction, distance and cosine (the light of a far cluster varies across a large receiver)
-        check_gather(int(self.power(rcv, np.ones(self.h.n)).sum()), K)  # the members, before they are listed
-        rr, mr = self.members(rcv)
-        if per_leaf:
-            rr, mr = self._descend(rr, mr, c_src)
-        lr, R = mr, N0  # rows of nodes, pushed to the leaves below by operator()
-        u = h.centroid[mr]
-        u -= c_src[rr]
-        l2 = np.maximum(np.einsum("mk,mk->m", u, u), 1e-300)
-        inv = 1.0 / np.sqrt(l2)
-        cos = np.maximum(0.0, -np.einsum("mk,mk->m", h.normal[mr], u) * inv)
-        u *= (cos * inv / l2)[:, None]  # the unit direction times the cosine over the squared distance
-        # CSC with a column per (axis, link), column d K + k: the pairs come grouped by link
-        E = len(rr)
-        it = _index_type(3 * E)
-        cnt = np.bincount(rr, minlength=K)
-        indptr = np.concatenate([[0], (np.cumsum(cnt)[None, :] + E * np.arange(3)[:, None]).ravel()]).astype(it)
-        P = sp.csc_matrix((u.T.ravel(), np.tile(lr.astype(it), 3), indptr), shape=(R, 3 * K))
-        return N0, F, Y0, P, np.concatenate([vis, vis])
-
-    def _descend(self, rr, mr, c_src):
-        """Replace each ``(link, receiving node)`` pair by the pairs of the node's descendants down
-        to those of radius at most :data:`LEAF_FRACTION` times their distance from the link's
-        source centre ``c_src[link]``, or to the leaves: a cut of each node's subtree, so that every
-        leaf below has exactly one row per link."""
-        h = self.h
-        done_r, done_m = [], []
-        while len(mr):
-            d = np.linalg.norm(h.centroid[mr] - c_src[rr], axis=1)
-            deeper = (h.n_children[mr] > 0) & (node_radii(h, mr) > LEAF_FRACTION * d)
-            done_r.append(rr[~deeper])
-            done_m.append(mr[~deeper])
-            check_gather(sum(map(len, done_m)) + int(h.n_children[mr[deeper]].sum()), int(rr.max(initial=0)) + 1)
-            rep, kid = h.children(mr[deeper])
-            rr, mr = rr[deeper][rep], kid
-        rr, mr = np.concatenate(done_r), np.concatenate(done_m)
-        order = np.argsort(rr, kind="stable")  # grouped by link, as the columns need
-        return rr[order], mr[order]
-
-    def _terms(self, exposure, per_leaf):
-        """The gather's terms of the current links, as blocks of :meth:`_block`.
-
-        With ``per_leaf``, one block, cached by the links' version and the hierarchy's size.
-        Without, one block per batch of links added; a block stays while its links' nodes keep
-        their exposure, the links removed since (multigridding) taking a visibility of zero in
-        it, so refinement only builds the terms of the links it adds."""
-        lk = self.links
-        if per_leaf:
-            key = (lk.version, self.h.n)
-            c = self._leaf_terms
-            if c is None or c[0] != key or not np.array_equal(c[1], exposure[: len(c[1])]):
-                self._leaf_terms = c = (key, np.array(exposure[: self.h.n]),
-                                        [self._block(lk.a, lk.b, lk.vis, exposure, True)])
-            return c[2]
-        if self._blocks_version == lk.version:
-            if all(np.array_equal(e, exposure[: len(e)]) for _, e, _, _ in self._blocks):
-                return [blk for _, _, _, blk in self._blocks]
-        kept, covered = [], np.zeros(len(lk), bool)
-        for born, exp, vis, (N0, F, Y0, P, _) in self._blocks:
-            if not np.array_equal(exp, exposure[: len(exp)]):
-                continue
-            at = np.minimum(np.searchsorted(born, lk.born), len(born) - 1)
-            here = born[at] == lk.born
-            if not here.any():
-                continue
-            covered |= here
-            alive = np.zeros(len(born), bool)
-            alive[at[here]] = True
-            v = vis * alive
-            kept.append((born, exp, vis, (N0, F, Y0, P, np.concatenate([v, v]))))
-        new = ~covered
-        if new.any():
-            kept.append((lk.born[new], np.array(exposure[: self.h.n]), lk.vis[new],
-                         self._block(lk.a[new], lk.b[new], lk.vis[new], exposure, False)))
-        self._blocks, self._blocks_version = kept, lk.version
-        return [blk for _, _, _, blk in kept]
+    def _gather_args(self, exposure, per_leaf):
+        """The arrays :func:`_gather` reads: the directed links, the tree, the nodes' geometry."""
+        h, t, lk = self.h, self.tree, self.links
+        N = h.n
+        if self._radius_n != N:  # the nodes' radii, extended as the hierarchy grows
+            old = self._radius
+            self._radius = np.concatenate([old, node_radii(h, np.arange(len(old), N))])
+            self._radius_n = N
+        coef = h.area[:N] * np.asarray(exposure, dtype=float)[:N] / math.pi
+        return (np.concatenate([lk.a, lk.b]), np.concatenate([lk.b, lk.a]), np.concatenate([lk.vis, lk.vis]),
+                t.members, t.start, t.end, t.center, h.centroid[:N], h.normal[:N], coef, self._radius,
+                h.n_children[:N], h.first_child[:N], LEAF_FRACTION if per_leaf else 0.0)
 
     def operator(self, exposure, per_leaf=True):
         """The cluster links' part of the gather: ``f(x) -> (L, 3)``, the irradiance at the
         hierarchy's leaves (in the order of ``h.leaves``) from node radiosities ``x (N, 3)``; with
-        the matrices' total size in bytes.
+        the bytes it holds.
 
-        ``per_leaf``: a receiving member's descendants small against their distance from the
-        source (:data:`LEAF_FRACTION`) take their own direction, distance and cosine, pushed to
-        the leaves below (the last gather and the display); else the member's centroid stands for
-        its leaves, which take its irradiance (the solves before the last, as the push does). The
-        link terms (:meth:`_terms`) are kept while the links stay, so refinement elsewhere only
-        rebuilds the push."""
+        Each link is evaluated on the fly by a compiled loop (:func:`_gather`), so its memory is the
+        links' own arrays and one irradiance per node, whatever the scene's layout. ``per_leaf``: a
+        receiving member's descendants small against their distance from the source
+        (:data:`LEAF_FRACTION`) take their own direction, distance and cosine (the last gather and
+        the display); else the member's centroid stands for its descendants (the solves before the
+        last). Either way each node's irradiance goes to the leaves below it (the push)."""
         h = self.h
-        blocks = self._terms(np.asarray(exposure, dtype=float), per_leaf)
-        R = max(P.shape[0] for _, _, _, P, _ in blocks)
-
-        def through(x):
-            x = np.asarray(x, dtype=float)
-            out = np.zeros((R, x.shape[1]))
-            for N0, F, Y0, P, t in blocks:
-                Y = (Y0[:, :, None] * x[:N0, None, :]).reshape(N0, -1)
-                S = (F @ Y).reshape(len(t), 3, -1) * t[:, None, None]  # per link: axis x channel
-                out[: P.shape[0]] += P @ S.transpose(1, 0, 2).reshape(3 * len(t), -1)
-            return out
-
-        mats = [m for _, F, _, P, _ in blocks for m in (F, P)]
+        args = self._gather_args(exposure, per_leaf)
         leaves = h.leaves
         rows, anc = h.ancestors(leaves)
-        keep = anc < R
-        push = sp.csr_matrix((np.ones(int(keep.sum())), (rows[keep], anc[keep])), shape=(len(leaves), R))
-        mats.append(push)
+        push = sp.csr_matrix((np.ones(len(rows)), (rows, anc)), shape=(len(leaves), h.n))
+        K = len(args[0])
+        bounds = np.linspace(0, K, GATHER_CHUNKS + 1).astype(np.int64)
 
         def apply(x):
-            return push @ through(x)
+            x = np.ascontiguousarray(x, dtype=float)
+            outs = [np.zeros((h.n, x.shape[1])) for _ in range(GATHER_CHUNKS)]
 
-        nbytes = sum(m.data.nbytes + m.indices.nbytes + m.indptr.nbytes for m in mats)
-        nbytes += sum(t.nbytes + Y0.nbytes for _, _, Y0, _, t in blocks)
+            def run(c):
+                _gather(*args, x, bounds[c], bounds[c + 1], outs[c])
+
+            with ThreadPoolExecutor(max_workers=min(GATHER_CHUNKS, len(os.sched_getaffinity(0)))) as pool:
+                list(pool.map(run, range(GATHER_CHUNKS)))
+            return push @ sum(outs)  # chunks summed in their order: the same result on any machine
+
+        nbytes = sum(a.nbytes for a in args if isinstance(a, np.ndarray))
+        nbytes += push.data.nbytes + push.indices.nbytes + push.indptr.nbytes
         return apply, nbytes
+
+    def gather_rows(self, exposure, per_leaf=True):
+        """How many (directed link, receiving node) pairs one gather evaluates."""
+        args = self._gather_args(exposure, per_leaf)
+        x = np.zeros((self.h.n, 1))
+        return int(_gather(*args, x, 0, len(args[0]), np.zeros((self.h.n, 1))))
+
+
+#: the gather's links go in this many chunks, each with its own output, run on threads
+GATHER_CHUNKS = 4
+
+
+@njit(nogil=True, cache=True)
+def _gather(src, rcv, vis, members, start, end, center, centroid, normal, coef, radius, n_children, first_child,
+            fraction, x, k0, k1, out):  # pragma: no cover - compiled
+    """The irradiance of directed links ``k0 .. k1`` at their receiving nodes, added to ``out``
+    ``(N, ch)``; returns the pairs evaluated.
+
+    From source ``X`` (centre ``c_X``) the link's vector is ``S = sum coef_m n_m x_m`` over the
+    members facing the receiver's centre; each receiving node ``y`` (a member, or with ``fraction``
+    its descendants down to a radius of ``fraction`` times their distance from ``c_X``) takes
+    ``vis (S . u) max(0, -n_y . u) / |u|^3``, ``u = p_y - c_X`` (the module's formula)."""
+    ch = x.shape[1]
+    S = np.zeros((3, ch))
+    stack = np.empty(4096, np.int64)
+    rows = 0
+    for k in range(k0, k1):
+        v = vis[k]
+        if v == 0.0:
+            continue
+        a, b = src[k], rcv[k]
+        ca = center[-1 - a] if a < 0 else centroid[a]
+        cb = center[-1 - b] if b < 0 else centroid[b]
+        S[:] = 0.0
+        lo, hi = (start[-1 - a], end[-1 - a]) if a < 0 else (0, 1)
+        for q in range(lo, hi):
+            m = members[q] if a < 0 else a
+            f = normal[m, 0] * (cb[0] - centroid[m, 0]) + normal[m, 1] * (cb[1] - centroid[m, 1]) \
+                + normal[m, 2] * (cb[2] - centroid[m, 2])
+            if f > 0.0:
+                for d in range(3):
+                    w = coef[m] * normal[m, d]
+                    for c in range(ch):
+                        S[d, c] += w * x[m, c]
+        lo, hi = (start[-1 - b], end[-1 - b]) if b < 0 else (0, 1)
+        for q in range(lo, hi):
+            top = 0
+            stack[0] = members[q] if b < 0 else b
+            top = 1
+            while top > 0:
+                top -= 1
+                y = stack[top]
+                u0, u1, u2 = centroid[y, 0] - ca[0], centroid[y, 1] - ca[1], centroid[y, 2] - ca[2]
+                d2 = max(u0 * u0 + u1 * u1 + u2 * u2, 1e-300)
+                dist = math.sqrt(d2)
+                nc = n_children[y]
+                if fraction > 0.0 and nc > 0 and radius[y] > fraction * dist and top + nc <= len(stack):
+                    for j in range(nc):
+                        stack[top] = first_child[y] + j
+                        top += 1
+                    continue
+                cos = -(normal[y, 0] * u0 + normal[y, 1] * u1 + normal[y, 2] * u2) / dist
+                rows += 1
+                if cos <= 0.0:
+                    continue
+                w = v * cos / (d2 * dist)
+                for c in range(ch):
+                    out[y, c] += w * (u0 * S[0, c] + u1 * S[1, c] + u2 * S[2, c])
+    return rows
 
 
 # -- the solver's use of the clusters (``s``: a ``radiosity.solver._Solver``) ------------------

@@ -48,6 +48,13 @@ class SizeError(RuntimeError):
     """A solve would need more memory than the machine has (said before the work starts)."""
 
 
+#: memory per pair of the last solve's leaf gather (a leaf and a link on it or on an ancestor) while
+#: it is built: its sources pushed down (about twice the pairs), their indices, visibility, distance,
+#: form factor and matrix entry; `benchmarks/scaling.py --random` measures a 300-box room of 56
+#: million pairs passing 11 GB before it failed
+BYTES_PER_LEAF_GATHER_PAIR = 200
+
+
 #: memory per initial link, for the up-front estimate: `benchmarks/scaling.py` measures about 430 B
 #: per link, everything included (the peak resident set over the 27-polygon scene's, 2,976 MB
 #: against 495 MB for 6.0 million links at 5,007 polygons); with a margin of 2.4 for the
@@ -56,15 +63,25 @@ BYTES_PER_LINK = 1024
 
 
 def available_memory():
-    """Bytes of memory available to this process (``MemAvailable``; None where unknown)."""
+    """Bytes of memory available to this process: the machine's ``MemAvailable``, or less where the
+    process's address space is limited (``ulimit -v``): that limit less the space already mapped.
+    None where unknown."""
+    import resource
+
+    have = None
     try:
         with open("/proc/meminfo") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
+                    have = int(line.split()[1]) * 1024
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft != resource.RLIM_INFINITY:
+            with open("/proc/self/status") as f:
+                mapped = next(int(ln.split()[1]) * 1024 for ln in f if ln.startswith("VmSize:"))
+            have = max(0, soft - mapped) if have is None else min(have, max(0, soft - mapped))
+    except (OSError, ValueError, StopIteration):
         pass
-    return None
+    return have
 
 
 def check_initial_links(scene, n_links, n_roots, clustered=False):
@@ -80,23 +97,6 @@ def check_initial_links(scene, n_links, n_roots, clustered=False):
         raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
                         f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
                         f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available ({how})")
-
-
-#: memory per (link, receiving node) pair of the cluster links' gather while its terms are built
-#: (the pair's indices, direction, distance and cosine, and its three matrix entries)
-BYTES_PER_GATHER_PAIR = 160
-
-
-def check_gather(pairs, links):
-    """Raise :class:`SizeError` when the cluster links' gather terms, ``pairs`` (link, receiving
-    node) pairs over ``links`` links, would not fit in available memory: said with the figure
-    before the terms are built, not as an allocation failure inside them."""
-    need = pairs * BYTES_PER_GATHER_PAIR
-    have = available_memory()
-    if have is not None and need > 0.8 * have:
-        raise SizeError(f"the gather of {links:,} cluster links reaches {pairs:,} receiving elements, which need "
-                        f"about {need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available (raise bf_eps, or merge "
-                        "small polygons)")
 
 
 def lighting_problem(scene):

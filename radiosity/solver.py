@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
@@ -59,7 +60,16 @@ from .formfactor import (
     polygon_vertex_counts,
     quadrature,
 )
-from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, check_lit, facing, initial_pairs
+from .limits import (
+    BYTES_PER_LEAF_GATHER_PAIR,
+    EVAL_BLOCK,
+    REGATHER_BLOCK,
+    available_memory,
+    check_initial_links,
+    check_lit,
+    facing,
+    initial_pairs,
+)
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
@@ -553,6 +563,14 @@ class _Solver:
         self._ops_key, self._ops = key, ops
         return ops
 
+    def leaf_gather_pairs(self):
+        """The pairs the leaf gather starts from, counted without listing them: every leaf with each
+        link on itself or on one of its ancestors."""
+        h, lk = self.h, self.links
+        per_node = np.bincount(np.concatenate([lk.i, lk.j]), minlength=h.n)
+        _, anc = h.ancestors(h.leaves)
+        return int(per_node[anc].sum())
+
     def leaf_gather_matrix(self, leaves, own, up, g, recv, src, vis):
         """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather`.
 
@@ -735,7 +753,18 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
             iterations += it
             rounds.append(RoundStats(elements=int(len(s.leaves)), links=2 * len(s.links), iterations=it,
                                      residual=res))
-    if opt.leaf_gather:
+    leaf_gather, skipped = opt.leaf_gather, None
+    if leaf_gather:
+        pairs, have = s.leaf_gather_pairs(), available_memory()
+        need = pairs * BYTES_PER_LEAF_GATHER_PAIR
+        if have is not None and need > 0.5 * have:
+            # a result through the push, said, rather than no result
+            leaf_gather = False
+            skipped = (f"the leaf gather's {pairs:,} pairs would need about {need / 2**30:.1f} GiB of the "
+                       f"{have / 2**30:.1f} GiB available: the last solve gathered through the push")
+            if progress:
+                print(f"[solve] {skipped}", file=sys.stderr, flush=True)
+    if leaf_gather:
         # the links are final: one more solve, gathering at the leaves, from the pushed solution
         t2 = time.perf_counter()
         it, res = s.solve(s.B_leaf, leaf_gather=True)
@@ -773,17 +802,18 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
                                                        if len(s.clusters.links) else 0)
     H = np.zeros((h.n, 3))
     H[leaves] = s.H_leaf
+    stats.leaf_gather_skipped = skipped
     H_links = None
-    if opt.leaf_gather:
+    if leaf_gather:
         lv, gather, _ = s.operators(True)
         H_links = np.zeros((h.n, 3))
         H_links[lv] = gather(s.B - s.E_s[h.surface[: h.n]])
     H_direct = None
     if opt.exact_direct:
         # gathered from the emission alone: the hierarchical estimate of direct lighting
-        lv, gather, avg = s.operators(opt.leaf_gather)
+        lv, gather, avg = s.operators(leaf_gather)
         H_direct = np.zeros((h.n, 3))
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
-                    exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if opt.leaf_gather
+                    exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if leaf_gather
                     else None, H_links=H_links, clusters=s.clusters)

@@ -124,6 +124,9 @@ class SolveStats(Record):
     clusters: int = 0
     #: bytes held by the element and cluster links' stored columns and the cluster links' gather
     link_bytes: int = 0
+    #: why the last solve gathered through the push instead of at each leaf (``leaf_gather`` asked
+    #: for it), or None
+    leaf_gather_skipped: str = None
 
 
 @dataclass

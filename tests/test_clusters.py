@@ -173,8 +173,8 @@ def _far_cluster_over_a_large_receiver(depth):
 
 def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receivers_refinement():
     """The last gather evaluates a far cluster's light at the receiver's descendants down to a
-    radius of LEAF_FRACTION of their distance, then pushes it to the leaves: the link's rows stop
-    growing once the receiver is refined past that (4,096 leaves take the rows of 1,024), and each
+    radius of LEAF_FRACTION of their distance, then pushes it to the leaves: the link's evaluations
+    stop growing once the receiver is refined past that (4,096 leaves take those of 1,024), and each
     leaf's irradiance stays within 5 % of the point source evaluated at the leaf itself (measured
     at most 4.2 %, 1.1 % on average, 0.04 % in total over the receiver)."""
     rows = {}
@@ -182,8 +182,7 @@ def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receiver
         h, cl, leaves = _far_cluster_over_a_large_receiver(depth)
         apply, _ = cl.operator(np.ones(h.n))
         got = apply(np.ones((h.n, 3)))[np.searchsorted(h.leaves, leaves), 0]
-        (blk,) = cl._terms(np.ones(h.n), True)
-        rows[depth] = blk[3].nnz // 3
+        rows[depth] = cl.gather_rows(np.ones(h.n))
         S = sum(h.area[m] * h.normal[m] / math.pi for m in range(8)
                 if h.normal[m] @ (h.centroid[8] - h.centroid[m]) > 0)
         u = h.centroid[leaves] - cl.tree.center[0]
@@ -195,15 +194,3 @@ def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receiver
         assert abs(got @ h.area[leaves] / (ref @ h.area[leaves]) - 1) < 1e-3
     assert rows[6] == rows[5] < 1024
 
-
-def test_a_gather_that_would_not_fit_is_a_named_error_before_it_is_built(monkeypatch):
-    """With less memory available than the link's terms need, the gather refuses with the figure
-    (a SizeError, which the command line prints as a named error), before allocating them."""
-    import pytest
-
-    from radiosity import limits
-
-    h, cl, _ = _far_cluster_over_a_large_receiver(5)
-    monkeypatch.setattr(limits, "available_memory", lambda: 4096)
-    with pytest.raises(limits.SizeError, match=r"cluster links reaches .* receiving elements, which need about"):
-        cl.operator(np.ones(h.n))

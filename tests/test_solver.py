@@ -211,3 +211,25 @@ def test_cornell_box_matches_reference(cornell):
         seen.add(name)
         assert abs(err) < (0.005 if name in room else 0.02), f"{name}: {err:+.4f}"
     assert room <= seen
+
+
+def test_a_leaf_gather_that_would_not_fit_gathers_through_the_push_and_says_so(scene, mesh, monkeypatch):
+    """When the last solve's leaf gather would need more than half the memory available, the solve
+    gathers through the push instead of failing, and its stats say why (the pairs and the figure);
+    every surface's mean radiosity stays within 6 % of the leaf gather's (the push's own accuracy:
+    measured at most 5.0 %, on a dark side of the short block) and the light absorbed within 1 %."""
+    from radiosity import solver
+
+    s = scene("cornell-box")
+    m = mesh(s, "uniform")
+    full = solve(s, m, SolveOptions(), progress=False)
+    monkeypatch.setattr(solver, "available_memory", lambda: 1 << 20)
+    pushed = solve(s, m, SolveOptions(), progress=False)
+    assert full.stats.leaf_gather_skipped is None
+    assert "pairs would need about" in pushed.stats.leaf_gather_skipped
+    assert not pushed.stats.rounds[-1].leaf_gather and full.stats.rounds[-1].leaf_gather
+    for name, srf in full.stats.surfaces.items():
+        a, b = np.array(srf.radiosity), np.array(pushed.stats.surfaces[name].radiosity)
+        assert np.all(np.abs(b / np.maximum(a, 1e-12) - 1) < 0.06), name
+    a, b = np.array(full.stats.energy.absorbed), np.array(pushed.stats.energy.absorbed)
+    assert np.all(np.abs(b / a - 1) < 0.01)
