@@ -55,6 +55,24 @@ class SizeError(RuntimeError):
 BYTES_PER_LEAF_GATHER_PAIR = 200
 
 
+def leaf_gather_pairs(h, i, j):
+    """The pairs the last solve's leaf gather starts from, counted without listing them: every leaf
+    of hierarchy ``h`` with each link ``(i, j)`` on itself or on one of its ancestors."""
+    per_node = np.bincount(np.concatenate([i, j]), minlength=h.n)
+    _, anc = h.ancestors(h.leaves)
+    return int(per_node[anc].sum())
+
+
+def leaf_gather_refusal(pairs):
+    """Why the last solve's leaf gather of ``pairs`` pairs cannot be built (it would need more
+    than half the available memory), or None."""
+    need, have = pairs * BYTES_PER_LEAF_GATHER_PAIR, available_memory()
+    if have is None or need <= 0.5 * have:
+        return None
+    return (f"the leaf gather's {pairs:,} pairs would need about {need / 2**30:.1f} GiB of the "
+            f"{have / 2**30:.1f} GiB available: the last solve gathered through the push")
+
+
 #: memory per initial link, for the up-front estimate: `benchmarks/scaling.py` measures about 430 B
 #: per link, everything included (the peak resident set over the 27-polygon scene's, 2,976 MB
 #: against 495 MB for 6.0 million links at 5,007 polygons); with a margin of 2.4 for the

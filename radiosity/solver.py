@@ -61,14 +61,14 @@ from .formfactor import (
     quadrature,
 )
 from .limits import (
-    BYTES_PER_LEAF_GATHER_PAIR,
     EVAL_BLOCK,
     REGATHER_BLOCK,
-    available_memory,
     check_initial_links,
     check_lit,
     facing,
     initial_pairs,
+    leaf_gather_pairs,
+    leaf_gather_refusal,
 )
 from .options import check_fields, option_field
 from .progress import Progress
@@ -563,14 +563,6 @@ class _Solver:
         self._ops_key, self._ops = key, ops
         return ops
 
-    def leaf_gather_pairs(self):
-        """The pairs the leaf gather starts from, counted without listing them: every leaf with each
-        link on itself or on one of its ancestors."""
-        h, lk = self.h, self.links
-        per_node = np.bincount(np.concatenate([lk.i, lk.j]), minlength=h.n)
-        _, anc = h.ancestors(h.leaves)
-        return int(per_node[anc].sum())
-
     def leaf_gather_matrix(self, leaves, own, up, g, recv, src, vis):
         """``(L, N)`` gather matrix of :attr:`SolveOptions.leaf_gather`.
 
@@ -753,17 +745,11 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
             iterations += it
             rounds.append(RoundStats(elements=int(len(s.leaves)), links=2 * len(s.links), iterations=it,
                                      residual=res))
-    leaf_gather, skipped = opt.leaf_gather, None
-    if leaf_gather:
-        pairs, have = s.leaf_gather_pairs(), available_memory()
-        need = pairs * BYTES_PER_LEAF_GATHER_PAIR
-        if have is not None and need > 0.5 * have:
-            # a result through the push, said, rather than no result
-            leaf_gather = False
-            skipped = (f"the leaf gather's {pairs:,} pairs would need about {need / 2**30:.1f} GiB of the "
-                       f"{have / 2**30:.1f} GiB available: the last solve gathered through the push")
-            if progress:
-                print(f"[solve] {skipped}", file=sys.stderr, flush=True)
+    # a leaf gather that would not fit: a result through the push, said, rather than no result
+    skipped = leaf_gather_refusal(leaf_gather_pairs(s.h, s.links.i, s.links.j)) if opt.leaf_gather else None
+    leaf_gather = opt.leaf_gather and skipped is None
+    if skipped and progress:
+        print(f"[solve] {skipped}", file=sys.stderr, flush=True)
     if leaf_gather:
         # the links are final: one more solve, gathering at the leaves, from the pushed solution
         t2 = time.perf_counter()

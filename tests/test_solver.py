@@ -218,12 +218,12 @@ def test_a_leaf_gather_that_would_not_fit_gathers_through_the_push_and_says_so(s
     gathers through the push instead of failing, and its stats say why (the pairs and the figure);
     every surface's mean radiosity stays within 6 % of the leaf gather's (the push's own accuracy:
     measured at most 5.0 %, on a dark side of the short block) and the light absorbed within 1 %."""
-    from radiosity import solver
+    from radiosity import limits
 
     s = scene("cornell-box")
     m = mesh(s, "uniform")
     full = solve(s, m, SolveOptions(), progress=False)
-    monkeypatch.setattr(solver, "available_memory", lambda: 1 << 20)
+    monkeypatch.setattr(limits, "BYTES_PER_LEAF_GATHER_PAIR", 1 << 40)
     pushed = solve(s, m, SolveOptions(), progress=False)
     assert full.stats.leaf_gather_skipped is None
     assert "pairs would need about" in pushed.stats.leaf_gather_skipped
