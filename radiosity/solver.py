@@ -37,7 +37,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from . import clusters
+from . import clusters, limits
 from . import geometry as geo
 from .backend import require_vectorised
 from .collocation import (
@@ -60,16 +60,7 @@ from .formfactor import (
     polygon_vertex_counts,
     quadrature,
 )
-from .limits import (
-    EVAL_BLOCK,
-    REGATHER_BLOCK,
-    check_initial_links,
-    check_lit,
-    facing,
-    initial_pairs,
-    leaf_gather_pairs,
-    leaf_gather_refusal,
-)
+from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, check_lit, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
 from .stats import EnergyStats, RoundStats, SolveStats, SurfaceStats, VisibilityStats
@@ -746,7 +737,8 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
             rounds.append(RoundStats(elements=int(len(s.leaves)), links=2 * len(s.links), iterations=it,
                                      residual=res))
     # a leaf gather that would not fit: a result through the push, said, rather than no result
-    skipped = leaf_gather_refusal(leaf_gather_pairs(s.h, s.links.i, s.links.j)) if opt.leaf_gather else None
+    skipped = opt.leaf_gather and limits.leaf_gather_refusal(limits.leaf_gather_pairs(s.h, s.links.i, s.links.j))
+    skipped = skipped or None
     leaf_gather = opt.leaf_gather and skipped is None
     if skipped and progress:
         print(f"[solve] {skipped}", file=sys.stderr, flush=True)
