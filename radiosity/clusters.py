@@ -77,9 +77,10 @@ LINK_BYTES = 8 + 8 + 8
 #: whose radius is at most this fraction of their distance from the source's centre (or to the
 #: leaves), and pushes their irradiance to the leaves below: the light of a far cluster is smooth
 #: at that scale (the point source's irradiance changes by about twice this fraction across such a
-#: node), and the rows a link needs are bounded by its geometry, not by how finely the receiver is
-#: refined
-LEAF_FRACTION = 0.05
+#: node), and the evaluations a link needs are bounded by its geometry, not by how finely the
+#: receiver is refined (at 0.01 the closed box of ``tests/test_large.py`` comes out as with every
+#: leaf evaluated, to 1e-15; at 0.05 its largest error grows from 0.24 % to 1.25 %)
+LEAF_FRACTION = 0.01
 
 
 @dataclass

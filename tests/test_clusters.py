@@ -174,11 +174,12 @@ def _far_cluster_over_a_large_receiver(depth):
 def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receivers_refinement():
     """The last gather evaluates a far cluster's light at the receiver's descendants down to a
     radius of LEAF_FRACTION of their distance, then pushes it to the leaves: the link's evaluations
-    stop growing once the receiver is refined past that (4,096 leaves take those of 1,024), and each
-    leaf's irradiance stays within 5 % of the point source evaluated at the leaf itself (measured
-    at most 4.2 %, 1.1 % on average, 0.04 % in total over the receiver)."""
+    stop growing once the receiver is refined past that (65,536 leaves take those of 4,096, plus the
+    8 of the other direction), and each leaf's irradiance stays within 1.5 % of the point source
+    evaluated at the leaf itself (measured at most 1.03 %, 0.27 % on average, 2.5e-5 in total over
+    the receiver)."""
     rows = {}
-    for depth in (5, 6):
+    for depth in (7, 8):
         h, cl, leaves = _far_cluster_over_a_large_receiver(depth)
         apply, _ = cl.operator(np.ones(h.n))
         got = apply(np.ones((h.n, 3)))[np.searchsorted(h.leaves, leaves), 0]
@@ -190,7 +191,6 @@ def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receiver
         uu = u / np.sqrt(d2)[:, None]
         ref = np.maximum(0, uu @ S) * np.maximum(0, -(h.normal[leaves] * uu).sum(1)) / d2
         rel = np.abs(got / ref - 1)
-        assert rel.max() < 0.05 and rel.mean() < 0.015, (depth, rel.max(), rel.mean())
-        assert abs(got @ h.area[leaves] / (ref @ h.area[leaves]) - 1) < 1e-3
-    assert rows[6] == rows[5] < 1024
-
+        assert rel.max() < 0.015 and rel.mean() < 0.004, (depth, rel.max(), rel.mean())
+        assert abs(got @ h.area[leaves] / (ref @ h.area[leaves]) - 1) < 1e-4
+    assert rows[8] == rows[7] == 4096 + 8
