@@ -188,7 +188,8 @@ def one_random(n, seed, mesher):
     stored = (st.solve.links + st.solve.cluster_links) // 2
     row.update(status="ok", elements=st.solve.elements, links=st.solve.links, cluster_links=st.solve.cluster_links,
                bytes_per_link=round(st.solve.link_bytes / max(stored, 1)), total_s=round(time.perf_counter() - t0, 1),
-               display_s=round(st.time_s.reconstruct, 1), peak_mb=round(meter.stats().run_peak_rss_mb))
+               display_s=round(st.time_s.reconstruct, 1), peak_mb=round(meter.stats().run_peak_rss_mb),
+               leaf_gather_skipped=st.solve.leaf_gather_skipped)
     print(json.dumps(row), flush=True)
 
 
@@ -224,7 +225,8 @@ def random_benchmark(args):
             print(f"{row.get('polygons') or '':>8} {seed:>4} {row.get('elements', ''):>9} {row.get('links', ''):>10} "
                   f"{row.get('cluster_links', ''):>9} {row.get('bytes_per_link', ''):>6} {row.get('total_s', ''):>7} "
                   f"{row.get('display_s', ''):>9} {row.get('peak_mb', ''):>8}  {row.get('layout', '')} "
-                  f"{row['status']}", flush=True)
+                  f"{row['status']}" + (" (leaf gather skipped)" if row.get("leaf_gather_skipped") else ""),
+                  flush=True)
         ok = [r for r in rows if r["status"] == "ok"]
         w = {"target": target, "boxes": n, "runs": len(rows), "failed": len(rows) - len(ok)}
         if ok:
