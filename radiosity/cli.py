@@ -131,7 +131,7 @@ def cmd_import(args):
 
     check_output(args.out, kind="file", suffix=".toml")
     allow = args.allow_outside_files or os.environ.get("RADIOSITY_ALLOW_OUTSIDE_FILES", "") not in ("", "0")
-    data, notes = import_scene(args.file, allow_outside=allow)
+    data, notes = import_scene(args.file, allow_outside=allow, approximate_materials=args.approximate_materials)
     scene = parse_scene(data, args.file)  # every check before anything is written
     text = to_toml(data, header=f"Imported from {Path(args.file).name} by radiosity import.")
     with atomic_path(args.out) as tmp:
@@ -565,6 +565,9 @@ def build_parser():
     sp = sub.add_parser("import", help="convert a Mitsuba 3 XML or an OBJ (+MTL) scene into a scene file")
     sp.add_argument("file", type=Path, help="a .xml (Mitsuba 3) or .obj file")
     sp.add_argument("--out", type=Path, required=True, help="the scene file to write (.toml)")
+    sp.add_argument("--approximate-materials", action="store_true",
+                    help="approximate an OBJ's materials that are not diffuse (a black Kd with a specular Ks, a "
+                         "diffuse texture) as diffuse, each with a note, instead of refusing them")
     sp.set_defaults(func=cmd_import)
 
     sp = sub.add_parser("export", help="write the scene as a Mitsuba XML file")

@@ -60,10 +60,12 @@ _OBJ_IGNORED = {"vt", "vn", "vp", "s", "mg", "lod", "usemap", "maplib", "shadow_
 _MTL_USED = {"newmtl", "kd", "ke"}
 
 
-def import_scene(path, *, allow_outside=False):
+def import_scene(path, *, allow_outside=False, approximate_materials=False):
     """The scene data of a Mitsuba XML or OBJ file.
 
     ``allow_outside``: files it refers to (meshes, material libraries) may lie outside its folder.
+    ``approximate_materials``: an OBJ's materials that are not diffuse are approximated as diffuse,
+    each with a note (:func:`read_mtl`), instead of refused.
 
     Returns
     -------
@@ -77,7 +79,7 @@ def import_scene(path, *, allow_outside=False):
     if suffix == ".xml":
         return _XmlImport(path, allow_outside).run()
     if suffix == ".obj":
-        return _obj_scene(path, allow_outside)
+        return _obj_scene(path, allow_outside, approximate_materials)
     raise SceneError(path, None, f"not an importable format {path.suffix!r} (formats: {', '.join(FORMATS)})")
 
 
@@ -200,9 +202,16 @@ def read_obj(path, data, *, with_materials=True):
     return polys, libs, notes
 
 
-def read_mtl(path, data):
-    """``{name: {"reflectance": [...], "radiance": [...]}}`` of an MTL file, and notes."""
-    mats, ignored, cur = {}, {}, None
+def read_mtl(path, data, *, approximate=False):
+    """``{name: {"reflectance": [...], "radiance": [...]}}`` of an MTL file, and notes.
+
+    A material the solver cannot represent (its diffuse colour ``Kd`` black and a specular ``Ks``
+    with an ``illum`` that uses it, or a diffuse texture ``map_Kd``) is refused, all of them in one
+    error, unless ``approximate``: then a specular one takes ``Ks`` as its albedo and a textured one
+    ``Kd`` times its texture's mean colour, each with a note. Other parts a diffuse surface does not
+    have (``Ks`` beside a diffuse colour, ``Ns``, ``illum``, ...) are noted, every material named,
+    those with the most specular light first."""
+    mats, ignored, cur, extra = {}, {}, None, {}
     for ln, raw in enumerate(_decode(data).splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
         if not line:
@@ -212,10 +221,11 @@ def read_mtl(path, data):
         if k == "newmtl":
             cur = " ".join(rest)
             mats[cur] = {"reflectance": [0.5, 0.5, 0.5]}
+            extra[cur] = {}
             continue
         if cur is None:
             raise SceneError(path, f"line {ln}", f"{key!r} before any newmtl")
-        if k in ("kd", "ke"):
+        if k in ("kd", "ke", "ks"):
             try:
                 rgb = [float(x) for x in rest[:3]]
             except ValueError:
@@ -224,12 +234,63 @@ def read_mtl(path, data):
                 rgb = rgb * 3
             if len(rgb) != 3:
                 raise SceneError(path, f"material {cur!r}", f"{key} needs one or three numbers")
-            mats[cur]["reflectance" if k == "kd" else "radiance"] = rgb
-        else:
+            if k == "ks":
+                extra[cur]["ks"] = rgb
+            else:
+                mats[cur]["reflectance" if k == "kd" else "radiance"] = rgb
+        elif k == "illum" and rest:
+            extra[cur]["illum"] = rest[0]
+        elif k == "map_kd" and rest:
+            extra[cur]["map_kd"] = rest[-1]
+        if k not in ("kd", "ke"):
             ignored.setdefault(key, []).append(cur)
-    notes = [f"{path.name}: '{k}' ignored (the solver's surfaces are diffuse: only Kd and Ke are read) in "
-             f"{', '.join(sorted(set(v))[:5])}{' ...' if len(set(v)) > 5 else ''}" for k, v in sorted(ignored.items())]
+    notes, refused = [], []
+    for name, e in extra.items():
+        ks = e.get("ks", [0.0, 0.0, 0.0])
+        specular = max(ks) > 0 and e.get("illum", "2") not in ("0", "1")
+        if specular and max(mats[name]["reflectance"]) == 0:
+            if not approximate:
+                refused.append(f"{name!r} (Kd 0 0 0, Ks {' '.join(f'{x:g}' for x in ks)}: a specular surface, "
+                               "black if only Kd is read)")
+                continue
+            mats[name]["reflectance"] = [min(x, 1.0) for x in ks]
+            notes.append(f"{path.name}: material {name!r} approximated as diffuse with its specular colour Ks "
+                         f"{_fmt3(ks)} as albedo")
+        if "map_kd" in e:
+            if not approximate:
+                refused.append(f"{name!r} (a diffuse texture, map_Kd {e['map_kd']})")
+                continue
+            mean = _texture_mean(path, e["map_kd"])
+            mats[name]["reflectance"] = [float(a * b) for a, b in zip(mats[name]["reflectance"], mean)]
+            notes.append(f"{path.name}: material {name!r} approximated as diffuse with Kd times its texture's mean "
+                         f"colour {_fmt3(mean)} ({e['map_kd']})")
+    if refused:
+        raise SceneError(path, None, f"{len(refused)} material(s) the solver cannot represent (its surfaces are "
+                                     "diffuse): " + "; ".join(refused) + ". Import with `radiosity import FILE "
+                                     "--approximate-materials --out SCENE.toml` to approximate them as diffuse")
+    weight = {n: -max(extra[n].get("ks", [0.0])) for n in mats}
+    notes += [f"{path.name}: '{k}' ignored (the solver's surfaces are diffuse: only Kd and Ke are read) in "
+              f"{', '.join(sorted(set(v), key=lambda n: (weight[n], n)))}" for k, v in sorted(ignored.items())]
     return mats, notes
+
+
+def _texture_mean(mtl, name):
+    """The mean linear colour of an MTL's texture file (8-bit images are sRGB)."""
+    import imageio.v3 as iio
+
+    f = (Path(mtl).parent / name)
+    try:
+        raw = np.asarray(iio.imread(f))
+    except (OSError, ValueError) as e:
+        raise SceneError(mtl, f"texture {name!r}", f"cannot be read: {e}") from None
+    img = raw.astype(np.float64)
+    if img.ndim == 2:
+        img = img[..., None].repeat(3, axis=-1)
+    img = img[..., :3]
+    if np.issubdtype(raw.dtype, np.integer):
+        x = img / float(np.iinfo(raw.dtype).max)
+        img = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+    return [float(v) for v in img.reshape(-1, 3).mean(axis=0)]
 
 
 def _fmt3(v):
@@ -309,7 +370,7 @@ def default_camera(polygons):
             "fov": fov, "resolution": [512, 512]}
 
 
-def _obj_scene(path, allow_outside):
+def _obj_scene(path, allow_outside, approximate=False):
     data = read_bytes_file(path, MAX_SCENE_BYTES * 16, "OBJ file")
     polys, libs, notes = read_obj(path, data)
     if not polys:
@@ -317,7 +378,7 @@ def _obj_scene(path, allow_outside):
     mats = {}
     for lib in libs:
         f, b = _read_near(path, lib, allow_outside, f"material library {lib!r}", MAX_SCENE_BYTES)
-        m, n = read_mtl(f, b)
+        m, n = read_mtl(f, b, approximate=approximate)
         mats.update(m)
         notes += n
     used = []

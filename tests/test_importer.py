@@ -209,6 +209,41 @@ def test_an_obj_gets_a_camera_that_sees_its_inside(tmp_path, open_front):
     assert lit.mean() > 0.5  # mostly lit walls, not the black back of one
 
 
+def test_an_objs_materials_that_are_not_diffuse_are_refused_or_approximated_never_black(tmp_path):
+    """A specular material with a black Kd (McGuire's Cornell boxes: Kd 0 0 0, Ks 0.725 ...) and a
+    textured one are refused, all in one error naming each and the option; with the option the
+    first takes Ks as its albedo and the second Kd times its texture's mean linear colour, each
+    with a note. A plastic (Kd and Ks) imports as its Kd, noted first among the Ks it ignores."""
+    import imageio.v3 as iio
+
+    (tmp_path / "m.obj").write_text("mtllib m.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\n"
+                                    "usemtl box\nf 1 2 3\nusemtl tex\nf 1 3 4\nusemtl plastic\nf 1 2 6\n"
+                                    "usemtl light\nf 1 6 5\n")
+    (tmp_path / "m.mtl").write_text("newmtl box\nKd 0 0 0\nKs 0.725 0.71 0.68\nillum 2\nNs 200\n"
+                                    "newmtl tex\nKd 1 1 1\nmap_Kd t.png\n"
+                                    "newmtl plastic\nKd 0.5 0.5 0.5\nKs 0.04 0.04 0.04\nillum 2\n"
+                                    "newmtl dull\nKd 0.5 0.5 0.5\nKs 0.01 0.01 0.01\nillum 2\n"
+                                    "newmtl light\nKd 0.5 0.5 0.5\nKe 5 5 5\n")
+    iio.imwrite(tmp_path / "t.png", np.full((4, 4, 3), 188, np.uint8))  # sRGB 188: linear 0.5029
+    with pytest.raises(SceneError, match=r"2 material\(s\) the solver cannot represent.*'box'.*'tex'.*"
+                                         r"--approximate-materials"):
+        import_scene(tmp_path / "m.obj")
+    data, notes = import_scene(tmp_path / "m.obj", approximate_materials=True)
+    mats = data["materials"]
+    assert mats["box"]["reflectance"] == [0.725, 0.71, 0.68]
+    np.testing.assert_allclose(mats["tex"]["reflectance"], [0.5029] * 3, atol=1e-4)
+    assert mats["plastic"]["reflectance"] == [0.5, 0.5, 0.5]
+    joined = " ".join(notes)
+    assert "'box' approximated as diffuse" in joined and "'tex' approximated as diffuse" in joined
+    ks = next(n for n in notes if "'Ks' ignored" in n)
+    assert ks.index("box") < ks.index("plastic") < ks.index("dull")  # the most specular first, none left out
+    # the command: a named error without the option, a scene file with it
+    assert main(["import", str(tmp_path / "m.obj"), "--out", str(tmp_path / "a.toml")]) == 2
+    assert not (tmp_path / "a.toml").exists()
+    assert main(["import", str(tmp_path / "m.obj"), "--out", str(tmp_path / "b.toml"), "--approximate-materials"]) == 0
+    assert load_scene(tmp_path / "b.toml").materials["box"].reflectance.tolist() == [0.725, 0.71, 0.68]
+
+
 def test_an_obj_statement_it_cannot_read_is_an_error_with_its_line(tmp_path):
     (tmp_path / "a.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 0 1\ncurv 0 1 1 2\nf 1 2 3\n")
     with pytest.raises(SceneError, match=r"line 4.*'curv'"):
