@@ -175,9 +175,9 @@ def _mesher_options(mesher, draw):
     return out
 
 
-def _argv(draw, parser, files, root):
+def _argv(draw, parser, files, root, command=None):
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    command = draw(st.sampled_from(sorted(sub.choices)))
+    command = command or draw(st.sampled_from(sorted(sub.choices)))
     sp = sub.choices[command]
     argv = ["--allow-outside-files"] if draw(st.integers(0, 9)) == 0 else []
     argv.append(command)
@@ -217,8 +217,8 @@ def _argv(draw, parser, files, root):
 _COUNT = itertools.count()
 
 
-def _case(files, root, data, parser):
-    command, argv = _argv(data.draw, parser, files, root)
+def _case(files, root, data, parser, command=None):
+    command, argv = _argv(data.draw, parser, files, root, command)
     cwd = root / f"case{next(_COUNT)}"
     (cwd / "out" / "references").mkdir(parents=True)
     for ext in (".exr", ".json"):  # where `radiosity reference tiny.toml` writes, for sweep and preview
@@ -254,22 +254,28 @@ def _fuzz(tmp_path_factory, n):
     parser = build_parser()
     outcomes = collections.Counter()
     t0 = time.perf_counter()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    names = sorted(sub.choices)
 
-    @settings(max_examples=n, deadline=None, suppress_health_check=list(HealthCheck), database=None,
-              derandomize=True)  # the same cases on every run and machine
-    @given(st.data())
-    def run(data):
-        command, code = _case(files, root, data, parser)
-        outcomes[command, code] += 1
+    def runner(command):
+        # one derandomized run per command, so that every command is run whatever the draws
+        @settings(max_examples=max(1, n // len(names)), deadline=None, suppress_health_check=list(HealthCheck),
+                  database=None, derandomize=True)  # the same cases on every run and machine
+        @given(st.data())
+        def run(data):
+            cmd, code = _case(files, root, data, parser, command)
+            outcomes[cmd, code] += 1
 
-    run()
+        return run
+
+    for command in names:
+        runner(command)()
     total = sum(outcomes.values())
     by_code = collections.Counter(code for (_, code) in outcomes.elements())
     print(f"\ncommand-line fuzzing: {total} cases in {time.perf_counter() - t0:.0f} s; "
           + ", ".join(f"status {c}: {k}" for c, k in sorted(by_code.items())) + "; "
           + ", ".join(f"{cmd} {code}: {k}" for (cmd, code), k in sorted(outcomes.items())))
     commands = {cmd for cmd, _ in outcomes}
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     assert commands == set(sub.choices), set(sub.choices) - commands
     assert by_code[0] >= total / 10, by_code
     return outcomes
