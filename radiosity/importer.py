@@ -29,12 +29,14 @@ from pathlib import Path
 import numpy as np
 
 from .facets import clean_faces, clean_note, clean_triangles, mesh_loops, triangle_polygons  # noqa: F401
+from .objfile import obj_scene, read_obj
 from .scenefiles import (
     MAX_MESH_BYTES,
     MAX_SCENE_BYTES,
     SceneError,
     box_faces,
-    read_bytes_file,
+    decode_text,
+    read_near,
     read_text_file,
 )
 
@@ -78,8 +80,6 @@ def import_scene(path, *, allow_outside=False, approximate_materials=False):
     if suffix == ".xml":
         return _XmlImport(path, allow_outside).run()
     if suffix == ".obj":
-        from .objfile import obj_scene
-
         return obj_scene(path, allow_outside, approximate_materials)
     raise SceneError(path, None, f"not an importable format {path.suffix!r} (formats: {', '.join(FORMATS)})")
 
@@ -116,29 +116,6 @@ def to_toml(data, header=None):
     for p in data.get("polygon", []):
         lines += ["", "[[polygon]]"] + [f"{k} = {_toml_value(v)}" for k, v in p.items()]
     return "\n".join(lines).lstrip("\n") + "\n"
-
-
-# ----------------------------------------------------------------------------
-# Files near the scene file
-# ----------------------------------------------------------------------------
-
-def _read_near(base_path, name, allow_outside, what, limit):
-    base = base_path.parent.resolve()
-    try:
-        f = (base / name).resolve()
-    except (OSError, RuntimeError) as e:
-        raise SceneError(base_path, what, f"cannot resolve {name!r}: {e}") from None
-    if not allow_outside and not f.is_relative_to(base):
-        raise SceneError(base_path, what, f"{name!r} lies outside the file's folder {base}; pass "
-                                          "--allow-outside-files (or set RADIOSITY_ALLOW_OUTSIDE_FILES=1)")
-    return f, read_bytes_file(f, limit, what)
-
-
-def _decode(data):
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError:
-        return data.decode("latin-1")
 
 
 def _rotation(axis, deg):
@@ -263,9 +240,9 @@ class _XmlImport:
             if depth >= 8:
                 self.fail(el, "includes nest more than 8 deep")
             name = self.attr(el, "filename")
-            f, data = _read_near(self.path, name, self.allow_outside, f"included file {name!r}", MAX_SCENE_BYTES)
+            f, data = read_near(self.path, name, self.allow_outside, f"included file {name!r}", MAX_SCENE_BYTES)
             try:
-                sub = ET.fromstring(_decode(data))
+                sub = ET.fromstring(decode_text(data))
             except ET.ParseError as e:
                 self.fail(el, f"{f} is not valid XML: {e}")
             if sub.tag != "scene":
@@ -562,10 +539,8 @@ class _XmlImport:
         return name, (bid, refl), radiance, loops, back
 
     def mesh(self, el, t, filename):
-        f, data = _read_near(self.path, filename, self.allow_outside, f"mesh file {filename!r}", MAX_MESH_BYTES)
+        f, data = read_near(self.path, filename, self.allow_outside, f"mesh file {filename!r}", MAX_MESH_BYTES)
         if t == "obj":
-            from .objfile import read_obj
-
             polys, _, notes = read_obj(f, data, with_materials=False)
             self.notes += notes
             return [(p, []) for _, _, p in polys]

@@ -11,8 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .facets import clean_faces, clean_note
-from .importer import _decode, _read_near
-from .scenefiles import MAX_SCENE_BYTES, SceneError, read_bytes_file
+from .scenefiles import MAX_SCENE_BYTES, SceneError, decode_text, read_bytes_file, read_near
 
 _OBJ_IGNORED = {"vt", "vn", "vp", "s", "mg", "lod", "usemap", "maplib", "shadow_obj", "trace_obj"}
 _MTL_USED = {"newmtl", "kd", "ke"}
@@ -31,7 +30,7 @@ def read_obj(path, data, *, with_materials=True):
     """
     verts, polys, libs, ignored = [], [], [], {}
     obj, mat, count = "mesh", None, {}
-    for ln, raw in enumerate(_decode(data).splitlines(), 1):
+    for ln, raw in enumerate(decode_text(data).splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
@@ -90,7 +89,7 @@ def read_mtl(path, data, *, approximate=False):
     have (``Ks`` beside a diffuse colour, ``Ns``, ``illum``, ...) are noted, every material named,
     those with the most specular light first."""
     mats, ignored, cur, extra = {}, {}, None, {}
-    for ln, raw in enumerate(_decode(data).splitlines(), 1):
+    for ln, raw in enumerate(decode_text(data).splitlines(), 1):
         line = raw.split("#", 1)[0].strip()
         if not line:
             continue
@@ -255,7 +254,7 @@ def obj_scene(path, allow_outside, approximate=False):
         raise SceneError(path, None, "no faces")
     mats = {}
     for lib in libs:
-        f, b = _read_near(path, lib, allow_outside, f"material library {lib!r}", MAX_SCENE_BYTES)
+        f, b = read_near(path, lib, allow_outside, f"material library {lib!r}", MAX_SCENE_BYTES)
         m, n = read_mtl(f, b, approximate=approximate)
         mats.update(m)
         notes += n

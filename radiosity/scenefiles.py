@@ -140,3 +140,25 @@ def mesh_polygons(data, file_type):
             holes = [geo.remove_collinear_2d(c) for j, c in enumerate(contours) if j != k]
             out.append((geo.to_3d(outer, frame), [geo.to_3d(h, frame) for h in holes]))
     return out
+
+
+def read_near(base_path, name, allow_outside, what, limit):
+    """``(path, bytes)`` of the file ``name`` that the scene file ``base_path`` refers to, resolved
+    from its folder; outside that folder only with ``allow_outside``."""
+    base = base_path.parent.resolve()
+    try:
+        f = (base / name).resolve()
+    except (OSError, RuntimeError) as e:
+        raise SceneError(base_path, what, f"cannot resolve {name!r}: {e}") from None
+    if not allow_outside and not f.is_relative_to(base):
+        raise SceneError(base_path, what, f"{name!r} lies outside the file's folder {base}; pass "
+                                          "--allow-outside-files (or set RADIOSITY_ALLOW_OUTSIDE_FILES=1)")
+    return f, read_bytes_file(f, limit, what)
+
+
+def decode_text(data):
+    """A text file's bytes as text: UTF-8, else Latin-1."""
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
