@@ -41,31 +41,11 @@ import time
 
 import numpy as np
 
+from radiosity.scenes.rooms import ceiling_light, walls
+
 os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
 ROOM = (10000.0, 3000.0, 10000.0)  # x, y (up), z in mm
-
-
-def walls(X, Y, Z):
-    """The six white walls of an ``X x Y x Z`` room (y up) facing in, as scene polygons."""
-    quads = [
-        ("floor", [[X, 0, 0], [0, 0, 0], [0, 0, Z], [X, 0, Z]]),
-        ("ceiling", [[X, Y, 0], [X, Y, Z], [0, Y, Z], [0, Y, 0]]),
-        ("back", [[X, 0, Z], [0, 0, Z], [0, Y, Z], [X, Y, Z]]),
-        ("front", [[0, 0, 0], [X, 0, 0], [X, Y, 0], [0, Y, 0]]),
-        ("left", [[0, 0, Z], [0, 0, 0], [0, Y, 0], [0, Y, Z]]),
-        ("right", [[X, 0, 0], [X, 0, Z], [X, Y, Z], [X, Y, 0]]),
-    ]
-    return [{"name": k, "material": "white", "vertices": v} for k, v in quads]
-
-
-def ceiling_light(name, cx, cz, h, Y):
-    """A square light of half-width ``h`` centred at ``(cx, cz)``, 1 mm under a ceiling at ``Y``."""
-    return {"name": name, "material": "lamp", "vertices": [
-        [cx + h, Y - 1, cz - h], [cx + h, Y - 1, cz + h], [cx - h, Y - 1, cz + h], [cx - h, Y - 1, cz - h]]}
-
-
-#: the room side per box of the ``spread`` layout, and the side of the floor area each light serves
 SPREAD_CELL, LIGHT_TILE = 1000.0, 10000.0
 
 

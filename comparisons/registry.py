@@ -96,18 +96,16 @@ def fmt_value(v, fmt):
 # Computed metrics
 # ----------------------------------------------------------------------------
 
-def _hd95(rec):
-    b = get(rec, ("metrics", "boundary"))
-    if not b:
-        return None, False
-    return b.get("hd95_px"), bool(b.get("empty"))
+def _boundary(key):
+    """A shadow-boundary distance, flagged when the image has no boundary to measure."""
 
+    def where(rec):
+        b = get(rec, ("metrics", "boundary"))
+        if not b:
+            return None, False
+        return b.get(key), bool(b.get("empty"))
 
-def _chamfer(rec):
-    b = get(rec, ("metrics", "boundary"))
-    if not b:
-        return None, False
-    return b.get("chamfer_px"), bool(b.get("empty"))
+    return where
 
 
 def _speedup(field):
@@ -187,9 +185,9 @@ METRICS_LIST = [
     Metric("umbra_relmse", "umbra relMSE (raw)", _region("umbra", "relmse"), "lower", "", "sci",
            "relative MSE over the umbra mask, " + _RAW, "raw error"),
     # shadow boundary
-    Metric("boundary_chamfer_px", "boundary Chamfer", _chamfer, "lower", "px", "f2",
+    Metric("boundary_chamfer_px", "boundary Chamfer", _boundary("chamfer_px"), "lower", "px", "f2",
            "mean distance between the shadow edges of the image and of the reference (pixels)", "shadow boundary"),
-    Metric("boundary_hd95_px", "boundary HD95", _hd95, "lower", "px", "f2",
+    Metric("boundary_hd95_px", "boundary HD95", _boundary("hd95_px"), "lower", "px", "f2",
            "95th percentile of the distance between the shadow edges of the image and the reference (pixels)",
            "shadow boundary"),
     # time, memory, race

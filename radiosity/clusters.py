@@ -514,7 +514,6 @@ def _gather(src, rcv, vis, members, start, end, center, centroid, normal, coef, 
                         S[d, c] += w * x[m, c]
         lo, hi = (start[-1 - b], end[-1 - b]) if b < 0 else (0, 1)
         for q in range(lo, hi):
-            top = 0
             stack[0] = members[q] if b < 0 else b
             top = 1
             while top > 0:
