@@ -134,6 +134,47 @@ def pair_element_form_factors(qpoints, qweights, normals, rows, polys, src, coun
 
 
 @njit(nogil=True, cache=True)
+def clip_to_plane(polys, j, c, px, py, pz, nx, ny, nz, buf, d):  # pragma: no cover - compiled
+    """Clip polygon ``polys[j]`` (``c`` vertices) to the half-space ``n . (y - p) >= 0``
+    (Sutherland-Hodgman) into ``buf`` (``(V + 1, 3)``; ``d``: ``(V,)`` scratch); returns the
+    clipped vertex count."""
+    for v in range(c):
+        d[v] = (polys[j, v, 0] - px) * nx + (polys[j, v, 1] - py) * ny + (polys[j, v, 2] - pz) * nz
+    cnt = 0
+    for v in range(c):
+        w = v + 1 if v + 1 < c else 0
+        if d[v] >= 0:
+            buf[cnt, 0], buf[cnt, 1], buf[cnt, 2] = polys[j, v, 0], polys[j, v, 1], polys[j, v, 2]
+            cnt += 1
+        if (d[v] >= 0) != (d[w] >= 0):
+            t = d[v] / (d[v] - d[w])
+            for a in range(3):
+                buf[cnt, a] = polys[j, v, a] + t * (polys[j, w, a] - polys[j, v, a])
+            cnt += 1
+    return cnt
+
+
+@njit(nogil=True, cache=True)
+def contour(buf, cnt, x, y, z, nx, ny, nz):  # pragma: no cover - compiled
+    """Lambert's contour sum: the form factor from the point ``(x, y, z)`` with normal ``n`` to
+    the clipped polygon ``buf[:cnt]``."""
+    if cnt < 3:
+        return 0.0
+    s = 0.0
+    for e in range(cnt):
+        e1 = e + 1 if e + 1 < cnt else 0
+        rx, ry, rz = buf[e, 0] - x, buf[e, 1] - y, buf[e, 2] - z
+        sx, sy, sz = buf[e1, 0] - x, buf[e1, 1] - y, buf[e1, 2] - z
+        cx = ry * sz - rz * sy
+        cy = rz * sx - rx * sz
+        cz = rx * sy - ry * sx
+        cn = np.sqrt(cx * cx + cy * cy + cz * cz)
+        if cn > 1e-300:
+            s += np.arctan2(cn, rx * sx + ry * sy + rz * sz) * (cx * nx + cy * ny + cz * nz) / cn
+    return max(-s * (1.0 / (2.0 * np.pi)), 0.0)
+
+
+@njit(nogil=True, cache=True)
 def _pair_ff(points, normals, rows, polys, nv, src, weights, weighted, out):  # pragma: no cover - compiled
     """The loop behind the pair form factors: clip pair ``k``'s source to the tangent plane at
     its first point (keeping ``n . (x - p0) >= 0``, Sutherland-Hodgman), then Lambert's contour
@@ -144,44 +185,15 @@ def _pair_ff(points, normals, rows, polys, nv, src, weights, weighted, out):  # 
     V = polys.shape[1]
     buf = np.empty((V + 1, 3))
     d = np.empty(V)
-    inv2pi = 1.0 / (2.0 * np.pi)
     for k in range(len(rows)):
         r, j = rows[k], src[k]
         nx, ny, nz = normals[r, 0], normals[r, 1], normals[r, 2]
-        p0x, p0y, p0z = points[r, 0, 0], points[r, 0, 1], points[r, 0, 2]
-        c = nv[j]
-        for v in range(c):
-            d[v] = (polys[j, v, 0] - p0x) * nx + (polys[j, v, 1] - p0y) * ny + (polys[j, v, 2] - p0z) * nz
-        cnt = 0
-        for v in range(c):
-            w = v + 1 if v + 1 < c else 0
-            if d[v] >= 0:
-                buf[cnt, 0], buf[cnt, 1], buf[cnt, 2] = polys[j, v, 0], polys[j, v, 1], polys[j, v, 2]
-                cnt += 1
-            if (d[v] >= 0) != (d[w] >= 0):
-                t = d[v] / (d[v] - d[w])
-                for a in range(3):
-                    buf[cnt, a] = polys[j, v, a] + t * (polys[j, w, a] - polys[j, v, a])
-                cnt += 1
+        cnt = clip_to_plane(polys, j, nv[j], points[r, 0, 0], points[r, 0, 1], points[r, 0, 2], nx, ny, nz, buf, d)
         total = 0.0
         for a in range(q):
             if weighted and weights[r, a] <= 0.0:
                 continue
-            f = 0.0
-            if cnt >= 3:
-                x, y, z = points[r, a, 0], points[r, a, 1], points[r, a, 2]
-                s = 0.0
-                for e in range(cnt):
-                    e1 = e + 1 if e + 1 < cnt else 0
-                    rx, ry, rz = buf[e, 0] - x, buf[e, 1] - y, buf[e, 2] - z
-                    sx, sy, sz = buf[e1, 0] - x, buf[e1, 1] - y, buf[e1, 2] - z
-                    cx = ry * sz - rz * sy
-                    cy = rz * sx - rx * sz
-                    cz = rx * sy - ry * sx
-                    cn = np.sqrt(cx * cx + cy * cy + cz * cz)
-                    if cn > 1e-300:
-                        s += np.arctan2(cn, rx * sx + ry * sy + rz * sz) * (cx * nx + cy * ny + cz * nz) / cn
-                f = max(-s * inv2pi, 0.0)
+            f = contour(buf, cnt, points[r, a, 0], points[r, a, 1], points[r, a, 2], nx, ny, nz)
             if weighted:
                 total += weights[r, a] * f
             else:

@@ -5,7 +5,19 @@ import math
 import numpy as np
 import pytest
 
-from radiosity.collocation import expand_sources, kernel_gradient, moment_operator, radiosity_spread, solution_values
+from radiosity import collocation
+from radiosity.collocation import (
+    PointValues,
+    expand_sources,
+    fit_samples,
+    kernel_gradient,
+    moment_operator,
+    node_radii,
+    quadratic_basis,
+    radiosity_spread,
+    solution_values,
+)
+from radiosity.formfactor import pair_point_form_factors
 from radiosity.formfactor import point_to_polygons
 from radiosity.meshers import build_mesh
 from radiosity.reconstruct import point_mesh
@@ -172,6 +184,91 @@ def test_a_source_of_nearly_uniform_radiosity_stays_whole():
     assert list(sc) == [floor_root]
     pr, sc, _, _ = expand_sources(*args, spread=spread, delta=0.05)
     assert len(sc) > 1 and h.area[sc].sum() == pytest.approx(h.area[floor_root], rel=1e-12)
+
+
+def test_a_nodes_quadratic_fit_reproduces_any_quadratic_over_it():
+    """The fit of split_links: a quadratic of the plane's coordinates, sampled at a node's
+    fit_samples (corners, edge midpoints, centroid) and fitted by least squares in
+    quadratic_basis, is reproduced at any point of the node to 1e-9, on triangles and quads."""
+    from radiosity.hierarchy import Hierarchy
+
+    h = Hierarchy()
+    h.add(np.array([[[0.0, 0.0, 0.0], [2.0, 0.0, 0.3], [0.5, 1.5, 0.1], [0.5, 1.5, 0.1]],
+                    [[1.0, 0.0, 1.0], [3.0, 0.0, 1.0], [3.0, 2.0, 1.0], [1.0, 2.0, 1.0]]]), np.array([0, 1]))
+    ids = np.array([0, 1])
+    radii = node_radii(h)
+    rng = np.random.default_rng(3)
+    pts, w = fit_samples(h, ids)
+    assert pts.shape == (2, 9, 3) and w[0].sum() == 7 and w[1].sum() == 9
+    coef = rng.normal(size=(2, 6))
+    f = np.einsum("mqb,mb->mq", quadratic_basis(h, np.repeat(ids, 9), pts.reshape(-1, 3), radii).reshape(2, 9, 6),
+                  coef)
+    A = quadratic_basis(h, np.repeat(ids, 9), pts.reshape(-1, 3), radii).reshape(2, 9, 6)
+    fit = np.linalg.pinv(A * w[..., None]) @ (f * w)[..., None]
+    u = rng.random((50, 4))
+    for k in ids:
+        P = h.verts[k, :h.nverts[k]]
+        bary = u[:, :len(P)] / u[:, :len(P)].sum(axis=1, keepdims=True)
+        x = bary @ P
+        phi = quadratic_basis(h, np.full(len(x), k), x, radii)
+        assert np.allclose(phi @ fit[k, :, 0], phi @ coef[k], rtol=0, atol=1e-9)
+
+
+def _point_values_without_pairs(scene, tau=0.3, visibility=False):
+    """A Cornell box solution's PointValues through split_links (no leaf gather's pairs), and the
+    display's points of its leaves (their vertices, moved inside)."""
+    sol = solve(scene, build_mesh(scene, "uniform"), SolveOptions(leaf_gather=False), progress=False)
+    h = sol.hierarchy
+    pv = PointValues(sol.scene, h, sol.links, sol.B, tau=tau, visibility=sol.visibility if visibility else None,
+                     exposure=sol.exposure)
+    leaves = h.leaves
+    x = 0.98 * h.verts[leaves, 0] + 0.02 * h.centroid[leaves]
+    return sol, pv, x, leaves
+
+
+def test_the_compiled_point_gather_sums_every_links_parts_pushed_down(scene, monkeypatch):
+    """With no part fitted (FIT_RATIO 0) and no visibility measured again, each point's links'
+    part equals the sum, built from the public pieces, over every link on its leaf and on the
+    leaf's ancestors, its source pushed down from the point (expand_sources) and its form factor
+    from the point (pair_point_form_factors), to 1e-12 relative."""
+    monkeypatch.setattr(collocation, "FIT_RATIO", 0.0)
+    sol, pv, x, leaves = _point_values_without_pairs(scene("cornell-box"))
+    h = sol.hierarchy
+    got = pv.indirect(x, leaves)
+    assert pv.fit_nodes == 0
+    rows, anc = h.ancestors(leaves)
+    links = sol.links
+    recv, src = np.concatenate([links.i, links.j]), np.concatenate([links.j, links.i])
+    vis = np.concatenate([links.vis, links.vis])
+    order = np.argsort(recv, kind="stable")
+    start = np.searchsorted(recv[order], np.arange(h.n + 1))
+    cnt = start[anc + 1] - start[anc]
+    pr = np.repeat(rows, cnt)
+    k = order[np.concatenate([np.arange(start[a], start[a + 1]) for a in anc])]
+    sc, v = src[k], np.clip(vis[k], 0.0, 1.0)
+    pr, sc, v, _ = expand_sources(h, x, np.zeros(len(x)), pr, sc, v, 0.3)
+    normals = np.array([s.normal for s in sol.scene.surfaces])[h.surface[leaves]]
+    f = pair_point_form_factors(x[:, None, :], normals, pr, h.verts, sc)[:, 0]
+    w = f * v * pv.exposure[sc]
+    want = np.stack([np.bincount(pr, weights=w * pv.Bsrc[sc, c], minlength=len(x)) for c in range(3)], axis=1)
+    assert np.allclose(got, want * (pv.exposure[leaves] > 0)[:, None], rtol=1e-12, atol=1e-14 * want.max())
+
+
+def test_far_links_fitted_over_their_nodes_match_every_point_evaluated(scene, monkeypatch):
+    """The links' part through split_links' fits (parts on nodes of radius at most FIT_RATIO of
+    their distance from the source, fitted by a quadratic over the node) agrees with every part
+    evaluated at every point (FIT_RATIO 0) to 2e-4 of each point's links' part on the Cornell
+    box (7.7e-5 measured), while fewer pairs are listed at the leaves."""
+    sol, pv, x, leaves = _point_values_without_pairs(scene("cornell-box"))
+    got = pv.indirect(x, leaves)
+    fitted_pairs, listed = pv.fit_pairs, pv.leaf_pair_count
+    monkeypatch.setattr(collocation, "FIT_RATIO", 0.0)
+    pv0 = PointValues(sol.scene, sol.hierarchy, sol.links, sol.B, tau=0.3, exposure=sol.exposure)
+    want = pv0.indirect(x, leaves)
+    assert pv.fit_nodes > 0 and listed < pv0.leaf_pair_count
+    lum = np.array([0.2126, 0.7152, 0.0722])
+    rel = np.abs((got - want) @ lum) / np.maximum(want @ lum, 1e-12)
+    assert rel.max() <= 2e-4, (rel.max(), fitted_pairs)
 
 
 def test_a_sources_first_moment_gathers_its_linear_variation():
