@@ -50,6 +50,8 @@ TRACE_BLOCK = 1 << 16
 FIT_RATIO = 0.0625
 #: far links' sample-point pairs evaluated at once (each pair holds its ``2 V + 1`` values)
 FIT_BLOCK = 1 << 16
+#: links pushed down their receivers' subtrees at once (:meth:`PointValues.split_links`)
+LINK_BLOCK = 1 << 18
 
 #: relative errors of the interpolation refinement (:func:`interp_refine`) are taken against the
 #: value plus this fraction of the scene's mean radiosity (near-black regions are not refined for
@@ -583,23 +585,27 @@ class PointValues:
         fitted = np.zeros(N, dtype=bool)
         pts_all, wt_all = None, None
         leaf_r, leaf_s, leaf_v = [], [], []
-        r, c, v = R.row.astype(np.int64), R.col.astype(np.int64), R.data
-        while len(r):
-            kind = fit_kind(cen, self._radii, nch, r, c, FIT_RATIO, float(self.tau))
-            leaf_r.append(r[kind == 1])
-            leaf_s.append(c[kind == 1])
-            leaf_v.append(v[kind == 1])
-            fk = np.flatnonzero(kind == 0)
-            if len(fk):
-                if pts_all is None:
-                    inner = np.flatnonzero(nch > 0)
-                    pts_all, wt_all = np.zeros((N, S.shape[1], 3)), np.zeros((N, S.shape[1]))
-                    pts_all[inner], wt_all[inner] = fit_samples(h, inner)
-                self._fit_pairs(pts_all, r[fk], c[fk], v[fk], S, pool)
-                fitted[r[fk]] = True
-            d = kind == 2
-            rep, kids = h.children(r[d])
-            r, c, v = kids, c[d][rep], v[d][rep]
+        for a0 in range(0, R.nnz, LINK_BLOCK):
+            # the links in blocks: the parts of one block in flight at a time
+            sl = slice(a0, a0 + LINK_BLOCK)
+            r, c, v = R.row[sl].astype(np.int64), R.col[sl].astype(np.int64), R.data[sl]
+            while len(r):
+                kind = fit_kind(cen, self._radii, nch, r, c, FIT_RATIO, float(self.tau))
+                at = (kind == 1) & (v > 1e-200)  # fully hidden links contribute nothing
+                leaf_r.append(r[at].astype(np.int32))
+                leaf_s.append(c[at].astype(np.int32))
+                leaf_v.append(np.minimum(v[at], 1.0))
+                fk = np.flatnonzero(kind == 0)
+                if len(fk):
+                    if pts_all is None:
+                        inner = np.flatnonzero(nch > 0)
+                        pts_all, wt_all = np.zeros((N, S.shape[1], 3)), np.zeros((N, S.shape[1]))
+                        pts_all[inner], wt_all[inner] = fit_samples(h, inner)
+                    self._fit_pairs(pts_all, r[fk], c[fk], v[fk], S, pool)
+                    fitted[r[fk]] = True
+                d = kind == 2
+                rep, kids = h.children(r[d])
+                r, c, v = kids, c[d][rep], v[d][rep]
         self._fit_coef = np.zeros((N, 6, 3))
         ids = np.flatnonzero(fitted)
         for a in range(0, len(ids), 1 << 14):
@@ -609,8 +615,7 @@ class PointValues:
             wt = wt_all[blk][..., None]
             self._fit_coef[blk] = np.linalg.pinv(A * wt) @ (S[blk] * wt)
         lr, ls, lv = (np.concatenate(x) for x in (leaf_r, leaf_s, leaf_v))
-        keep = lv > 1e-200  # fully hidden links contribute nothing
-        lr, ls, lv = lr[keep], ls[keep], np.minimum(lv[keep], 1.0)
+        del leaf_r, leaf_s, leaf_v
         order = np.argsort(lr, kind="stable")
         self._leaf_pairs = (np.searchsorted(lr[order], np.arange(N + 1)), ls[order], lv[order])
         self.fit_nodes, self.leaf_pair_count = int(len(ids)), int(len(lr))
