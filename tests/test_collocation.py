@@ -17,8 +17,7 @@ from radiosity.collocation import (
     radiosity_spread,
     solution_values,
 )
-from radiosity.formfactor import pair_point_form_factors
-from radiosity.formfactor import point_to_polygons
+from radiosity.formfactor import pair_point_form_factors, point_to_polygons
 from radiosity.meshers import build_mesh
 from radiosity.reconstruct import point_mesh
 from radiosity.scene import parse_scene
