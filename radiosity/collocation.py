@@ -16,8 +16,13 @@ radiosity less its own emission, so the emitters' light is counted once, exactly
 ``H_direct = 0`` and ``B'_j = B_j``. The links of a leaf and its ancestors cover the scene
 once (the leaf gather's property), so no source is missed or counted twice.
 
-Everything is arrays: the points of a batch, their leaves, the pairs ``(point, source)`` from
-the leaves' ancestor chains, the form factors in blocks on all cores.
+With the leaf gather's pairs (the solver's last gather), each point takes its leaf's pairs:
+arrays of ``(point, source)`` pairs in batches, the form factors in blocks on all cores. Without
+them (a leaf gather too large to build), the links are split once (:meth:`PointValues.split_links`):
+each link is pushed down its receiver's subtree to nodes far from its source, where its part is
+fitted by a quadratic over the node from a few sample points, or to the leaves; a point adds the
+fits of its leaf's ancestors to its leaf's pairs, gathered by a compiled loop that pushes each
+source down from the point itself.
 """
 
 from __future__ import annotations
