@@ -5,19 +5,18 @@ import math
 import numpy as np
 import pytest
 
-from radiosity import collocation
+from radiosity import linksplit
 from radiosity.collocation import (
     PointValues,
     expand_sources,
-    fit_samples,
     kernel_gradient,
     moment_operator,
     node_radii,
-    quadratic_basis,
     radiosity_spread,
     solution_values,
 )
 from radiosity.formfactor import pair_point_form_factors, point_to_polygons
+from radiosity.linksplit import fit_samples, quadratic_basis
 from radiosity.meshers import build_mesh
 from radiosity.reconstruct import point_mesh
 from radiosity.scene import parse_scene
@@ -186,7 +185,7 @@ def test_a_source_of_nearly_uniform_radiosity_stays_whole():
 
 
 def test_a_nodes_quadratic_fit_reproduces_any_quadratic_over_it():
-    """The fit of split_links: a quadratic of the plane's coordinates, sampled at a node's
+    """The fit of LinkSplit: a quadratic of the plane's coordinates, sampled at a node's
     fit_samples (corners, edge midpoints, centroid) and fitted by least squares in
     quadratic_basis, is reproduced at any point of the node to 1e-9, on triangles and quads."""
     from radiosity.hierarchy import Hierarchy
@@ -214,7 +213,7 @@ def test_a_nodes_quadratic_fit_reproduces_any_quadratic_over_it():
 
 
 def _point_values_without_pairs(scene, tau=0.3, visibility=False):
-    """A Cornell box solution's PointValues through split_links (no leaf gather's pairs), and the
+    """A Cornell box solution's PointValues through a LinkSplit (no leaf gather's pairs), and the
     display's points of its leaves (their vertices, moved inside)."""
     sol = solve(scene, build_mesh(scene, "uniform"), SolveOptions(leaf_gather=False), progress=False)
     h = sol.hierarchy
@@ -230,11 +229,11 @@ def test_the_compiled_point_gather_sums_every_links_parts_pushed_down(scene, mon
     part equals the sum, built from the public pieces, over every link on its leaf and on the
     leaf's ancestors, its source pushed down from the point (expand_sources) and its form factor
     from the point (pair_point_form_factors), to 1e-12 relative."""
-    monkeypatch.setattr(collocation, "FIT_RATIO", 0.0)
+    monkeypatch.setattr(linksplit, "FIT_RATIO", 0.0)
     sol, pv, x, leaves = _point_values_without_pairs(scene("cornell-box"))
     h = sol.hierarchy
     got = pv.indirect(x, leaves)
-    assert pv.fit_nodes == 0
+    assert pv.split.fit_nodes == 0
     rows, anc = h.ancestors(leaves)
     links = sol.links
     recv, src = np.concatenate([links.i, links.j]), np.concatenate([links.j, links.i])
@@ -254,17 +253,17 @@ def test_the_compiled_point_gather_sums_every_links_parts_pushed_down(scene, mon
 
 
 def test_far_links_fitted_over_their_nodes_match_every_point_evaluated(scene, monkeypatch):
-    """The links' part through split_links' fits (parts on nodes of radius at most FIT_RATIO of
+    """The links' part through LinkSplit's fits (parts on nodes of radius at most FIT_RATIO of
     their distance from the source, fitted by a quadratic over the node) agrees with every part
     evaluated at every point (FIT_RATIO 0) to 2e-4 of each point's links' part on the Cornell
     box (7.7e-5 measured), while fewer pairs are listed at the leaves."""
     sol, pv, x, leaves = _point_values_without_pairs(scene("cornell-box"))
     got = pv.indirect(x, leaves)
-    fitted_pairs, listed = pv.fit_pairs, pv.leaf_pair_count
-    monkeypatch.setattr(collocation, "FIT_RATIO", 0.0)
+    fitted_pairs, listed = pv.split.fit_pairs, pv.split.leaf_pair_count
+    monkeypatch.setattr(linksplit, "FIT_RATIO", 0.0)
     pv0 = PointValues(sol.scene, sol.hierarchy, sol.links, sol.B, tau=0.3, exposure=sol.exposure)
     want = pv0.indirect(x, leaves)
-    assert pv.fit_nodes > 0 and listed < pv0.leaf_pair_count
+    assert pv.split.fit_nodes > 0 and listed < pv0.split.leaf_pair_count
     lum = np.array([0.2126, 0.7152, 0.0722])
     rel = np.abs((got - want) @ lum) / np.maximum(want @ lum, 1e-12)
     assert rel.max() <= 2e-4, (rel.max(), fitted_pairs)
