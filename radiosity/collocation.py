@@ -493,7 +493,14 @@ class PointValues:
                 seen = sampled_visibility(self.vis, h, (x[:, None, :], np.arange(len(rp))), n, rs, self.rays, rng)
                 # measured to the whole part: its covered share is blocked; between exposed parts:
                 v = np.where(e > 0, np.minimum(seen / np.maximum(e, 1e-300), 1.0), 0.0)
-                f = pair_point_form_factors(x[:, None, :], n, np.arange(len(rp)), h.verts, rs, self.counts)[:, 0]
+                f = np.empty(len(rp))
+
+                def block(a, x=x, n=n, rs=rs, f=f):
+                    b = slice(a, a + BLOCK)
+                    f[b] = pair_point_form_factors(x[b][:, None, :], n[b], np.arange(len(f[b])), h.verts, rs[b],
+                                                   self.counts)[:, 0]
+
+                list(pool.map(block, range(0, len(rp), BLOCK)))
                 fw = f * v * e
                 self.point_pairs += len(rp)
                 m = sl.stop - sl.start
