@@ -436,3 +436,21 @@ def test_points_on_the_crease_and_in_the_corner_of_an_emitting_wall_get_its_clos
     wall = np.array([s.surfaces[1].outer])
     assert point_to_polygons(np.array([[[0.5, 0.0, 0.0]]]), n, wall)[0, 0] == 0.0
     assert point_to_polygons(np.array([[[0.5, 0.0, 1e-9]]]), n, wall)[0, 0] == pytest.approx(0.5, rel=1e-6)
+
+
+def test_the_display_without_the_leaf_gather_agrees_with_the_display_with_it(scene):
+    """The quadratic display of a solve whose last gather goes through the push (a LinkSplit, its
+    partly visible parts measured again from each point) gives the Cornell box the same mean
+    display value per channel as the leaf gather's display, within 1 % (0.1 % measured), and no
+    value above the emitters' bound E_max / (1 - rho_max)."""
+    s = scene("cornell-box")
+    m = build_mesh(s, "uniform")
+    means = {}
+    for leaf_gather in (False, True):
+        sol = solve(s, m, SolveOptions(leaf_gather=leaf_gather), progress=False)
+        _, _, values, _ = point_mesh(sol, quadratic=True)
+        means[leaf_gather] = values.mean(axis=0)
+        e_max = max(math.pi * float(s.material_of(x).radiance.max()) for x in s.surfaces)
+        rho_max = max(float(mat.reflectance.max()) for mat in s.materials.values())
+        assert float(values.max()) <= e_max / (1 - rho_max)
+    assert np.allclose(means[False], means[True], rtol=0.01, atol=0)
