@@ -364,8 +364,6 @@ class PointValues:
         #: without the leaf gather's pairs, the links split between fits over nodes and pairs at
         #: the leaves (radiosity.linksplit.LinkSplit), made when first needed
         self.split = None
-        #: the links' (point, source) pairs evaluated at points
-        self.point_pairs = 0
         self.counts = polygon_vertex_counts(h.verts)  # the nodes' vertex counts (the form factors' loops)
         #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
         self.m1 = None
@@ -417,15 +415,7 @@ class PointValues:
                     ww = ww.copy()
                     ww[redo] = np.minimum(sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.point_rays, rng),
                                           e[redo])
-            f = np.empty(len(pr))
-
-            def block(a, x=x, nrm=nrm, sc=sc, f=f):
-                b = slice(a, a + BLOCK)
-                f[b] = pair_point_form_factors(x[b][:, None, :], nrm[b], np.arange(len(f[b])), h.verts, sc[b],
-                                               self.counts)[:, 0]
-
-            list(pool.map(block, range(0, len(pr), BLOCK)))
-            fw = f * ww
+            fw = self._point_form_factors(x, nrm, sc, pool) * ww
             for c in range(3):
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
             if self.m1 is not None:
@@ -439,6 +429,19 @@ class PointValues:
                 for c in range(3):
                     out[s0:s0 + m, c] += np.bincount(pr[kids], weights=corr[:, c], minlength=m)
         return out
+
+    def _point_form_factors(self, x, nrm, src, pool):
+        """Form factors from points ``x`` (normals ``nrm``, both ``(k, 3)``) to nodes ``src``,
+        ``(k,)``, in blocks on ``pool``'s threads."""
+        f = np.empty(len(src))
+
+        def block(a):
+            b = slice(a, a + BLOCK)
+            f[b] = pair_point_form_factors(x[b][:, None, :], nrm[b], np.arange(len(f[b])), self.h.verts, src[b],
+                                           self.counts)[:, 0]
+
+        list(pool.map(block, range(0, len(src), BLOCK)))
+        return f
 
     def indirect(self, points, leaves):
         """The links' part ``sum F V B'`` at points of given leaves, ``(n, 3)``; zero at points
@@ -479,9 +482,8 @@ class PointValues:
             def gather(sl):
                 return self.split.gather(points[sl], nrm[sl], leaves[sl], defer)
 
-            for sl, (o, rp, rs, gathered) in zip(chunks, pool.map(gather, chunks)):
+            for sl, (o, rp, rs) in zip(chunks, pool.map(gather, chunks)):
                 out[sl] += o
-                self.point_pairs += gathered
                 if not len(rp):
                     continue
                 # a partly visible link's visibility, pushed down to a part of its source, is
@@ -493,16 +495,7 @@ class PointValues:
                 seen = sampled_visibility(self.vis, h, (x[:, None, :], np.arange(len(rp))), n, rs, self.rays, rng)
                 # measured to the whole part: its covered share is blocked; between exposed parts:
                 v = np.where(e > 0, np.minimum(seen / np.maximum(e, 1e-300), 1.0), 0.0)
-                f = np.empty(len(rp))
-
-                def block(a, x=x, n=n, rs=rs, f=f):
-                    b = slice(a, a + BLOCK)
-                    f[b] = pair_point_form_factors(x[b][:, None, :], n[b], np.arange(len(f[b])), h.verts, rs[b],
-                                                   self.counts)[:, 0]
-
-                list(pool.map(block, range(0, len(rp), BLOCK)))
-                fw = f * v * e
-                self.point_pairs += len(rp)
+                fw = self._point_form_factors(x, n, rs, pool) * v * e
                 m = sl.stop - sl.start
                 for c in range(3):
                     out[sl, c] += np.bincount(rp, weights=fw * self.Bsrc[rs, c], minlength=m)

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from . import geometry as geo
-from .formfactor import point_to_polygons
+from .formfactor import clip_to_plane, point_to_polygons
 from .shadows import ReceiverFrame, receiver_region
 from .tolerances import tol
 
@@ -438,32 +438,6 @@ def _shaft_pairs(X, recv, pk, hull3, centre, pc, pr, P, hmin, hmax, owner, p0, p
 
 
 @njit(nogil=True, cache=True)
-def _clip_padded(src, cnt_in, o0, o1, o2, n0, n1, n2, dst):  # pragma: no cover - compiled
-    """Sutherland-Hodgman of the first ``cnt_in`` rows of ``src`` (a padded convex polygon) to
-    ``n . (x - o) >= 0`` (each edge gives its start if inside, then its crossing), into ``dst``
-    padded by its last vertex to its full width; returns the count before padding (under 3:
-    nothing left)."""
-    c = 0
-    W = len(dst)
-    for a in range(cnt_in):
-        b = a + 1 if a + 1 < cnt_in else 0
-        da = (src[a, 0] - o0) * n0 + (src[a, 1] - o1) * n1 + (src[a, 2] - o2) * n2
-        db = (src[b, 0] - o0) * n0 + (src[b, 1] - o1) * n1 + (src[b, 2] - o2) * n2
-        if da >= 0 and c < W:
-            dst[c, 0], dst[c, 1], dst[c, 2] = src[a, 0], src[a, 1], src[a, 2]
-            c += 1
-        if (da >= 0) != (db >= 0) and c < W:
-            t = da / (da - db)
-            for j in range(3):
-                dst[c, j] = src[a, j] + t * (src[b, j] - src[a, j])
-            c += 1
-    if c >= 1:
-        for r in range(c, W):
-            dst[r, 0], dst[r, 1], dst[r, 2] = dst[c - 1, 0], dst[c - 1, 1], dst[c - 1, 2]
-    return c
-
-
-@njit(nogil=True, cache=True)
 def _project(X, ii, kk, P, oe, ne, eps, fo, fu, fv, lo, scale, ulo, uhi, hull, u2):  # pragma: no cover - compiled
     """Each pair's piece clipped to the slab between the emitter's plane and the point's (each
     offset by eps), projected from the point onto the emitter's plane in the emitter's unit frame
@@ -475,11 +449,11 @@ def _project(X, ii, kk, P, oe, ne, eps, fo, fu, fv, lo, scale, ulo, uhi, hull, u
     for r in range(len(ii)):
         p, k = ii[r], kk[r]
         x0, x1, x2 = X[p, 0], X[p, 1], X[p, 2]
-        n1 = _clip_padded(P[k], W, oe[0] + eps * ne[0], oe[1] + eps * ne[1], oe[2] + eps * ne[2],
+        n1 = clip_to_plane(P[k], W, oe[0] + eps * ne[0], oe[1] + eps * ne[1], oe[2] + eps * ne[2],
                           ne[0], ne[1], ne[2], c1)
         if n1 < 3:
             continue
-        n2 = _clip_padded(c1, W + 1, x0 - eps * ne[0], x1 - eps * ne[1], x2 - eps * ne[2], -ne[0], -ne[1], -ne[2], c2)
+        n2 = clip_to_plane(c1, W + 1, x0 - eps * ne[0], x1 - eps * ne[1], x2 - eps * ne[2], -ne[0], -ne[1], -ne[2], c2)
         if n2 < 3:
             continue
         hx = (x0 - oe[0]) * ne[0] + (x1 - oe[1]) * ne[1] + (x2 - oe[2]) * ne[2]

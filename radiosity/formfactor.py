@@ -134,24 +134,29 @@ def pair_element_form_factors(qpoints, qweights, normals, rows, polys, src, coun
 
 
 @njit(nogil=True, cache=True)
-def clip_to_plane(polys, j, c, px, py, pz, nx, ny, nz, buf, d):  # pragma: no cover - compiled
-    """Clip polygon ``polys[j]`` (``c`` vertices) to the half-space ``n . (y - p) >= 0``
-    (Sutherland-Hodgman) into ``buf`` (``(V + 1, 3)``; ``d``: ``(V,)`` scratch); returns the
-    clipped vertex count."""
-    for v in range(c):
-        d[v] = (polys[j, v, 0] - px) * nx + (polys[j, v, 1] - py) * ny + (polys[j, v, 2] - pz) * nz
-    cnt = 0
-    for v in range(c):
-        w = v + 1 if v + 1 < c else 0
-        if d[v] >= 0:
-            buf[cnt, 0], buf[cnt, 1], buf[cnt, 2] = polys[j, v, 0], polys[j, v, 1], polys[j, v, 2]
-            cnt += 1
-        if (d[v] >= 0) != (d[w] >= 0):
-            t = d[v] / (d[v] - d[w])
-            for a in range(3):
-                buf[cnt, a] = polys[j, v, a] + t * (polys[j, w, a] - polys[j, v, a])
-            cnt += 1
-    return cnt
+def clip_to_plane(src, cnt_in, o0, o1, o2, n0, n1, n2, dst):  # pragma: no cover - compiled
+    """Sutherland-Hodgman of the first ``cnt_in`` rows of ``src`` (a padded convex polygon) to
+    ``n . (x - o) >= 0`` (each edge gives its start if inside, then its crossing), into ``dst``
+    padded by its last vertex to its full width; returns the count before padding (under 3:
+    nothing left)."""
+    c = 0
+    W = len(dst)
+    for a in range(cnt_in):
+        b = a + 1 if a + 1 < cnt_in else 0
+        da = (src[a, 0] - o0) * n0 + (src[a, 1] - o1) * n1 + (src[a, 2] - o2) * n2
+        db = (src[b, 0] - o0) * n0 + (src[b, 1] - o1) * n1 + (src[b, 2] - o2) * n2
+        if da >= 0 and c < W:
+            dst[c, 0], dst[c, 1], dst[c, 2] = src[a, 0], src[a, 1], src[a, 2]
+            c += 1
+        if (da >= 0) != (db >= 0) and c < W:
+            t = da / (da - db)
+            for j in range(3):
+                dst[c, j] = src[a, j] + t * (src[b, j] - src[a, j])
+            c += 1
+    if c >= 1:
+        for r in range(c, W):
+            dst[r, 0], dst[r, 1], dst[r, 2] = dst[c - 1, 0], dst[c - 1, 1], dst[c - 1, 2]
+    return c
 
 
 @njit(nogil=True, cache=True)
@@ -184,11 +189,10 @@ def _pair_ff(points, normals, rows, polys, nv, src, weights, weighted, out):  # 
     q = points.shape[1]
     V = polys.shape[1]
     buf = np.empty((V + 1, 3))
-    d = np.empty(V)
     for k in range(len(rows)):
         r, j = rows[k], src[k]
         nx, ny, nz = normals[r, 0], normals[r, 1], normals[r, 2]
-        cnt = clip_to_plane(polys, j, nv[j], points[r, 0, 0], points[r, 0, 1], points[r, 0, 2], nx, ny, nz, buf, d)
+        cnt = clip_to_plane(polys[j], nv[j], points[r, 0, 0], points[r, 0, 1], points[r, 0, 2], nx, ny, nz, buf)
         total = 0.0
         for a in range(q):
             if weighted and weights[r, a] <= 0.0:

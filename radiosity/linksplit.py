@@ -62,7 +62,7 @@ def fit_samples(h, ids):
 def quadratic_basis(h, ids, x, radii):
     """The basis ``1, u, v, u^2, u v, v^2`` of points ``x`` (``(k, 3)``) in the planes of nodes
     ``ids`` (``(k,)``): ``u, v`` along each node's first edge and across it, from its centroid, in
-    units of its radius (``radii``: per node, :func:`node_radii`), ``-> (k, 6)``."""
+    units of its radius (``radii``: per node, :func:`radiosity.collocation.node_radii`), ``-> (k, 6)``."""
     ids = np.asarray(ids, dtype=np.int64)
     n = h.normal[ids]
     e = h.verts[ids, 1] - h.verts[ids, 0]
@@ -75,10 +75,10 @@ def quadratic_basis(h, ids, x, radii):
 
 
 def fit_kind(cen, radii, nch, r, c, ratio, tau):
-    """Per pair ``(receiver node r, source node c)`` of :meth:`PointValues.split_links`, ``(k,)``
-    int: 0 where the receiver has children and its radius is at most ``ratio`` times its distance
-    from the source less both radii, with the source never pushed down from any point of it
-    (``tau``: :func:`expand_sources`); else 1 at a leaf and 2 (push down the receiver)."""
+    """Per pair ``(receiver node r, source node c)`` of :class:`LinkSplit`, ``(k,)`` int: 0 where
+    the receiver has children and its radius is at most ``ratio`` times its distance from the
+    source less both radii, with the source never pushed down from any point of it (``tau``:
+    :func:`radiosity.collocation.expand_sources`); else 1 at a leaf and 2 (push down the receiver)."""
     return _fit_kind(cen, radii, nch, np.asarray(r, dtype=np.int64), np.asarray(c, dtype=np.int64), float(ratio),
                      float(tau))
 
@@ -97,21 +97,18 @@ def _fit_kind(cen, radii, nch, r, c, ratio, tau):  # pragma: no cover - compiled
 
 
 @njit(nogil=True, cache=True)
-def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, red):  # pragma: no cover - compiled
+def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, rp, rs):  # pragma: no cover - compiled
     """Each point ``p`` (``x[p]``, normal ``nrm[p]``, leaf ``lf[p]``) gathers its leaf's pairs
     (``pairs``: CSR ``indptr, src, vis`` by node), each source pushed down while its radius exceeds
-    ``tau`` times its distance from the point (:func:`expand_sources`, depth first; ``tree``: the
-    nodes' ``centroid, radius, n_children, first_child``): ``out[p] += F V w`` (``w``: ``(N, 3)``,
-    the sources' exposed fraction times ``B'``). With ``defer``, a pushed-down part of a partly
-    visible pair is not gathered but listed in ``red = (rp, rs, count)`` (point and part: its
-    visibility is measured again from the point); ``count[0]``: the pairs gathered. Returns the listed parts'
+    ``tau`` times its distance from the point (as :func:`radiosity.collocation.expand_sources`
+    does, depth first; ``tree``: the nodes' ``centroid, radius, n_children, first_child``):
+    ``out[p] += F V w`` (``w``: ``(N, 3)``, the sources' exposed fraction times ``B'``). With
+    ``defer``, a pushed-down part of a partly visible pair is not gathered but listed in ``rp, rs``
+    (point and part: its visibility is measured again from the point). Returns the listed parts'
     number (past the lists' length only counted)."""
     indptr, src, vis = pairs
     cen, R, nch, first = tree
-    rp, rs, count = red
-    V = polys.shape[1]
-    buf = np.empty((V + 1, 3))
-    d = np.empty(V)
+    buf = np.empty((polys.shape[1] + 1, 3))
     stack = np.empty(4096, dtype=np.int64)
     nred = 0
     for p in range(len(x)):
@@ -139,8 +136,7 @@ def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, red): 
                         rp[nred], rs[nred] = p, j
                     nred += 1
                     continue
-                count[0] += 1
-                cnt = clip_to_plane(polys, j, nv[j], px, py, pz, nx, ny, nz, buf, d)
+                cnt = clip_to_plane(polys[j], nv[j], px, py, pz, nx, ny, nz, buf)
                 f = contour(buf, cnt, px, py, pz, nx, ny, nz) * v
                 if f > 0.0:
                     for c in range(3):
@@ -180,11 +176,13 @@ class LinkSplit:
     def __init__(self, h, R, radii, weight, tau, counts, pool):
         self.h, self.radii, self.weight, self.tau, self.counts = h, radii, weight, float(tau), counts
         self.fit_pairs = 0
-        h = self.h
         N = h.n
         R = R.tocoo()
         cen = np.ascontiguousarray(h.centroid[:N], dtype=np.float64)
         nch = np.asarray(h.n_children[:N], dtype=np.int64)
+        #: the nodes' arrays of the compiled gather
+        self._tree = (cen, radii, nch, np.asarray(h.first_child[:N], dtype=np.int64))
+        self._polys = np.ascontiguousarray(h.verts[:N], dtype=np.float64)
         S = np.zeros((N, 2 * h.verts.shape[1] + 1, 3))
         fitted = np.zeros(N, dtype=bool)
         pts_all, wt_all = None, None
@@ -194,7 +192,7 @@ class LinkSplit:
             sl = slice(a0, a0 + LINK_BLOCK)
             r, c, v = R.row[sl].astype(np.int64), R.col[sl].astype(np.int64), R.data[sl]
             while len(r):
-                kind = fit_kind(cen, self.radii, nch, r, c, FIT_RATIO, float(self.tau))
+                kind = fit_kind(cen, self.radii, nch, r, c, FIT_RATIO, self.tau)
                 at = (kind == 1) & (v > 1e-200)  # fully hidden links contribute nothing
                 leaf_r.append(r[at].astype(np.int32))
                 leaf_s.append(c[at].astype(np.int32))
@@ -223,7 +221,6 @@ class LinkSplit:
         order = np.argsort(lr, kind="stable")
         self.leaf_pairs = (np.searchsorted(lr[order], np.arange(N + 1)), ls[order], lv[order])
         self.fit_nodes, self.leaf_pair_count = int(len(ids)), int(len(lr))
-
 
     def _fit_pairs(self, pts, r, c, v, S, pool):
         """Add the parts of pairs ``(node r, source c, visibility v)`` at their nodes' samples
@@ -260,20 +257,16 @@ class LinkSplit:
 
     def gather(self, points, normals, leaves, defer, cap=1 << 16):
         """Each point's gather of its leaf's pairs (:func:`_point_gather`), ``-> (out (n, 3),
-        rp (k,), rs (k,), gathered)``: with ``defer``, the pushed-down parts of partly visible
-        pairs are left out and listed instead (point, part), for their visibility to be measured
-        again from the point; ``gathered``: the pairs gathered."""
-        h = self.h
-        tree = (np.ascontiguousarray(h.centroid[: h.n], dtype=np.float64), self.radii,
-                np.asarray(h.n_children[: h.n], dtype=np.int64), np.asarray(h.first_child[: h.n], dtype=np.int64))
-        polys = np.ascontiguousarray(h.verts[: h.n], dtype=np.float64)
+        rp (k,), rs (k,))``: with ``defer``, the pushed-down parts of partly visible pairs are left
+        out and listed instead (point, part), for their visibility to be measured again from the
+        point."""
         out = np.zeros((len(points), 3))
         while True:
-            red = (np.empty(cap, np.int64), np.empty(cap, np.int64), np.zeros(1, np.int64))
+            rp, rs = np.empty(cap, np.int64), np.empty(cap, np.int64)
             out[:] = 0.0
             n = _point_gather(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals),
-                              np.asarray(leaves, dtype=np.int64), self.leaf_pairs, tree, polys, self.counts,
-                              self.weight, self.tau, bool(defer), out, red)
+                              np.asarray(leaves, dtype=np.int64), self.leaf_pairs, self._tree, self._polys,
+                              self.counts, self.weight, self.tau, bool(defer), out, rp, rs)
             if n <= cap:
-                return out, red[0][:n], red[1][:n], int(red[2][0])
+                return out, rp[:n], rs[:n]
             cap = n
