@@ -68,7 +68,7 @@ def node_radii(h, ids=None):
     return np.linalg.norm(h.verts[ids] - h.centroid[ids][:, None, :], axis=2).max(axis=1)
 
 
-def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
+def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
     """Push ``(receiver, source)`` pairs down to the source's descendants while the source is
     large seen from the receiver: a source ``j`` with children is replaced by them while its
     radius exceeds ``tau`` times its distance from the receiver (less the receiver's own radius).
@@ -91,10 +91,6 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
 
     tag : (k,) array, optional
         Carried along with each pair (then ``expanded`` is ``(expanded, tag)``).
-    spread : (N,) float, optional
-        Per node, the relative spread of radiosity over its leaves (:func:`radiosity_spread`): a
-        source whose radiosity varies by no more than ``delta`` keeps its mean (its covariance
-        with the kernel is at most ``delta`` of its part).
 
     Returns
     -------
@@ -110,12 +106,10 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
     R = node_radii(h)
     x, rad = np.ascontiguousarray(x, dtype=np.float64), np.asarray(rad, dtype=np.float64)
     cen, nch = np.ascontiguousarray(h.centroid, dtype=np.float64), np.asarray(h.n_children, dtype=np.int64)
-    spread = np.full(len(R), np.inf) if spread is None else np.asarray(spread, dtype=np.float64)
     out_pr, out_sc, out_v, out_e, out_t = [], [], [], [], []
     level = 0
     while len(pr):
-        grow = _grows(x, np.asarray(pr, dtype=np.int64), rad, cen, np.asarray(sc, dtype=np.int64), R, nch, spread,
-                      float(tau), float(delta))
+        grow = _grows(x, np.asarray(pr, dtype=np.int64), rad, cen, np.asarray(sc, dtype=np.int64), R, nch, float(tau))
         out_pr.append(pr[~grow])
         out_sc.append(sc[~grow])
         out_v.append(v[~grow])
@@ -131,37 +125,18 @@ def expand_sources(h, x, rad, pr, sc, v, tau, tag=None, spread=None, delta=0.0):
 
 
 @njit(nogil=True, cache=True)
-def _grows(x, pr, rad, cen, sc, R, nch, spread, tau, delta):  # pragma: no cover - compiled
-    """The pairs of :func:`expand_sources` whose source is pushed down: it has children, its radius
-    exceeds ``tau`` times its distance from the receiver less the receiver's radius, and its
-    radiosity spreads by more than ``delta``."""
+def _grows(x, pr, rad, cen, sc, R, nch, tau):  # pragma: no cover - compiled
+    """The pairs of :func:`expand_sources` whose source is pushed down: it has children, and its
+    radius exceeds ``tau`` times its distance from the receiver less the receiver's radius."""
     out = np.empty(len(pr), dtype=np.bool_)
     for p in range(len(pr)):
         i, j = pr[p], sc[p]
-        if nch[j] <= 0 or not spread[j] > delta:
+        if nch[j] <= 0:
             out[p] = False
             continue
         d0, d1, d2 = x[i, 0] - cen[j, 0], x[i, 1] - cen[j, 1], x[i, 2] - cen[j, 2]
         d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rad[i]
         out[p] = R[j] > tau * max(d, 1e-300)
-    return out
-
-
-def radiosity_spread(h, leaves, B_leaf):
-    """Per node, ``(max - min) / mean`` of its leaves' radiosity (the sum of the channels), ``(N,)``;
-    0 for leaves and for nodes that emit or receive nothing."""
-    rows, anc = h.ancestors(leaves)
-    b = np.asarray(B_leaf, dtype=float).sum(axis=1)[rows]
-    lo = np.full(h.n, np.inf)
-    hi = np.full(h.n, -np.inf)
-    np.minimum.at(lo, anc, b)
-    np.maximum.at(hi, anc, b)
-    w = h.area[leaves][rows]
-    mean = np.bincount(anc, weights=w * b, minlength=h.n) / np.maximum(np.bincount(anc, weights=w, minlength=h.n),
-                                                                        1e-300)
-    ok = np.isfinite(lo) & (mean > 0)
-    out = np.zeros(h.n)
-    out[ok] = (hi[ok] - lo[ok]) / mean[ok]
     return out
 
 
@@ -337,7 +312,7 @@ class PointValues:
     """
 
     def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
-                 seed=0, exposure=None, pairs=None, moments=False, clusters=None, point_rays=None):
+                 seed=0, exposure=None, pairs=None, moments=False, clusters=None, point_rays=None, shapes=None):
         self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
         h = hierarchy
         mats = [scene.material_of(s) for s in scene.surfaces]
@@ -360,6 +335,9 @@ class PointValues:
         #: shadow rays from a point to each partly visible source of its leaf's gather
         self.point_rays = int(point_rays) if point_rays else int(rays)
         self.pairs = None
+        #: the near leaf sources' variation of direct light (radiosity.sourceshape.SourceShapes), gathered
+        #: with the leaf gather's pairs
+        self.shapes = shapes
         self._radii = None  # the nodes' radii (node_radii), when first needed
         #: without the leaf gather's pairs, the links split between fits over nodes and pairs at
         #: the leaves (radiosity.linksplit.LinkSplit), made when first needed
@@ -418,6 +396,13 @@ class PointValues:
             fw = self._point_form_factors(x, nrm, sc, pool) * ww
             for c in range(3):
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
+            if self.shapes is not None and len(self.shapes):
+                lvl = self.shapes.level(x, 0.0, sc)
+                near = np.flatnonzero(lvl)
+                if len(near):
+                    pn = self.normals[h.surface[leaves[s0:s0 + m]]]
+                    out[s0:s0 + m] += self.shapes.point_terms(points[s0:s0 + m], pn, pr[near], sc[near], ww[near],
+                                                              lvl[near], m, pool)
             if self.m1 is not None:
                 # the sources' linear variation (as in the solver's last gather)
                 if self._radii is None:
@@ -545,7 +530,7 @@ def solution_values(solution, *, exact_direct=True):
                        tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
                        seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs,
                        moments=opt.source_moments and solution.gather_pairs is not None, clusters=solution.clusters,
-                       point_rays=opt.rays_per_link)
+                       point_rays=opt.rays_per_link, shapes=solution.shapes)
 
 
 def interp_refine(s):

@@ -49,7 +49,6 @@ from .collocation import (
     moment_operator,
     node_radii,
     node_samples,
-    radiosity_spread,
     regather_rays,
     sampled_visibility,
 )
@@ -60,6 +59,7 @@ from .formfactor import (
     polygon_vertex_counts,
     quadrature,
 )
+from .sourceshape import SHAPE_TAU, SourceShapes
 from .limits import EVAL_BLOCK, REGATHER_BLOCK, check_initial_links, check_lit, facing, initial_pairs
 from .options import check_fields, option_field
 from .progress import Progress
@@ -69,9 +69,6 @@ from .visibility import Visibility
 #: in the last gather, a leaf whose radius is below this fraction of its distance from a source
 #: takes the form factor at its centroid for its mean over its quadrature points
 FAR_LEAF = 0.05
-#: the leaf gather keeps a source whole when its leaves' radiosity spreads by at most this
-#: fraction of its mean (pushing it down to its parts would change the gather by less)
-SOURCE_SPREAD = 0.05
 
 
 @dataclass
@@ -115,6 +112,10 @@ class SolveOptions:
     source_moments: bool = option_field(
         True, "in the last gather, each source's linear variation of radiosity (its first moment over its "
         "leaves) is gathered with the kernel's gradient, besides its mean")
+    source_shapes: bool = option_field(
+        True, "in the last gather and the display, a leaf source near its receiver (by source_tau) whose direct "
+        "light varies across it is gathered over its parts with that variation, besides its mean "
+        "(radiosity.sourceshape)")
     interp_eps: float = option_field(
         0.0, "refine a leaf while its area (as a fraction of the scene's) times the squared relative error of "
         "the quadratic interpolant of its point values at its centre exceeds this (point collocation, "
@@ -190,6 +191,9 @@ class Solution:
     H_links: np.ndarray = None
     #: the cluster tree and its links (:class:`radiosity.clusters.Clusters`; None without clustering)
     clusters: object = None
+    #: the leaf sources' variation of direct light that the last gather took near them
+    #: (:class:`radiosity.sourceshape.SourceShapes`; None without the leaf gather or the option)
+    shapes: object = None
 
 
 class _Solver:
@@ -573,10 +577,11 @@ class _Solver:
             parts.append((pairs.row[keep], pairs.col[keep], pairs.data[keep], np.full(int(keep.sum()), is_own)))
         lr, sc, v, is_own = (np.concatenate(x) for x in zip(*parts))
         rad = np.linalg.norm(h.verts[leaves] - h.centroid[leaves][:, None, :], axis=2).max(axis=1)
-        # the previous solve says which sources vary enough for their parts to matter
-        spread = radiosity_spread(h, leaves, self.B[leaves]) if len(self.B) >= N else None
+        # every source large seen from the leaf is pushed down, however uniform the previous solve
+        # found it: through the push a node whose links all sit on it gives its children one
+        # radiosity, which the leaf gather then makes differ
         lr, sc, v, (expanded, is_own) = expand_sources(h, h.centroid[leaves], rad, lr, sc, v, self.opt.source_tau,
-                                                        tag=is_own, spread=spread, delta=SOURCE_SPREAD)
+                                                        tag=is_own)
         redo = (expanded | ~is_own) & (v > 1e-200) & (v < 1)
         if redo.any():
             # a partly visible link pushed down to the leaf (from an ancestor) or to parts of its
@@ -595,6 +600,19 @@ class _Solver:
         cl = h.centroid[leaves]
         d = geo.pair_distances(cl, lr, h.centroid, sc)  # each leaf's centroid to its sources'
         self.gather_pairs = (leaves, lr, sc, w)
+        qp, qw = quadrature(h.verts[leaves])
+        self.shapes, self.shape_term = None, None
+        if self.opt.source_shapes:
+            # near leaf sources gathered over their parts with their direct light's variation
+            R = node_radii(h)
+            cand = (h.n_children[sc] == 0) & (R[sc] > SHAPE_TAU * np.maximum(d - rad[lr], 1e-300))
+            self.extend_B()
+            self.shapes = SourceShapes(self.scene, h, sc[cand], self.B - self.E_s[h.surface[:N]], e, R)
+            lvl = self.shapes.level(None, rad[lr], sc, dist=d)
+            near = np.flatnonzero(lvl)
+            with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
+                self.shape_term = self.shapes.element_terms(qp, qw, h.normal[leaves], lr[near], sc[near], w[near],
+                                                            lvl[near], len(leaves), pool)
         self.moments = None
         if self.opt.source_moments:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
@@ -613,7 +631,6 @@ class _Solver:
             wl = h.area[leaves] * self.exposure(leaves)
             self.moments = (C, moment_operator(h, leaves, wl))
         stored = is_own & ~expanded
-        qp, qw = quadrature(h.verts[leaves])
         f = np.empty(len(lr))
         f[stored] = np.asarray(g[leaves[lr[stored]], sc[stored]]).ravel()
         # a leaf far from the source (its radius under FAR_LEAF of the distance) takes the form
@@ -639,6 +656,15 @@ class _Solver:
             list(pool.map(block_far, range(0, len(todo_far), 1 << 15)))
         return sp.csr_matrix((f, (lr, sc)), shape=(len(leaves), N))
 
+    def gathered(self, gather, B, leaf_gather):
+        """The irradiance at the leaves from node radiosities ``B``: ``gather(B)``, plus in the
+        last gather the near leaf sources' variation of direct light (:attr:`shape_term`, which
+        does not depend on ``B``)."""
+        H = gather(B)
+        if leaf_gather and getattr(self, "shape_term", None) is not None:
+            H = H + self.shape_term
+        return H
+
     def solve(self, B_leaf=None, leaf_gather=False):
         h = self.h
         leaves, gather, avg = self.operators(leaf_gather)
@@ -649,7 +675,7 @@ class _Solver:
         it = 0
         with Progress(f"solve r{self.round}", enabled=None if self.progress else False) as bar:
             while it < self.opt.max_iterations:
-                H = gather(avg @ B)
+                H = self.gathered(gather, avg @ B, leaf_gather)
                 Bn = E + rho * H
                 res = float(np.abs(Bn - B).max() / max(np.abs(Bn).max(), 1e-300))
                 B = Bn
@@ -657,7 +683,7 @@ class _Solver:
                 bar.update(it, f"residual {res:.2e}")
                 if res < self.opt.residual:
                     break
-        H = gather(avg @ B)
+        H = self.gathered(gather, avg @ B, leaf_gather)
         Bn = np.zeros((h.n, 3))
         Bn[:] = avg @ B
         self.B = Bn
@@ -785,7 +811,7 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     if leaf_gather:
         lv, gather, _ = s.operators(True)
         H_links = np.zeros((h.n, 3))
-        H_links[lv] = gather(s.B - s.E_s[h.surface[: h.n]])
+        H_links[lv] = s.gathered(gather, s.B - s.E_s[h.surface[: h.n]], True)
     H_direct = None
     if opt.exact_direct:
         # gathered from the emission alone: the hierarchical estimate of direct lighting
@@ -794,4 +820,5 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
         H_direct[lv] = gather(avg @ s.E_s[h.surface[lv]])
     return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
                     exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if leaf_gather
-                    else None, H_links=H_links, clusters=s.clusters)
+                    else None, H_links=H_links, clusters=s.clusters,
+                    shapes=getattr(s, "shapes", None) if leaf_gather else None)

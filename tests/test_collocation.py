@@ -12,7 +12,6 @@ from radiosity.collocation import (
     kernel_gradient,
     moment_operator,
     node_radii,
-    radiosity_spread,
     solution_values,
 )
 from radiosity.formfactor import pair_point_form_factors, point_to_polygons
@@ -156,32 +155,6 @@ def test_sources_are_pushed_down_while_large_seen_from_the_receiver():
         assert h.area[sc[pr == p]].sum() == pytest.approx(h.area[floor_root], rel=1e-12)
     assert (pr == 1).sum() == 1 and not expanded[pr == 1].any()  # far away: left whole
     assert (pr == 0).sum() > 16 and expanded[pr == 0].all() and np.all(v == 0.5)
-
-
-def test_a_source_of_nearly_uniform_radiosity_stays_whole():
-    """radiosity_spread is (max - min) / mean of a node's leaves; expand_sources keeps a source
-    whole when that spread is at most ``delta``, however large the source is."""
-    s = _floor_and_lamp()
-    h = build_mesh(s).hierarchy.copy()
-    for _ in range(2):
-        h.subdivide(h.leaves[h.surface[h.leaves] == 0])
-    floor_root = int(h.roots[h.surface[h.roots] == 0][0])
-    leaves = h.leaves
-    B = np.ones((len(leaves), 3))
-    assert np.allclose(radiosity_spread(h, leaves, B)[floor_root], 0.0)
-    floor = h.surface[leaves] == 0
-    k = np.flatnonzero(floor)[0]
-    B[k] = 2.0  # one leaf of the floor twice as bright: the root's spread is (2 - 1) / mean
-    mean = (h.area[leaves[floor]] * B[floor, 0]).sum() / h.area[leaves[floor]].sum()
-    spread = radiosity_spread(h, leaves, B)
-    assert spread[floor_root] == pytest.approx(1.0 / mean, rel=1e-12)
-    assert np.all(spread[leaves] == 0)
-    x = np.array([[0.0, 1.0, 0.0]])
-    args = (h, x, np.zeros(1), np.array([0]), np.array([floor_root]), np.array([1.0]), 0.25)
-    pr, sc, _, _ = expand_sources(*args, spread=np.zeros(h.n), delta=0.05)
-    assert list(sc) == [floor_root]
-    pr, sc, _, _ = expand_sources(*args, spread=spread, delta=0.05)
-    assert len(sc) > 1 and h.area[sc].sum() == pytest.approx(h.area[floor_root], rel=1e-12)
 
 
 def test_a_nodes_quadratic_fit_reproduces_any_quadratic_over_it():
