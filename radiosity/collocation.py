@@ -397,12 +397,11 @@ class PointValues:
             for c in range(3):
                 out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
             if self.shapes is not None and len(self.shapes):
-                lvl = self.shapes.level(x, 0.0, sc)
-                near = np.flatnonzero(lvl)
+                near = np.flatnonzero(self.shapes.near(x, 0.0, sc))
                 if len(near):
                     pn = self.normals[h.surface[leaves[s0:s0 + m]]]
-                    out[s0:s0 + m] += self.shapes.point_terms(points[s0:s0 + m], pn, pr[near], sc[near], ww[near],
-                                                              lvl[near], m, pool)
+                    out[s0:s0 + m] += self.shapes.point_terms(points[s0:s0 + m], pn, pr[near], sc[near], ww[near], m,
+                                                              pool)
             if self.m1 is not None:
                 # the sources' linear variation (as in the solver's last gather)
                 if self._radii is None:

@@ -8,18 +8,25 @@ plane, so a point of the ceiling at the crease takes the wall's bright mean with
 largest values and comes out too bright.
 
 A source's direct irradiance ``E_d`` is exact anywhere (:func:`radiosity.direct.direct_irradiance`)
-and the rest of its radiosity is smooth. So the radiosity over a part ``t_k`` of leaf ``j`` is taken as ``B'_j + delta_jk``:
+and the rest of its radiosity is smooth. So over a part ``t_k`` of leaf ``j`` the radiosity is
+taken as ``B'_j + delta_jk``, with
 
-    delta_jk = rho_j (E_d(c_k) - sum_k a_k E_d(c_k) / sum_k a_k)
+    delta_jk = rho_j (E_k - mean over the leaf of E)
 
-with ``c_k`` and ``a_k`` the part's centroid and area. The deviations have zero mean over the
-source, so its power is unchanged. A receiver near the source gathers ``V F(x -> t_k) delta_jk``
-over its parts besides ``V F(x -> j) B'_j``. Near means the source's radius is above
-:data:`SHAPE_TAU` times its distance from the receiver, less the receiver's radius (the rule that
-pushes a source with children down to them, :func:`radiosity.collocation.expand_sources`; a leaf
-has no children, so its parts stand in for them); the parts are one midpoint subdivision of the
-leaf, two where the radius is above :data:`SHAPE_FINE_TAU` times the distance. A coarse part's
-deviation is the area-weighted mean of its four fine parts'.
+where ``E_k`` is the part's direct light. The deviations have zero mean over the source, so its
+power is unchanged. A receiver near the source gathers ``V F(x -> t_k) delta_jk`` over its parts
+besides ``V F(x -> j) B'_j``. Near means the source's radius is above :data:`SHAPE_TAU` times its
+distance from the receiver, less the receiver's radius (a leaf has no children to push the
+source down to, :func:`radiosity.collocation.expand_sources`; its parts stand in for them).
+
+The parts form a tree. Each part is midpoint-subdivided
+(:func:`radiosity.formfactor.subdivide_midpoint`) down to the depth that the leaf's nearest
+receiver needs, at most :data:`SHAPE_DEPTH` levels. The direct light is evaluated at the
+centroids of the deepest parts, and a part's value is the area-weighted mean of its children's,
+so every cut through the tree has the leaf's mean. A pair starts from the leaf's first parts and
+replaces a part by its children while the part's radius exceeds :data:`PART_TAU` times its
+distance from the receiver (less the receiver's radius): parts next to the receiver are small,
+far ones large.
 
 A leaf keeps its mean alone (it gets no parts) when
 
@@ -31,23 +38,28 @@ A leaf keeps its mean alone (it gets no parts) when
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from .direct import direct_irradiance
-from .formfactor import pair_element_form_factors, pair_point_form_factors, polygon_vertex_counts, subdivide_midpoint
+from .formfactor import clip_to_plane, contour, polygon_vertex_counts, subdivide_midpoint
 from .geometry import polygon_area_vectors, polygon_centroids
 
 #: a pair takes its leaf source's parts where the source's radius exceeds this times its distance
-#: from the receiver less the receiver's radius: one midpoint subdivision (4 parts of a triangle or
-#: a quadrilateral) ...
-SHAPE_TAU = 0.3
-#: ... and two (16 parts) where it exceeds this
-SHAPE_FINE_TAU = 1.0
+#: from the receiver less the receiver's radius
+SHAPE_TAU = 1.0
+#: a pair takes a part's children where the part's radius exceeds this times its distance from the
+#: receiver less the receiver's radius
+PART_TAU = 0.3
+#: midpoint-subdivision levels of a leaf's parts at most (3: 64 parts of a triangle or a quadrilateral)
+SHAPE_DEPTH = 3
 #: a leaf source whose direct light (times its reflectance) spreads over its corners and centroid by
 #: less than this fraction of its mean radiosity keeps its mean
 SHAPE_SPREAD = 0.1
-#: part pairs whose form factors are computed at once
-BLOCK = 1 << 16
+#: pairs whose parts one thread gathers at once
+BLOCK = 1 << 14
 
 
 def leaf_parts(verts, levels):
@@ -75,14 +87,18 @@ def leaf_parts(verts, levels):
 
 
 class SourceShapes:
-    """The parts of the leaf sources whose direct light varies, and their deviations from the mean.
+    """The part trees of the leaf sources whose direct light varies, and their deviations from
+    the mean.
 
     Parameters
     ----------
     scene : Scene
     h : Hierarchy
     leaves : (k,) int
-        The leaf sources to consider (those some receiver is near).
+        Leaf sources some receiver is near.
+    need : (k,) float
+        For each, its radius over the distance of its nearest receiver less that receiver's
+        radius (it sets the depth of the leaf's parts; repeated leaves take their largest).
     B_src : (N, 3) float
         Each node's radiosity that the gathers take (for the spread test).
     exposure : (N,) float
@@ -94,19 +110,27 @@ class SourceShapes:
     ----------
     leaves : (s,) int
         The leaves that have parts.
-    levels : list of two dicts
-        The coarse and the fine parts: ``start``, ``count`` ``(N,)`` int (each node's first part
-        and number of parts; 0 without), ``parts`` ``(K, V, 3)`` (padded polygons), ``counts``
-        ``(K,)`` (their vertex counts) and ``delta`` ``(K, 3)`` (each part's deviation of radiosity
-        from its leaf's mean).
+    first, nfirst : (N,) int
+        Each node's first parts (in the tree's first level): where they start and how many
+        (0: no parts).
+    poly : (K, V, 3) float
+        Every part's padded polygon; ``counts`` ``(K,)`` their vertex counts.
+    child, nchild : (K,) int
+        Each part's children: where they start and how many (0: a deepest part).
+    centroid, radius : (K, 3), (K,) float
+    delta : (K, 3) float
+        Each part's deviation of radiosity from its leaf's mean.
     """
 
-    def __init__(self, scene, h, leaves, B_src, exposure, radii, *, spread=None):
+    def __init__(self, scene, h, leaves, need, B_src, exposure, radii, *, spread=None):
         spread = SHAPE_SPREAD if spread is None else spread
         N = h.n
-        self.centroid, self.radii = h.centroid, np.asarray(radii, dtype=float)
-        self.tau, self.fine_tau = SHAPE_TAU, SHAPE_FINE_TAU
-        leaves = np.unique(np.asarray(leaves, dtype=np.int64))
+        self.node_centroid, self.radii = h.centroid, np.asarray(radii, dtype=float)
+        self.tau, self.part_tau = SHAPE_TAU, PART_TAU
+        leaves = np.asarray(leaves, dtype=np.int64)
+        most = np.zeros(N)
+        np.maximum.at(most, leaves, np.asarray(need, dtype=float))
+        leaves = np.unique(leaves)
         leaves = leaves[(h.n_children[leaves] == 0) & (np.asarray(exposure)[leaves] >= 1.0 - 1e-9)]
         rho = np.array([scene.material_of(s).reflectance for s in scene.surfaces])[h.surface[leaves]]  # (k, 3)
         nrm = h.normal[leaves]
@@ -125,100 +149,157 @@ class SourceShapes:
         steep = rho.mean(axis=1) * (hi - lo) > spread * np.maximum(b, 1e-300)
         leaves, rho, nrm, surf = leaves[steep], rho[steep], nrm[steep], surf[steep]
         self.leaves = leaves
-        k = len(leaves)
-        coarse, c1 = leaf_parts(h.verts[leaves], 1)  # (k, P1, V, 3)
-        fine, c2 = leaf_parts(h.verts[leaves], 2)  # each coarse part's four children in a row
-        flat1 = coarse[np.arange(coarse.shape[1])[None, :] < c1[:, None]]
-        flat2 = fine[np.arange(fine.shape[1])[None, :] < c2[:, None]]
-        owner = np.repeat(np.arange(k), c2)
-        start1 = np.concatenate([[0], np.cumsum(c1)[:-1]]).astype(np.int64)
-        start2 = np.concatenate([[0], np.cumsum(c2)[:-1]]).astype(np.int64)
-        # the fine parts' direct light at their centroids; each leaf's mean over them
-        a = np.linalg.norm(polygon_area_vectors(flat2), axis=1) if len(flat2) else np.zeros(0)
-        ed = direct_irradiance(scene, polygon_centroids(flat2), nrm[owner], surf[owner]) if len(flat2) \
-            else np.zeros((0, 3))
-        delta2 = rho[owner] * (ed - _area_mean(owner, a, ed, k)[owner])
-        # a coarse part's deviation: its four fine parts' mean
-        up = start1[owner] + (np.arange(len(flat2)) - start2[owner]) // 4
-        delta1 = _area_mean(up, a, delta2, len(flat1))
-        self.levels = []
-        for flat, start, cnt, delta in ((flat1, start1, c1, delta1), (flat2, start2, c2, delta2)):
-            st, ct = np.zeros(N, dtype=np.int64), np.zeros(N, dtype=np.int64)
-            st[leaves], ct[leaves] = start, cnt
-            flat = np.ascontiguousarray(flat.reshape(-1, V, 3))
-            self.levels.append(dict(start=st, count=ct, parts=flat, counts=polygon_vertex_counts(flat), delta=delta))
+        # each leaf's depth: its parts' radius (about its own over 2^depth) at most PART_TAU times the
+        # distance of its nearest receiver, within [1, SHAPE_DEPTH]
+        depth = np.clip(np.ceil(np.log2(np.maximum(most[leaves], 1e-300) / self.part_tau)), 1, SHAPE_DEPTH)
+        depth = depth.astype(np.int64)
+        # the tree, level by level: polygons, owner leaf (row of ``leaves``), parent part
+        polys, owner, parent = [np.asarray(h.verts[leaves], dtype=np.float64)], [np.arange(len(leaves))], [None]
+        for level in range(1, SHAPE_DEPTH + 1):
+            prev, pown = polys[-1], owner[-1]
+            grow = np.flatnonzero(depth[pown] >= level)
+            kids, kc = leaf_parts(prev[grow], 1)  # (g, C, V, 3)
+            valid = np.arange(kids.shape[1])[None, :] < kc[:, None]
+            polys.append(kids[valid])
+            owner.append(np.repeat(pown[grow], kc))
+            parent.append(np.repeat(grow, kc))
+        # parts only (level 0, the leaves themselves, is left out); offsets of each level
+        sizes = [len(p) for p in polys[1:]]
+        base = np.concatenate([[0], np.cumsum(sizes)])
+        poly = np.concatenate(polys[1:]) if sum(sizes) else np.zeros((0, V, 3))
+        own = np.concatenate(owner[1:]) if sum(sizes) else np.zeros(0, dtype=np.int64)
+        self.poly = np.ascontiguousarray(poly)
+        self.counts = polygon_vertex_counts(self.poly)
+        self.centroid = polygon_centroids(self.poly) if len(poly) else np.zeros((0, 3))
+        self.radius = np.linalg.norm(self.poly - self.centroid[:, None, :], axis=2).max(axis=1) if len(poly) \
+            else np.zeros(0)
+        area = np.linalg.norm(polygon_area_vectors(self.poly), axis=1) if len(poly) else np.zeros(0)
+        K = len(poly)
+        self.child = np.zeros(K, dtype=np.int64)
+        self.nchild = np.zeros(K, dtype=np.int64)
+        self.first = np.zeros(N, dtype=np.int64)
+        self.nfirst = np.zeros(N, dtype=np.int64)
+        if K:
+            self.first[leaves] = np.searchsorted(own[:sizes[0]], np.arange(len(leaves)))
+            self.nfirst[leaves] = np.bincount(own[:sizes[0]], minlength=len(leaves))
+        for level in range(2, SHAPE_DEPTH + 1):
+            par = parent[level] + base[level - 2]  # parent parts' global index
+            if len(par):
+                # a parent's children are consecutive, in the order of their parents
+                uniq, idx, cnt = np.unique(par, return_index=True, return_counts=True)
+                self.child[uniq] = base[level - 1] + idx
+                self.nchild[uniq] = cnt
+        # the direct light at the deepest parts' centroids, summed up the tree by area
+        value = np.zeros((K, 3))
+        deep = np.flatnonzero(self.nchild == 0)
+        if len(deep):
+            value[deep] = direct_irradiance(scene, self.centroid[deep], nrm[own[deep]], surf[own[deep]])
+        for level in range(SHAPE_DEPTH - 1, 0, -1):
+            sl = np.arange(base[level - 1], base[level])
+            inner = sl[self.nchild[sl] > 0]
+            if not len(inner):
+                continue
+            rep = np.repeat(inner, self.nchild[inner])
+            kid = self.child[rep] + (np.arange(len(rep)) - np.repeat(np.cumsum(self.nchild[inner]) - self.nchild[inner],
+                                                                     self.nchild[inner]))
+            value[inner] = _area_mean(np.searchsorted(inner, rep), area[kid], value[kid], len(inner))
+        # deviations from each leaf's mean over its first parts (every cut has that mean)
+        top = np.arange(sizes[0]) if K else np.zeros(0, dtype=np.int64)
+        mean = _area_mean(own[top], area[top], value[top], len(leaves)) if K else np.zeros((0, 3))
+        self.delta = rho[own] * (value - mean[own]) if K else np.zeros((0, 3))
+        self.area = area
 
     def __len__(self):
-        """The number of fine parts."""
-        return len(self.levels[1]["parts"])
+        """The number of parts."""
+        return len(self.poly)
 
-    def level(self, x, rad, sc, dist=None):
-        """Which parts each pair (receivers ``x`` ``(m, 3)`` of radii ``rad``, sources ``sc``
-        ``(m,)``) gathers its source over, ``(m,) int``: 0 none (the source has no parts or is
-        not near), 1 the coarse, 2 the fine ones (``dist``: the distances from ``x`` to the
-        sources' centroids, when known)."""
+    def near(self, x, rad, sc, dist=None):
+        """Which pairs (receivers ``x`` ``(m, 3)`` of radii ``rad``, sources ``sc`` ``(m,)``)
+        gather their source over its parts, ``(m,) bool``: it has parts and is near (``dist``:
+        the distances from ``x`` to the sources' centroids, when known)."""
         sc = np.asarray(sc, dtype=np.int64)
-        out = np.zeros(len(sc), dtype=np.int64)
-        k = np.flatnonzero(self.levels[0]["count"][sc] > 0)
+        out = np.zeros(len(sc), dtype=bool)
+        k = np.flatnonzero(self.nfirst[sc] > 0)
         j = sc[k]
-        d = np.linalg.norm(np.asarray(x)[k] - self.centroid[j], axis=1) if dist is None else np.asarray(dist)[k]
-        r = self.radii[j] / np.maximum(d - (rad[k] if np.ndim(rad) else rad), 1e-300)
-        out[k] = np.where(r > self.fine_tau, 2, np.where(r > self.tau, 1, 0))
+        d = np.linalg.norm(np.asarray(x)[k] - self.node_centroid[j], axis=1) if dist is None else np.asarray(dist)[k]
+        out[k] = self.radii[j] > self.tau * np.maximum(d - (rad[k] if np.ndim(rad) else rad), 1e-300)
         return out
 
-    def _expand(self, lv, sc):
-        """Each pair's parts at level ``lv``: ``(rep, part)``, the pair of each part pair and its part."""
-        cnt = lv["count"][sc]
-        rep = np.repeat(np.arange(len(sc)), cnt)
-        off = np.arange(int(cnt.sum())) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        return rep, lv["start"][sc][rep] + off
-
-    def point_terms(self, points, normals, rows, sc, w, level, n_out, pool=None):
+    def point_terms(self, points, normals, rows, sc, w, n_out, pool=None):
         """``sum V F(x -> t_k) delta_jk`` at receiving points, ``-> (n_out, 3)`` summed by row.
 
-        Pairs ``(rows, sc)`` ``(m,)`` with weights ``w`` (visibility times exposure) and their
-        :meth:`level`; ``points`` and ``normals`` ``(P, 3)``, one per row."""
-        pts = np.ascontiguousarray(points, dtype=np.float64)[:, None, :]
+        Pairs ``(rows, sc)`` ``(m,)`` with weights ``w`` (visibility times exposure); ``points``
+        and ``normals`` ``(P, 3)``, one per row. Each pair gathers its source's cut: from the
+        source's first parts, a part is replaced by its children while its radius exceeds
+        :data:`PART_TAU` times its distance from the point."""
+        pts = np.ascontiguousarray(points, dtype=np.float64)
+        return self._terms(pts[:, None, :], np.ones((len(pts), 1)), False, normals, pts, np.zeros(len(pts)), rows,
+                           sc, w, n_out, pool)
 
-        def ff(lv, r, part, s):
-            return pair_point_form_factors(pts, normals, r[s], lv["parts"], part[s], lv["counts"])[:, 0]
+    def element_terms(self, qp, qw, normals, centroids, rad, rows, sc, w, n_out, pool=None):
+        """:meth:`point_terms` averaged over receivers' quadrature points ``qp`` ``(P, C, 3)`` with
+        weights ``qw`` ``(P, C)`` (:func:`radiosity.formfactor.quadrature`); the parts are cut for
+        the receivers' ``centroids`` ``(P, 3)`` and radii ``rad`` ``(P,)`` (distances less the radius)."""
+        return self._terms(qp, qw, True, normals, centroids, rad, rows, sc, w, n_out, pool)
 
-        return self._terms(ff, rows, sc, w, level, n_out, pool)
+    def _terms(self, qp, qw, weighted, normals, centres, rad, rows, sc, w, n_out, pool):
+        arr = [np.ascontiguousarray(a, dtype=np.float64) for a in (qp, qw, normals, centres, rad)]
+        rows, sc = np.asarray(rows, dtype=np.int64), np.asarray(sc, dtype=np.int64)
+        w = np.asarray(w, dtype=np.float64)
+        chunks = [slice(a, a + BLOCK) for a in range(0, len(rows), BLOCK)]
 
-    def element_terms(self, qp, qw, normals, rows, sc, w, level, n_out, pool=None):
-        """:meth:`point_terms` averaged over receivers' quadrature points ``qp`` ``(P, C, 3)``
-        with weights ``qw`` ``(P, C)`` (:func:`radiosity.formfactor.quadrature`)."""
+        def run(sl):
+            out = np.zeros((n_out, 3))
+            _shape_gather(*arr, bool(weighted), rows[sl], sc[sl], w[sl], self.first, self.nfirst, self.child,
+                          self.nchild, self.centroid, self.radius, self.poly, self.counts, self.delta,
+                          float(self.part_tau), out)
+            return out
 
-        def ff(lv, r, part, s):
-            return pair_element_form_factors(qp, qw, normals, r[s], lv["parts"], part[s], lv["counts"])
+        parts = list(pool.map(run, chunks)) if pool is not None else [run(sl) for sl in chunks]
+        return sum(parts, np.zeros((n_out, 3)))
 
-        return self._terms(ff, rows, sc, w, level, n_out, pool)
 
-    def _terms(self, ff, rows, sc, w, level, n_out, pool):
-        out = np.zeros((n_out, 3))
-        rows, sc, w = np.asarray(rows, dtype=np.int64), np.asarray(sc, dtype=np.int64), np.asarray(w, dtype=float)
-        for k, lv in enumerate(self.levels, start=1):
-            sel = np.flatnonzero(np.asarray(level) == k)
-            if not len(sel):
+@njit(nogil=True, cache=True)
+def _shape_gather(qp, qw, normals, centres, rad, weighted, rows, sc, w, first, nfirst, child, nchild, centroid,
+                  radius, poly, counts, delta, part_tau, out):  # pragma: no cover - compiled
+    """The loop of :meth:`SourceShapes.point_terms` and :meth:`~SourceShapes.element_terms`: per
+    pair, its source's parts cut depth first (a part is replaced by its children while its radius
+    exceeds ``part_tau`` times its distance from the receiver's centre less the receiver's radius),
+    each part's form factor from the receiver's points (clipped to the receiver's tangent plane,
+    Lambert's contour sum; the weighted mean over its quadrature points when ``weighted``), and
+    ``out[row] += w F delta``."""
+    V = poly.shape[1]
+    buf = np.empty((V + 1, 3))
+    stack = np.empty(4096, dtype=np.int64)
+    q = qp.shape[1]
+    for k in range(len(rows)):
+        r, j = rows[k], sc[k]
+        nx, ny, nz = normals[r, 0], normals[r, 1], normals[r, 2]
+        top = 0
+        for a in range(nfirst[j]):
+            stack[top] = first[j] + a
+            top += 1
+        while top > 0:
+            top -= 1
+            p = stack[top]
+            d0, d1, d2 = centroid[p, 0] - centres[r, 0], centroid[p, 1] - centres[r, 1], centroid[p, 2] - centres[r, 2]
+            d = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) - rad[r]
+            if nchild[p] > 0 and radius[p] > part_tau * max(d, 1e-300) and top + nchild[p] <= len(stack):
+                for c in range(nchild[p]):
+                    stack[top] = child[p] + c
+                    top += 1
                 continue
-            rep, part = self._expand(lv, sc[sel])
-            r = rows[sel][rep]
-            f = np.empty(len(r))
-
-            def block(a0, lv=lv, r=r, part=part, f=f):
-                s = slice(a0, a0 + BLOCK)
-                f[s] = ff(lv, r, part, s)
-
-            starts = range(0, len(r), BLOCK)
-            if pool is None:
-                for a0 in starts:
-                    block(a0)
-            else:
-                list(pool.map(block, starts))
-            fw = f * w[sel][rep]
+            cnt = clip_to_plane(poly[p], counts[p], qp[r, 0, 0], qp[r, 0, 1], qp[r, 0, 2], nx, ny, nz, buf)
+            f = 0.0
+            for a in range(q):
+                if weighted:
+                    if qw[r, a] > 0.0:
+                        f += qw[r, a] * contour(buf, cnt, qp[r, a, 0], qp[r, a, 1], qp[r, a, 2], nx, ny, nz)
+                else:
+                    f += contour(buf, cnt, qp[r, a, 0], qp[r, a, 1], qp[r, a, 2], nx, ny, nz)
+            f *= w[k]
             for c in range(3):
-                out[:, c] += np.bincount(r, weights=fw * lv["delta"][part, c], minlength=n_out)
-        return out
+                out[r, c] += f * delta[p, c]
 
 
 def _area_mean(group, a, values, n):
