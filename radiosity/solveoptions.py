@@ -54,8 +54,8 @@ class SolveOptions:
         True, "in the last gather, each source's linear variation of radiosity (its first moment over its "
         "leaves) is gathered with the kernel's gradient, besides its mean")
     source_shapes: bool = option_field(
-        True, "in the last gather and the display, a leaf source near its receiver (by source_tau) whose direct "
-        "light varies across it is gathered over its parts with that variation, besides its mean "
+        True, "in the last gather and the display's point values, a leaf source large seen from its receiver whose "
+        "direct light varies across it is gathered over its parts with that variation, besides its mean "
         "(radiosity.sourceshape)")
     interp_eps: float = option_field(
         0.0, "refine a leaf while its area (as a fraction of the scene's) times the squared relative error of "
