@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from . import backend
+from .interrupts import native
 from .mitsuba_scene import geometry_scene
 from .tolerances import tol
 
@@ -61,9 +62,10 @@ class Visibility:
         # rows of a flat float64 array gathered as points; one index array per batch size
         self._point64 = dr.llvm.ad.Array3f64 if self.mi.variant().startswith("llvm") else dr.cuda.ad.Array3f64
         self._index = {}
-        for size in SIZES:
-            self._index[size] = dr.arange(self.mi.UInt32, size)
-            dr.eval(self._index[size])
+        with native():
+            for size in SIZES:
+                self._index[size] = dr.arange(self.mi.UInt32, size)
+                dr.eval(self._index[size])
         # the first ray_test of each batch size compiles its kernel: do it here, timed apart
         t0 = time.perf_counter()
         for size in SIZES:
@@ -121,16 +123,18 @@ class Visibility:
                 flat = np.ascontiguousarray(pts[s:s + k], dtype=np.float64).reshape(-1)
                 if size > k:
                     flat = np.concatenate([flat, np.zeros(3 * (size - k))])
-                ends.append(mi.Float64(flat))
+                with native():
+                    ends.append(mi.Float64(flat))
                 keep.append(flat)
             idx = self._index[size]
-            o, t = (mi.Point3f(dr.gather(self._point64, e, idx)) for e in ends)
-            d = t - o
-            dist = dr.norm(d)
-            ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
-            ray.maxt = dist
-            hit = self.mscene.ray_test(ray)
-            dr.eval(hit)  # one kernel per piece, of a size compiled up front
+            with native():  # a signal waits for the piece (radiosity.interrupts)
+                o, t = (mi.Point3f(dr.gather(self._point64, e, idx)) for e in ends)
+                d = t - o
+                dist = dr.norm(d)
+                ray = mi.Ray3f(o, d / dr.maximum(dist, 1e-30))
+                ray.maxt = dist
+                hit = self.mscene.ray_test(ray)
+                dr.eval(hit)  # one kernel per piece, of a size compiled up front
             pieces.append((k, hit, keep))  # the numpy rows stay alive until collected
             s += k
         self.seconds += time.perf_counter() - t0
@@ -148,10 +152,11 @@ class Visibility:
         for s in range(0, n, BATCH):
             o = np.ascontiguousarray(origins[s:s + BATCH], dtype=np.float32)
             d = np.ascontiguousarray(directions[s:s + BATCH], dtype=np.float32)
-            ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
-            si = self.mscene.ray_intersect(ray)
-            back = si.is_valid() & (dr.dot(si.n, ray.d) > 0)
-            out[s:s + BATCH] = np.asarray(back.numpy(), dtype=bool)
+            with native():
+                ray = mi.Ray3f(mi.Point3f(o[:, 0], o[:, 1], o[:, 2]), mi.Vector3f(d[:, 0], d[:, 1], d[:, 2]))
+                si = self.mscene.ray_intersect(ray)
+                back = si.is_valid() & (dr.dot(si.n, ray.d) > 0)
+                out[s:s + BATCH] = np.asarray(back.numpy(), dtype=bool)
         return out
 
     def collect(self, pending):
@@ -160,7 +165,8 @@ class Visibility:
         out = np.empty(pending.n, dtype=bool)
         s = 0
         for k, hit, _ in pending.pieces:
-            out[s:s + k] = hit.numpy()[:k]
+            with native():
+                out[s:s + k] = hit.numpy()[:k]
             s += k
         self.rays += pending.n
         self.batches += 1
