@@ -55,6 +55,11 @@ SHAPE_TAU = 1.0
 PART_TAU = 0.3
 #: midpoint-subdivision levels of a leaf's parts at most (3: 64 parts of a triangle or a quadrilateral)
 SHAPE_DEPTH = 3
+#: the parts of all leaves, at most this many times the hierarchy's leaves: past it, the leaves whose
+#: receivers are farthest get shallower trees, then none (:func:`_within_budget`)
+SHAPE_BUDGET = 4
+#: ... and never fewer than this many parts in all
+SHAPE_BUDGET_MIN = 1 << 16
 #: a leaf source whose direct light (times its reflectance) spreads over its corners and centroid by
 #: less than this fraction of its mean radiosity keeps its mean
 SHAPE_SPREAD = 0.1
@@ -146,13 +151,17 @@ class SourceShapes:
         hi = np.where(used, e, -np.inf).max(axis=1)
         lo = np.where(used, e, np.inf).min(axis=1)
         b = np.maximum(np.asarray(B_src, dtype=float)[leaves].sum(axis=1), 0.0)
-        steep = rho.mean(axis=1) * (hi - lo) > spread * np.maximum(b, 1e-300)
-        leaves, rho, nrm, surf = leaves[steep], rho[steep], nrm[steep], surf[steep]
-        self.leaves = leaves
+        rel = rho.mean(axis=1) * (hi - lo) / np.maximum(b, 1e-300)
+        steep = rel > spread
+        leaves, rho, nrm, surf, rel = leaves[steep], rho[steep], nrm[steep], surf[steep], rel[steep]
         # each leaf's depth: its parts' radius (about its own over 2^depth) at most PART_TAU times the
         # distance of its nearest receiver, within [1, SHAPE_DEPTH]
         depth = np.clip(np.ceil(np.log2(np.maximum(most[leaves], 1e-300) / self.part_tau)), 1, SHAPE_DEPTH)
-        depth = depth.astype(np.int64)
+        depth = _within_budget(depth.astype(np.int64), np.minimum(most[leaves], self.part_tau * 2.0 ** SHAPE_DEPTH),
+                               rel, max(SHAPE_BUDGET * len(h.leaves), SHAPE_BUDGET_MIN))
+        keep = depth > 0
+        leaves, rho, nrm, surf, depth = leaves[keep], rho[keep], nrm[keep], surf[keep], depth[keep]
+        self.leaves = leaves
         # the tree, level by level: polygons, owner leaf (row of ``leaves``), parent part
         polys, owner, parent = [np.asarray(h.verts[leaves], dtype=np.float64)], [np.arange(len(leaves))], [None]
         for level in range(1, SHAPE_DEPTH + 1):
@@ -300,6 +309,23 @@ def _shape_gather(qp, qw, normals, centres, rad, weighted, rows, sc, w, first, n
             f *= w[k]
             for c in range(3):
                 out[r, c] += f * delta[p, c]
+
+
+def _within_budget(depth, need, spread, budget):
+    """Each leaf's depth of parts ``(k,)`` such that their parts (about ``4 + 16 + ...`` per leaf)
+    number at most ``budget``: the leaves of largest ``need`` (nearest receivers), then of largest
+    ``spread`` (relative variation), keep theirs, the next take the deepest level that still fits,
+    and the rest none (depth 0)."""
+    cost = lambda d: (4 ** (d + 1) - 4) // 3  # noqa: E731
+    out = np.zeros(len(depth), dtype=np.int64)
+    left = int(budget)
+    for k in np.lexsort((-np.asarray(spread), -np.asarray(need))):
+        d = int(depth[k])
+        while d > 0 and cost(d) > left:
+            d -= 1
+        out[k] = d
+        left -= cost(d)
+    return out
 
 
 def _area_mean(group, a, values, n):
