@@ -156,6 +156,8 @@ class _Solver:
         self.contact_surfaces = [k for k in range(len(scene.surfaces)) if len(contact_segments(scene, k))]
         self._exposure = np.zeros(0)  # exposure() per node, NaN: not known
         self.clusters = None  # radiosity.clusters.Clusters, with clustering
+        #: the leaf sources' parts and their constant term of the last gather (leaf_gather_matrix)
+        self.shapes, self.shape_term = None, None
 
     # -- link evaluation ------------------------------------------------------------------------
     def evaluate(self, i, j):
@@ -596,7 +598,7 @@ class _Solver:
         last gather the near leaf sources' variation of direct light (:attr:`shape_term`, which
         does not depend on ``B``)."""
         H = gather(B)
-        if leaf_gather and getattr(self, "shape_term", None) is not None:
+        if leaf_gather and self.shape_term is not None:
             H = H + self.shape_term
         return H
 
@@ -756,4 +758,4 @@ def solve(scene, mesh, options=None, progress=True) -> Solution:
     return Solution(scene, mesh, h, s.links, s.B, H, opt, stats, H_direct=H_direct, visibility=s.vis,
                     exposure=s.node_exposure(), gather_pairs=getattr(s, "gather_pairs", None) if leaf_gather
                     else None, H_links=H_links, clusters=s.clusters,
-                    shapes=getattr(s, "shapes", None) if leaf_gather else None)
+                    shapes=s.shapes if leaf_gather else None)
