@@ -41,12 +41,12 @@ def sample_count(sampler, spp):
 
 
 def measure(scene_name, spp, seeds, variant=None):
-    from radiosity import backend
     from radiosity.comparisons import metrics as M
     from radiosity.comparisons.masks import shadow_masks
-    from radiosity.mitsuba_scene import path_scene, render
     from radiosity.references.render import load_reference, render_passes
-    from radiosity.scene import load_scene
+    from radiosity.runtime import backend
+    from radiosity.scene.format import load_scene
+    from radiosity.scene.mitsuba_scene import path_scene, render
 
     scene = load_scene(scene_name)
     ref = load_reference(scene)

@@ -50,7 +50,7 @@ SPREAD_CELL, LIGHT_TILE = 1000.0, 10000.0
 
 
 def room_with_boxes(n, seed=0, layout="dense"):
-    """The scene data (for :func:`radiosity.scene.parse_scene`) of the room with ``n`` boxes.
+    """The scene data (for :func:`radiosity.scene.format.parse_scene`) of the room with ``n`` boxes.
 
     ``dense``: the 10 m room with one light, whatever ``n`` (the boxes' spacing shrinks as their
     number grows); ``spread``: the room grows with its boxes (sides of ``SPREAD_CELL`` per box
@@ -85,7 +85,7 @@ def room_with_boxes(n, seed=0, layout="dense"):
 
 
 def studio():
-    """The scene data of the studio (:func:`radiosity.scene.parse_scene`): 4 m x 2.6 m x 3 m."""
+    """The scene data of the studio (:func:`radiosity.scene.format.parse_scene`): 4 m x 2.6 m x 3 m."""
     X, Y, Z = 4000.0, 2600.0, 3000.0
     polys = walls(X, Y, Z) + [ceiling_light(f"light{k}", cx, 1500.0, 250.0, Y) for k, cx in enumerate((1000.0, 3000.0))]
     # a table top facing up (one-sided: it casts the shadows on the floor)
@@ -102,9 +102,9 @@ def studio():
 
 def one_studio(mesher):
     """Solve the studio with one mesher; prints one JSON line."""
+    from radiosity.io.runstats import MemoryMeter
     from radiosity.pipeline import run
-    from radiosity.scene import parse_scene
-    from radiosity.stats import MemoryMeter
+    from radiosity.scene.format import parse_scene
 
     meter = MemoryMeter()
     t0 = time.perf_counter()
@@ -118,11 +118,11 @@ def one_studio(mesher):
 
 def one(n, mesher, clustering="auto", layout="dense"):
     """Run one size; prints one JSON line."""
-    from radiosity.limits import SizeError
+    from radiosity.io.runstats import MemoryMeter
     from radiosity.pipeline import run
-    from radiosity.scene import parse_scene
-    from radiosity.solver import SolveOptions
-    from radiosity.stats import MemoryMeter
+    from radiosity.runtime.resources import SizeError
+    from radiosity.scene.format import parse_scene
+    from radiosity.solver.options import SolveOptions
 
     meter = MemoryMeter()
     t0 = time.perf_counter()
@@ -146,11 +146,11 @@ def one(n, mesher, clustering="auto", layout="dense"):
 
 def one_random(n, seed, mesher):
     """Run one randomized room; prints one JSON line."""
-    from radiosity.limits import SizeError
+    from radiosity.io.runstats import MemoryMeter
     from radiosity.pipeline import run
-    from radiosity.scene import parse_scene
+    from radiosity.runtime.resources import SizeError
+    from radiosity.scene.format import parse_scene
     from radiosity.scenes.rooms import boxes_room
-    from radiosity.stats import MemoryMeter
 
     meter = MemoryMeter()
     t0 = time.perf_counter()

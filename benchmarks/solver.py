@@ -30,12 +30,13 @@ import numpy as np
 
 os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
+from radiosity.io.runstats import MemoryMeter  # noqa: E402
 from radiosity.meshers import build_mesh, mesher_names  # noqa: E402
 from radiosity.pipeline import run  # noqa: E402
-from radiosity.scene import builtin_scenes, load_scene  # noqa: E402
-from radiosity.solver import SolveOptions, solve  # noqa: E402
-from radiosity.stats import MemoryMeter  # noqa: E402
-from radiosity.visibility import Visibility  # noqa: E402
+from radiosity.scene.format import builtin_scenes, load_scene  # noqa: E402
+from radiosity.solver.hierarchical import solve
+from radiosity.solver.options import SolveOptions  # noqa: E402
+from radiosity.visibility.rays import Visibility  # noqa: E402
 
 
 def scene_row(name, options=None, repeat=3):

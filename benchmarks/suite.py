@@ -35,7 +35,7 @@ from radiosity.comparisons.metrics import reference_relvar  # noqa: E402
 from radiosity.comparisons.report import get  # noqa: E402
 from radiosity.comparisons.variants import load_variants  # noqa: E402
 from radiosity.references.render import Reference, render_passes  # noqa: E402
-from radiosity.scene import load_scene  # noqa: E402
+from radiosity.scene.format import load_scene  # noqa: E402
 
 
 def layout_scene(name, seed, folder):

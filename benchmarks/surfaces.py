@@ -4,7 +4,7 @@
         [--exact-direct] [--set KEY=VALUE ...] [--json PATH]
 
 Prints, for each seed, every surface seen by at least ``--min-pixels`` interior pixels (the labels
-of :func:`radiosity.render.surface_labels`, eroded by 2 pixels): the signed deviation of its mean
+of :func:`radiosity.display.image.surface_labels`, eroded by 2 pixels): the signed deviation of its mean
 (RGB sum) from the reference's, and for the whole image the deviation of the mean and the signed
 mean over 16-pixel blocks (lit pixels only), with elements, links and solve time.
 """
@@ -21,13 +21,13 @@ import numpy as np
 os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
 from radiosity.comparisons.metrics import surface_means  # noqa: E402
+from radiosity.display.image import surface_labels  # noqa: E402
 from radiosity.meshers import build_mesh  # noqa: E402
 from radiosity.options import options_of  # noqa: E402
 from radiosity.pipeline import run  # noqa: E402
 from radiosity.references.render import load_reference  # noqa: E402
-from radiosity.render import surface_labels  # noqa: E402
-from radiosity.scene import load_scene  # noqa: E402
-from radiosity.solver import SolveOptions  # noqa: E402
+from radiosity.scene.format import load_scene  # noqa: E402
+from radiosity.solver.options import SolveOptions  # noqa: E402
 
 BLOCK = 16
 

@@ -20,7 +20,7 @@ from radiosity.comparisons.harness import prepare, run_variant  # noqa: E402
 from radiosity.comparisons.registry import number  # noqa: E402
 from radiosity.comparisons.thresholds import METRICS, load_thresholds  # noqa: E402
 from radiosity.comparisons.variants import load_variants  # noqa: E402
-from radiosity.scene import load_scene  # noqa: E402
+from radiosity.scene.format import load_scene  # noqa: E402
 
 BANDS = {"elements", "initial_elements", "links", "image_mean_bias"}  # limits on both sides
 

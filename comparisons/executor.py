@@ -179,7 +179,7 @@ def _tune_malloc():
 
 def _assign(cores, shared):
     """Give this worker process its cores — run on each worker once the cluster is up."""
-    from radiosity import backend
+    from radiosity.runtime import backend
 
     _tune_malloc()
     _worker["cores"] = set(cores)
@@ -384,7 +384,7 @@ class Executor:
         ``progress`` (None: when standard error is a terminal) shows a bar that counts the tasks
         done; ``on_done(outcome)`` is called as each one finishes.
         """
-        from radiosity.progress import Progress
+        from radiosity.runtime.progress import Progress
 
         keys = [t.key for t in tasks]
         if len(set(keys)) != len(keys):

@@ -38,7 +38,7 @@ from .variants import Variant
 
 #: bf_eps factors of each variant's error curve (the default point is the variant's own bf_eps)
 DEFAULT_SWEEP = (10.0, 3.0)
-#: the display of the comparison, unless told otherwise (radiosity.reconstruct.display_names)
+#: the display of the comparison, unless told otherwise (radiosity.display.reconstruct.display_names)
 #: shadow rays per link of the breakdown's visibility run (against the variant's own, 16 by default)
 BREAKDOWN_RAYS = 128
 #: how much of the breakdown to compute: nothing; every display of the variant's own solution
@@ -72,8 +72,8 @@ class Context:
 def prepare(scene, *, reference=None, variant=None, draw_surface=None, warm=True) -> Context:
     """Load the reference (a clear error when missing or stale) and build the masks; ``warm``:
     also compile the solver's kernels in this process (:func:`warm_up`)."""
+    from radiosity.display.image import surface_labels
     from radiosity.references.render import load_reference
-    from radiosity.render import surface_labels
 
     t0 = time.perf_counter()
     ref = reference if reference is not None else load_reference(scene)
@@ -106,7 +106,7 @@ def warm_up(scene, mitsuba_variant=None):
     triangulating meshers' loops on two crossing segments."""
     from radiosity.meshers.cdt import split_segments
     from radiosity.pipeline import run
-    from radiosity.solver import SolveOptions
+    from radiosity.solver.options import SolveOptions
 
     run(scene, "uniform", options=SolveOptions(bf_eps=1e-2, max_rounds=1, variant=mitsuba_variant), spp=4,
         progress=False)
@@ -166,7 +166,7 @@ def _masked_mean(values, mask):
 # ----------------------------------------------------------------------------
 
 def solver_options(variant: Variant, *, seed=0, mitsuba_variant=None, **override):
-    from radiosity.solver import SolveOptions
+    from radiosity.solver.options import SolveOptions
 
     kw = dict(variant.solver)
     kw.update(override)
@@ -183,7 +183,7 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
 
     ``breakdown`` (one of :data:`BREAKDOWNS`): what the reconstruction and the visibility each
     contribute, apart from the mesh (``rec["breakdown"]``): with ``"displays"``, the same
-    solution shown by every display of :func:`radiosity.reconstruct.display_names`; with ``"full"``,
+    solution shown by every display of :func:`radiosity.display.reconstruct.display_names`; with ``"full"``,
     also the same mesh solved with :data:`BREAKDOWN_RAYS` shadow rays per link (shown by
     ``display``); each scored by the relMSE of the image and of the penumbra (and their
     bias-corrected values).
@@ -193,10 +193,10 @@ def run_variant(ctx: Context, variant: Variant, *, out_dir=None, sweep=None, see
     dict
         ``name``, ``mesher``, ``options``, ``solver``, ``description``, ``status``
         (``"ok"`` or ``"failed"``), ``error`` (when failed), ``metrics``, ``mesh``,
-        ``time_s``, ``memory`` (:class:`radiosity.stats.MemoryStats` of the variant's own run),
+        ``time_s``, ``memory`` (:class:`radiosity.io.runstats.MemoryStats` of the variant's own run),
         ``sweep`` (the error curve over bf_eps; a point that failed has an ``error``), ``files``.
     """
-    from radiosity.io import write_exr, write_json, write_png
+    from radiosity.io.files import write_exr, write_json, write_png
     from radiosity.pipeline import run
 
     if breakdown not in BREAKDOWNS:
@@ -279,9 +279,9 @@ def _breakdown(ctx, res, opts, display, metrics, mitsuba_variant, rays=True):
     count only, unless ``rays``)."""
     import dataclasses
 
+    from radiosity.display.image import render_reconstruction
+    from radiosity.display.reconstruct import display_names, reconstruct
     from radiosity.pipeline import run
-    from radiosity.reconstruct import display_names, reconstruct
-    from radiosity.render import render_reconstruction
 
     out = {"display": {}, "rays": {}, "main_display": display}
     for d in display_names():
@@ -350,7 +350,7 @@ def at_equal_elements(records, *, key="penumbra_relmse_unbiased"):
 
 def _draw_mesh(ctx, mesh, path, label=None):
     """A variant's initial mesh on the report's surface, with its shadows, as a PNG titled ``label``."""
-    from radiosity import drawing
+    from radiosity.display import drawing
 
     d = drawing.surface_drawing(ctx.scene, mesh, ctx.draw_surface, label=label)
     drawing.to_png(d, path, 520)
@@ -359,11 +359,11 @@ def _draw_mesh(ctx, mesh, path, label=None):
 
 def versions():
     """The report's versions: Python, the platform, this package, every library that shapes results
-    (:data:`radiosity.backend.RESULT_LIBRARIES`, the list the sweep's cache key hashes) and the tools
+    (:data:`radiosity.runtime.backend.RESULT_LIBRARIES`, the list the sweep's cache key hashes) and the tools
     that draw and distribute."""
     import importlib.metadata as md
 
-    from radiosity.backend import library_versions
+    from radiosity.runtime.backend import library_versions
 
     out = {"python": sys.version.split()[0], "platform": platform.platform()}
     for pkg in ("radiosity", "matplotlib", "dask", "distributed"):
@@ -431,7 +431,7 @@ def _assess(ctx, records, files, log):
     failure is the assessment's own (``{"error": ...}``), never the report's."""
     import tempfile
 
-    from radiosity.io import read_exr
+    from radiosity.io.files import read_exr
 
     from .uncertainty import assess
 
@@ -451,7 +451,7 @@ def _assess(ctx, records, files, log):
 
 
 def _write_files(out_dir, files):
-    from radiosity.io import atomic_path
+    from radiosity.io.files import atomic_path
 
     for rel, data in files.items():
         path = Path(out_dir) / rel
@@ -531,7 +531,7 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
     (error curves, breakdown, images), the others give each headline figure's spread over seeds.
     The main seed's images give the intervals and the verdicts (:mod:`comparisons.uncertainty`).
 
-    ``out_dir`` is checked first and written whole at the end (:func:`radiosity.io.atomic_dir`): a
+    ``out_dir`` is checked first and written whole at the end (:func:`radiosity.io.files.atomic_dir`): a
     folder holding files this project did not write is refused unless ``overwrite``, and those
     files are never removed.
 
@@ -553,8 +553,8 @@ def compare(scene, variants, out_dir, *, pt_spp=DEFAULT_PT_SPP, sweep=None, seed
     dict
         The content of ``report.json``.
     """
-    from radiosity import backend
-    from radiosity.io import atomic_dir, check_output_folder
+    from radiosity.io.files import atomic_dir, check_output_folder
+    from radiosity.runtime import backend
 
     from . import report
     from .executor import Executor, Task

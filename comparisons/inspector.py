@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from radiosity.io import write_png
+from radiosity.io.files import write_png
 
 #: the signed relative difference view spans -DIFF_RANGE to +DIFF_RANGE
 DIFF_RANGE = 0.25
@@ -64,7 +64,7 @@ def write_inspector(data, ctx, out):
     """The inspector's files under ``out``: each variant's signed difference
     (``variants/NAME/diff.png``), the penumbra outline and the colour bars (``inspector/``);
     ``-> {"view", "outline", "diff_bar", "flip_bar", "range", "panes"}``."""
-    from radiosity.io import read_exr
+    from radiosity.io.files import read_exr
 
     mask = ctx.masks.any_penumbra if ctx.masks.penumbra else np.zeros(ctx.image.shape[:2], bool)
     write_png(out / "inspector" / "outline.png", mask_outline(mask))

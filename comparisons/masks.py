@@ -9,12 +9,12 @@ camera:
   emitter at its centroid (backprojection); no face straddles a discontinuity of the
   shadow structure (edge-edge-edge events aside), so the labels are those of the real
   umbra and penumbra.
-* ``polygons``: the approximate shadow polygons of :mod:`radiosity.shadows`, as the
+* ``polygons``: the approximate shadow polygons of :mod:`radiosity.visibility.shadows`, as the
   approximate meshers use them (union of the umbras over occluders, which leaves a
   false penumbra where two occluders meet, like the Vega room's ceiling and window
   wall seen from the blue light).
 
-Emitters are grouped as :func:`radiosity.shadows.cluster_emitters` groups them.
+Emitters are grouped as :func:`radiosity.visibility.shadows.cluster_emitters` groups them.
 """
 
 from __future__ import annotations
@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from radiosity import backend
-from radiosity.direct import FRACTION_TOL, visible_fractions
-from radiosity.mitsuba_scene import emissive_scene, render
-from radiosity.shadows import cluster_emitters, shadow
-from radiosity.tolerances import tol
+from radiosity.geometry.tolerances import tol
+from radiosity.runtime import backend
+from radiosity.scene.mitsuba_scene import emissive_scene, render
+from radiosity.visibility.backprojection import FRACTION_TOL, visible_fractions
+from radiosity.visibility.shadows import cluster_emitters, shadow
 
 #: the scored umbra of a cluster is the part within this many pixels of its penumbra (see ShadowMasks)
 NEAR_PX = 16
@@ -114,8 +114,8 @@ def shadow_regions(scene, cluster):
 
 
 def _exact_masks(scene, spp, variant):
+    from radiosity.display.reconstruct import constant_mesh
     from radiosity.meshers import build_mesh
-    from radiosity.reconstruct import constant_mesh
 
     mi = backend.mitsuba(variant)
     mesh = build_mesh(scene, "exact-dm", quality=False)

@@ -187,7 +187,7 @@ def ssim_map(reference, test):
     """SSIM map ``(h, w)`` of the tone-mapped images (channels averaged), ``data_range=1``."""
     from skimage.metrics import structural_similarity
 
-    from radiosity.io import tonemap
+    from radiosity.io.files import tonemap
 
     r, t, _ = _check(reference, test)
     a = tonemap(r).astype(np.float64) / 255.0
@@ -332,7 +332,7 @@ def surface_means(image, labels, *, erode=2, min_pixels=200):
     image : (h, w, 3) float
     labels : (h, w) int
         Surface index per pixel (``-1``: none), from
-        :func:`radiosity.render.surface_labels`.
+        :func:`radiosity.display.image.surface_labels`.
     erode : int
         Pixels removed from each region's border.
 
@@ -361,7 +361,7 @@ def bias_figures(reference, test, labels, *, penumbra=None, block=BIAS_BLOCK, la
     ----------
     reference, test : (h, w, 3) float
     labels : (h, w) int
-        Surface index per pixel (``-1``: none), :func:`radiosity.render.surface_labels`.
+        Surface index per pixel (``-1``: none), :func:`radiosity.display.image.surface_labels`.
     penumbra : (h, w) bool or None
         Pixels left out of the blocks (there the error is the meshing's, not a bias).
     block : int

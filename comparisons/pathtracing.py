@@ -68,8 +68,8 @@ def _pt_scene(ctx, mitsuba_variant, denoise, seed):
     """The Mitsuba scene (and AOV integrator) of ``ctx``, loaded and compiled once per process:
     ``-> (mi, mscene, integrator, oidn, compile_s)``; ``compile_s`` is the first render's time
     (kernels compiled), 0 when it was done before."""
-    from radiosity import backend
-    from radiosity.mitsuba_scene import aov_integrator, path_scene, render
+    from radiosity.runtime import backend
+    from radiosity.scene.mitsuba_scene import aov_integrator, path_scene, render
 
     key = (ctx.scene.digest, mitsuba_variant, bool(denoise))
     if key in _pt_scenes:
@@ -103,8 +103,8 @@ def path_tracing_points(ctx, spp_list, indices, *, seed=1000, mitsuba_variant=No
     count ``k`` renders with seed ``seed + k``, so a point is the same whichever task computes
     it), plain and, with ``denoise``, denoised from the same renders: ``-> ({"plain": points,
     "denoised": points or None}, compile_s)``."""
-    from radiosity.mitsuba_scene import render
-    from radiosity.progress import Progress
+    from radiosity.runtime.progress import Progress
+    from radiosity.scene.mitsuba_scene import render
 
     mi, ms, integrator, oidn, compile_s = _pt_scene(ctx, mitsuba_variant, denoise, seed)
     plain, denoised = [], [] if denoise else None
@@ -160,7 +160,7 @@ def _oidn():
 
 def _denoise(oidn, color, aux):
     """``color`` (h, w, 3) denoised with ``aux`` (h, w, 6), albedo and normal of
-    :func:`radiosity.mitsuba_scene.aov_integrator`."""
+    :func:`radiosity.scene.mitsuba_scene.aov_integrator`."""
     c = np.ascontiguousarray(color[..., 0:3], dtype=np.float32)
     albedo = np.ascontiguousarray(np.clip(aux[..., 0:3], 0.0, 1.0), dtype=np.float32)
     normal = np.ascontiguousarray(np.clip(aux[..., 3:6], -1.0, 1.0), dtype=np.float32)

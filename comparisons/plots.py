@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from radiosity.io import atomic_path
+from radiosity.io.files import atomic_path
 
 from .registry import finite as _finite
 from .registry import get

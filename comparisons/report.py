@@ -12,7 +12,7 @@ import math
 import re
 from pathlib import Path
 
-from radiosity.io import atomic_path, tonemap, write_json, write_png
+from radiosity.io.files import atomic_path, tonemap, write_json, write_png
 
 from .inspector import write_inspector
 from .plots import plot_error_vs_elements, plot_error_vs_time, plot_slivers

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from radiosity.io import atomic_dir, atomic_path, write_json
+from radiosity.io.files import atomic_dir, atomic_path, write_json
 
 from .report import get
 
@@ -32,7 +32,7 @@ GEOMEAN_TARGET = 0.4
 
 def suite_scenes():
     """Names of the suite's scenes, in order: the ``suite-*`` built-ins, then ``vega-room``."""
-    from radiosity.scene import builtin_scenes
+    from radiosity.scene.format import builtin_scenes
 
     return [n for n in builtin_scenes() if n.startswith("suite-")] + ["vega-room"]
 
@@ -196,7 +196,7 @@ def html_page(summary, rows):
 
 def run_suite(scenes, variants, out_dir, *, overwrite=False, log=None, references=None, **compare_kw):
     """Compare ``variants`` on every scene of ``scenes`` (names), each into ``out_dir/NAME``, and
-    write the summary; the whole folder appears at the end (:func:`radiosity.io.atomic_dir`).
+    write the summary; the whole folder appears at the end (:func:`radiosity.io.files.atomic_dir`).
     ``references``: each scene's :class:`~radiosity.references.render.Reference`, already loaded
     (default: the committed one, loaded by the comparison). ``compare_kw``: passed to
     :func:`comparisons.harness.compare` (executor, seeds, pt_spp, ...).
@@ -207,7 +207,7 @@ def run_suite(scenes, variants, out_dir, *, overwrite=False, log=None, reference
         The content of ``summary.json``: ``summary`` (:func:`summarize`) and ``rows``
         (:func:`scene_row` per scene; a scene whose comparison failed has ``error``).
     """
-    from radiosity.scene import load_scene
+    from radiosity.scene.format import load_scene
 
     from .harness import _say, compare
 

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity.io import atomic_dir, atomic_path, check_output_folder
+from radiosity.io.files import atomic_dir, atomic_path, check_output_folder
 from radiosity.options import DEFAULT_DISPLAY
 
 from . import registry
@@ -67,7 +67,7 @@ class SweepError(ValueError):
 class Spec:
     name: str
     path: Path
-    scenes: list  #: radiosity.scene.Scene
+    scenes: list  #: radiosity.scene.model.Scene
     variants: list  #: comparisons.variants.Variant, one per solver-setting point
     seeds: list
     display: str
@@ -96,8 +96,8 @@ def _list_of(path, key, value, kind, check=None):
 
 def load_spec(path, *, allow_outside=None):
     """Read and check a sweep spec (see the module's docstring), ``-> Spec``."""
-    from radiosity.reconstruct import display_names
-    from radiosity.scene import load_scene
+    from radiosity.display.reconstruct import display_names
+    from radiosity.scene.format import load_scene
 
     from .variants import DEFAULT_FILE, VariantError, _solver_schema, load_variants, select
 
@@ -174,20 +174,21 @@ _code = {}
 def code_version():
     """A hash of the package's source (every ``.py`` and ``.toml`` of radiosity and its
     subpackages) and of the versions of the libraries that shape the results
-    (:data:`radiosity.backend.RESULT_LIBRARIES`)."""
+    (:data:`radiosity.runtime.backend.RESULT_LIBRARIES`)."""
     if "v" in _code:
         return _code["v"]
     import importlib
 
-    from radiosity.backend import library_versions
+    from radiosity.runtime.backend import library_versions
 
     h = hashlib.sha256()
-    for pkg in ("radiosity", "radiosity.meshers", "radiosity.comparisons", "radiosity.references",
-                "radiosity.scenes"):
+    # the folders installed as radiosity (with its subpackages at any depth) and the three installed
+    # under it from folders of their own
+    for pkg in ("radiosity", "radiosity.comparisons", "radiosity.references", "radiosity.scenes"):
         root = Path(importlib.import_module(pkg).__file__).parent
-        for f in sorted(root.glob("*")):
-            if f.suffix in (".py", ".toml") and f.is_file():
-                h.update(f"{pkg}/{f.name}\0".encode())
+        for f in sorted(root.rglob("*")):
+            if f.suffix in (".py", ".toml") and f.is_file() and "__pycache__" not in f.parts:
+                h.update(f"{pkg}/{f.relative_to(root).as_posix()}\0".encode())
                 h.update(f.read_bytes())
     for lib, v in library_versions().items():
         h.update(f"{lib}={v or 'none'}\0".encode())
@@ -225,7 +226,7 @@ class Cache:
             return None  # absent, or unreadable: computed again
 
     def put(self, key, value):
-        from radiosity.io import write_json
+        from radiosity.io.files import write_json
 
         write_json(self._path(key), value)
 
@@ -281,7 +282,7 @@ def run_sweep(spec, out_dir, *, executor=None, cache_dir=DEFAULT_CACHE, mitsuba_
               progress=None, overwrite=False):
     """Run ``spec`` (:func:`load_spec`): only what the cache lacks; write the table and the summary.
 
-    ``out_dir`` is checked before any work and written whole (:func:`radiosity.io.atomic_dir`: a
+    ``out_dir`` is checked before any work and written whole (:func:`radiosity.io.files.atomic_dir`: a
     folder holding files this project did not write is refused unless ``overwrite``).
 
     Returns
@@ -562,7 +563,7 @@ def plot_scene(groups, scene_name, path):
 
 def write_summary(spec, rows, out_dir, *, computed, cached):
     """``summary.md``, ``summary.html``, ``summary.json`` and ``plots/<scene>.png``."""
-    from radiosity.io import write_json
+    from radiosity.io.files import write_json
 
     out_dir = Path(out_dir)
     groups = summarise(rows)

@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from radiosity.io import package_path
+from radiosity.io.files import package_path
 
 from . import registry
 from .variants import VariantError, read_toml

@@ -12,7 +12,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from radiosity.io import package_path
+from radiosity.io.files import package_path
 
 DEFAULT_FILE = package_path("radiosity.comparisons", "variants.toml")
 
@@ -69,7 +69,7 @@ def _settings(path, where, item, key, options, label, unknown):
 
 def _solver_schema():
     from radiosity.options import options_of
-    from radiosity.solver import SolveOptions
+    from radiosity.solver.options import SolveOptions
 
     return [o for o in options_of(SolveOptions) if o.name not in _RESERVED]
 

@@ -12,7 +12,7 @@ if __name__ == "__main__":  # not when a worker process of a local Dask cluster 
     for _sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(_sig, _starting)
 
-from .cli import entry  # noqa: E402  (after the handlers: an interruption during the imports is one too)
+from radiosity.cli import entry  # noqa: E402  (after the handlers: an interruption during the imports is one too)
 
 if __name__ == "__main__":
     entry()

@@ -10,11 +10,11 @@ import signal
 import sys
 from pathlib import Path
 
-from .interrupts import Interrupted, deliver
+from radiosity.runtime.interrupts import Interrupted, deliver
 
 
 def _resolution(text):
-    from .limits import MAX_RENDER_SAMPLES
+    from radiosity.runtime.resources import MAX_RENDER_SAMPLES
 
     try:
         w, h = (int(x) for x in text.lower().split("x"))
@@ -29,7 +29,7 @@ def _resolution(text):
 
 
 def cmd_scenes(args):
-    from .scene import builtin_scenes, load_scene
+    from radiosity.scene.format import builtin_scenes, load_scene
 
     for name in builtin_scenes():
         s = load_scene(name)
@@ -39,8 +39,8 @@ def cmd_scenes(args):
 
 
 def cmd_check(args):
-    from .limits import check_lit
-    from .scene import load_scene
+    from radiosity.scene.format import load_scene
+    from radiosity.scene.lighting import check_lit
 
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     check_lit(s)
@@ -59,11 +59,11 @@ def cmd_check(args):
 
 
 def cmd_reference(args):
-    from .comparisons.masks import shadow_masks
-    from .limits import check_render
-    from .options import OptionError
-    from .references.render import DEFAULT_PASSES, valid_sample_count, write_reference
-    from .scene import load_scene
+    from radiosity.comparisons.masks import shadow_masks
+    from radiosity.options import OptionError
+    from radiosity.references.render import DEFAULT_PASSES, valid_sample_count, write_reference
+    from radiosity.runtime.resources import check_render
+    from radiosity.scene.format import load_scene
 
     for flag, v in (("--spp", args.spp), ("--passes", args.passes)):
         _check_positive(flag, v)
@@ -112,9 +112,9 @@ def cmd_reference(args):
 
 
 def cmd_export(args):
-    from .io import check_output
-    from .mitsuba_scene import export_xml
-    from .scene import load_scene
+    from radiosity.io.files import check_output
+    from radiosity.scene.format import load_scene
+    from radiosity.scene.mitsuba_scene import export_xml
 
     _check_positive("--spp", args.spp)
     check_output(args.mitsuba_xml, kind="file", suffix=".xml")
@@ -125,9 +125,10 @@ def cmd_export(args):
 
 
 def cmd_import(args):
-    from .importer import import_scene, to_toml
-    from .io import atomic_path, check_output
-    from .scene import SceneError, load_scene, parse_scene
+    from radiosity.io.files import atomic_path, check_output
+    from radiosity.scene.files import SceneError
+    from radiosity.scene.format import load_scene, parse_scene
+    from radiosity.scene.importer import import_scene, to_toml
 
     check_output(args.out, kind="file", suffix=".toml")
     allow = args.allow_outside_files or os.environ.get("RADIOSITY_ALLOW_OUTSIDE_FILES", "") not in ("", "0")
@@ -148,8 +149,8 @@ def cmd_import(args):
 
 def cmd_preview(args):
     """Print where the committed reference preview of a scene is, checking it is current."""
-    from .references.render import load_reference
-    from .scene import load_scene
+    from radiosity.references.render import load_reference
+    from radiosity.scene.format import load_scene
 
     s = load_scene(args.scene, allow_outside=args.allow_outside_files or None)
     ref = load_reference(s)
@@ -160,11 +161,12 @@ def cmd_preview(args):
 
 
 def cmd_solve(args):
-    from .backend import require_vectorised
-    from .io import check_output_folder
-    from .limits import check_lit, check_render
-    from .pipeline import run, summary, write
-    from .scene import load_scene
+    from radiosity.io.files import check_output_folder
+    from radiosity.pipeline import run, summary, write
+    from radiosity.runtime.backend import require_vectorised
+    from radiosity.runtime.resources import check_render
+    from radiosity.scene.format import load_scene
+    from radiosity.scene.lighting import check_lit
 
     opts = _solve_options(args)
     require_vectorised(opts.variant, "solve --variant")
@@ -183,11 +185,11 @@ def cmd_solve(args):
 
 def cmd_mesh(args):
     """Draw each surface's initial mesh (the mesher's leaves) with its shadows, as SVG and PNG."""
-    from .io import atomic_dir, check_output_folder
-    from .meshers import build_mesh
-    from .options import OptionError
-    from .scene import load_scene
-    from .shadows import cluster_emitters
+    from radiosity.io.files import atomic_dir, check_output_folder
+    from radiosity.meshers import build_mesh
+    from radiosity.options import OptionError
+    from radiosity.scene.format import load_scene
+    from radiosity.visibility.shadows import cluster_emitters
 
     mopts = _mesher_options(args)
     if not MIN_DRAWING <= args.size <= MAX_DRAWING:
@@ -211,7 +213,7 @@ MIN_DRAWING, MAX_DRAWING = 16, 8192
 
 
 def _draw_meshes(s, res, clusters, todo, args, out, final):
-    from . import drawing
+    from radiosity.display import drawing
 
     entries, taken = [], set()
     for r in todo:
@@ -233,15 +235,15 @@ def _draw_meshes(s, res, clusters, todo, args, out, final):
 
 def executor_from(args):
     """The :class:`~radiosity.comparisons.executor.Executor` of ``--workers`` / ``--scheduler``."""
-    from .comparisons.executor import Executor
+    from radiosity.comparisons.executor import Executor
 
     _check_nonnegative("--workers", args.workers)
     if args.workers is not None and args.scheduler:
-        from .options import OptionError
+        from radiosity.options import OptionError
 
         raise OptionError("command line", "--workers", "give either --workers or --scheduler, not both")
     if args.cores_per_worker is not None and args.cores_per_worker < 1:
-        from .options import OptionError
+        from radiosity.options import OptionError
 
         raise OptionError("command line", "--cores-per-worker", f"must be 1 or more, not {args.cores_per_worker}")
     return Executor(workers=args.workers, scheduler=args.scheduler, cores_per_worker=args.cores_per_worker)
@@ -249,16 +251,17 @@ def executor_from(args):
 
 def cmd_compare(args):
     """Solve a scene with every variant, score each against the reference, write the report."""
-    from .backend import require_vectorised
-    from .comparisons.harness import DEFAULT_PT_SPP, DEFAULT_SEEDS, compare
-    from .comparisons.pathtracing import pt_sampler
-    from .comparisons.report import markdown
-    from .comparisons.variants import DEFAULT_FILE, load_variants, select
-    from .io import check_output_folder
-    from .limits import check_lit, check_render
-    from .options import OptionError
-    from .references.render import load_reference, load_user_reference, valid_sample_count
-    from .scene import load_scene
+    from radiosity.comparisons.harness import DEFAULT_PT_SPP, DEFAULT_SEEDS, compare
+    from radiosity.comparisons.pathtracing import pt_sampler
+    from radiosity.comparisons.report import markdown
+    from radiosity.comparisons.variants import DEFAULT_FILE, load_variants, select
+    from radiosity.io.files import check_output_folder
+    from radiosity.options import OptionError
+    from radiosity.references.render import load_reference, load_user_reference, valid_sample_count
+    from radiosity.runtime.backend import require_vectorised
+    from radiosity.runtime.resources import check_render
+    from radiosity.scene.format import load_scene
+    from radiosity.scene.lighting import check_lit
 
     require_vectorised(args.variant, "compare --variant")
     if args.suite and args.scene is not None:
@@ -270,7 +273,7 @@ def cmd_compare(args):
     if args.suite and args.reference is not None:
         raise OptionError("compare", "--reference", "scores one scene; the suite uses each scene's committed one")
     if args.suite:
-        from .comparisons.suite import suite_scenes
+        from radiosity.comparisons.suite import suite_scenes
         scenes = [load_scene(n) for n in suite_scenes()]
     else:
         scenes = [load_scene(args.scene, allow_outside=args.allow_outside_files or None)]
@@ -301,7 +304,7 @@ def cmd_compare(args):
                                                  "sampler renders exact grids only (1, 4, 16, 64, 256, 1024, ...)")
     thresholds = None
     if args.thresholds is not None:
-        from .comparisons.thresholds import load_thresholds
+        from radiosity.comparisons.thresholds import load_thresholds
 
         t_scene, t_variant, limits = load_thresholds(args.thresholds)
         if t_scene != s.name:
@@ -316,8 +319,8 @@ def cmd_compare(args):
               variants_file=vfile, breakdown=args.breakdown, denoise=not args.no_denoise,
               default_variant=default_variant)
     if args.suite:
-        from .comparisons.suite import markdown as suite_markdown
-        from .comparisons.suite import run_suite
+        from radiosity.comparisons.suite import markdown as suite_markdown
+        from radiosity.comparisons.suite import run_suite
         with executor_from(args) as ex:
             res = run_suite([x.name for x in scenes], variants, out, overwrite=args.overwrite, executor=ex,
                             references=refs, **kw)
@@ -346,9 +349,9 @@ def cmd_compare(args):
 
 def cmd_sweep(args):
     """Run a sweep spec: scenes x variants x solver settings x seeds, cached; write the table and summary."""
-    from .backend import require_vectorised
-    from .comparisons.sweep import DEFAULT_CACHE, load_spec, run_sweep
-    from .io import check_output_folder
+    from radiosity.comparisons.sweep import DEFAULT_CACHE, load_spec, run_sweep
+    from radiosity.io.files import check_output_folder
+    from radiosity.runtime.backend import require_vectorised
 
     require_vectorised(args.variant, "sweep --variant")
     spec = load_spec(args.spec, allow_outside=args.allow_outside_files or None)
@@ -367,8 +370,8 @@ DIFF_METRICS = ("rmse", "relmse", "mape", "flip", "ssim")
 
 def cmd_diff(args):
     """Compare two images (like pbrt-v4's ``imgtool diff``)."""
-    from .comparisons import metrics as M
-    from .io import ImageError, MissingLayerError, read_exr, write_png
+    from radiosity.comparisons import metrics as M
+    from radiosity.io.files import ImageError, MissingLayerError, read_exr, write_png
 
     ref = read_exr(args.reference)
     test = read_exr(args.test)
@@ -404,14 +407,14 @@ def cmd_diff(args):
 
 
 def _check_nonnegative(flag, value):
-    from .options import OptionError
+    from radiosity.options import OptionError
 
     if value is not None and value < 0:
         raise OptionError("command line", flag, f"must be 0 (in this process) or more, got {value}")
 
 
 def _check_positive(flag, value):
-    from .options import OptionError
+    from radiosity.options import OptionError
 
     if value is not None and value <= 0:
         raise OptionError("command line", flag, f"must be a positive integer, got {value}")
@@ -448,7 +451,7 @@ def _positive_list(kind):
 
 def _option_type(opt):
     """An argparse type that parses and checks a value of :class:`~radiosity.options.Option` ``opt``."""
-    from .options import OptionError
+    from radiosity.options import OptionError
 
     def parse(text):
         try:
@@ -471,15 +474,15 @@ def _add_options(parser, options):
 
 
 def _solver_schema(names=None):
-    from .options import options_of
-    from .solver import SolveOptions
+    from radiosity.options import options_of
+    from radiosity.solver.options import SolveOptions
 
     return [o for o in options_of(SolveOptions) if names is None or o.name in names]
 
 
 def _solve_options(args):
-    """The :class:`~radiosity.solver.SolveOptions` of the flags given (checked)."""
-    from .solver import SolveOptions
+    """The :class:`~radiosity.solver.options.SolveOptions` of the flags given (checked)."""
+    from radiosity.solver.options import SolveOptions
 
     given = {o.name: getattr(args, o.name) for o in _solver_schema() if getattr(args, o.name, None) is not None}
     return SolveOptions(**given)
@@ -487,8 +490,8 @@ def _solve_options(args):
 
 def _mesher_options(args):
     """``--mesher-option KEY=VALUE`` pairs, parsed and checked by the mesher's schema."""
-    from .meshers import get_mesher, mesher_options
-    from .options import OptionError
+    from radiosity.meshers import get_mesher, mesher_options
+    from radiosity.options import OptionError
 
     m = get_mesher(args.mesher)
     out = {}
@@ -523,9 +526,9 @@ def _add_overwrite_flag(sp):
 
 
 def build_parser():
-    from .references.render import DEFAULT_SPP as DEFAULT_REF_SPP
-    from .references.render import SAMPLER as REF_SAMPLER
-    from .references.render import SAMPLERS as REF_SAMPLERS
+    from radiosity.references.render import DEFAULT_SPP as DEFAULT_REF_SPP
+    from radiosity.references.render import SAMPLER as REF_SAMPLER
+    from radiosity.references.render import SAMPLERS as REF_SAMPLERS
 
     p = argparse.ArgumentParser(prog="radiosity", description=__doc__)
     p.add_argument("--allow-outside-files", action="store_true",
@@ -577,10 +580,10 @@ def build_parser():
     sp.add_argument("--spp", type=int, default=256)
     sp.set_defaults(func=cmd_export)
 
-    from .comparisons.harness import BREAKDOWN_RAYS, BREAKDOWNS, DEFAULT_BREAKDOWN
-    from .meshers import DEFAULT_MESHER, mesher_names
-    from .options import DEFAULT_DISPLAY
-    from .reconstruct import display_names
+    from radiosity.comparisons.harness import BREAKDOWN_RAYS, BREAKDOWNS, DEFAULT_BREAKDOWN
+    from radiosity.display.reconstruct import display_names
+    from radiosity.meshers import DEFAULT_MESHER, mesher_names
+    from radiosity.options import DEFAULT_DISPLAY
 
     sp = sub.add_parser("solve", help="solve a scene with hierarchical radiosity and render it")
     sp.add_argument("scene")
@@ -678,7 +681,7 @@ _INTERRUPTED = []  # the signals received by this process's main()
 
 
 def _memory_text():
-    from .limits import available_memory
+    from radiosity.runtime.resources import available_memory
 
     have = available_memory()
     return "an unknown amount available" if have is None else f"{have / 2**30:.1f} GiB available now"
@@ -699,7 +702,7 @@ def main(argv=None, _restore_signals=True):
     shown = warnings.showwarning  # (no import here: the signal handlers must come early)
 
     def show(message, category, filename, lineno, file=None, line=None):
-        if category.__name__ == "ImportNote":  # radiosity.importer's notes, said plainly
+        if category.__name__ == "ImportNote":  # radiosity.scene.importer's notes, said plainly
             print(f"radiosity: note: {message}", file=sys.stderr)
         else:
             shown(message, category, filename, lineno, file, line)
@@ -710,15 +713,15 @@ def main(argv=None, _restore_signals=True):
             previous[sig] = signal.signal(sig, _on_signal)
     try:
         try:
-            from .backend import BackendError
-            from .comparisons.executor import ExecutorError
-            from .comparisons.sweep import SweepError
-            from .comparisons.variants import VariantError
-            from .io import ImageError, OutputError
-            from .limits import SizeError
-            from .options import OptionError
-            from .references.render import ReferenceError
-            from .scene import SceneError
+            from radiosity.comparisons.executor import ExecutorError
+            from radiosity.comparisons.sweep import SweepError
+            from radiosity.comparisons.variants import VariantError
+            from radiosity.io.files import ImageError, OutputError
+            from radiosity.options import OptionError
+            from radiosity.references.render import ReferenceError
+            from radiosity.runtime.backend import BackendError
+            from radiosity.runtime.resources import SizeError
+            from radiosity.scene.files import SceneError
 
             args = build_parser().parse_args(argv)
             errors = (SceneError, BackendError, VariantError, OptionError, ReferenceError, ImageError, OutputError,

@@ -2,7 +2,7 @@
 
 An :class:`Option` has a name, a type (taken from its default), a range or a set of
 choices, and a meaning. Solver settings are the fields of
-:class:`radiosity.solveoptions.SolveOptions`, each declared with :func:`option_field`; mesher
+:class:`radiosity.solver.options.SolveOptions`, each declared with :func:`option_field`; mesher
 options are declared as :class:`Option` objects when a mesher is registered
 (:func:`radiosity.meshers.register`). The command line builds its flags from the schema,
 the variants file and ``build_mesh`` check values with it, so a value is judged the same
@@ -15,9 +15,9 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-#: the display (:func:`radiosity.reconstruct.display_names`) of every entry point when none is
+#: the display (:func:`radiosity.display.reconstruct.display_names`) of every entry point when none is
 #: named: ``radiosity solve`` and ``compare``, :func:`radiosity.pipeline.run`, the comparisons,
-#: sweeps and :func:`radiosity.reconstruct.reconstruct` itself
+#: sweeps and :func:`radiosity.display.reconstruct.reconstruct` itself
 DEFAULT_DISPLAY = "quadratic"
 
 

@@ -9,14 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .io import atomic_dir, tonemap, write_exr, write_json, write_ply, write_png
-from .limits import check_lit
-from .meshers import DEFAULT_MESHER, MeshResult, build_mesh
-from .options import DEFAULT_DISPLAY
-from .reconstruct import Reconstruction, reconstruct
-from .render import render_reconstruction
-from .solver import Solution, SolveOptions, solve
-from .stats import DisplayStats, MemoryMeter, RunStats, Timings
+from radiosity.display.image import render_reconstruction
+from radiosity.display.reconstruct import Reconstruction, reconstruct
+from radiosity.io.files import atomic_dir, tonemap, write_exr, write_json, write_ply, write_png
+from radiosity.io.runstats import DisplayStats, MemoryMeter, RunStats, Timings
+from radiosity.meshers import DEFAULT_MESHER, MeshResult, build_mesh
+from radiosity.options import DEFAULT_DISPLAY
+from radiosity.scene.lighting import check_lit
+from radiosity.solver.hierarchical import Solution, solve
+from radiosity.solver.options import SolveOptions
 
 
 @dataclass
@@ -43,7 +44,7 @@ def run(scene, mesh=DEFAULT_MESHER, *, mesher_options=None, options=None, displa
         several solves of one mesh; its build time still counts in ``time_s.total``).
     options : SolveOptions, optional
     display : str
-        One of :data:`radiosity.reconstruct.DISPLAYS`.
+        One of :data:`radiosity.display.reconstruct.DISPLAYS`.
     spp : int
         Samples per pixel of the display render (antialiasing).
 
@@ -79,7 +80,7 @@ def run(scene, mesh=DEFAULT_MESHER, *, mesher_options=None, options=None, displa
 def write(result: Result, out_dir, *, overwrite=False):
     """Write ``image.exr``, ``image.png``, ``mesh.ply`` and ``stats.json`` into ``out_dir``.
 
-    The folder is written whole (:func:`radiosity.io.atomic_dir`): into a temporary folder beside it,
+    The folder is written whole (:func:`radiosity.io.files.atomic_dir`): into a temporary folder beside it,
     renamed onto ``out_dir`` when every file is written (an older run there is replaced), so it never
     mixes two runs. A folder holding files this project did not write is refused unless ``overwrite``;
     those files are never removed.

@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from radiosity import backend
-from radiosity.io import check_output, package_path, tonemap, write_exr, write_json, write_png
-from radiosity.mitsuba_scene import path_scene, render
-from radiosity.progress import Progress
+from radiosity.io.files import check_output, package_path, tonemap, write_exr, write_json, write_png
+from radiosity.runtime import backend
+from radiosity.runtime.progress import Progress
+from radiosity.scene.mitsuba_scene import path_scene, render
 
 #: the committed references (package data of ``radiosity.references``)
 STORE = package_path("radiosity.references", "store")
@@ -127,7 +127,7 @@ def _load_checkpoint(ck, key):
 
 
 def _save_checkpoint(ck, key, s1, s2, done, seconds):
-    from radiosity.io import atomic_path
+    from radiosity.io.files import atomic_path
 
     with atomic_path(ck) as tmp:
         with open(tmp, "wb") as f:
@@ -227,7 +227,7 @@ def standard_errors(mean, variance):
 def default_reference_path(scene):
     """Where ``radiosity reference`` writes by default: the committed store for a built-in scene (its
     own file), ``out/references/<scene>.exr`` for any other scene file."""
-    from radiosity.scene import SCENE_DIR
+    from radiosity.scene.format import SCENE_DIR
 
     builtin = SCENE_DIR / f"{scene.name}.toml"
     if builtin.exists() and Path(scene.path).resolve() == builtin.resolve():
@@ -305,7 +305,7 @@ def load_reference(scene, path=None, *, check_hash=True) -> Reference:
     """
     import json
 
-    from radiosity.io import ImageError, read_exr_file
+    from radiosity.io.files import ImageError, read_exr_file
 
     path = Path(path) if path else default_reference_path(scene)
     side = path.with_suffix(".json")
@@ -369,7 +369,7 @@ def load_user_reference(scene, path) -> Reference:
     """
     import json
 
-    from radiosity.io import ImageError, MissingLayerError, read_exr_file
+    from radiosity.io.files import ImageError, MissingLayerError, read_exr_file
 
     path = Path(path)
     if not path.is_file():

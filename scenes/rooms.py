@@ -7,7 +7,7 @@ crowd as their number grows) or one that grows with them (``sparse``: about 1 m^
 box); lit by one or several 1 m^2 ceiling lights. :func:`layout_of_seed` picks those choices from
 the seed alone, so that a handful of seeds covers every combination.
 
-Lengths are in millimetres; the result is scene data for :func:`radiosity.scene.parse_scene`
+Lengths are in millimetres; the result is scene data for :func:`radiosity.scene.format.parse_scene`
 (``7 + 5 n`` polygons for one light, ``6 + lights + 5 n`` in general).
 """
 

@@ -7,7 +7,7 @@ import pytest
 
 os.environ.setdefault("RADIOSITY_PROGRESS", "0")
 
-from radiosity.tolerances import tol  # noqa: E402
+from radiosity.geometry.tolerances import tol  # noqa: E402
 
 tol.strict = True
 
@@ -20,7 +20,7 @@ settings.load_profile("deterministic")
 
 @functools.lru_cache(maxsize=None)
 def _load(name):
-    from radiosity.scene import load_scene
+    from radiosity.scene.format import load_scene
 
     return load_scene(name)
 
@@ -50,9 +50,9 @@ def mesh():
 @pytest.fixture(scope="session")
 def cornell(scene):
     """The Cornell box solved and rendered at default settings: ``(scene, Result, Reference, labels)``."""
+    from radiosity.display.image import surface_labels
     from radiosity.pipeline import run
     from radiosity.references.render import load_reference
-    from radiosity.render import surface_labels
 
     s = scene("cornell-box")
     return s, run(s, progress=False), load_reference(s), surface_labels(s)
@@ -98,7 +98,7 @@ vertices = [[-0.2, 1.4, -0.2], [0.2, 1.4, -0.2], [0.2, 1.4, 0.2], [-0.2, 1.4, 0.
 def tiny(tmp_path_factory):
     """``(scene file, reference EXR)``: :data:`TINY_SCENE` and a 64-spp reference of it."""
     from radiosity.references.render import write_reference
-    from radiosity.scene import load_scene
+    from radiosity.scene.format import load_scene
 
     d = tmp_path_factory.mktemp("tiny")
     path = d / "tiny.toml"

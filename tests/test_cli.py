@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from radiosity.cli import main
-from radiosity.io import write_exr
+from radiosity.io.files import write_exr
 
 
 def test_scenes_lists_builtins(capsys):

@@ -54,9 +54,9 @@ def _files(root):
     """The pools of positional and path values: good and bad scene files, references, images."""
     from conftest import TINY_SCENE
 
-    from radiosity.io import write_exr, write_png
+    from radiosity.io.files import write_exr, write_png
     from radiosity.references.render import write_reference
-    from radiosity.scene import load_scene
+    from radiosity.scene.format import load_scene
 
     f = {}
     tiny = root / "tiny.toml"

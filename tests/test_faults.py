@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from radiosity.io import read_exr_file
+from radiosity.io.files import read_exr_file
 
 SOLVE = ["solve", "triangle-occluder", "--bf-eps", "1e-3", "--spp", "1"]
 REFERENCE = ["reference", "triangle-occluder", "--spp", "512", "--passes", "32", "--resolution", "128x96"]
@@ -44,7 +44,7 @@ def _check_solve_folder(out):
 
 def _check_reference(path):
     from radiosity.references.render import load_reference
-    from radiosity.scene import load_scene
+    from radiosity.scene.format import load_scene
 
     files = [path, path.with_suffix(".json")]
     if not any(f.exists() for f in files):

@@ -7,7 +7,7 @@ import pytest
 from radiosity.cli import build_parser
 from radiosity.meshers import MESHERS, build_mesh
 from radiosity.options import Option, OptionError, check_all, options_of
-from radiosity.solver import SolveOptions
+from radiosity.solver.options import SolveOptions
 
 
 def test_numbers_are_finite_and_in_range():

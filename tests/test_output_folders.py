@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from radiosity.cli import main
-from radiosity.io import MANIFEST, OutputError, atomic_dir, foreign_entries
+from radiosity.io.files import MANIFEST, OutputError, atomic_dir, foreign_entries
 
 
 def _foreign(folder):

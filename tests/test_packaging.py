@@ -69,11 +69,35 @@ def test_no_import_cycle_and_no_module_over_800_lines():
     assert not cycles, cycles
     long = {m: len(p.read_text().splitlines()) for m, p in modules.items()}
     assert max(long.values()) <= MAX_LINES, {m: n for m, n in long.items() if n > MAX_LINES}
-    # the stages import in the order of the data flow, never back
-    assert "radiosity.solver" not in graph["radiosity.meshers.registry"]
-    assert not any(d.startswith("radiosity.meshers") for d in graph["radiosity.solver"])
-    assert not any(d.startswith("radiosity.comparisons") for m in graph if not m.startswith(
-        ("radiosity.comparisons", "radiosity.cli")) for d in graph[m])
+    # the stages import in the order of the data flow, never back: a module imports its own stage
+    # and the stages before it (the edges, options, io and runtime, from anywhere)
+    back = sorted(f"{m} -> {d}" for m in graph for d in graph[m] if _stage(d) > _stage(m))
+    assert not back, back
+
+
+#: the subpackages in the order the data flows; a module of one may import only those before it
+STAGES = ["radiosity.runtime", "radiosity.io", "radiosity.options", "radiosity.geometry", "radiosity.scene",
+          "radiosity.elements", "radiosity.visibility", "radiosity.meshers", "radiosity.solver", "radiosity.display",
+          "radiosity.pipeline", "radiosity.references", "radiosity.scenes", "radiosity.comparisons", "radiosity.cli",
+          "radiosity.__main__"]
+
+
+def _stage(module):
+    """The rank of a module's stage in :data:`STAGES` (the package's own ``__init__`` first)."""
+    if module == "radiosity":
+        return -1
+    return next(k for k, s in enumerate(STAGES) if module == s or module.startswith(s + "."))
+
+
+def test_the_stages_are_subpackages_in_the_order_of_the_data_flow():
+    """Every module lies in one stage of :data:`STAGES`, and each stage's folder holds a package."""
+    modules = _modules()
+    for m in modules:
+        _stage(m)  # raises StopIteration for a module outside every stage
+    for s in STAGES:
+        assert s in modules, s
+    flat = sorted(p.name for p in (ROOT / "radiosity").glob("*.py"))
+    assert flat == ["__init__.py", "__main__.py", "cli.py", "options.py", "pipeline.py"], flat
 
 
 def _run(args, cwd, env):

@@ -5,7 +5,7 @@ import pytest
 
 from radiosity.meshers import DEFAULT_MESHER
 from radiosity.pipeline import run
-from radiosity.solver import SolveOptions
+from radiosity.solver.options import SolveOptions
 
 #: entries of stats.json that measure time or memory (they differ between runs)
 TIMED = {"time_s", "memory", "refine_s", "solve_s", "seconds", "rays_per_s", "kernel_compile_s", "time_s_segments"}

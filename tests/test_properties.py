@@ -14,10 +14,11 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from helpers import polygon_area_2d
-from radiosity import geometry as geo
+from radiosity.geometry import polygons as geo
 from radiosity.meshers import build_mesh
 from radiosity.meshers.tree import split_convex
-from radiosity.scene import BOX_FACES, SceneError, parse_scene
+from radiosity.scene.files import SceneError
+from radiosity.scene.format import BOX_FACES, parse_scene
 
 #: examples per test in the default run (990 in all); the slow run takes SLOW times as many (10,890)
 N_SCENES, N_POLYGONS, N_MESHES = 500, 400, 90

@@ -48,8 +48,9 @@ def test_the_worked_mesher_registers_meshes_and_is_checked(scene):
 
 def test_the_display_example_registers_a_display(scene, mesh):
     """The README's ``halved`` display: registered by its decorator and built by ``reconstruct``."""
-    from radiosity.reconstruct import DISPLAY_REGISTRY, reconstruct
-    from radiosity.solver import SolveOptions, solve
+    from radiosity.display.reconstruct import DISPLAY_REGISTRY, reconstruct
+    from radiosity.solver.hierarchical import solve
+    from radiosity.solver.options import SolveOptions
 
     s = scene("triangle-occluder")
     solution = solve(s, mesh(s, "uniform"), SolveOptions(bf_eps=1e-3), progress=False)

@@ -8,10 +8,12 @@ import time
 import numpy as np
 import pytest
 
-from radiosity import geometry as geo
 from radiosity.cli import main
-from radiosity.limits import MAX_RENDER_SAMPLES, SizeError, check_render, lighting_problem
-from radiosity.scene import SceneError, load_scene, parse_scene
+from radiosity.geometry import polygons as geo
+from radiosity.runtime.resources import MAX_RENDER_SAMPLES, SizeError, check_render
+from radiosity.scene.files import SceneError
+from radiosity.scene.format import load_scene, parse_scene
+from radiosity.scene.lighting import lighting_problem
 
 ROOM = {"camera": {"origin": [2.0, 1.5, -3.5], "target": [2.0, 1.2, 2.0], "up": [0.0, 1.0, 0.0], "fov": 60.0,
                    "resolution": [32, 24]},
@@ -95,7 +97,7 @@ def test_scenes_with_nothing_to_light_are_refused_by_check_and_solve(tmp_path, c
         assert lighting_problem(load_scene(path)) is not None
     assert not (tmp_path / "o").exists() and not (tmp_path / "c").exists()
     from radiosity.meshers import build_mesh
-    from radiosity.solver import solve
+    from radiosity.solver.hierarchical import solve
 
     s = load_scene(away)
     with pytest.raises(SceneError, match="nothing to light"):
@@ -188,7 +190,7 @@ def test_a_floor_of_ten_thousand_vertices_solves(tmp_path, capsys):
     """A convex floor of 10,000 vertices (it made every element 10,000 vertices wide: 31.8 GiB) passes
     check and solves, its elements at most PIECE_VERTICES wide and its area kept."""
     from radiosity.meshers import build_mesh
-    from radiosity.scene import PIECE_VERTICES
+    from radiosity.scene.model import PIECE_VERTICES
 
     t = np.linspace(0, 2 * np.pi, 10_000, endpoint=False)
     disc = [[2 + 2 * np.cos(a), 0.0, 2 - 2 * np.sin(a)] for a in t]  # faces up
@@ -227,7 +229,7 @@ def test_a_finely_tessellated_occluder_does_not_flood_the_discontinuity_mesh(sub
     solve keeps the energy balance of the uniform mesher's within 2 %."""
     from radiosity.meshers import build_mesh
     from radiosity.pipeline import run
-    from radiosity.solver import SolveOptions
+    from radiosity.solver.options import SolveOptions
 
     s = load_scene(_sphere_room(tmp_path, subdivisions))
     m = build_mesh(s, "exact-dm")

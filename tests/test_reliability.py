@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from radiosity.cli import main
-from radiosity.io import OutputError, atomic_dir, write_exr
-from radiosity.scene import SceneError, load_scene, parse_scene
+from radiosity.io.files import OutputError, atomic_dir, write_exr
+from radiosity.scene.files import SceneError
+from radiosity.scene.format import load_scene, parse_scene
 
 CAMERA = {"origin": [0.0, 1.0, -3.0], "target": [0.0, 0.5, 0.0], "up": [0.0, 1.0, 0.0], "fov": 50.0,
           "resolution": [32, 24]}
@@ -55,7 +56,7 @@ def _scaled(name, factor, shift=(0.0, 0.0, 0.0)):
     """A built-in scene's document with every coordinate (and the camera) scaled and shifted."""
     import tomllib
 
-    from radiosity.scene import SCENE_DIR
+    from radiosity.scene.format import SCENE_DIR
 
     doc = tomllib.loads((SCENE_DIR / f"{name}.toml").read_text())
     f = lambda p: [x * factor + s for x, s in zip(p, shift)]  # noqa: E731
@@ -78,8 +79,8 @@ def test_any_unit_renders_the_same_image(factor):
     larger (and so beyond Mitsuba's default far plane of 1e4, or inside its near plane of 1e-2) renders
     the same path-traced image as at scale 1 (same seed: the same paths; mean within 0.5 %, and no
     region lost: the 8x8-pixel block means within 2 %)."""
-    from radiosity import backend
-    from radiosity.mitsuba_scene import path_scene, render
+    from radiosity.runtime import backend
+    from radiosity.scene.mitsuba_scene import path_scene, render
 
     mi = backend.mitsuba()
     imgs = []
@@ -107,7 +108,7 @@ def test_a_scene_in_millimetres_far_from_the_camera_solves_like_in_metres():
     beyond Mitsuba's default far clip plane (10,000). The solve's image (rendering included) in
     millimetres matches the one in metres (means within 1 %)."""
     from radiosity.pipeline import run
-    from radiosity.solver import SolveOptions
+    from radiosity.solver.options import SolveOptions
 
     out = []
     for k in (1.0, 1000.0):
@@ -127,8 +128,8 @@ def test_a_scene_in_millimetres_far_from_the_camera_solves_like_in_metres():
 def test_surface_names_that_sanitise_alike_stay_apart():
     """``panel.1`` and ``panel_1`` (and ``panel 1``, ``panél1``...) get distinct Mitsuba ids: every
     surface is in the reference's scene and in the shadow-ray scene."""
-    from radiosity import backend
-    from radiosity.mitsuba_scene import geometry_scene, path_scene, shape_id
+    from radiosity.runtime import backend
+    from radiosity.scene.mitsuba_scene import geometry_scene, path_scene, shape_id
 
     doc = _doc()
     panels = []
@@ -419,7 +420,7 @@ def test_mesh_files_stay_under_the_scenes_folder(tmp_path, monkeypatch):
 
 def test_names_are_escaped_in_the_report_and_the_export(tmp_path):
     from radiosity.comparisons.report import _md_text
-    from radiosity.mitsuba_scene import export_xml
+    from radiosity.scene.mitsuba_scene import export_xml
 
     assert "<" not in _md_text("<img src=x onerror=alert(1)>") and "\\|" in _md_text("a|b")
     doc = _doc()
@@ -461,7 +462,7 @@ def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
         s = parse_scene(doc, "comb.toml")
     pieces = s.surfaces[0].convex_pieces()
     assert time.perf_counter() - t0 < 20
-    from radiosity import geometry as geo
+    from radiosity.geometry import polygons as geo
 
     area = sum(float(np.linalg.norm(geo.area_vector(p))) for p in pieces)
     assert area == pytest.approx(s.surfaces[0].area, rel=1e-9)
@@ -478,8 +479,9 @@ def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     they are evaluated: with 1 GiB available, 3,600 facing pieces (3.2e6 facing pairs, about 12 GiB)
     are refused without clustering; clustered, with 16 MiB available, the pairs and cluster links
     of the first refinement are."""
-    from radiosity import limits, solver
     from radiosity.meshers import build_mesh
+    from radiosity.runtime import resources
+    from radiosity.solver import hierarchical as solver
 
     doc = _doc()
     tiles = []
@@ -494,13 +496,14 @@ def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
         t["vertices"] = [[p[0], 2.0, p[2]] for p in t["vertices"][::-1]]
     doc["polygon"] += tiles[n * n // 2:]
     s = parse_scene(doc, "tiles.toml")
-    monkeypatch.setattr(limits, "available_memory", lambda: 1 << 30)
-    with pytest.raises(limits.SizeError, match=r"initial links, which need about .* GiB; 1.0 GiB is available"):
+    monkeypatch.setattr(resources, "available_memory", lambda: 1 << 30)
+    with pytest.raises(resources.SizeError, match=r"initial links, which need about .* GiB; 1.0 GiB is available"):
         solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(clustering="off"), progress=False)
     # clustered (the default at this size), the count is the first refinement's, said before the
     # element pairs are evaluated
-    monkeypatch.setattr(limits, "available_memory", lambda: 1 << 24)
-    with pytest.raises(limits.SizeError, match=r"initial links, .* GiB is available \(the clusters' first refinement"):
+    monkeypatch.setattr(resources, "available_memory", lambda: 1 << 24)
+    with pytest.raises(resources.SizeError,
+                       match=r"initial links, .* GiB is available \(the clusters' first refinement"):
         solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(), progress=False)
 
 

@@ -16,8 +16,9 @@ imported below.
 """
 
 # the meshers register themselves when imported
-from . import approx_dm, exact_dm, seed_split, uniform  # noqa: E402, F401, I001
-from .registry import (DEFAULT_MESHER, MESHERS, Mesher, MeshResult, build_mesh, get_mesher, mesher_names,
+from radiosity.meshers import approx_dm, exact_dm, seed_split, uniform  # noqa: E402, F401, I001
+from radiosity.meshers.registry import (DEFAULT_MESHER, MESHERS, Mesher, MeshResult, build_mesh, get_mesher,
+                                       mesher_names,
                        mesher_options, register)
 
 __all__ = ["DEFAULT_MESHER", "MESHERS", "MeshResult", "Mesher", "build_mesh", "get_mesher", "mesher_names",

@@ -1,13 +1,13 @@
 """The report's original algorithm: union, simplify, constrained Delaunay triangulation.
 
 Per emitter cluster, the union of all occluders' penumbras and of their umbras on each
-surface (:func:`radiosity.shadows.shadow`), simplified (thin parts removed, close points
-merged, nearly straight vertices dropped: :func:`radiosity.shadows.simplify`), then a
+surface (:func:`radiosity.visibility.shadows.shadow`), simplified (thin parts removed, close points
+merged, nearly straight vertices dropped: :func:`radiosity.visibility.shadows.simplify`), then a
 constrained Delaunay triangulation of each convex piece of the surface with those contours as
 constraints (:func:`radiosity.meshers.cdt.cdt_piece`). ``approx-dm-quality`` adds Triangle's
 quality refinement. By default (``occluder_lines="vertex"``) each occluder's own penumbra
 contours and, for an occluder without umbra, its shadows from the emitter's vertices are
-constraints too, where partly lit (:meth:`radiosity.shadows.Shadow.occluder_regions`): the
+constraints too, where partly lit (:meth:`radiosity.visibility.shadows.Shadow.occluder_regions`): the
 lines the union hides.
 """
 
@@ -15,15 +15,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import geometry as geo
-from ..contacts import contact_segments
-from ..discontinuities import clip_to_convex
-from ..options import Option
-from ..shadows import check_shadow, cluster_emitters, shadow, simplify
-from ..tolerances import tol
-from .cdt import cdt_piece
-from .registry import register
-from .tree import Tree, hierarchy_from_trees
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.contacts import contact_segments
+from radiosity.geometry.segment_clip import clip_to_convex
+from radiosity.geometry.tolerances import tol
+from radiosity.meshers.cdt import cdt_piece
+from radiosity.meshers.registry import register
+from radiosity.meshers.tree import Tree, hierarchy_from_trees
+from radiosity.options import Option
+from radiosity.visibility.shadows import check_shadow, cluster_emitters, shadow, simplify
 
 
 def _cs_unit(p2, rf):
@@ -55,7 +55,7 @@ def prune_penumbra(scene, sh):
     partly by another (the Vega room's blue light behind the corner of the ceiling and the window
     wall): they come out as penumbra strips. Each connected region of penumbra less umbra is
     tested at the centroids of its triangles (at most :data:`PRUNE_SAMPLES`) by the exactly visible
-    fraction of each emitter of the cluster (:func:`radiosity.direct.visible_fractions`): wholly
+    fraction of each emitter of the cluster (:func:`radiosity.visibility.backprojection.visible_fractions`): wholly
     hidden everywhere, it joins the umbra; wholly visible everywhere, it leaves the penumbra.
 
     Returns
@@ -64,8 +64,8 @@ def prune_penumbra(scene, sh):
     """
     import manifold3d
 
-    from ..direct import FRACTION_TOL, visible_fractions
-    from ..shadows import Shadow
+    from radiosity.visibility.backprojection import FRACTION_TOL, visible_fractions
+    from radiosity.visibility.shadows import Shadow
 
     only = sh.penumbra - sh.umbra
     if only.is_empty():

@@ -13,8 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
-from .. import geometry as geo
-from ..tolerances import tol
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.tolerances import tol
 
 #: quality refinement inserts at most this many Steiner points per constraint vertex of a piece
 #: (at least STEINER_MIN): a thin face with no shadow on it keeps a handful of triangles instead of
@@ -272,7 +272,7 @@ def cdt_piece(t, p2, segs, *, scale, area, quality=False, min_angle=25.0, max_ar
     (t, 3, 2) float
         The triangles.
     """
-    from .triangle_guard import TriangleCrash, triangulate
+    from radiosity.meshers.triangle_guard import TriangleCrash, triangulate
 
     if abs(geo.signed_area_2d(p2)) <= tol.area * scale * scale:
         return np.zeros((0, 3, 2))  # a crumb of the polygon algebra (area ~1e-17 of the surface): nothing to mesh

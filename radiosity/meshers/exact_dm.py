@@ -1,12 +1,12 @@
 """``exact-dm``: full discontinuity meshing (Heckbert 1992; Lischinski, Tampieri and Greenberg 1992).
 
 The critical segments of every emitter on every surface
-(:func:`radiosity.discontinuities.critical_segments`: VE and EV wedges with their visibility
+(:func:`radiosity.visibility.discontinuities.critical_segments`: VE and EV wedges with their visibility
 resolved, and contact lines) become, per surface and per convex piece of it, the constraints
 of a constrained Delaunay triangulation (:func:`radiosity.meshers.cdt.cdt_piece`, with or
 without Triangle's quality refinement) whose other constraints are the piece's outline;
 collinear overlaps are merged first. The lines whose visible change is below ``cull`` of the
-brightness there are left out first (:func:`radiosity.significance.cull_segments`).
+brightness there are left out first (:func:`radiosity.visibility.significance.cull_segments`).
 """
 
 from __future__ import annotations
@@ -15,15 +15,16 @@ import time
 
 import numpy as np
 
-from .. import geometry as geo
-from ..discontinuities import clip_to_convex, critical_segments
-from ..options import Option
-from ..significance import cull_segments
-from ..surface_segments import surface_segments_2d
-from ..tolerances import tol
-from .cdt import cdt_piece
-from .registry import register
-from .tree import Tree, hierarchy_from_trees
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.segment_clip import clip_to_convex
+from radiosity.geometry.tolerances import tol
+from radiosity.meshers.cdt import cdt_piece
+from radiosity.meshers.constraints import surface_segments_2d
+from radiosity.meshers.registry import register
+from radiosity.meshers.tree import Tree, hierarchy_from_trees
+from radiosity.options import Option
+from radiosity.visibility.discontinuities import critical_segments
+from radiosity.visibility.significance import cull_segments
 
 #: the default culling threshold: the relative change below which a discontinuity line is left out
 CULL = 0.002
@@ -43,7 +44,7 @@ def exact_dm_mesh(scene, quality=True, min_angle=20.0, max_area=0.0, hierarchy="
     hierarchy     tree     ``tree``: convex pieces > convex groups > triangles;
                            ``flat``: every triangle a root
     cull          0.002    leave out the lines whose visible change is below this fraction
-                           of the brightness there (:mod:`radiosity.significance`; 0: keep all)
+                           of the brightness there (:mod:`radiosity.visibility.significance`; 0: keep all)
     ============  =======  ==============================================================
 
     Returns the hierarchy; its details: ``segments`` (merged counts per degree ``D0``, ``D1``,

@@ -12,10 +12,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from ..hierarchy import Hierarchy
-from ..options import Option, OptionError, check_all
-from ..stats import MeshStats
-from .quality import mesh_quality
+from radiosity.elements.hierarchy import Hierarchy
+from radiosity.io.runstats import MeshStats
+from radiosity.meshers.quality import mesh_quality
+from radiosity.options import Option, OptionError, check_all
 
 
 @dataclass
@@ -63,8 +63,8 @@ def register(name, help, options=()):
     """Decorator registering ``func(scene, **options)`` as mesher ``name``.
 
     ``func`` returns ``(hierarchy, details)``, ``(hierarchy, details, segments)`` or
-    ``(hierarchy, details, segments, culled)``: the :class:`~radiosity.hierarchy.Hierarchy` it
-    built, a dict of its own figures (the ``details`` of :class:`~radiosity.stats.MeshStats`) and
+    ``(hierarchy, details, segments, culled)``: the :class:`~radiosity.elements.hierarchy.Hierarchy` it
+    built, a dict of its own figures (the ``details`` of :class:`~radiosity.io.runstats.MeshStats`) and
     optionally the discontinuity segments of :attr:`MeshResult.segments` and those it left out
     (:attr:`MeshResult.culled`). ``options`` are :class:`~radiosity.options.Option`
     objects; :func:`build_mesh` checks every value against them before calling ``func``.

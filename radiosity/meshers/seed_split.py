@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import geometry as geo
-from ..options import Option
-from ..shadows import shadow
-from ..tolerances import tol
-from .registry import register
-from .tree import Tree, hierarchy_from_trees, pregrid, segment_split
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.tolerances import tol
+from radiosity.meshers.registry import register
+from radiosity.meshers.tree import Tree, hierarchy_from_trees, pregrid, segment_split
+from radiosity.options import Option
+from radiosity.visibility.shadows import shadow
 
 
 def _seed_split(scene, which, split_order="given", pregrid_size=0.0, hierarchy="tree", seed=0):

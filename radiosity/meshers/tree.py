@@ -3,7 +3,7 @@
 The split meshers cut a surface's convex pieces into a binary space partition; the
 triangulating meshers put convex groups of triangles under each piece. Both build a
 :class:`Tree` per surface (a forest of convex 2D polygons in the surface's frame) and turn
-the trees into one :class:`~radiosity.hierarchy.Hierarchy` with :func:`hierarchy_from_trees`.
+the trees into one :class:`~radiosity.elements.hierarchy.Hierarchy` with :func:`hierarchy_from_trees`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import geometry as geo
-from ..hierarchy import Hierarchy
-from ..tolerances import tol
+from radiosity.elements.hierarchy import Hierarchy
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.tolerances import tol
 
 
 def roots_from_surfaces(scene, polygons_per_surface):

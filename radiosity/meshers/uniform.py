@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from .registry import register
-from .tree import roots_from_surfaces
+from radiosity.meshers.registry import register
+from radiosity.meshers.tree import roots_from_surfaces
 
 
 @register("uniform", "each surface's convex pieces are roots; the solver subdivides them 4 ways at edge midpoints")

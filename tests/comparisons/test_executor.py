@@ -10,7 +10,7 @@ from helpers import task_affinity, task_die, task_die_once, task_raise, task_squ
 from radiosity.comparisons.executor import Executor, Task, usable_cores
 from radiosity.comparisons.harness import compare
 from radiosity.comparisons.variants import Variant
-from radiosity.scene import load_scene
+from radiosity.scene.format import load_scene
 
 
 def test_killed_worker_task_is_retried_or_reported(tmp_path):

@@ -38,7 +38,7 @@ def test_compare_without_a_current_reference_says_how_to_render_one(tmp_path, ca
     import shutil
 
     from radiosity.references.render import STORE
-    from radiosity.scene import SCENE_DIR
+    from radiosity.scene.format import SCENE_DIR
 
     monkeypatch.chdir(tmp_path)
     text = (SCENE_DIR / "triangle-occluder.toml").read_text()
@@ -85,7 +85,7 @@ def test_denoising_lowers_the_error_at_a_few_samples():
     at least twice as close to the reference (relMSE, the reference's noise removed) as the same
     noisy render (same seed: the same colours), measured 3.3x; the denoiser costs under a second."""
     from radiosity.comparisons.harness import path_tracing_curve, prepare
-    from radiosity.scene import load_scene
+    from radiosity.scene.format import load_scene
 
     ctx = prepare(load_scene("triangle-occluder"), warm=False)
     plain = path_tracing_curve(ctx, (4,))["points"][0]

@@ -6,7 +6,7 @@ import numpy as np
 from radiosity.comparisons.masks import shadow_masks
 from radiosity.comparisons.metrics import luminance
 from radiosity.references.render import load_reference
-from radiosity.scene import load_scene
+from radiosity.scene.format import load_scene
 
 
 def test_shadow_masks_of_the_triangle_occluder_sit_on_the_floor_and_are_darker():
@@ -14,7 +14,7 @@ def test_shadow_masks_of_the_triangle_occluder_sit_on_the_floor_and_are_darker()
     pixels must be darker than the penumbra pixels, and those darker than the lit floor (which
     is mostly its far half, so the margin is small). Measured mean luminances: umbra 0.042,
     penumbra 0.127, lit floor 0.140."""
-    from radiosity.render import surface_labels
+    from radiosity.display.image import surface_labels
 
     s = load_scene("triangle-occluder")
     m = shadow_masks(s)
@@ -55,7 +55,7 @@ def test_exact_masks_have_no_false_penumbra_where_occluders_meet():
     and the floor (measured 9135 penumbra pixels); the exact masks have only the window's own
     penumbra (measured 3354), and every exact penumbra pixel of the blue light lies on the
     floor, the table or the legs, under the window's light."""
-    from radiosity.render import surface_labels
+    from radiosity.display.image import surface_labels
 
     s = load_scene("vega-room")
     a, b = shadow_masks(s, method="exact"), shadow_masks(s, method="polygons")

@@ -9,7 +9,7 @@ from html.parser import HTMLParser
 import pytest
 
 from radiosity.comparisons.harness import compare
-from radiosity.scene import load_scene
+from radiosity.scene.format import load_scene
 
 
 def _rec(name, relmse, ssim, speedup, measured, slivers=0):

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from radiosity.comparisons import suite as S
-from radiosity.scene import load_scene
+from radiosity.scene.format import load_scene
 
 
 def _rec(name, mesher, pen, flip, ratio=None, mean=0.0, surface=0.0, block=0.0, speedup=None):

@@ -99,8 +99,8 @@ def test_the_cache_key_and_the_reports_versions_follow_one_list_of_libraries(mon
     """A new version of any library that shapes results (manifold3d's polygon algebra, numba's
     kernels, trimesh's meshes, Mitsuba's rays) gives another cache key, so a cached result is never
     reused across it; and the report lists the same libraries."""
-    from radiosity import backend
     from radiosity.comparisons import harness, sweep
+    from radiosity.runtime import backend
 
     monkeypatch.setattr(sweep, "_code", {})
     before = sweep.code_version()

@@ -7,7 +7,7 @@ from radiosity.comparisons.harness import prepare, run_variant
 from radiosity.comparisons.thresholds import Limit, check, load_thresholds
 from radiosity.comparisons.variants import VariantError, load_variants
 from radiosity.meshers import build_mesh
-from radiosity.scene import load_scene
+from radiosity.scene.format import load_scene
 
 
 class _Runs:

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from helpers import polygon_area_2d
-from radiosity import geometry as geo
+from radiosity.geometry import polygons as geo
 from radiosity.meshers import build_mesh
 from radiosity.meshers.quality import element_angles
-from radiosity.scene import load_scene
-from radiosity.shadows import cluster_emitters, shadow, simplify
+from radiosity.scene.format import load_scene
+from radiosity.visibility.shadows import cluster_emitters, shadow, simplify
 
 MIN_ANGLE = 25.0  # approx-dm-quality's default
 

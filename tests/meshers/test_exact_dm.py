@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 
 from helpers import dist_to_segments
-from radiosity import geometry as geo
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.tolerances import tol
 from radiosity.meshers import build_mesh
-from radiosity.scene import builtin_scenes
-from radiosity.tolerances import tol
+from radiosity.scene.format import builtin_scenes
 
 
 @pytest.mark.parametrize("scene_name", builtin_scenes(large=False))

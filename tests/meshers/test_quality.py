@@ -12,7 +12,7 @@ def test_quality_of_a_thin_strip_is_its_diagonal_angle():
     """The sliver statistics judge a polygon by its best triangulation: a 1 x 10 rectangle
     (four right angles) has the angle atan(1/10) = 5.71 degrees of its diagonal; a triangle
     keeps its own angles (30, 60, 90) and radius ratio 2 r / R = sqrt(3) - 1 = 0.732."""
-    from radiosity.hierarchy import Hierarchy
+    from radiosity.elements.hierarchy import Hierarchy
 
     h = Hierarchy(width=4, capacity=8)
     strip = [[0, 0, 0], [10, 0, 0], [10, 1, 0], [0, 1, 0]]

@@ -5,11 +5,12 @@ tile each surface, children cover their parent)."""
 import numpy as np
 import pytest
 
-from radiosity import geometry as geo
+from radiosity.geometry import polygons as geo
+from radiosity.geometry.tolerances import tol
 from radiosity.meshers import build_mesh, get_mesher, mesher_names
-from radiosity.scene import builtin_scenes, load_scene
-from radiosity.solver import SolveOptions, solve
-from radiosity.tolerances import tol
+from radiosity.scene.format import builtin_scenes, load_scene
+from radiosity.solver.hierarchical import solve
+from radiosity.solver.options import SolveOptions
 
 
 def _mesher_variants():

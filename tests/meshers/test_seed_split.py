@@ -5,7 +5,7 @@ import numpy as np
 
 from radiosity.meshers import build_mesh
 from radiosity.meshers.quality import element_quality
-from radiosity.scene import load_scene
+from radiosity.scene.format import load_scene
 
 
 def test_seed_split_umbra_counts_vega_room(scene):
@@ -117,7 +117,7 @@ def test_pregrid_bounds_piece_size():
     for e in h.leaves:
         p = h.verts[e, : h.nverts[e]]
         s = scene.surfaces[h.surface[e]]
-        from radiosity import geometry as geo
+        from radiosity.geometry import polygons as geo
 
         q = geo.to_2d(p, s.frame)
         assert np.ptp(q, axis=0).max() <= 100.0 * np.sqrt(2) + 1e-6

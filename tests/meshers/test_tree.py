@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from helpers import polygon_area_2d
-from radiosity import geometry as geo
+from radiosity.geometry import polygons as geo
 from radiosity.meshers.tree import Tree, hierarchy_from_trees, split_convex
 
 

@@ -10,7 +10,7 @@ import pytest
 from helpers import fresh_render
 from radiosity.references.render import STORE, ReferenceError, load_reference, render_passes
 from radiosity.references.stats import pixel_z_test, welch_test
-from radiosity.scene import builtin_scenes, load_scene, parse_scene
+from radiosity.scene.format import builtin_scenes, load_scene, parse_scene
 
 #: scenes whose gate runs by default: two 512 x 512 ones and the suite (256 x 192, a few seconds each)
 FAST = ["cornell-box", "vega-room"] + [n for n in builtin_scenes() if n.startswith("suite-")]

@@ -5,7 +5,7 @@ import tomllib
 from helpers import fresh_render
 from radiosity.references.render import load_reference
 from radiosity.references.stats import welch_test
-from radiosity.scene import load_scene, parse_scene
+from radiosity.scene.format import load_scene, parse_scene
 
 
 def test_statistical_test_detects_a_2_percent_change(tmp_path):

@@ -16,7 +16,7 @@ What is Mitsuba's own and what is set here:
   ``v`` and ``f`` lines as they stand, to an OBJ of its own that Mitsuba's OBJ loader reads (it
   splits an n-gon into a fan of triangles, as it does in the original file) with a one-sided
   ``diffuse`` BSDF of the MTL's ``Kd`` and, where ``Ke`` is not zero, an ``area`` emitter of it; the
-  camera is :data:`OBJ_CAMERA`. The reader here is independent of ``radiosity.importer``.
+  camera is :data:`OBJ_CAMERA`. The reader here is independent of ``radiosity.scene.importer``.
 
 Pass ``k`` renders with seed ``SEED * PASSES + k``. Run from the repository root::
 
@@ -202,8 +202,8 @@ def main(names):
     import drjit as dr
     import mitsuba as mi
 
-    from radiosity import backend
-    from radiosity.io import write_exr, write_json
+    from radiosity.io.files import write_exr, write_json
+    from radiosity.runtime import backend
 
     backend.mitsuba(None)  # the variant and libLLVM this project uses (llvm_ad_rgb)
     for name in names or SCENES:

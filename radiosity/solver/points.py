@@ -1,0 +1,285 @@
+"""Radiosity evaluated at points of a solution (point collocation).
+
+The radiosity at a point ``x`` of a leaf ``l`` (surface ``s``, normal ``n``) is
+
+    B(x) = E_s + rho_s [ H_direct(x) + sum_{links (a, j), a = l or an ancestor of l} F(x -> j) V_aj B'_j ]
+
+with ``F(x -> j)`` the exact point-to-polygon form factor (Lambert's contour formula,
+:func:`radiosity.elements.formfactor.point_to_polygons`) to the link's source element ``j``, ``V_aj``
+the link's visible fraction (with the solver's leaf gather, measured again from ``x`` itself
+with ``rays_per_link`` shadow rays where it is strictly between 0 and 1, as the leaf's fraction
+is its mean over the leaf; with the push, only for the parts a source is pushed down to) and
+``B'_j`` the source's radiosity. With ``exact_direct``,
+``H_direct(x)`` is the exact direct irradiance of every emitter's visible part
+(:func:`radiosity.visibility.backprojection.direct_irradiance`, backprojection) and ``B'_j`` the source's
+radiosity less its own emission, so the emitters' light is counted once, exactly; without it,
+``H_direct = 0`` and ``B'_j = B_j``. The links of a leaf and its ancestors cover the scene
+once (the leaf gather's property), so no source is missed or counted twice.
+
+With the leaf gather's pairs (the solver's last gather), each point takes its leaf's pairs:
+arrays of ``(point, source)`` pairs in batches, the form factors in blocks on all cores. Without
+them (a leaf gather too large to build), the links are split once (:class:`radiosity.solver.linksplit.LinkSplit`):
+each link is pushed down its receiver's subtree to nodes far from its source, where its part is
+fitted by a quadratic over the node from a few sample points, or to the leaves; a point adds the
+fits of its leaf's ancestors to its leaf's pairs, gathered by a compiled loop that pushes each
+source down from the point itself.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+import scipy.sparse as sp
+
+from radiosity.elements.formfactor import pair_point_form_factors, polygon_vertex_counts
+from radiosity.geometry.tolerances import tol
+from radiosity.solver.gather import (
+    BATCH,
+    BLOCK,
+    kernel_gradient,
+    moment_applies,
+    moment_operator,
+    node_radii,
+    regather_rays,
+    sampled_visibility,
+)
+from radiosity.solver.linksplit import LinkSplit
+from radiosity.visibility.backprojection import direct_irradiance
+
+
+class PointValues:
+    """Evaluate a solution's radiosity at points.
+
+    Parameters
+    ----------
+    scene : Scene
+    hierarchy : Hierarchy
+    links : object with arrays ``i``, ``j``, ``vis`` (unordered element pairs)
+    B : (N, 3) float
+        Radiosity of every node.
+    exact_direct : bool
+        Direct light from the emitters by backprojection (else through the links).
+    """
+
+    def __init__(self, scene, hierarchy, links, B, *, exact_direct=True, tau=0.0, visibility=None, rays=16,
+                 seed=0, exposure=None, pairs=None, moments=False, clusters=None, point_rays=None, shapes=None):
+        self.scene, self.h, self.exact_direct = scene, hierarchy, bool(exact_direct)
+        h = hierarchy
+        mats = [scene.material_of(s) for s in scene.surfaces]
+        self.rho_s = np.array([m.reflectance for m in mats])  # (S, 3)
+        self.E_s = np.array([math.pi * m.radiance for m in mats])  # (S, 3)
+        self.normals = np.array([s.normal for s in scene.surfaces])
+        N = h.n
+        recv = np.concatenate([links.i, links.j])
+        src = np.concatenate([links.j, links.i])
+        vis = np.concatenate([links.vis, links.vis])
+        # 1e-300 keeps the pattern of fully hidden links (they contribute nothing, but they are links)
+        self.R = sp.csr_matrix((np.clip(vis, 0.0, 1.0) + 1e-300, (recv, src)), shape=(N, N))
+        Bs = np.asarray(B, dtype=float)[:N]
+        self.Bsrc = Bs - self.E_s[h.surface[:N]] if self.exact_direct else Bs
+        self.points_evaluated = 0
+        self.tau = tau
+        #: each source's exposed fraction (the links' visibility is between exposed parts)
+        self.exposure = np.ones(N) if exposure is None else np.asarray(exposure, dtype=float)[:N]
+        self.vis, self.rays, self.seed, self.calls = visibility, int(rays), int(seed), 0
+        #: shadow rays from a point to each partly visible source of its leaf's gather
+        self.point_rays = int(point_rays) if point_rays else int(rays)
+        self.pairs = None
+        #: the near leaf sources' variation of direct light (radiosity.solver.source_shapes.SourceShapes), gathered
+        #: with the leaf gather's pairs
+        self.shapes = shapes
+        self._radii = None  # the nodes' radii (node_radii), when first needed
+        #: without the leaf gather's pairs, the links split between fits over nodes and pairs at
+        #: the leaves (radiosity.solver.linksplit.LinkSplit), made when first needed
+        self.split = None
+        self.counts = polygon_vertex_counts(h.verts)  # the nodes' vertex counts (the form factors' loops)
+        #: each node's first moment of B' over its leaves, (N, 3 axes, 3 channels), or None
+        self.m1 = None
+        if moments:
+            lv = h.leaves
+            self.m1 = np.asarray(moment_operator(h, lv, h.area[lv] * self.exposure[lv]) @ self.Bsrc).reshape(N, 3, 3)
+        #: (N, 3) at the leaves, the irradiance through the cluster links (far light: constant over a leaf)
+        self.cluster_leaf = None
+        if clusters is not None and len(clusters.links):
+            apply, _ = clusters.operator(self.exposure)
+            self.cluster_leaf = np.zeros((N, 3))
+            self.cluster_leaf[h.leaves] = apply(self.Bsrc)
+        if pairs is not None:
+            # every leaf's sources, from the solver's last gather: CSR rows by leaf
+            pl, lr, sc, w = pairs
+            order = np.argsort(lr, kind="stable")
+            self.row_of = np.full(N, -1)
+            self.row_of[pl] = np.arange(len(pl))
+            self.pairs = (np.searchsorted(lr[order], np.arange(len(pl) + 1)), sc[order], w[order])
+
+    def _gathered(self, points, leaves, pool):
+        """:meth:`indirect` from the solver's gather pairs of each point's leaf."""
+        h = self.h
+        indptr, src, w = self.pairs
+        out = np.zeros((len(points), 3))
+        rows = self.row_of[leaves]
+        if (rows < 0).any():
+            raise ValueError("a point's leaf is not a leaf of the solution's last gather")
+        for s0 in range(0, len(points), BATCH):
+            r = rows[s0:s0 + BATCH]
+            m = len(r)
+            cnt = indptr[r + 1] - indptr[r]
+            pr = np.repeat(np.arange(m), cnt)
+            k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(indptr[r], cnt)
+            sc, ww = src[k], w[k]
+            x = points[s0:s0 + m][pr]
+            nrm = self.normals[h.surface[leaves[s0:s0 + m]][pr]]
+            if self.vis is not None:
+                # a partly visible source's visibility is measured again from the point: the leaf's
+                # fraction is its mean over the leaf, and next to an occluder (the floor at a table
+                # leg's foot) the point's own differs most
+                e = self.exposure[sc]
+                v = ww / np.maximum(e, 1e-300)
+                redo = (v > 0) & (v < 1)
+                if redo.any():
+                    rng = np.random.default_rng([self.seed, 0x901, self.calls])
+                    self.calls += 1
+                    o = (x[redo][:, None, :], np.arange(int(redo.sum())))
+                    ww = ww.copy()
+                    ww[redo] = np.minimum(sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.point_rays, rng),
+                                          e[redo])
+            fw = self._point_form_factors(x, nrm, sc, pool) * ww
+            for c in range(3):
+                out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
+            if self.shapes is not None and len(self.shapes):
+                near = np.flatnonzero(self.shapes.near(x, 0.0, sc))
+                if len(near):
+                    pn = self.normals[h.surface[leaves[s0:s0 + m]]]
+                    out[s0:s0 + m] += self.shapes.point_terms(points[s0:s0 + m], pn, pr[near], sc[near], ww[near], m,
+                                                              pool)
+            if self.m1 is not None:
+                # the sources' linear variation (as in the solver's last gather)
+                if self._radii is None:
+                    self._radii = node_radii(h)
+                kids = np.flatnonzero((h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii))
+                v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
+                gk = kernel_gradient(x, nrm, h.centroid, h.normal, rows=kids, cols=sc[kids]) * v[:, None]
+                corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])
+                for c in range(3):
+                    out[s0:s0 + m, c] += np.bincount(pr[kids], weights=corr[:, c], minlength=m)
+        return out
+
+    def _point_form_factors(self, x, nrm, src, pool):
+        """Form factors from points ``x`` (normals ``nrm``, both ``(k, 3)``) to nodes ``src``,
+        ``(k,)``, in blocks on ``pool``'s threads."""
+        f = np.empty(len(src))
+
+        def block(a):
+            b = slice(a, a + BLOCK)
+            f[b] = pair_point_form_factors(x[b][:, None, :], nrm[b], np.arange(len(f[b])), self.h.verts, src[b],
+                                           self.counts)[:, 0]
+
+        list(pool.map(block, range(0, len(src), BLOCK)))
+        return f
+
+    def indirect(self, points, leaves):
+        """The links' part ``sum F V B'`` at points of given leaves, ``(n, 3)``; zero at points
+        of covered leaves (inside a solid standing on the surface: nothing reaches them)."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
+        out = self._indirect(points, leaves)
+        if self.cluster_leaf is not None:
+            out += self.cluster_leaf[leaves]
+        return out * (self.exposure[leaves] > 0)[:, None]
+
+    def _indirect(self, points, leaves):
+        h = self.h
+        if self.pairs is not None:
+            with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
+                return self._gathered(points, leaves, pool)
+        workers = min(8, len(os.sched_getaffinity(0)))
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            if self.split is None:
+                if self._radii is None:
+                    self._radii = node_radii(h)
+                self.split = LinkSplit(h, self.R, self._radii, np.ascontiguousarray(self.exposure[:, None] * self.Bsrc),
+                                       self.tau, self.counts, pool)
+            out = self.split.fitted(points, leaves)
+            self._leaf_gather(points, leaves, out, pool, workers)
+        return out
+
+    def _leaf_gather(self, points, leaves, out, pool, threads):
+        """Add each point's gather of its leaf's pairs (:meth:`LinkSplit.gather`) to ``out``
+        (``(n, 3)``), the parts of partly visible pairs pushed down measured again from the point."""
+        h = self.h
+        nrm = np.ascontiguousarray(self.normals[h.surface[leaves]])
+        defer = self.vis is not None
+        for s0 in range(0, len(points), BATCH * threads):
+            chunks = [slice(a, min(a + BATCH, len(points))) for a in range(s0, min(s0 + BATCH * threads, len(points)),
+                                                                          BATCH)]
+
+            def gather(sl):
+                return self.split.gather(points[sl], nrm[sl], leaves[sl], defer)
+
+            for sl, (o, rp, rs) in zip(chunks, pool.map(gather, chunks)):
+                out[sl] += o
+                if not len(rp):
+                    continue
+                # a partly visible link's visibility, pushed down to a part of its source, is
+                # measured again from the point (visibility and radiosity vary together)
+                x, n = points[sl][rp], nrm[sl][rp]
+                rng = np.random.default_rng([self.seed, 0x5EED, self.calls])
+                self.calls += 1
+                e = self.exposure[rs]
+                seen = sampled_visibility(self.vis, h, (x[:, None, :], np.arange(len(rp))), n, rs, self.rays, rng)
+                # measured to the whole part: its covered share is blocked; between exposed parts:
+                v = np.where(e > 0, np.minimum(seen / np.maximum(e, 1e-300), 1.0), 0.0)
+                fw = self._point_form_factors(x, n, rs, pool) * v * e
+                m = sl.stop - sl.start
+                for c in range(3):
+                    out[sl, c] += np.bincount(rp, weights=fw * self.Bsrc[rs, c], minlength=m)
+
+    def values(self, points, leaves, *, toward=None):
+        """Radiosity ``B(x)`` at points of given leaves, ``(n, 3)``.
+
+        ``toward``: ``(n, 3)`` points inside the elements around each point; every point is moved
+        towards its own by :attr:`~radiosity.geometry.tolerances.Tolerances.inset` of the scene diagonal
+        first, so that a vertex on a contact line gets the value of its own side, and a vertex on
+        a surface's edge sees the surfaces meeting it there from inside its own (at a point on a
+        source polygon's edge line, the contour formula loses that edge's term).
+        """
+        direct, links = self.parts(points, leaves, toward=toward)
+        return self.radiosity(leaves, direct + links)
+
+    def parts(self, points, leaves, *, toward=None, links=True):
+        """The two parts of the irradiance at points: exact direct, and through the links
+        (``links=False``: the direct part only, the links' part zero), ``-> (n, 3), (n, 3)``;
+        ``toward`` as in :meth:`values`."""
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        leaves = np.asarray(leaves, dtype=np.int64).reshape(-1)
+        if toward is not None:
+            d = np.asarray(toward, dtype=float).reshape(-1, 3) - points
+            dl = np.linalg.norm(d, axis=1, keepdims=True)
+            step = np.minimum(dl, tol.inset * self.scene.diagonal)
+            points = points + np.where(dl > 0, d / np.maximum(dl, 1e-300), 0.0) * step
+        surf = self.h.surface[leaves]
+        H = self.indirect(points, leaves) if links else np.zeros((len(points), 3))
+        D = np.zeros((len(points), 3))
+        if self.exact_direct and len(points):
+            D = direct_irradiance(self.scene, points, self.normals[surf], surf)
+        self.points_evaluated += len(points)
+        return D, H
+
+    def radiosity(self, leaves, H):
+        """``E + rho H`` on the surfaces of given leaves."""
+        surf = self.h.surface[np.asarray(leaves, dtype=np.int64).reshape(-1)]
+        return self.E_s[surf] + self.rho_s[surf] * H
+
+
+def solution_values(solution, *, exact_direct=True):
+    """A :class:`PointValues` of a :class:`radiosity.solver.hierarchical.Solution` (its sources expanded as
+    in its final gather, ``options.source_tau``)."""
+    opt = solution.options
+    return PointValues(solution.scene, solution.hierarchy, solution.links, solution.B, exact_direct=exact_direct,
+                       tau=opt.source_tau, visibility=solution.visibility, rays=regather_rays(opt.rays_per_link),
+                       seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs,
+                       moments=opt.source_moments and solution.gather_pairs is not None, clusters=solution.clusters,
+                       point_rays=opt.rays_per_link, shapes=solution.shapes)
