@@ -37,7 +37,7 @@ def lighting_problem(scene):
 
 
 def check_lit(scene):
-    """Raise :class:`~radiosity.scene.model.SceneError` naming the scene's file when nothing in it can be
+    """Raise :class:`~radiosity.scene.files.SceneError` naming the scene's file when nothing in it can be
     lit (:func:`lighting_problem`); called before any work."""
     from radiosity.scene.files import SceneError
 
