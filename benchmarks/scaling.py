@@ -23,6 +23,10 @@ row per run and, per size, the worst case over the seeds (time, peak memory, lin
 link), with the exponent of the worst links against polygons. A run that fails (a named
 refusal, a crash, the time limit) is the worst case of its size.
 
+``--random --generator office-floor``: floors of an office building instead
+(:func:`radiosity.scenes.office_floor.office_floor`: rooms along corridors, workstations, a
+ceiling panel per 7 m^2 or so, about ``--polygons`` polygons), drawn from each seed.
+
 ``--studio``: a small studio lit by two ceiling lights (14 polygons: six walls, two lights, a
 bed of five faces and a table top), solved with each mesher of ``--meshers`` at default settings
 in its own process: time, elements, links and peak memory (the discontinuity meshers' many
@@ -144,18 +148,20 @@ def one(n, mesher, clustering="auto", layout="dense"):
     print(json.dumps(row), flush=True)
 
 
-def one_random(n, seed, mesher):
-    """Run one randomized room; prints one JSON line."""
+def one_random(n, seed, mesher, generator="rooms"):
+    """Run one randomized room (``generator`` rooms: ``n`` boxes) or office floor (``n`` polygons);
+    prints one JSON line."""
     from radiosity.io.runstats import MemoryMeter
     from radiosity.pipeline import run
     from radiosity.runtime.resources import SizeError
     from radiosity.scene.format import parse_scene
+    from radiosity.scenes.office_floor import office_floor
     from radiosity.scenes.rooms import boxes_room
 
     meter = MemoryMeter()
     t0 = time.perf_counter()
-    data = boxes_room(n, seed)
-    scene = parse_scene(data, f"room-{n}-seed{seed}.toml")
+    data = office_floor(n, seed) if generator == "office-floor" else boxes_room(n, seed)
+    scene = parse_scene(data, f"{generator}-{n}-seed{seed}.toml")
     row = {"boxes": n, "seed": seed, "layout": data["description"], "polygons": len(scene.surfaces)}
     try:
         r = run(scene, mesher, progress=False)
@@ -187,10 +193,11 @@ def random_benchmark(args):
           f"{'display s':>9} {'peak MB':>8}  layout / status")
     worst = []
     for target in (int(x) for x in args.polygons.split(",")):
-        n = max(1, round((target - 7) / 5))
+        n = target if args.generator == "office-floor" else max(1, round((target - 7) / 5))
         rows = []
         for seed in (int(x) for x in args.seeds.split(",")):
-            cmd = [sys.executable, __file__, "--one-random", str(n), "--seed", str(seed), "--mesher", args.mesher]
+            cmd = [sys.executable, __file__, "--one-random", str(n), "--seed", str(seed), "--mesher", args.mesher,
+                   "--generator", args.generator]
             t0 = time.perf_counter()
             try:
                 p = subprocess.run(cmd, capture_output=True, text=True, timeout=args.timeout, preexec_fn=limit)
@@ -247,6 +254,9 @@ def main():
     ap.add_argument("--random", action="store_true", help="the randomized rooms, worst case over --seeds")
     ap.add_argument("--polygons", default="1500,10000", help="with --random: the sizes, in polygons")
     ap.add_argument("--seeds", default="0,1,2,3,4", help="with --random: the layout seeds")
+    ap.add_argument("--generator", default="rooms", choices=("rooms", "office-floor"),
+                    help="with --random: rooms of boxes, or floors of an office building (rooms, furniture, "
+                         "about a ceiling panel per 7 m^2)")
     ap.add_argument("--memory-limit-gb", type=float, default=None, help="with --random: each run's address space")
     ap.add_argument("--seed", type=int, default=0, help=argparse.SUPPRESS)
     ap.add_argument("--one-random", type=int, default=None, help=argparse.SUPPRESS)
@@ -261,7 +271,7 @@ def main():
         one(args.one, args.mesher, args.clustering, args.layout)
         return
     if args.one_random is not None:
-        one_random(args.one_random, args.seed, args.mesher)
+        one_random(args.one_random, args.seed, args.mesher, args.generator)
         return
     if args.random:
         random_benchmark(args)
