@@ -25,6 +25,11 @@ from radiosity.visibility.shadows import ReceiverFrame, receiver_region
 CHUNK = 4096
 #: points whose shafts are tested against the pieces together (:meth:`_Backprojection.projections`)
 GROUP = 128
+#: a group of points is hidden at once where one piece covers its whole shaft (:func:`_one_piece_hides`;
+#: a list, so that a comparison can switch it off: the values are the same either way)
+HIDE_BY_ONE_PIECE = [True]
+#: a group not hidden whole is tried again in quarters when it has more points than this
+SUBGROUP = 16
 
 
 def spatial_order(X):
@@ -140,10 +145,10 @@ class _Backprojection:
         self.centre = self.hull3.mean(axis=0)
         #: visible contours below this area (unit frame) are numerical slivers
         self.min_area = tol.sliver_area * self.region.area()
-        P, _, owner, pn = scene.convex_piece_arrays()
+        P, nv, owner, pn = scene.convex_piece_arrays()
         hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
         front = (hp.max(axis=1) > self.eps) & (owner != e)
-        self.P, self.owner, self.pn = P[front], owner[front], pn[front]
+        self.P, self.nv, self.owner, self.pn = P[front], nv[front], owner[front], pn[front]
         self.hmin, self.hmax = hp[front].min(axis=1), hp[front].max(axis=1)
         self.p0 = self.P[:, 0]
         self.plo, self.phi = self.P.min(axis=1), self.P.max(axis=1)
@@ -152,21 +157,25 @@ class _Backprojection:
         self.pr = 0.5 * np.linalg.norm(self.phi - self.plo, axis=1)
 
     def projections(self, X, recv):
-        """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons.
+        """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons,
+        and the points from which one piece hides the whole emitter, ``(k,) int``.
 
         The points go in spatially sorted groups of :data:`GROUP`; each group tests only the
         pieces whose bounding boxes meet the box of its points and the emitter (every shaft of
         the group lies in it), so the work grows with the pieces near each shaft, not with all
-        of them."""
+        of them. A group whose whole shaft one of those pieces covers (a wall between a room and
+        a lamp in the next: :func:`_one_piece_hides`) is hidden at once, without its pairs."""
         n = len(X)
+        none = np.zeros(0, np.int64)
         if n == 0 or len(self.P) == 0:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3, 2))
+            return none, none, np.zeros((0, 3, 2)), none
         order = spatial_order(X)
         vlo, vhi = self.verts.min(axis=0), self.verts.max(axis=0)
         ec = 0.5 * (vlo + vhi)
         er = float(np.linalg.norm(self.verts - ec, axis=1).max())
         pc, pr = self.pc, self.pr
-        parts = []
+        parts, hidden = [], []
+        corner = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.float64)
         for s in range(0, n, GROUP):
             idx = order[s:s + GROUP]
             lo = np.minimum(X[idx].min(axis=0), vlo)
@@ -180,15 +189,32 @@ class _Backprojection:
             gr = float(np.linalg.norm(X[idx] - gc, axis=1).max())
             pk = np.nonzero(_near_hull(pc, pr, self.plo, self.phi, gc, gr, ec, er, lo, hi, float(self.eps)))[0]
             if len(pk):
+                if HIDE_BY_ONE_PIECE[0]:
+                    # the whole group, else its quarters (a group can straddle a wall)
+                    seen = []
+                    for sub in (idx, *np.array_split(idx, 4)) if len(idx) > SUBGROUP else (idx,):
+                        glo, ghi = X[sub].min(axis=0), X[sub].max(axis=0)
+                        if len(sub) and _one_piece_hides(glo + corner * (ghi - glo), self.hull3, pk, self.P,
+                                                         self.nv, self.pn, float(self.eps)):
+                            seen.append(sub)
+                            if sub is idx:
+                                break
+                    if seen:
+                        hide = np.concatenate(seen)
+                        hidden.append(hide)
+                        idx = idx[~np.isin(idx, hide)]
+                        if not len(idx):
+                            continue
                 ii, kk, u2 = self._projections(X[idx], recv[idx], pk)
                 parts.append((idx[ii], kk, u2))
+        hidden = np.concatenate(hidden) if hidden else none
         if not parts:
-            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3, 2))
+            return none, none, np.zeros((0, 3, 2)), hidden
         ii, kk = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
         W = max(p[2].shape[1] for p in parts)
         u2 = np.concatenate([np.concatenate([p[2], p[2][:, -1:].repeat(W - p[2].shape[1], 1)], axis=1)
                              if p[2].shape[1] < W else p[2] for p in parts])
-        return ii, kk, u2
+        return ii, kk, u2, hidden
 
     def _projections(self, X, recv, pk):
         """:meth:`projections` of points ``X`` against pieces ``pk`` (indices into the pieces).
@@ -229,7 +255,7 @@ class _Backprojection:
         front = hx > self.eps
         out_f = np.zeros(n)
         out_c = None if return_form_factor else [[] for _ in range(n)]
-        ii, _, u2 = self.projections(X, recv)
+        ii, _, u2, hidden = self.projections(X, recv)
         # projections counter-clockwise (padding repeats a vertex: zero-length edges)
         u2n = np.roll(u2, -1, axis=1)
         area = 0.5 * (u2[..., 0] * u2n[..., 1] - u2n[..., 0] * u2[..., 1]).sum(axis=1)
@@ -247,8 +273,10 @@ class _Backprojection:
         holds = np.all(cr >= -1e-12, axis=(1, 2))
         umbra = np.zeros(n, bool)
         umbra[ii[holds]] = True
+        umbra[hidden] = True
         shadowed = np.zeros(n, bool)
         shadowed[ii] = True
+        shadowed[hidden] = True
         plain = front & ~shadowed
         if return_form_factor and plain.any():
             idx = np.nonzero(plain)[0]
@@ -380,6 +408,67 @@ def visible_fractions(scene, emitter, points, normals, receivers):
 
 #: visible fractions within this of 0 or 1 are fully hidden or fully visible
 FRACTION_TOL = 1e-7
+
+
+@njit(nogil=True, cache=True)
+def _one_piece_hides(C, hull3, pk, P, nv, pn, eps):  # pragma: no cover - compiled
+    """Whether one convex piece of ``pk`` hides the whole emitter (its hull ``hull3``, ``(H, 3)``)
+    from every point of the box with corners ``C`` ``(8, 3)``.
+
+    Every segment from a point of the box to a point of the emitter lies in the hull of the
+    segments between their vertices. When a piece's plane parts the corners from the emitter's
+    hull (each side by more than ``eps``), that hull meets the plane in the hull of those
+    segments' crossings; if every crossing lies inside the (convex) piece, at least ``eps`` from
+    its edges, the piece covers the whole section and no segment gets past it."""
+    H = len(hull3)
+    for q in range(len(pk)):
+        k = pk[q]
+        n0, n1, n2 = pn[k, 0], pn[k, 1], pn[k, 2]
+        d = P[k, 0, 0] * n0 + P[k, 0, 1] * n1 + P[k, 0, 2] * n2
+        sc = C[0, 0] * n0 + C[0, 1] * n1 + C[0, 2] * n2 - d
+        if abs(sc) <= eps:
+            continue
+        side = 1.0 if sc > 0 else -1.0
+        ok = True
+        for c in range(8):
+            if side * (C[c, 0] * n0 + C[c, 1] * n1 + C[c, 2] * n2 - d) <= eps:
+                ok = False
+                break
+        if not ok:
+            continue
+        for h in range(H):
+            if -side * (hull3[h, 0] * n0 + hull3[h, 1] * n1 + hull3[h, 2] * n2 - d) <= eps:
+                ok = False
+                break
+        if not ok:
+            continue
+        m = nv[k]
+        for c in range(8):
+            if not ok:
+                break
+            fc = C[c, 0] * n0 + C[c, 1] * n1 + C[c, 2] * n2 - d
+            for h in range(H):
+                fh = hull3[h, 0] * n0 + hull3[h, 1] * n1 + hull3[h, 2] * n2 - d
+                t = fc / (fc - fh)
+                x0 = C[c, 0] + t * (hull3[h, 0] - C[c, 0])
+                x1 = C[c, 1] + t * (hull3[h, 1] - C[c, 1])
+                x2 = C[c, 2] + t * (hull3[h, 2] - C[c, 2])
+                for w in range(m):
+                    g = w + 1 if w + 1 < m else 0
+                    e0, e1, e2 = P[k, g, 0] - P[k, w, 0], P[k, g, 1] - P[k, w, 1], P[k, g, 2] - P[k, w, 2]
+                    el = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+                    if el <= 0.0:
+                        continue
+                    r0, r1, r2 = x0 - P[k, w, 0], x1 - P[k, w, 1], x2 - P[k, w, 2]
+                    inward = ((e1 * r2 - e2 * r1) * n0 + (e2 * r0 - e0 * r2) * n1 + (e0 * r1 - e1 * r0) * n2) / el
+                    if inward < eps:
+                        ok = False
+                        break
+                if not ok:
+                    break
+        if ok:
+            return True
+    return False
 
 
 @njit(nogil=True, cache=True)

@@ -136,3 +136,38 @@ def test_direct_irradiance_rejects_bad_input(scene):
         direct_irradiance(s, np.zeros((1, 3)), np.array([[0.0, 2.0, 0.0]]))
     with pytest.raises(ValueError, match="finite"):
         direct_irradiance(s, np.full((1, 3), np.nan), np.array([[0.0, 1.0, 0.0]]))
+
+
+def _surface_points(scene, n, rng):
+    """``n`` random points of a scene's convex pieces, drawn by area, with their normals and surfaces."""
+    P, nv, owner, pn = scene.convex_piece_arrays()
+    area = np.linalg.norm(geo.polygon_area_vectors(P), axis=1)
+    k = rng.choice(len(P), n, p=area / area.sum())
+    w = rng.random((n, P.shape[1])) * (np.arange(P.shape[1])[None] < nv[k][:, None])
+    w /= w.sum(axis=1, keepdims=True)
+    return np.einsum("nv,nvk->nk", w, P[k]), pn[k], owner[k]
+
+
+def test_groups_hidden_by_one_wall_change_no_value(monkeypatch):
+    """On an office floor (rooms closed by walls but for a doorway, several lamps each) the groups of
+    points whose whole shaft to a lamp one wall covers are hidden at once, without their
+    (point, piece) pairs: the direct light at 3,000 points of every surface is bit for bit what the
+    per-point backprojection gives, and of the points in front of each of the first room's lamps
+    at least 40 % are hidden that way (measured 51 % to 66 %)."""
+    from radiosity.scene.format import parse_scene
+    from radiosity.scenes.office_floor import office_floor
+    from radiosity.visibility import backprojection as bp
+
+    scene = parse_scene(office_floor(1500, seed=0), "office-floor.toml")
+    x, n, r = _surface_points(scene, 3000, np.random.default_rng(0))
+    fast = direct_irradiance(scene, x, n, r)
+    with monkeypatch.context() as m:
+        m.setattr(bp, "HIDE_BY_ONE_PIECE", [False])
+        assert np.array_equal(direct_irradiance(scene, x, n, r), fast)
+    first = [e for e in scene.emitters if scene.surfaces[e].name.startswith("b0a.r0.")]
+    assert len(first) >= 2
+    for e in first[:4]:
+        b = bp._Backprojection(scene, e)
+        hidden = b.projections(x, r)[3]
+        front = ((x - b.oe) @ b.ne) > b.eps
+        assert np.isin(np.nonzero(front)[0], hidden).mean() >= 0.4, scene.surfaces[e].name
