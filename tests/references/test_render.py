@@ -45,24 +45,30 @@ def test_stale_reference_names_the_regeneration_command(tmp_path):
         load_reference(scene, STORE / "cornell-box.exr")
 
 
-def _gate(ref, mean, var, dof):
+def _gate(ref, mean, var, dof, spp=64):
     """The statistical gate of a reference: a fresh render passes the per-block (16 x 16) Welch t-test
     (alpha 0.01, Sidak over the blocks) and the per-pixel Z-test of Mitsuba's render tests (alpha
     0.01, Sidak over the pixels, 99.75 % of the pixels accepting)."""
     blocks = welch_test(ref.image, ref.variance, ref.meta.get("passes", 16) - 1, mean, var, dof, block=16)
-    pixels = pixel_z_test(ref.image, ref.variance, mean, var, ref_spp=ref.meta.get("spp"), test_spp=64)
+    pixels = pixel_z_test(ref.image, ref.variance, mean, var, ref_spp=ref.meta.get("spp"), test_spp=spp)
     return blocks, pixels
 
 
 @pytest.mark.parametrize("name", FAST + [pytest.param(n, marks=pytest.mark.slow) for n in builtin_scenes()
                                           if n not in FAST])
 def test_fresh_render_agrees_with_reference(name):
-    """A fresh 64 spp render (16 passes of 4, the independent sampler: unbiased at any count)
-    passes the gate."""
+    """A fresh render (16 passes, the independent sampler: unbiased at any count) passes the gate:
+    64 spp (passes of 4) for the scenes of the default run, 256 spp (passes of 16) for the others.
+
+    Passes of 4 samples are too few for the Welch test's normal pass means on some scenes: on
+    ``triangle-occluder-rotated`` 2 of 14 fresh renders at 64 spp failed one block (p 1.9e-6 and
+    3.0e-7, limit 3.3e-6; each block within 1.6 sigma at three other seeds), against a nominal false
+    alarm rate of 1 %; at 256 spp the same seeds pass (min p 3.1e-5 to 4.4e-4)."""
     scene = load_scene(name)
     ref = load_reference(scene)
-    mean, var, dof = fresh_render(scene)
-    blocks, pixels = _gate(ref, mean, var, dof)
+    spp = 64 if name in FAST else 256
+    mean, var, dof = fresh_render(scene, spp=spp)
+    blocks, pixels = _gate(ref, mean, var, dof, spp)
     assert blocks.passed, f"min p {blocks.min_p:.3g} < {blocks.threshold:.3g} at block {blocks.worst_block}"
     assert pixels.passed, f"{pixels.accepted_fraction:.4f} of the pixels accept, worst {pixels.worst_pixel}"
 
