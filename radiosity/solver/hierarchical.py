@@ -557,7 +557,7 @@ class _Solver:
         if self.opt.source_moments:
             # each source's first moment of radiosity over its leaves, gathered with the kernel's
             # gradient at the leaf's centroid (sources with no children have none; nor sources too near
-            # the leaf for the expansion, collocation.moment_applies)
+            # the leaf for the expansion, radiosity.solver.gather.moment_applies)
             kids = (h.n_children[sc] > 0) & moment_applies(h, None, sc, rad[lr], radii=node_radii(h), dist=d)
             pl, ps = lr[kids], sc[kids]
             gk = kernel_gradient(h.centroid, h.normal, h.centroid, h.normal, rows=leaves[pl], cols=ps)
