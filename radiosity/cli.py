@@ -689,7 +689,7 @@ def _memory_text():
 
 def _on_signal(signum, frame):
     _INTERRUPTED.append(signal.Signals(signum).name)
-    deliver(signal.Signals(signum).name)
+    deliver(signal.Signals(signum).name, frame)
 
 
 def main(argv=None, _restore_signals=True):
