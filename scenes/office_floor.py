@@ -117,9 +117,8 @@ def _room(rng, name, x0, x1, z0, z1, door_z, boxes, polys):
             polys.append(dict(name=f"{name}.panel{a}_{b}", material="panel", vertices=[
                 [cx + 600, y, cz - 300], [cx + 600, y, cz + 300], [cx - 600, y, cz + 300], [cx - 600, y, cz - 300]]))
     # workstations on a grid of cells, a metre clear of the doorway's wall
-    near_door = door_z
     nx = int((ix1 - ix0 - 400.0) // CELL[0])
-    lo, hi = (iz0 + 1000.0, iz1) if abs(near_door - z0) < abs(near_door - z1) else (iz0, iz1 - 1000.0)
+    lo, hi = (iz0 + 1000.0, iz1) if abs(door_z - z0) < abs(door_z - z1) else (iz0, iz1 - 1000.0)
     nz = int((hi - lo - 200.0) // CELL[1])
     if nx < 1 or nz < 1:
         return

@@ -86,14 +86,14 @@ def _stage(module):
     """The rank of a module's stage in :data:`STAGES` (the package's own ``__init__`` first)."""
     if module == "radiosity":
         return -1
-    return next(k for k, s in enumerate(STAGES) if module == s or module.startswith(s + "."))
+    return next((k for k, s in enumerate(STAGES) if module == s or module.startswith(s + ".")), None)
 
 
 def test_the_stages_are_subpackages_in_the_order_of_the_data_flow():
     """Every module lies in one stage of :data:`STAGES`, and each stage's folder holds a package."""
     modules = _modules()
-    for m in modules:
-        _stage(m)  # raises StopIteration for a module outside every stage
+    outside = sorted(m for m in modules if _stage(m) is None)
+    assert not outside, outside
     for s in STAGES:
         assert s in modules, s
     flat = sorted(p.name for p in (ROOT / "radiosity").glob("*.py"))

@@ -6,8 +6,9 @@ the first check (every :data:`RETRY_S`) that finds the main thread outside every
 A Python exception raised while Mitsuba or Dr.Jit is inside a call that runs Python code of its
 own cannot cross their C++ frames (the process aborts), so their long calls run as native
 sections: an interruption then waits for the call (a render pass, a scene's construction). The
-first import of an extension module does the same (Mitsuba's builds its enums in Python), and
-the libraries are imported where they are first needed, so no import is interrupted.
+first import of an extension module runs Python code from inside C++ too (Mitsuba's builds its
+enums), and the libraries are imported where they are first needed, so a signal that arrives in
+an import waits for it.
 """
 
 from __future__ import annotations
@@ -62,6 +63,10 @@ def _check(signum, frame):
     if _in_import(frame):
         _check_later()
         return
+    _raise_held()
+
+
+def _raise_held():
     name = _held[-1]
     _held.clear()
     raise Interrupted(name)
@@ -76,6 +81,4 @@ def native():
     finally:
         _depth[0] -= 1
         if not _depth[0] and _held:
-            name = _held[-1]
-            _held.clear()
-            raise Interrupted(name)
+            _raise_held()

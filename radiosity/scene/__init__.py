@@ -16,9 +16,10 @@ module                     holds
 """
 
 
-#: the package's public names, each imported from its module on first use (so that importing one
-#: module of the package does not import the others)
-_EXPORTS = {
+from radiosity.runtime.lazy import lazy_exports
+
+#: the package's public names, each imported from its module on first use
+__getattr__, __all__ = lazy_exports(__name__, {
     "Camera": "radiosity.scene.model",
     "Material": "radiosity.scene.model",
     "Scene": "radiosity.scene.model",
@@ -28,15 +29,4 @@ _EXPORTS = {
     "load_scene": "radiosity.scene.format",
     "parse_scene": "radiosity.scene.format",
     "scene_hash": "radiosity.scene.model",
-}
-
-
-def __getattr__(name):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(_EXPORTS[name]), name)
-
-
-__all__ = sorted(_EXPORTS)
+})

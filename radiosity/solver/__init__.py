@@ -17,21 +17,11 @@ module                     holds
 """
 
 
-#: the package's public names, each imported from its module on first use (so that importing one
-#: module of the package does not import the others)
-_EXPORTS = {
+from radiosity.runtime.lazy import lazy_exports
+
+#: the package's public names, each imported from its module on first use
+__getattr__, __all__ = lazy_exports(__name__, {
     "Solution": "radiosity.solver.hierarchical",
     "SolveOptions": "radiosity.solver.options",
     "solve": "radiosity.solver.hierarchical",
-}
-
-
-def __getattr__(name):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    return getattr(importlib.import_module(_EXPORTS[name]), name)
-
-
-__all__ = sorted(_EXPORTS)
+})

@@ -30,6 +30,8 @@ GROUP = 128
 HIDE_BY_ONE_PIECE = [True]
 #: a group not hidden whole is tried again in quarters when it has more points than this
 SUBGROUP = 16
+#: the corners of the unit box, ``(8, 3)``
+_BOX_CORNERS = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.float64)
 
 
 def spatial_order(X):
@@ -175,7 +177,6 @@ class _Backprojection:
         er = float(np.linalg.norm(self.verts - ec, axis=1).max())
         pc, pr = self.pc, self.pr
         parts, hidden = [], []
-        corner = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.float64)
         for s in range(0, n, GROUP):
             idx = order[s:s + GROUP]
             lo = np.minimum(X[idx].min(axis=0), vlo)
@@ -190,19 +191,10 @@ class _Backprojection:
             pk = np.nonzero(_near_hull(pc, pr, self.plo, self.phi, gc, gr, ec, er, lo, hi, float(self.eps)))[0]
             if len(pk):
                 if HIDE_BY_ONE_PIECE[0]:
-                    # the whole group, else its quarters (a group can straddle a wall)
-                    seen = []
-                    for sub in (idx, *np.array_split(idx, 4)) if len(idx) > SUBGROUP else (idx,):
-                        glo, ghi = X[sub].min(axis=0), X[sub].max(axis=0)
-                        if len(sub) and _one_piece_hides(glo + corner * (ghi - glo), self.hull3, pk, self.P,
-                                                         self.nv, self.pn, float(self.eps)):
-                            seen.append(sub)
-                            if sub is idx:
-                                break
-                    if seen:
-                        hide = np.concatenate(seen)
-                        hidden.append(hide)
-                        idx = idx[~np.isin(idx, hide)]
+                    hide = self._hidden(X[idx], pk)
+                    if hide.any():
+                        hidden.append(idx[hide])
+                        idx = idx[~hide]
                         if not len(idx):
                             continue
                 ii, kk, u2 = self._projections(X[idx], recv[idx], pk)
@@ -215,6 +207,22 @@ class _Backprojection:
         u2 = np.concatenate([np.concatenate([p[2], p[2][:, -1:].repeat(W - p[2].shape[1], 1)], axis=1)
                              if p[2].shape[1] < W else p[2] for p in parts])
         return ii, kk, u2, hidden
+
+    def _hidden(self, X, pk):
+        """Which of points ``X`` (one group) one piece of ``pk`` hides the emitter from, ``(n,) bool``:
+        the whole group at once, else each of its quarters (a group can straddle a wall)."""
+        def hides(Y):
+            lo, hi = Y.min(axis=0), Y.max(axis=0)
+            return _one_piece_hides(lo + _BOX_CORNERS * (hi - lo), self.hull3, pk, self.P, self.nv, self.pn,
+                                    float(self.eps))
+
+        out = np.zeros(len(X), bool)
+        if hides(X):
+            out[:] = True
+        elif len(X) > SUBGROUP:
+            for q in np.array_split(np.arange(len(X)), 4):
+                out[q] = hides(X[q])
+        return out
 
     def _projections(self, X, recv, pk):
         """:meth:`projections` of points ``X`` against pieces ``pk`` (indices into the pieces).

@@ -69,7 +69,7 @@ def test_every_room_opens_on_its_corridor_through_one_doorway(seed):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_furniture_stands_clear_of_every_wall_and_inside_the_plate(seed):
     """No furniture box meets a wall box (their axis-aligned extents are disjoint, with the walls'
-    thickness), every piece lies inside the plate, and each workstation keeps within its cell."""
+    thickness), every piece lies inside the plate, and no two workstations' footprints meet."""
     data = office_floor(4000, seed)
     X = max(p[0] for p in data["polygon"][0]["vertices"])
     Z = max(p[2] for p in data["polygon"][0]["vertices"])
@@ -79,5 +79,14 @@ def test_the_furniture_stands_clear_of_every_wall_and_inside_the_plate(seed):
     meet = np.all((fl[:, None, [0, 2]] < wh[None, :, [0, 2]]) & (fh[:, None, [0, 2]] > wl[None, :, [0, 2]]), axis=2)
     assert not meet.any(), int(meet.sum())
     assert fl[:, [0, 2]].min() > WALL / 2 and fh[:, 0].max() < X - WALL / 2 and fh[:, 2].max() < Z - WALL / 2
-    ext = np.array(workstation("w", 0.0, 0.0, 1)[0]["size"])  # the desk: a workstation's widest piece along x
-    assert ext[0] < CELL[0]
+    ws = {}
+    for b in data["box"]:
+        if ".ws" in b["name"]:
+            c, s = np.array(b["center"]), np.array(b["size"])
+            lo, hi = ws.get(b["name"].rsplit(".", 1)[0], (c - s / 2, c + s / 2))
+            ws[b["name"].rsplit(".", 1)[0]] = (np.minimum(lo, c - s / 2), np.maximum(hi, c + s / 2))
+    lo, hi = (np.array([v[k][[0, 2]] for v in ws.values()]) for k in (0, 1))
+    assert len(lo) >= 20
+    assert np.all(hi - lo < CELL)  # a workstation fits its cell
+    meet = np.all((lo[:, None] < hi[None]) & (hi[:, None] > lo[None]), axis=2)
+    assert meet.sum() == len(lo), "two workstations overlap"  # each meets only itself

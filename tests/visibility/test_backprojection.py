@@ -148,17 +148,19 @@ def _surface_points(scene, n, rng):
     return np.einsum("nv,nvk->nk", w, P[k]), pn[k], owner[k]
 
 
-def test_groups_hidden_by_one_wall_change_no_value(monkeypatch):
-    """On an office floor (rooms closed by walls but for a doorway, several lamps each) the groups of
-    points whose whole shaft to a lamp one wall covers are hidden at once, without their
-    (point, piece) pairs: the direct light at 3,000 points of every surface is bit for bit what the
-    per-point backprojection gives, and of the points in front of each of the first room's lamps
-    at least 40 % are hidden that way (measured 51 % to 66 %)."""
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_groups_hidden_by_one_wall_change_no_value(monkeypatch, seed):
+    """On office floors drawn from four seeds (rooms closed by walls but for a doorway, several lamps
+    each) the groups of points whose whole shaft to a lamp one wall covers are hidden at once,
+    without their (point, piece) pairs: the direct light at 3,000 points of every surface is bit for
+    bit what the per-point backprojection gives, and of the points in front of each of the first
+    room's lamps at least 30 % are hidden that way (measured 32 % to 74 %; the fewest on seed 2,
+    whose four rooms are the largest)."""
     from radiosity.scene.format import parse_scene
     from radiosity.scenes.office_floor import office_floor
     from radiosity.visibility import backprojection as bp
 
-    scene = parse_scene(office_floor(1500, seed=0), "office-floor.toml")
+    scene = parse_scene(office_floor(1500, seed=seed), "office-floor.toml")
     x, n, r = _surface_points(scene, 3000, np.random.default_rng(0))
     fast = direct_irradiance(scene, x, n, r)
     with monkeypatch.context() as m:
@@ -170,4 +172,4 @@ def test_groups_hidden_by_one_wall_change_no_value(monkeypatch):
         b = bp._Backprojection(scene, e)
         hidden = b.projections(x, r)[3]
         front = ((x - b.oe) @ b.ne) > b.eps
-        assert np.isin(np.nonzero(front)[0], hidden).mean() >= 0.4, scene.surfaces[e].name
+        assert np.isin(np.nonzero(front)[0], hidden).mean() >= 0.3, scene.surfaces[e].name
