@@ -10,7 +10,7 @@ import signal
 import sys
 from pathlib import Path
 
-from radiosity.runtime.interrupts import Interrupted, deliver
+from radiosity.runtime.interrupts import Interrupted, deliver, quiet_unraisable, settle
 
 
 def _resolution(text):
@@ -708,6 +708,8 @@ def main(argv=None, _restore_signals=True):
             shown(message, category, filename, lineno, file, line)
 
     warnings.showwarning = show
+    unraisable = sys.unraisablehook
+    sys.unraisablehook = quiet_unraisable(unraisable)
     for sig in (signal.SIGINT, signal.SIGTERM):
         with contextlib.suppress(ValueError):  # not the main thread
             previous[sig] = signal.signal(sig, _on_signal)
@@ -752,11 +754,14 @@ def main(argv=None, _restore_signals=True):
             # exception (SystemError: "returned a result with an exception set")
             if not (isinstance(e, KeyboardInterrupt) or _INTERRUPTED):
                 raise
+            settle()
             why = e.args[0] if isinstance(e, Interrupted) and e.args else (_INTERRUPTED or ["SIGINT"])[-1]
             print(f"radiosity: interrupted ({why}); every output is complete or absent (each file and each "
                   "solve's folder is written whole or not at all)", file=sys.stderr)
             return 130
     finally:
+        settle()
+        sys.unraisablehook = unraisable
         warnings.showwarning = shown
         for sig, h in previous.items() if _restore_signals else ():
             with contextlib.suppress(ValueError, TypeError):
