@@ -34,11 +34,14 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import scipy.sparse as sp
 
-from radiosity.elements.formfactor import pair_point_form_factors, polygon_vertex_counts
+from numba import njit
+
+from radiosity.elements.formfactor import clip_to_plane, contour, pair_point_form_factors, polygon_vertex_counts
 from radiosity.geometry.tolerances import tol
 from radiosity.solver.gather import (
     BATCH,
     BLOCK,
+    MOMENT_MAX_RATIO,
     kernel_gradient,
     moment_applies,
     moment_operator,
@@ -115,56 +118,95 @@ class PointValues:
             self.row_of[pl] = np.arange(len(pl))
             self.pairs = (np.searchsorted(lr[order], np.arange(len(pl) + 1)), sc[order], w[order])
 
-    def _gathered(self, points, leaves, pool):
-        """:meth:`indirect` from the solver's gather pairs of each point's leaf."""
+    def _gathered(self, points, leaves, pool, threads=1):
+        """:meth:`indirect` from the solver's gather pairs of each point's leaf.
+
+        A compiled loop (:func:`_pair_gather`, on ``threads`` of ``pool``) gathers every pair whose
+        visibility stands and whose source has no parts near the point: the form factor times its
+        weight and ``B'``, plus the source's first moment where it applies. It lists the others,
+        whose visibility is measured again from the point or whose source is gathered over its
+        parts; those are gathered here, in the order of the points and their pairs."""
         h = self.h
         indptr, src, w = self.pairs
         out = np.zeros((len(points), 3))
         rows = self.row_of[leaves]
         if (rows < 0).any():
             raise ValueError("a point's leaf is not a leaf of the solution's last gather")
+        points = np.ascontiguousarray(points, dtype=np.float64)
+        normals = np.ascontiguousarray(self.normals[h.surface[leaves]])
+        if self.m1 is not None and self._radii is None:
+            self._radii = node_radii(h)
+        kernel = self._kernel_arrays()
         for s0 in range(0, len(points), BATCH):
-            r = rows[s0:s0 + BATCH]
-            m = len(r)
-            cnt = indptr[r + 1] - indptr[r]
-            pr = np.repeat(np.arange(m), cnt)
-            k = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt) + np.repeat(indptr[r], cnt)
-            sc, ww = src[k], w[k]
-            x = points[s0:s0 + m][pr]
-            nrm = self.normals[h.surface[leaves[s0:s0 + m]][pr]]
-            if self.vis is not None:
-                # a partly visible source's visibility is measured again from the point: the leaf's
-                # fraction is its mean over the leaf, and next to an occluder (the floor at a table
-                # leg's foot) the point's own differs most
-                e = self.exposure[sc]
-                v = ww / np.maximum(e, 1e-300)
-                redo = (v > 0) & (v < 1)
-                if redo.any():
-                    rng = np.random.default_rng([self.seed, 0x901, self.calls])
-                    self.calls += 1
-                    o = (x[redo][:, None, :], np.arange(int(redo.sum())))
-                    ww = ww.copy()
-                    ww[redo] = np.minimum(sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.point_rays, rng),
-                                          e[redo])
-            fw = self._point_form_factors(x, nrm, sc, pool) * ww
+            m = min(BATCH, len(points) - s0)
+            bounds = np.linspace(s0, s0 + m, max(1, min(threads, m)) + 1).astype(np.int64)
+
+            def run(a, b):
+                r = rows[a:b]
+                cap = int((indptr[r + 1] - indptr[r]).sum())
+                lp, lk = np.empty(cap, np.int64), np.empty(cap, np.int64)
+                n = _pair_gather(points[a:b], normals[a:b], r, indptr, src, w, *kernel, out[a:b], lp, lk)
+                return lp[:n] + (a - s0), lk[:n]
+
+            listed = list(pool.map(run, bounds[:-1], bounds[1:]))
+            pr = np.concatenate([q[0] for q in listed])
+            k = np.concatenate([q[1] for q in listed])
+            if len(k):
+                out[s0:s0 + m] += self._listed(points[s0:s0 + m], normals[s0:s0 + m], pr, src[k], w[k], m, pool)
+        return out
+
+    def _kernel_arrays(self):
+        """The arrays of :func:`_pair_gather` after the points' and the pairs' own."""
+        h = self.h
+        N = h.n
+        empty3 = np.zeros((1, 3, 3))
+        use_m = self.m1 is not None
+        sh = self.shapes if self.shapes is not None and len(self.shapes) else None
+        return (np.ascontiguousarray(h.verts[:N], dtype=np.float64), np.asarray(self.counts, dtype=np.int64),
+                np.ascontiguousarray(self.exposure, dtype=np.float64), np.ascontiguousarray(self.Bsrc),
+                self.vis is not None,
+                use_m, np.ascontiguousarray(self.m1) if use_m else empty3,
+                np.ascontiguousarray(self._radii if use_m else np.zeros(N)),
+                np.asarray(h.n_children[:N], dtype=np.int64), np.ascontiguousarray(h.centroid[:N], dtype=np.float64),
+                np.ascontiguousarray(h.normal[:N], dtype=np.float64), float(MOMENT_MAX_RATIO),
+                sh is not None, np.asarray(sh.nfirst if sh else np.zeros(N), dtype=np.int64),
+                np.ascontiguousarray(sh.radii if sh else np.zeros(N), dtype=np.float64), float(sh.tau if sh else 0.0),
+                np.ascontiguousarray(sh.node_centroid[:N] if sh else np.zeros((N, 3)), dtype=np.float64))
+
+    def _listed(self, points, normals, pr, sc, ww, m, pool):
+        """The listed pairs' part (points ``pr`` of ``points`` ``(m, 3)``, sources ``sc``, weights
+        ``ww``), ``(m, 3)``: a partly visible source's visibility measured again from the point (the
+        leaf's fraction is its mean over the leaf, and next to an occluder, the floor at a table
+        leg's foot, the point's own differs most), near sources over their parts, first moments."""
+        h = self.h
+        out = np.zeros((m, 3))
+        x, nrm = points[pr], normals[pr]
+        if self.vis is not None:
+            e = self.exposure[sc]
+            v = ww / np.maximum(e, 1e-300)
+            redo = (v > 0) & (v < 1)
+            if redo.any():
+                rng = np.random.default_rng([self.seed, 0x901, self.calls])
+                self.calls += 1
+                o = (x[redo][:, None, :], np.arange(int(redo.sum())))
+                ww = ww.copy()
+                ww[redo] = np.minimum(sampled_visibility(self.vis, h, o, nrm[redo], sc[redo], self.point_rays, rng),
+                                      e[redo])
+        fw = self._point_form_factors(x, nrm, sc, pool) * ww
+        for c in range(3):
+            out[:, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
+        if self.shapes is not None and len(self.shapes):
+            near = np.flatnonzero(self.shapes.near(x, 0.0, sc))
+            if len(near):
+                out += self.shapes.point_terms(points, normals, pr[near], sc[near], ww[near], m, pool)
+        if self.m1 is not None:
+            # the sources' linear variation (as in the solver's last gather)
+            kids = np.flatnonzero((h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii))
+            v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
+            gk = kernel_gradient(x, nrm, h.centroid, h.normal, rows=kids, cols=sc[kids]) * v[:, None]
+            corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])
             for c in range(3):
-                out[s0:s0 + m, c] = np.bincount(pr, weights=fw * self.Bsrc[sc, c], minlength=m)
-            if self.shapes is not None and len(self.shapes):
-                near = np.flatnonzero(self.shapes.near(x, 0.0, sc))
-                if len(near):
-                    pn = self.normals[h.surface[leaves[s0:s0 + m]]]
-                    out[s0:s0 + m] += self.shapes.point_terms(points[s0:s0 + m], pn, pr[near], sc[near], ww[near], m,
-                                                              pool)
-            if self.m1 is not None:
-                # the sources' linear variation (as in the solver's last gather)
-                if self._radii is None:
-                    self._radii = node_radii(h)
-                kids = np.flatnonzero((h.n_children[sc] > 0) & moment_applies(h, x, sc, radii=self._radii))
-                v = ww[kids] / np.maximum(self.exposure[sc[kids]], 1e-300)
-                gk = kernel_gradient(x, nrm, h.centroid, h.normal, rows=kids, cols=sc[kids]) * v[:, None]
-                corr = np.einsum("pa,pac->pc", gk, self.m1[sc[kids]])
-                for c in range(3):
-                    out[s0:s0 + m, c] += np.bincount(pr[kids], weights=corr[:, c], minlength=m)
+                out[:, c] += np.bincount(pr[kids], weights=corr[:, c], minlength=m)
         return out
 
     def _point_form_factors(self, x, nrm, src, pool):
@@ -192,10 +234,10 @@ class PointValues:
 
     def _indirect(self, points, leaves):
         h = self.h
-        if self.pairs is not None:
-            with ThreadPoolExecutor(max_workers=min(8, len(os.sched_getaffinity(0)))) as pool:
-                return self._gathered(points, leaves, pool)
         workers = min(8, len(os.sched_getaffinity(0)))
+        if self.pairs is not None:
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                return self._gathered(points, leaves, pool, workers)
         with ThreadPoolExecutor(max_workers=workers) as pool:
             if self.split is None:
                 if self._radii is None:
@@ -283,3 +325,53 @@ def solution_values(solution, *, exact_direct=True):
                        seed=opt.seed, exposure=solution.exposure, pairs=solution.gather_pairs,
                        moments=opt.source_moments and solution.gather_pairs is not None, clusters=solution.clusters,
                        point_rays=opt.rays_per_link, shapes=solution.shapes)
+
+
+@njit(nogil=True, cache=True)
+def _pair_gather(x, nrm, rows, indptr, src, w, polys, nv, exposure, bsrc, remeasure, use_m, m1, mradii, nch, centroid,
+                 normal, mratio, use_s, s_nfirst, s_radii, s_tau, s_centroid, out, lp, lk):  # pragma: no cover - compiled
+    """The loop of :meth:`PointValues._gathered`: point ``p`` (``x[p]``, normal ``nrm[p]``) gathers
+    the pairs ``k`` of its row ``rows[p]`` (CSR ``indptr``, sources ``src``, weights ``w``: visibility
+    times exposure), ``out[p] += F(x -> polys[src]) w bsrc[src]``, plus with ``use_m`` the first
+    moment ``grad K . m1[src] w / exposure`` where the source has children and its radius
+    (``mradii``) is at most ``mratio`` times its distance. It does not gather but lists
+    (``lp[n], lk[n] = p, k``) a pair whose visibility is measured again (``remeasure`` and
+    ``0 < w / exposure < 1``) or whose source has parts near the point (``use_s``: ``s_radii``
+    over ``s_tau`` times the distance to ``s_centroid``). Returns the listed pairs' number."""
+    buf = np.empty((polys.shape[1] + 1, 3))
+    n = 0
+    for p in range(len(x)):
+        r = rows[p]
+        px, py, pz = x[p, 0], x[p, 1], x[p, 2]
+        nx, ny, nz = nrm[p, 0], nrm[p, 1], nrm[p, 2]
+        for k in range(indptr[r], indptr[r + 1]):
+            j = src[k]
+            ww = w[k]
+            v = ww / max(exposure[j], 1e-300)
+            listed = remeasure and 0.0 < v < 1.0
+            if not listed and use_s and s_nfirst[j] > 0:
+                d0, d1, d2 = px - s_centroid[j, 0], py - s_centroid[j, 1], pz - s_centroid[j, 2]
+                listed = s_radii[j] > s_tau * max(math.sqrt(d0 * d0 + d1 * d1 + d2 * d2), 1e-300)
+            if listed:
+                lp[n], lk[n] = p, k
+                n += 1
+                continue
+            cnt = clip_to_plane(polys[j], nv[j], px, py, pz, nx, ny, nz, buf)
+            f = contour(buf, cnt, px, py, pz, nx, ny, nz) * ww
+            for c in range(3):
+                out[p, c] += f * bsrc[j, c]
+            if use_m and nch[j] > 0:
+                d0, d1, d2 = centroid[j, 0] - px, centroid[j, 1] - py, centroid[j, 2] - pz
+                r2 = max(d0 * d0 + d1 * d1 + d2 * d2, 1e-300)
+                if mradii[j] <= mratio * math.sqrt(r2):
+                    a = d0 * nx + d1 * ny + d2 * nz
+                    b = -(d0 * normal[j, 0] + d1 * normal[j, 1] + d2 * normal[j, 2])
+                    if a > 0 and b > 0:
+                        s1 = v / (math.pi * r2 * r2)
+                        s2 = v * 4.0 * a * b / (math.pi * r2 ** 3)
+                        g0 = (nx * b - normal[j, 0] * a) * s1 - s2 * d0
+                        g1 = (ny * b - normal[j, 1] * a) * s1 - s2 * d1
+                        g2 = (nz * b - normal[j, 2] * a) * s1 - s2 * d2
+                        for c in range(3):
+                            out[p, c] += g0 * m1[j, 0, c] + g1 * m1[j, 1, c] + g2 * m1[j, 2, c]
+    return n
