@@ -97,15 +97,16 @@ def _fit_kind(cen, radii, nch, r, c, ratio, tau):  # pragma: no cover - compiled
 
 
 @njit(nogil=True, cache=True)
-def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, rp, rs):  # pragma: no cover - compiled
+def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, rp, rs, rf, rv):  # pragma: no cover - compiled
     """Each point ``p`` (``x[p]``, normal ``nrm[p]``, leaf ``lf[p]``) gathers its leaf's pairs
     (``pairs``: CSR ``indptr, src, vis`` by node), each source pushed down while its radius exceeds
     ``tau`` times its distance from the point (as :func:`radiosity.solver.gather.expand_sources`
     does, depth first; ``tree``: the nodes' ``centroid, radius, n_children, first_child``):
     ``out[p] += F V w`` (``w``: ``(N, 3)``, the sources' exposed fraction times ``B'``). With
     ``defer``, a pushed-down part of a partly visible pair is not gathered but listed in ``rp, rs``
-    (point and part: its visibility is measured again from the point). Returns the listed parts'
-    number (past the lists' length only counted)."""
+    (point and part: its visibility is measured again from the point), with its form factor from
+    the point in ``rf`` and its pair's visibility in ``rv``. Returns the listed parts' number (past
+    the lists' length only counted)."""
     indptr, src, vis = pairs
     cen, R, nch, first = tree
     buf = np.empty((polys.shape[1] + 1, 3))
@@ -131,12 +132,13 @@ def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, rp, rs
                             stack[top] = first[j] + c
                             top += 1
                         continue
+                cnt = clip_to_plane(polys[j], nv[j], px, py, pz, nx, ny, nz, buf)
                 if defer and j != src[k] and 0.0 < v < 1.0:
                     if nred < len(rp):
                         rp[nred], rs[nred] = p, j
+                        rf[nred], rv[nred] = contour(buf, cnt, px, py, pz, nx, ny, nz), v
                     nred += 1
                     continue
-                cnt = clip_to_plane(polys[j], nv[j], px, py, pz, nx, ny, nz, buf)
                 f = contour(buf, cnt, px, py, pz, nx, ny, nz) * v
                 if f > 0.0:
                     for c in range(3):
@@ -176,6 +178,7 @@ class LinkSplit:
     def __init__(self, h, R, radii, weight, tau, counts, pool):
         self.h, self.radii, self.weight, self.tau, self.counts = h, radii, weight, float(tau), counts
         self.fit_pairs = 0
+        self._cap = 1 << 16  # the gather's list length (LinkSplit.gather)
         N = h.n
         R = R.tocoo()
         cen = np.ascontiguousarray(h.centroid[:N], dtype=np.float64)
@@ -255,18 +258,21 @@ class LinkSplit:
                 out[:, c] = np.bincount(rows[k], weights=val[:, c], minlength=len(points))
         return out
 
-    def gather(self, points, normals, leaves, defer, cap=1 << 16):
+    def gather(self, points, normals, leaves, defer):
         """Each point's gather of its leaf's pairs (:func:`_point_gather`), ``-> (out (n, 3),
-        rp (k,), rs (k,))``: with ``defer``, the pushed-down parts of partly visible pairs are left
-        out and listed instead (point, part), for their visibility to be measured again from the
-        point."""
+        rp (k,), rs (k,), rf (k,), rv (k,))``: with ``defer``, the pushed-down parts of partly
+        visible pairs are left out and listed instead (point, part, its form factor from the point,
+        its pair's visibility), for their visibility to be measured again from the point. The
+        lists' length is the most any call has needed so far (a call that needs more runs again)."""
         out = np.zeros((len(points), 3))
         while True:
+            cap = self._cap
             rp, rs = np.empty(cap, np.int64), np.empty(cap, np.int64)
+            rf, rv = np.empty(cap), np.empty(cap)
             out[:] = 0.0
             n = _point_gather(np.ascontiguousarray(points, dtype=np.float64), np.ascontiguousarray(normals),
                               np.asarray(leaves, dtype=np.int64), self.leaf_pairs, self._tree, self._polys,
-                              self.counts, self.weight, self.tau, bool(defer), out, rp, rs)
+                              self.counts, self.weight, self.tau, bool(defer), out, rp, rs, rf, rv)
             if n <= cap:
-                return out, rp[:n], rs[:n]
-            cap = n
+                return out, rp[:n], rs[:n], rf[:n], rv[:n]
+            self._cap = max(self._cap, n)

@@ -53,6 +53,57 @@ from radiosity.solver.linksplit import LinkSplit
 from radiosity.visibility.backprojection import direct_irradiance
 
 
+#: where a point's gather lists the parts of partly visible links pushed down from it (without the
+#: leaf gather's pairs), the parts whose unoccluded share of the point's links' part is largest are
+#: measured again from the point until the rest add up to at most this fraction of it; the rest keep
+#: their link's visibility (:func:`remeasured`)
+REMEASURE_TAIL = 0.01
+
+
+def remeasured(total, rows, a, v, tail):
+    """Which listed parts have their visibility measured again, ``(k,) bool``.
+
+    ``total``: ``(m, 3)`` each point's links' part without the listed parts; ``rows``: ``(k,)``
+    each part's point, non-decreasing (the gather lists a point's parts together); ``a``: ``(k,)``
+    its unoccluded part (form factor times the source's weight, in luminance); ``v``: ``(k,)`` its
+    link's visibility. Per point, the parts in decreasing ``a`` until those after them add up to at
+    most ``tail`` times the point's links' part (the listed parts at their links' visibility
+    included): leaving them at their link's visibility changes the point's value by at most that
+    fraction (a visibility lies in [0, 1]). ``tail`` 0: all of them."""
+    rows = np.asarray(rows, dtype=np.int64)
+    k = len(rows)
+    if tail <= 0 or k == 0:
+        return np.ones(k, dtype=bool)
+    if np.any(np.diff(rows) < 0):
+        raise ValueError("remeasured: the parts' points must be non-decreasing")
+    out = np.empty(k, dtype=bool)
+    _remeasured(np.abs(np.asarray(total, dtype=np.float64).mean(axis=1)), rows, np.asarray(a, dtype=np.float64),
+                np.asarray(v, dtype=np.float64), float(tail), out)
+    return out
+
+
+@njit(nogil=True, cache=True)
+def _remeasured(total, rows, a, v, tail, out):  # pragma: no cover - compiled
+    """The loop of :func:`remeasured`, one point's run of parts at a time."""
+    k = len(rows)
+    s = 0
+    while s < k:
+        e = s
+        av = 0.0
+        while e < k and rows[e] == rows[s]:
+            av += a[e] * v[e]
+            e += 1
+        budget = tail * (total[rows[s]] + av)
+        order = np.argsort(a[s:e])  # increasing: the smallest parts are left first
+        left = 0.0
+        for q in range(e - s):
+            i = s + order[q]
+            left += a[i]
+            out[i] = left > budget
+        s = e
+    return out
+
+
 class PointValues:
     """Evaluate a solution's radiosity at points.
 
@@ -261,8 +312,19 @@ class PointValues:
             def gather(sl):
                 return self.split.gather(points[sl], nrm[sl], leaves[sl], defer)
 
-            for sl, (o, rp, rs) in zip(chunks, pool.map(gather, chunks)):
+            for sl, (o, rp, rs, rf, rv) in zip(chunks, pool.map(gather, chunks)):
                 out[sl] += o
+                if not len(rp):
+                    continue
+                m = sl.stop - sl.start
+                again = remeasured(out[sl], rp, rf * self.split.weight[rs].mean(axis=1), rv, REMEASURE_TAIL)
+                if not again.all():
+                    # the parts left: the pair's visibility
+                    t = ~again
+                    fw = rf[t] * rv[t]
+                    for c in range(3):
+                        out[sl, c] += np.bincount(rp[t], weights=fw * self.split.weight[rs[t], c], minlength=m)
+                rp, rs, rf = rp[again], rs[again], rf[again]
                 if not len(rp):
                     continue
                 # a partly visible link's visibility, pushed down to a part of its source, is
@@ -274,8 +336,7 @@ class PointValues:
                 seen = sampled_visibility(self.vis, h, (x[:, None, :], np.arange(len(rp))), n, rs, self.rays, rng)
                 # measured to the whole part: its covered share is blocked; between exposed parts:
                 v = np.where(e > 0, np.minimum(seen / np.maximum(e, 1e-300), 1.0), 0.0)
-                fw = self._point_form_factors(x, n, rs, pool) * v * e
-                m = sl.stop - sl.start
+                fw = rf * v * e
                 for c in range(3):
                     out[sl, c] += np.bincount(rp, weights=fw * self.Bsrc[rs, c], minlength=m)
 

@@ -14,7 +14,8 @@ from radiosity.solver.gather import expand_sources, kernel_gradient, moment_oper
 from radiosity.solver.hierarchical import solve
 from radiosity.solver.linksplit import fit_samples, quadratic_basis
 from radiosity.solver.options import SolveOptions
-from radiosity.solver.points import PointValues, solution_values
+from radiosity.solver import points
+from radiosity.solver.points import PointValues, remeasured, solution_values
 
 CAMERA = {"origin": [0.5, 0.5, -3.0], "target": [0.5, 0.5, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
           "resolution": [16, 16]}
@@ -423,3 +424,56 @@ def test_the_display_without_the_leaf_gather_agrees_with_the_display_with_it(sce
         rho_max = max(float(mat.reflectance.max()) for mat in s.materials.values())
         assert float(values.max()) <= e_max / (1 - rho_max)
     assert np.allclose(means[False], means[True], rtol=0.01, atol=0)
+
+
+def test_the_parts_left_at_their_links_visibility_add_up_to_at_most_the_tail():
+    """remeasured: per point, the parts not measured again are its smallest (by unoccluded part),
+    and they add up to at most ``tail`` times the point's links' part (the listed parts at their
+    links' visibility included), so keeping their links' visibility moves the point's value by at
+    most that fraction; with ``tail`` 0 every part is measured again."""
+    rng = np.random.default_rng(7)
+    m = 50
+    rows = np.sort(rng.integers(0, m, 4000))
+    a = rng.pareto(1.5, len(rows)) * 1e-3  # heavy-tailed, as the parts near a point
+    v = rng.random(len(rows))
+    total = rng.random((m, 3)) * 0.1
+    for tail in (0.003, 0.01, 0.1):
+        again = remeasured(total, rows, a, v, tail)
+        for p in range(m):
+            at = rows == p
+            if not at.any():
+                continue
+            left = at & ~again
+            budget = tail * (total[p].mean() + (a[at] * v[at]).sum())
+            assert a[left].sum() <= budget * (1 + 1e-12)
+            if left.any() and (at & again).any():
+                assert a[left].max() <= a[at & again].min()
+            # greedy: one more part left would exceed the budget
+            if (at & again).any():
+                assert a[left].sum() + a[at & again].min() > budget
+        assert 0 < again.mean() < 1
+    assert remeasured(total, rows, a, v, 0.0).all()
+    with pytest.raises(ValueError, match="non-decreasing"):
+        remeasured(total, rows[::-1], a, v, 0.01)
+
+
+def test_without_the_pairs_the_display_measures_again_only_the_parts_that_matter(scene, monkeypatch):
+    """Through the LinkSplit (no leaf gather's pairs, visibility measured again), leaving the
+    smallest parts at their links' visibility (REMEASURE_TAIL 0.01) traces fewer rays and moves
+    the Cornell box's links' part at its leaves' points by at most the tail plus the rays' own
+    noise: within 2 % at every point and 0.1 % in the mean of the points against every part
+    measured again (measured: 45,406 rays against 97,024, 1.04 % at most, a mean ratio of
+    0.99999; two seeds of rays with every part measured differ by 0.47 % at most)."""
+    sol, _, x, leaves = _point_values_without_pairs(scene("cornell-box"), visibility=True)
+    lum = np.array([0.2126, 0.7152, 0.0722])
+    got = {}
+    for tail in (0.0, 0.01):
+        monkeypatch.setattr(points, "REMEASURE_TAIL", tail)
+        pv = PointValues(sol.scene, sol.hierarchy, sol.links, sol.B, tau=0.3, visibility=sol.visibility,
+                         exposure=sol.exposure)
+        r0 = sol.visibility.rays
+        got[tail] = (pv.indirect(x, leaves) @ lum, sol.visibility.rays - r0)
+    (all_, rays_all), (cut, rays_cut) = got[0.0], got[0.01]
+    assert rays_cut < 0.6 * rays_all
+    rel = np.abs(cut - all_) / np.maximum(all_, 1e-12)
+    assert rel.max() < 0.02 and abs(cut.mean() / all_.mean() - 1) < 1e-3
