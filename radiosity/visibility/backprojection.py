@@ -18,6 +18,7 @@ from numba import njit
 
 from radiosity.elements.formfactor import clip_to_plane, point_to_polygons
 from radiosity.geometry import polygons as geo
+from radiosity.geometry.bvh import median_split
 from radiosity.geometry.tolerances import tol
 from radiosity.visibility.shadows import ReceiverFrame, receiver_region
 
@@ -30,6 +31,11 @@ GROUP = 128
 HIDE_BY_ONE_PIECE = [True]
 #: a group not hidden whole is tried again in quarters when it has more points than this
 SUBGROUP = 16
+#: the groups find the pieces near their shafts by a query of a tree over the pieces (else a scan
+#: of every piece, :func:`_near_hull`; a list so that a comparison can switch it: the same pieces)
+PIECE_TREE = [True]
+#: pieces per leaf of the tree over the scene's convex pieces that the groups query (:class:`PieceTree`)
+PIECE_LEAF = 8
 #: the corners of the unit box, ``(8, 3)``
 _BOX_CORNERS = np.array([[a, b, c] for a in (0, 1) for b in (0, 1) for c in (0, 1)], dtype=np.float64)
 
@@ -125,6 +131,29 @@ def _drop_spikes_loop(c, sin_tol, merge):  # pragma: no cover - compiled
     return c
 
 
+class PieceTree:
+    """A bounding-volume hierarchy over a scene's convex pieces (:meth:`Scene.convex_piece_arrays`),
+    for the pieces near a group's shaft (:func:`_near_hull_tree`): node boxes ``lo, hi`` ``(C, 3)``
+    and balls ``centre, radius`` holding every member's ball, children ``left, right`` (``-1`` at a
+    leaf), a node's pieces ``members[start:end]``; the pieces' own boxes ``plo, phi`` ``(M, 3)`` and
+    balls ``pc, pr``. Built once per scene (:meth:`of`)."""
+
+    def __init__(self, P):
+        self.plo, self.phi = P.min(axis=1), P.max(axis=1)
+        self.pc = 0.5 * (self.plo + self.phi)
+        self.pr = 0.5 * np.linalg.norm(self.phi - self.plo, axis=1)
+        self.members, self.start, self.end, self.left, self.right = median_split(self.pc, PIECE_LEAF)
+        C = len(self.start)
+        self.lo, self.hi = np.empty((C, 3)), np.empty((C, 3))
+        self.centre, self.radius = np.empty((C, 3)), np.empty(C)
+        _node_bounds(self.members, self.start, self.end, self.plo, self.phi, self.pc, self.pr, self.lo, self.hi,
+                     self.centre, self.radius)
+
+    @classmethod
+    def of(cls, scene):
+        return scene.memo("piece_tree", lambda sc: cls(sc.convex_piece_arrays()[0]))
+
+
 class _Backprojection:
     """What of one emitter each of a batch of points sees."""
 
@@ -150,6 +179,10 @@ class _Backprojection:
         P, nv, owner, pn = scene.convex_piece_arrays()
         hp = np.einsum("mvk,k->mv", P - self.oe, self.ne)
         front = (hp.max(axis=1) > self.eps) & (owner != e)
+        self.tree = PieceTree.of(scene)
+        #: each piece's index among those in front of the emitter (-1: behind it, or the emitter's)
+        self.local = np.full(len(P), -1, dtype=np.int64)
+        self.local[front] = np.arange(int(front.sum()))
         self.P, self.nv, self.owner, self.pn = P[front], nv[front], owner[front], pn[front]
         self.hmin, self.hmax = hp[front].min(axis=1), hp[front].max(axis=1)
         self.p0 = self.P[:, 0]
@@ -188,7 +221,7 @@ class _Backprojection:
             # (max(gr, er) + pr) / length of pc's projection, which bounds r(s)
             gc = 0.5 * (X[idx].min(axis=0) + X[idx].max(axis=0))
             gr = float(np.linalg.norm(X[idx] - gc, axis=1).max())
-            pk = np.nonzero(_near_hull(pc, pr, self.plo, self.phi, gc, gr, ec, er, lo, hi, float(self.eps)))[0]
+            pk = self._near(gc, gr, ec, er, lo, hi)
             if len(pk):
                 if HIDE_BY_ONE_PIECE[0]:
                     hide = self._hidden(X[idx], pk)
@@ -207,6 +240,20 @@ class _Backprojection:
         u2 = np.concatenate([np.concatenate([p[2], p[2][:, -1:].repeat(W - p[2].shape[1], 1)], axis=1)
                              if p[2].shape[1] < W else p[2] for p in parts])
         return ii, kk, u2, hidden
+
+    def _near(self, gc, gr, ec, er, lo, hi):
+        """The pieces (indices among those in front) that may meet the hull of a group's ball
+        (``gc``, ``gr``) and the emitter's (``ec``, ``er``) and whose boxes meet ``lo .. hi``,
+        sorted: a query of the scene's :class:`PieceTree` (:func:`_near_hull_tree`) where
+        :data:`PIECE_TREE` holds, else a scan of every piece (:func:`_near_hull`)."""
+        if not PIECE_TREE[0]:
+            return np.nonzero(_near_hull(self.pc, self.pr, self.plo, self.phi, gc, gr, ec, er, lo, hi,
+                                         float(self.eps)))[0]
+        t = self.tree
+        out = np.empty(len(self.P), dtype=np.int64)
+        n = _near_hull_tree(t.lo, t.hi, t.centre, t.radius, t.left, t.right, t.start, t.end, t.members, self.local,
+                            t.pc, t.pr, t.plo, t.phi, gc, gr, ec, er, lo, hi, float(self.eps), out)
+        return np.sort(out[:n])
 
     def _hidden(self, X, pk):
         """Which of points ``X`` (one group) one piece of ``pk`` hides the emitter from, ``(n,) bool``:
@@ -600,23 +647,92 @@ def _separates(a, b, sg):  # pragma: no cover - compiled
 
 
 @njit(nogil=True, cache=True)
+def _ball_near_hull(c0, c1, c2, r, gc, gr, ec, er, eps):  # pragma: no cover - compiled
+    """Whether a ball (centre ``c``, radius ``r``) may meet the hull of a group's ball (``gc``,
+    ``gr``) and the emitter's (``ec``, ``er``) (see :meth:`_Backprojection.projections`)."""
+    a0, a1, a2 = ec[0] - gc[0], ec[1] - gc[1], ec[2] - gc[2]
+    L2 = max(a0 * a0 + a1 * a1 + a2 * a2, 1e-300)
+    L = math.sqrt(L2)
+    d0, d1, d2 = c0 - gc[0], c1 - gc[1], c2 - gc[2]
+    t = (d0 * a0 + d1 * a1 + d2 * a2) / L2
+    reach = (max(gr, er) + r + 2 * eps) / L
+    s_far = min(max(t + reach if er >= gr else t - reach, 0.0), 1.0)
+    t = min(max(t, 0.0), 1.0)
+    e0, e1, e2 = d0 - t * a0, d1 - t * a1, d2 - t * a2
+    return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) <= gr + s_far * (er - gr) + r + 2 * eps
+
+
+@njit(nogil=True, cache=True)
 def _near_hull(pc, pr, plo, phi, gc, gr, ec, er, lo, hi, eps):  # pragma: no cover - compiled
     """Pieces (balls at ``pc`` of radii ``pr``, boxes ``plo .. phi``) that may meet the hull of a
     group's ball (``gc``, ``gr``) and the emitter's (``ec``, ``er``) and whose boxes meet
     ``lo .. hi``, ``(M,) bool`` (see :meth:`_Backprojection.projections`)."""
-    a0, a1, a2 = ec[0] - gc[0], ec[1] - gc[1], ec[2] - gc[2]
-    L2 = max(a0 * a0 + a1 * a1 + a2 * a2, 1e-300)
-    L = math.sqrt(L2)
     out = np.zeros(len(pc), dtype=np.bool_)
     for k in range(len(pc)):
         if not (plo[k, 0] <= hi[0] and plo[k, 1] <= hi[1] and plo[k, 2] <= hi[2]
                 and phi[k, 0] >= lo[0] and phi[k, 1] >= lo[1] and phi[k, 2] >= lo[2]):
             continue
-        d0, d1, d2 = pc[k, 0] - gc[0], pc[k, 1] - gc[1], pc[k, 2] - gc[2]
-        t = (d0 * a0 + d1 * a1 + d2 * a2) / L2
-        reach = (max(gr, er) + pr[k] + 2 * eps) / L
-        s_far = min(max(t + reach if er >= gr else t - reach, 0.0), 1.0)
-        t = min(max(t, 0.0), 1.0)
-        e0, e1, e2 = d0 - t * a0, d1 - t * a1, d2 - t * a2
-        out[k] = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) <= gr + s_far * (er - gr) + pr[k] + 2 * eps
+        out[k] = _ball_near_hull(pc[k, 0], pc[k, 1], pc[k, 2], pr[k], gc, gr, ec, er, eps)
     return out
+
+
+@njit(nogil=True, cache=True)
+def _near_hull_tree(nlo, nhi, nc, nr, left, right, start, end, members, local, pc, pr, plo, phi, gc, gr, ec, er, lo,
+                    hi, eps, out):  # pragma: no cover - compiled
+    """:func:`_near_hull` by a descent of a :class:`PieceTree`: a node whose box misses ``lo .. hi``
+    or whose ball (holding its members' balls) cannot meet the hull is skipped whole; a leaf's
+    pieces in front of the emitter (``local`` >= 0) get :func:`_near_hull`'s own test. Writes their
+    indices among those in front into ``out`` (unsorted) and returns their number."""
+    stack = np.empty(128, dtype=np.int64)
+    stack[0] = 0
+    top = 1
+    n = 0
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        if not (nlo[k, 0] <= hi[0] and nlo[k, 1] <= hi[1] and nlo[k, 2] <= hi[2]
+                and nhi[k, 0] >= lo[0] and nhi[k, 1] >= lo[1] and nhi[k, 2] >= lo[2]):
+            continue
+        if not _ball_near_hull(nc[k, 0], nc[k, 1], nc[k, 2], nr[k], gc, gr, ec, er, eps):
+            continue
+        if left[k] >= 0:
+            if top + 2 > len(stack):
+                stack = np.concatenate((stack, np.empty(len(stack), dtype=np.int64)))
+            stack[top] = left[k]
+            stack[top + 1] = right[k]
+            top += 2
+            continue
+        for q in range(start[k], end[k]):
+            m = members[q]
+            if local[m] < 0:
+                continue
+            if not (plo[m, 0] <= hi[0] and plo[m, 1] <= hi[1] and plo[m, 2] <= hi[2]
+                    and phi[m, 0] >= lo[0] and phi[m, 1] >= lo[1] and phi[m, 2] >= lo[2]):
+                continue
+            if _ball_near_hull(pc[m, 0], pc[m, 1], pc[m, 2], pr[m], gc, gr, ec, er, eps):
+                out[n] = local[m]
+                n += 1
+    return n
+
+
+@njit(nogil=True, cache=True)
+def _node_bounds(members, start, end, plo, phi, pc, pr, lo, hi, centre, radius):  # pragma: no cover - compiled
+    """Each node's box (of its members' boxes) and a ball about the box's centre holding every
+    member's ball."""
+    for k in range(len(start)):
+        for c in range(3):
+            lo[k, c] = np.inf
+            hi[k, c] = -np.inf
+        for q in range(start[k], end[k]):
+            m = members[q]
+            for c in range(3):
+                lo[k, c] = min(lo[k, c], plo[m, c])
+                hi[k, c] = max(hi[k, c], phi[m, c])
+        for c in range(3):
+            centre[k, c] = 0.5 * (lo[k, c] + hi[k, c])
+        r = 0.0
+        for q in range(start[k], end[k]):
+            m = members[q]
+            d0, d1, d2 = pc[m, 0] - centre[k, 0], pc[m, 1] - centre[k, 1], pc[m, 2] - centre[k, 2]
+            r = max(r, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) + pr[m])
+        radius[k] = r

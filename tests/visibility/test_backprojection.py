@@ -173,3 +173,38 @@ def test_groups_hidden_by_one_wall_change_no_value(monkeypatch, seed):
         hidden = b.projections(x, r)[3]
         front = ((x - b.oe) @ b.ne) > b.eps
         assert np.isin(np.nonzero(front)[0], hidden).mean() >= 0.3, scene.surfaces[e].name
+
+
+@pytest.mark.parametrize("generator", ["office-floor", "rooms"])
+def test_the_piece_tree_finds_the_pieces_the_scan_finds(monkeypatch, generator):
+    """The pieces near a group's shaft, found by a descent of the tree over the scene's convex
+    pieces (a node's ball holds its members' balls, so the test that skips it would skip each of
+    them), are exactly those of a scan of every piece, for groups of every size and every lamp of
+    a drawn office floor and a drawn room of boxes; and the direct light is the same bit for bit."""
+    from radiosity.scene.format import parse_scene
+    from radiosity.scenes.office_floor import office_floor
+    from radiosity.scenes.rooms import boxes_room
+    from radiosity.visibility import backprojection as bp
+
+    data = office_floor(1500, seed=1) if generator == "office-floor" else boxes_room(120, seed=4)
+    scene = parse_scene(data, f"{generator}.toml")
+    rng = np.random.default_rng(3)
+    x, n, r = _surface_points(scene, 2000, rng)
+    found = 0
+    for e in scene.emitters[:6]:
+        b = bp._Backprojection(scene, e)
+        ec = 0.5 * (b.verts.min(axis=0) + b.verts.max(axis=0))
+        er = float(np.linalg.norm(b.verts - ec, axis=1).max())
+        for size in (1, 8, 128, 2000):
+            idx = rng.choice(len(x), size, replace=False)
+            lo, hi = np.minimum(x[idx].min(axis=0), b.verts.min(axis=0)), np.maximum(x[idx].max(axis=0),
+                                                                                     b.verts.max(axis=0))
+            gc = 0.5 * (x[idx].min(axis=0) + x[idx].max(axis=0))
+            gr = float(np.linalg.norm(x[idx] - gc, axis=1).max())
+            want = np.nonzero(bp._near_hull(b.pc, b.pr, b.plo, b.phi, gc, gr, ec, er, lo, hi, float(b.eps)))[0]
+            assert np.array_equal(b._near(gc, gr, ec, er, lo, hi), want)
+            found += len(want)
+    assert found > 0
+    fast = direct_irradiance(scene, x, n, r)
+    monkeypatch.setattr(bp, "PIECE_TREE", [False])
+    assert np.array_equal(direct_irradiance(scene, x, n, r), fast)
