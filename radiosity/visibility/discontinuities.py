@@ -57,6 +57,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from radiosity.geometry import polygons as geo
 from radiosity.geometry.contacts import interior_contact_segments
@@ -512,50 +513,107 @@ def _crossing_intervals(wd, feat, eps):
     VE: the faces holding the occluder edge lie on both sides of the wedge's plane (a silhouette
     edge has them on one side): the whole wedge is hidden. EV: the faces at the occluder vertex
     meet the wedge's plane in rays from it; a line of sight with such rays on both sides crosses
-    the surface there.
+    the surface there. A compiled loop over the wedges (:func:`_crossings`), the features' faces
+    as flat arrays.
     """
-    A, x0, x1 = wd["apex"], wd["x0"], wd["x1"]
+    A, x0, x1 = (np.ascontiguousarray(wd[k], dtype=np.float64) for k in ("apex", "x0", "x1"))
+    W = len(A)
+    if W == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0)
     N = np.cross(x0 - A, x1 - A)
     N = N / np.maximum(np.linalg.norm(N, axis=1), 1e-300)[:, None]
-    ow, o0, o1 = [], [], []
+    ve = np.asarray(wd["kind"] == "VE")
+    feature = np.asarray(wd["feature"], dtype=np.int64)
+    inw_ptr = np.concatenate([[0], np.cumsum([len(v) for v in feat.edge_inward])]).astype(np.int64)
+    inw = np.concatenate(feat.edge_inward + [np.zeros((0, 3))]).astype(np.float64)
+    vf_ptr = np.concatenate([[0], np.cumsum([len(v) for v in feat.vert_faces])]).astype(np.int64)
+    vf = np.concatenate(feat.vert_faces + [np.zeros((0, 3, 3))]).astype(np.float64)
+    nf = np.where(ve, 0, vf_ptr[np.minimum(feature + 1, len(vf_ptr) - 1)] - vf_ptr[np.minimum(feature,
+                                                                                          len(vf_ptr) - 1)])
+    cap = int(np.where(ve, 1, 2 * nf + 1).sum())
+    ow, o0, o1 = np.empty(cap, dtype=np.int64), np.empty(cap), np.empty(cap)
+    n = _crossings(A, x0, x1, np.ascontiguousarray(N), ve, feature, inw_ptr, inw, vf_ptr, vf, ow, o0, o1)
+    return ow[:n], o0[:n], o1[:n]
+
+
+@njit(cache=True)
+def _crossings(A, x0, x1, N, ve, feature, inw_ptr, inw, vf_ptr, vf, ow, o0, o1):  # pragma: no cover - compiled
+    """The loop of :func:`_crossing_intervals`: writes ``(wedge, ta, tb)`` rows, returns their number."""
+    two_pi = 2 * math.pi
+    n = 0
+    rays = np.empty((2 * max(1, vf.shape[0]), 3))
+    tr = np.empty(2 * max(1, vf.shape[0]) + 2)
     for w in range(len(A)):
-        k = wd["feature"][w]
-        if wd["kind"][w] == "VE":
-            inw = feat.edge_inward[k]
-            if len(inw) < 2:
+        k = feature[w]
+        if ve[w]:
+            a, b = inw_ptr[k], inw_ptr[k + 1]
+            if b - a < 2:
                 continue
-            side = inw @ N[w]
-            if (side > 1e-9).any() and (side < -1e-9).any():
-                ow.append(w), o0.append(0.0), o1.append(1.0)
+            pos = neg = False
+            for q in range(a, b):
+                side = inw[q, 0] * N[w, 0] + inw[q, 1] * N[w, 1] + inw[q, 2] * N[w, 2]
+                pos = pos or side > 1e-9
+                neg = neg or side < -1e-9
+            if pos and neg:
+                ow[n], o0[n], o1[n] = w, 0.0, 1.0
+                n += 1
             continue
-        faces = feat.vert_faces[k]
-        if len(faces) < 2:
+        a, b = vf_ptr[k], vf_ptr[k + 1]
+        if b - a < 2:
             continue
-        rays = []
-        for nf, dn, dp in faces:
-            ell = np.cross(N[w], nf)
-            ln = np.linalg.norm(ell)
+        nr = 0
+        for q in range(a, b):
+            f0, f1, f2 = vf[q, 0, 0], vf[q, 0, 1], vf[q, 0, 2]
+            e0 = N[w, 1] * f2 - N[w, 2] * f1
+            e1 = N[w, 2] * f0 - N[w, 0] * f2
+            e2 = N[w, 0] * f1 - N[w, 1] * f0
+            ln = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
             if ln < 1e-9:
                 continue  # the face lies in the wedge's plane
-            ell = ell / ln
-            span = math.atan2(float(nf @ np.cross(dn, dp)), float(dn @ dp)) % (2 * math.pi)
-            for r in (ell, -ell):
-                ang = math.atan2(float(nf @ np.cross(dn, r)), float(dn @ r)) % (2 * math.pi)
+            e0, e1, e2 = e0 / ln, e1 / ln, e2 / ln
+            dn0, dn1, dn2 = vf[q, 1, 0], vf[q, 1, 1], vf[q, 1, 2]
+            dp0, dp1, dp2 = vf[q, 2, 0], vf[q, 2, 1], vf[q, 2, 2]
+            c0, c1, c2 = dn1 * dp2 - dn2 * dp1, dn2 * dp0 - dn0 * dp2, dn0 * dp1 - dn1 * dp0
+            span = math.atan2(f0 * c0 + f1 * c1 + f2 * c2, dn0 * dp0 + dn1 * dp1 + dn2 * dp2) % two_pi
+            for sg in (1.0, -1.0):
+                r0, r1, r2 = sg * e0, sg * e1, sg * e2
+                c0, c1, c2 = dn1 * r2 - dn2 * r1, dn2 * r0 - dn0 * r2, dn0 * r1 - dn1 * r0
+                ang = math.atan2(f0 * c0 + f1 * c1 + f2 * c2, dn0 * r0 + dn1 * r1 + dn2 * r2) % two_pi
                 if 1e-9 < ang < span - 1e-9:
-                    rays.append(r)
-        if len(rays) < 2:
+                    rays[nr, 0], rays[nr, 1], rays[nr, 2] = r0, r1, r2
+                    nr += 1
+        if nr < 2:
             continue
-        rays = np.array(rays)
-        tr = _wedge_t(wd, np.full(len(rays), w), rays)
-        cuts = np.unique(np.clip(np.concatenate([[0.0, 1.0], tr[np.isfinite(tr)]]), 0, 1))
-        for ta, tb in zip(cuts[:-1], cuts[1:]):
+        # the receiver segment's parameters of the lines through the apex along the rays
+        D0, D1, D2 = x1[w, 0] - x0[w, 0], x1[w, 1] - x0[w, 1], x1[w, 2] - x0[w, 2]
+        g0, g1, g2 = x0[w, 0] - A[w, 0], x0[w, 1] - A[w, 1], x0[w, 2] - A[w, 2]
+        nt = 2
+        tr[0], tr[1] = 0.0, 1.0
+        for q in range(nr):
+            r0, r1, r2 = rays[q, 0], rays[q, 1], rays[q, 2]
+            c0, c1, c2 = g1 * r2 - g2 * r1, g2 * r0 - g0 * r2, g0 * r1 - g1 * r0
+            d0, d1, d2 = D1 * r2 - D2 * r1, D2 * r0 - D0 * r2, D0 * r1 - D1 * r0
+            t = -(c0 * d0 + c1 * d1 + c2 * d2) / max(d0 * d0 + d1 * d1 + d2 * d2, 1e-300)
+            if math.isfinite(t):
+                tr[nt] = min(max(t, 0.0), 1.0)
+                nt += 1
+        cuts = np.unique(tr[:nt])
+        for c in range(len(cuts) - 1):
+            ta, tb = cuts[c], cuts[c + 1]
             if tb - ta <= 1e-12:
                 continue
-            m = x0[w] + 0.5 * (ta + tb) * (x1[w] - x0[w]) - A[w]
-            side = np.cross(m, rays) @ N[w]
-            if (side > 1e-12).any() and (side < -1e-12).any():
-                ow.append(w), o0.append(ta), o1.append(tb)
-    return np.array(ow, dtype=np.int64), np.array(o0, dtype=float), np.array(o1, dtype=float)
+            h = 0.5 * (ta + tb)
+            m0, m1, m2 = x0[w, 0] + h * D0 - A[w, 0], x0[w, 1] + h * D1 - A[w, 1], x0[w, 2] + h * D2 - A[w, 2]
+            pos = neg = False
+            for q in range(nr):
+                r0, r1, r2 = rays[q, 0], rays[q, 1], rays[q, 2]
+                side = (m1 * r2 - m2 * r1) * N[w, 0] + (m2 * r0 - m0 * r2) * N[w, 1] + (m0 * r1 - m1 * r0) * N[w, 2]
+                pos = pos or side > 1e-12
+                neg = neg or side < -1e-12
+            if pos and neg:
+                ow[n], o0[n], o1[n] = w, ta, tb
+                n += 1
+    return n
 
 
 def _free_intervals(W, wedge, t0, t1):
