@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 #: surfaces per leaf of the hierarchy
 LEAF_SIZE = 4
@@ -43,31 +44,58 @@ class SurfaceBVH:
         members, start, end, left, right = median_split(0.5 * (lo + hi), LEAF_SIZE)
         blo = np.array([lo[members[a:b]].min(axis=0) for a, b in zip(start, end)])
         bhi = np.array([hi[members[a:b]].max(axis=0) for a, b in zip(start, end)])
-        return cls(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float), blo, bhi, left, right, start,
-                   end, members)
+        return cls(np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64),
+                   np.ascontiguousarray(blo, dtype=np.float64), np.ascontiguousarray(bhi, dtype=np.float64), left,
+                   right, start, end, members)
 
     def query(self, planes, eps=0.0):
         """Surfaces whose boxes are not wholly outside any of ``planes`` (``(F, 4)``: ``n . x <= d``
-        inside, by more than ``eps``), sorted, ``(k,) int``."""
-        n, d = planes[:, :3], planes[:, 3] + eps
-        an = np.abs(n)
+        inside, by more than ``eps``), sorted, ``(k,) int``: a compiled descent (:func:`_query`) that
+        skips a node whose box is wholly outside one plane, and everything under it."""
+        planes = np.ascontiguousarray(planes, dtype=np.float64)
+        out = np.empty(len(self.box_lo), dtype=np.int64)
+        k = _query(self.lo, self.hi, self.left, self.right, self.start, self.end, self.members, self.box_lo,
+                   self.box_hi, planes, float(eps), out)
+        return np.sort(out[:k])
 
-        def outside(lo, hi):  # (m, 3) boxes wholly beyond one of the planes, (m,) bool
-            c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
-            return np.any(c @ n.T - h @ an.T > d, axis=1)
 
-        out = []
-        stack = [0]
-        while stack:
-            k = stack.pop()
-            if outside(self.lo[k:k + 1], self.hi[k:k + 1])[0]:
-                continue  # the node's box, and everything under it
-            if self.left[k] < 0:
-                m = self.members[self.start[k]:self.end[k]]
-                out.append(m[~outside(self.box_lo[m], self.box_hi[m])])
-            else:
-                stack += [int(self.left[k]), int(self.right[k])]
-        return np.sort(np.concatenate(out)) if out else np.zeros(0, dtype=np.int64)
+@njit(nogil=True, cache=True)
+def _outside(lo, hi, planes, eps):  # pragma: no cover - compiled
+    """Whether the box ``lo .. hi`` lies wholly beyond one of ``planes`` by more than ``eps``."""
+    for f in range(len(planes)):
+        cn = hn = 0.0
+        for c in range(3):
+            cn += 0.5 * (lo[c] + hi[c]) * planes[f, c]
+            hn += 0.5 * (hi[c] - lo[c]) * abs(planes[f, c])
+        if cn - hn > planes[f, 3] + eps:
+            return True
+    return False
+
+
+@njit(nogil=True, cache=True)
+def _query(lo, hi, left, right, start, end, members, box_lo, box_hi, planes, eps, out):  # pragma: no cover - compiled
+    """The descent of :meth:`SurfaceBVH.query`: writes the surfaces found into ``out``, returns their number."""
+    stack = np.empty(128, dtype=np.int64)
+    stack[0] = 0
+    top, n = 1, 0
+    while top > 0:
+        top -= 1
+        k = stack[top]
+        if _outside(lo[k], hi[k], planes, eps):
+            continue
+        if left[k] < 0:
+            for q in range(start[k], end[k]):
+                m = members[q]
+                if not _outside(box_lo[m], box_hi[m], planes, eps):
+                    out[n] = m
+                    n += 1
+        else:
+            if top + 2 > len(stack):
+                stack = np.concatenate((stack, np.empty(len(stack), dtype=np.int64)))
+            stack[top] = left[k]
+            stack[top + 1] = right[k]
+            top += 2
+    return n
 
 
 def median_split(centres, leaf_size):
