@@ -21,10 +21,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit
 
-from radiosity.elements.formfactor import clip_to_plane, contour, pair_point_form_factors
+from radiosity.elements.formfactor import clip_to_plane, contour
 
 #: in the links' part at points without the leaf gather's pairs, a link's part on a node whose radius
 #: is at most this fraction of its distance from the link's source (less both radii) is evaluated at
@@ -164,7 +163,7 @@ class LinkSplit:
     counts : (N,) int
         The nodes' vertex counts.
     pool : concurrent.futures.Executor
-        Runs the form factors' blocks.
+        Runs the fitted parts' loops, on ``threads`` of its threads.
 
     Attributes
     ----------
@@ -175,7 +174,7 @@ class LinkSplit:
     fit_nodes, fit_pairs, leaf_pair_count : int
     """
 
-    def __init__(self, h, R, radii, weight, tau, counts, pool):
+    def __init__(self, h, R, radii, weight, tau, counts, pool, threads=1):
         self.h, self.radii, self.weight, self.tau, self.counts = h, radii, weight, float(tau), counts
         self.fit_pairs = 0
         self._cap = 1 << 16  # the gather's list length (LinkSplit.gather)
@@ -185,6 +184,7 @@ class LinkSplit:
         nch = np.asarray(h.n_children[:N], dtype=np.int64)
         #: the nodes' arrays of the compiled gather
         self._tree = (cen, radii, nch, np.asarray(h.first_child[:N], dtype=np.int64))
+        self.weight = np.ascontiguousarray(weight, dtype=np.float64)
         self._polys = np.ascontiguousarray(h.verts[:N], dtype=np.float64)
         S = np.zeros((N, 2 * h.verts.shape[1] + 1, 3))
         fitted = np.zeros(N, dtype=bool)
@@ -206,7 +206,8 @@ class LinkSplit:
                         inner = np.flatnonzero(nch > 0)
                         pts_all, wt_all = np.zeros((N, S.shape[1], 3)), np.zeros((N, S.shape[1]))
                         pts_all[inner], wt_all[inner] = fit_samples(h, inner)
-                    self._fit_pairs(pts_all, r[fk], c[fk], v[fk], S, pool)
+                        pts_all, wt_all = np.ascontiguousarray(pts_all), np.ascontiguousarray(wt_all)
+                    self._fit_pairs(pts_all, wt_all, r[fk], c[fk], v[fk], S, pool, threads)
                     fitted[r[fk]] = True
                 d = kind == 2
                 rep, kids = h.children(r[d])
@@ -225,25 +226,24 @@ class LinkSplit:
         self.leaf_pairs = (np.searchsorted(lr[order], np.arange(N + 1)), ls[order], lv[order])
         self.fit_nodes, self.leaf_pair_count = int(len(ids)), int(len(lr))
 
-    def _fit_pairs(self, pts, r, c, v, S, pool):
+    def _fit_pairs(self, pts, wts, r, c, v, S, pool, threads):
         """Add the parts of pairs ``(node r, source c, visibility v)`` at their nodes' samples
-        ``pts`` (``(N, q, 3)``) to ``S`` (``(N, q, 3)``)."""
+        ``pts`` (``(N, q, 3)``, weights ``wts`` ``(N, q)``: a sample of weight 0 is not evaluated)
+        to ``S`` (``(N, q, 3)``): a compiled loop (:func:`_fit_gather`) on ``threads`` of ``pool``,
+        the pairs sorted by node and cut between nodes, so that each thread adds to its own rows."""
         h = self.h
         w = np.clip(v, 0.0, 1.0)
-        for a0 in range(0, len(r), FIT_BLOCK):
-            rr, cc, ww = r[a0:a0 + FIT_BLOCK], c[a0:a0 + FIT_BLOCK], w[a0:a0 + FIT_BLOCK]
-            f = np.empty((len(rr), pts.shape[1]))
+        order = np.argsort(r, kind="stable")
+        r, c, w = r[order], c[order], w[order]
+        cuts = np.searchsorted(r, r[np.linspace(0, len(r), threads + 1).astype(np.int64)[1:-1]])
+        bounds = np.unique(np.concatenate([[0], cuts, [len(r)]]))
+        normals = np.ascontiguousarray(h.normal, dtype=np.float64)
 
-            def block(a, rr=rr, cc=cc, f=f):
-                b = slice(a, a + BLOCK)
-                f[b] = pair_point_form_factors(pts, h.normal, rr[b], h.verts, cc[b], self.counts)
+        def run(a, b):
+            _fit_gather(pts, wts, normals, r[a:b], c[a:b], w[a:b], self._polys, self.counts, self.weight, S)
 
-            list(pool.map(block, range(0, len(rr), BLOCK)))
-            u, inv = np.unique(rr, return_inverse=True)
-            M = sp.csr_matrix((np.ones(len(rr)), (inv.reshape(-1), np.arange(len(rr)))), shape=(len(u), len(rr)))
-            for ch in range(3):
-                S[u, :, ch] += M @ (f * (ww * self.weight[cc, ch])[:, None])
-            self.fit_pairs += len(rr)
+        list(pool.map(run, bounds[:-1], bounds[1:]))
+        self.fit_pairs += len(r)
 
     def fitted(self, points, leaves):
         """The fits of each point's leaf's ancestors at the points, ``(n, 3)``."""
@@ -276,3 +276,25 @@ class LinkSplit:
             if n <= cap:
                 return out, rp[:n], rs[:n], rf[:n], rv[:n]
             self._cap = max(self._cap, n)
+
+
+@njit(nogil=True, cache=True)
+def _fit_gather(pts, wts, normals, r, c, w, polys, nv, weight, S):  # pragma: no cover - compiled
+    """The loop of :meth:`LinkSplit._fit_pairs`: pair ``p``'s source ``polys[c[p]]`` clipped to the
+    tangent plane of node ``r[p]`` at its first sample, then Lambert's contour sum at each sample
+    ``a`` of weight above 0, ``S[r, a] += F w weight[c]``."""
+    buf = np.empty((polys.shape[1] + 1, 3))
+    q = pts.shape[1]
+    for p in range(len(r)):
+        i, j = r[p], c[p]
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        cnt = clip_to_plane(polys[j], nv[j], pts[i, 0, 0], pts[i, 0, 1], pts[i, 0, 2], nx, ny, nz, buf)
+        if cnt < 3:
+            continue
+        for a in range(q):
+            if wts[i, a] <= 0.0:
+                continue
+            f = contour(buf, cnt, pts[i, a, 0], pts[i, a, 1], pts[i, a, 2], nx, ny, nz) * w[p]
+            if f > 0.0:
+                for ch in range(3):
+                    S[i, a, ch] += f * weight[j, ch]

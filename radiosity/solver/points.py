@@ -294,7 +294,7 @@ class PointValues:
                 if self._radii is None:
                     self._radii = node_radii(h)
                 self.split = LinkSplit(h, self.R, self._radii, np.ascontiguousarray(self.exposure[:, None] * self.Bsrc),
-                                       self.tau, self.counts, pool)
+                                       self.tau, self.counts, pool, workers)
             out = self.split.fitted(points, leaves)
             self._leaf_gather(points, leaves, out, pool, workers)
         return out
