@@ -84,24 +84,60 @@ def remeasured(total, rows, a, v, tail):
 
 @njit(nogil=True, cache=True)
 def _remeasured(total, rows, a, v, tail, out):  # pragma: no cover - compiled
-    """The loop of :func:`remeasured`, one point's run of parts at a time."""
+    """The loop of :func:`remeasured`, one point's run of parts at a time: the parts binned by the
+    exponent of ``a`` (a bin's values within a factor of 2), whole bins left from the smallest while
+    they fit the budget, and only the bin that does not fit sorted (O(k) but for that bin)."""
     k = len(rows)
+    nb = 64
+    bsum = np.zeros(nb)
     s = 0
     while s < k:
         e = s
         av = 0.0
+        amax = 0.0
         while e < k and rows[e] == rows[s]:
             av += a[e] * v[e]
+            amax = max(amax, a[e])
             e += 1
         budget = tail * (total[rows[s]] + av)
-        order = np.argsort(a[s:e])  # increasing: the smallest parts are left first
+        # bin b holds a in (amax 2^-(b + 1), amax 2^-b]; the last bin everything smaller
+        bsum[:] = 0.0
+        for i in range(s, e):
+            b = _bin(a[i], amax, nb)
+            bsum[b] += a[i]
         left = 0.0
-        for q in range(e - s):
-            i = s + order[q]
-            left += a[i]
-            out[i] = left > budget
+        cut = -1  # bins above cut are left whole
+        for b in range(nb - 1, -1, -1):
+            if left + bsum[b] > budget:
+                cut = b
+                break
+            left += bsum[b]
+        for i in range(s, e):
+            out[i] = _bin(a[i], amax, nb) <= cut
+        if cut >= 0:
+            # the bin that does not fit: its smallest parts while they fit
+            idx = np.empty(e - s, dtype=np.int64)
+            m = 0
+            for i in range(s, e):
+                if _bin(a[i], amax, nb) == cut:
+                    idx[m] = i
+                    m += 1
+            idx = idx[:m]
+            order = np.argsort(a[idx])
+            for q in range(m):
+                i = idx[order[q]]
+                left += a[i]
+                out[i] = left > budget
         s = e
     return out
+
+
+@njit(nogil=True, cache=True)
+def _bin(x, amax, nb):  # pragma: no cover - compiled
+    """The bin of :func:`_remeasured` of a value ``x`` in ``[0, amax]``."""
+    if amax <= 0.0 or x <= 0.0:
+        return nb - 1
+    return min(int(-math.log2(x / amax)), nb - 1) if x < amax else 0
 
 
 class PointValues:
