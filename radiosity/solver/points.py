@@ -22,7 +22,9 @@ them (a leaf gather too large to build), the links are split once (:class:`radio
 each link is pushed down its receiver's subtree to nodes far from its source, where its part is
 fitted by a quadratic over the node from a few sample points, or to the leaves; a point adds the
 fits of its leaf's ancestors to its leaf's pairs, gathered by a compiled loop that pushes each
-source down from the point itself.
+source down from the point itself; of the parts of partly visible links pushed down from the
+point, only those that carry more than :data:`REMEASURE_TAIL` of the point's links' part have
+their visibility measured again (:func:`remeasured`).
 """
 
 from __future__ import annotations
@@ -130,6 +132,14 @@ def _remeasured(total, rows, a, v, tail, out):  # pragma: no cover - compiled
                 out[i] = left > budget
         s = e
     return out
+
+
+@njit(nogil=True, cache=True)
+def _add_parts(out, rows, src, f, weight):  # pragma: no cover - compiled
+    """``out[rows[k]] += f[k] weight[src[k]]`` over the parts ``k`` (``out``: ``(m, 3)``)."""
+    for k in range(len(rows)):
+        for c in range(3):
+            out[rows[k], c] += f[k] * weight[src[k], c]
 
 
 @njit(nogil=True, cache=True)
@@ -346,21 +356,19 @@ class PointValues:
                                                                           BATCH)]
 
             def gather(sl):
-                return self.split.gather(points[sl], nrm[sl], leaves[sl], defer)
-
-            for sl, (o, rp, rs, rf, rv) in zip(chunks, pool.map(gather, chunks)):
-                out[sl] += o
-                if not len(rp):
-                    continue
-                m = sl.stop - sl.start
-                again = remeasured(out[sl], rp, rf * self.split.weight[rs].mean(axis=1), rv, REMEASURE_TAIL)
-                if not again.all():
-                    # the parts left: the pair's visibility
+                # on the pool's threads: the gather, then the listed parts that stay at their
+                # link's visibility added; the rest returned, to be measured again
+                o, rp, rs, rf, rv = self.split.gather(points[sl], nrm[sl], leaves[sl], defer)
+                o += out[sl]
+                if len(rp):
+                    again = remeasured(o, rp, rf * self.split.weight[rs].mean(axis=1), rv, REMEASURE_TAIL)
                     t = ~again
-                    fw = rf[t] * rv[t]
-                    for c in range(3):
-                        out[sl, c] += np.bincount(rp[t], weights=fw * self.split.weight[rs[t], c], minlength=m)
-                rp, rs, rf = rp[again], rs[again], rf[again]
+                    _add_parts(o, rp[t], rs[t], rf[t] * rv[t], self.split.weight)
+                    rp, rs, rf = rp[again], rs[again], rf[again]
+                out[sl] = o
+                return rp, rs, rf
+
+            for sl, (rp, rs, rf) in zip(chunks, pool.map(gather, chunks)):
                 if not len(rp):
                     continue
                 # a partly visible link's visibility, pushed down to a part of its source, is
@@ -372,9 +380,7 @@ class PointValues:
                 seen = sampled_visibility(self.vis, h, (x[:, None, :], np.arange(len(rp))), n, rs, self.rays, rng)
                 # measured to the whole part: its covered share is blocked; between exposed parts:
                 v = np.where(e > 0, np.minimum(seen / np.maximum(e, 1e-300), 1.0), 0.0)
-                fw = rf * v * e
-                for c in range(3):
-                    out[sl, c] += np.bincount(rp, weights=fw * self.Bsrc[rs, c], minlength=m)
+                _add_parts(out[sl], rp, rs, rf * v, self.split.weight)
 
     def values(self, points, leaves, *, toward=None):
         """Radiosity ``B(x)`` at points of given leaves, ``(n, 3)``.
