@@ -477,3 +477,41 @@ def test_without_the_pairs_the_display_measures_again_only_the_parts_that_matter
     assert rays_cut < 0.6 * rays_all
     rel = np.abs(cut - all_) / np.maximum(all_, 1e-12)
     assert rel.max() < 0.02 and abs(cut.mean() / all_.mean() - 1) < 1e-3
+
+
+@pytest.mark.parametrize("moments", [False, True])
+def test_the_compiled_pair_gather_sums_each_leafs_pairs(scene, moments):
+    """With the leaf gather's pairs and no visibility measured again, each point's links' part is
+    the sum over its leaf's pairs of the form factor from the point times the pair's weight times
+    the source's B' (plus, with ``moments``, the kernel's gradient at the source's centroid times
+    its first moment, where moment_applies), built here from the public pieces: equal to 1e-12 of
+    the largest value on the Cornell box (the compiled loop, _pair_gather)."""
+    sol = solve(scene("cornell-box"), build_mesh(scene("cornell-box"), "uniform"), SolveOptions(), progress=False)
+    h = sol.hierarchy
+    assert sol.gather_pairs is not None
+    pv = PointValues(sol.scene, h, sol.links, sol.B, exposure=sol.exposure, pairs=sol.gather_pairs, moments=moments)
+    leaves = h.leaves
+    x = 0.9 * h.verts[leaves, 0] + 0.1 * h.centroid[leaves]
+    got = pv.indirect(x, leaves)
+    pl, lr, sc, w = sol.gather_pairs
+    row = np.full(h.n, -1)
+    row[pl] = np.arange(len(pl))
+    pick = row[leaves][:, None] == lr[None, :]  # (points, pairs): the pairs of each point's leaf
+    pi, k = np.nonzero(pick)
+    normals = np.array([s.normal for s in sol.scene.surfaces])[h.surface[leaves]]
+    f = pair_point_form_factors(x[:, None, :], normals, pi, h.verts, sc[k])[:, 0] * w[k]
+    want = np.stack([np.bincount(pi, weights=f * pv.Bsrc[sc[k], c], minlength=len(x)) for c in range(3)], axis=1)
+    if moments:
+        m1 = np.asarray(moment_operator(h, leaves, h.area[leaves] * pv.exposure[leaves]) @ pv.Bsrc).reshape(h.n, 3, 3)
+        from radiosity.solver.gather import moment_applies
+
+        kids = np.flatnonzero((h.n_children[sc[k]] > 0) & moment_applies(h, x[pi], sc[k], radii=node_radii(h)))
+        v = w[k][kids] / np.maximum(pv.exposure[sc[k][kids]], 1e-300)
+        g = kernel_gradient(x, normals, h.centroid, h.normal, rows=pi[kids], cols=sc[k][kids]) * v[:, None]
+        corr = np.einsum("pa,pac->pc", g, m1[sc[k][kids]])
+        want += np.stack([np.bincount(pi[kids], weights=corr[:, c], minlength=len(x)) for c in range(3)], axis=1)
+        assert len(kids) > 0
+    if pv.cluster_leaf is not None:
+        want += pv.cluster_leaf[leaves]
+    want *= (pv.exposure[leaves] > 0)[:, None]
+    assert np.allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
