@@ -34,8 +34,24 @@ def regather_rays(rays_per_link):
 def node_radii(h, ids=None):
     """Per node (or per node of ``ids``), the largest distance from its centroid to its vertices,
     ``(N,)`` (or ``(len(ids),)``)."""
-    ids = np.arange(h.n) if ids is None else np.asarray(ids)
-    return np.linalg.norm(h.verts[ids] - h.centroid[ids][:, None, :], axis=2).max(axis=1)
+    ids = np.arange(h.n) if ids is None else np.asarray(ids, dtype=np.int64).reshape(-1)
+    out = np.empty(len(ids))
+    _node_radii(h.verts, h.centroid, ids, out)
+    return out
+
+
+@njit(nogil=True, cache=True)
+def _node_radii(verts, centroid, ids, out):  # pragma: no cover - compiled
+    """The loop of :func:`node_radii` (padded vertices repeat a vertex: no effect on the largest)."""
+    for p in range(len(ids)):
+        k = ids[p]
+        r = 0.0
+        for v in range(verts.shape[1]):
+            d0 = verts[k, v, 0] - centroid[k, 0]
+            d1 = verts[k, v, 1] - centroid[k, 1]
+            d2 = verts[k, v, 2] - centroid[k, 2]
+            r = max(r, math.sqrt(d0 * d0 + d1 * d1 + d2 * d2))
+        out[p] = r
 
 
 def expand_sources(h, x, rad, pr, sc, v, tau, tag=None):
