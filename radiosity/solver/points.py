@@ -144,10 +144,16 @@ def _add_parts(out, rows, src, f, weight):  # pragma: no cover - compiled
 
 @njit(nogil=True, cache=True)
 def _bin(x, amax, nb):  # pragma: no cover - compiled
-    """The bin of :func:`_remeasured` of a value ``x`` in ``[0, amax]``."""
-    if amax <= 0.0 or x <= 0.0:
+    """The bin of :func:`_remeasured` of a value ``x`` in ``[0, amax]``: ``floor(-log2(x / amax))``,
+    at most ``nb - 1`` (also for 0, for a ratio that underflows and for NaN: never an integer
+    conversion of an infinity)."""
+    if not (x > 0.0 and amax > 0.0):
         return nb - 1
-    return min(int(-math.log2(x / amax)), nb - 1) if x < amax else 0
+    r = x / amax
+    if r >= 1.0:
+        return 0
+    b = -math.log2(r)
+    return int(b) if b < nb - 1 else nb - 1
 
 
 class PointValues:

@@ -515,3 +515,14 @@ def test_the_compiled_pair_gather_sums_each_leafs_pairs(scene, moments):
         want += pv.cluster_leaf[leaves]
     want *= (pv.exposure[leaves] > 0)[:, None]
     assert np.allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+
+
+def test_remeasured_takes_parts_of_no_share_and_shares_that_underflow():
+    """Parts whose share is 0, a denormal, or so small beside the point's largest that their ratio
+    underflows to 0 (its logarithm is infinite: a conversion of it to a bin would be undefined):
+    the selection neither fails nor takes them."""
+    rows = np.array([0, 0, 0, 0, 1, 1])
+    a = np.array([1e300, 0.0, 1e-30, 5e-324, 1.0, 1e-320])
+    v = np.full(6, 0.5)
+    again = remeasured(np.zeros((2, 3)), rows, a, v, 0.01)
+    assert again.tolist() == [True, False, False, False, True, False]
