@@ -357,6 +357,7 @@ class PointValues:
         h = self.h
         nrm = np.ascontiguousarray(self.normals[h.surface[leaves]])
         defer = self.vis is not None
+        wmean = self.split.weight.mean(axis=1)  # each source's weight in luminance, for remeasured
         for s0 in range(0, len(points), BATCH * threads):
             chunks = [slice(a, min(a + BATCH, len(points))) for a in range(s0, min(s0 + BATCH * threads, len(points)),
                                                                           BATCH)]
@@ -367,9 +368,10 @@ class PointValues:
                 o, rp, rs, rf, rv = self.split.gather(points[sl], nrm[sl], leaves[sl], defer)
                 o += out[sl]
                 if len(rp):
-                    again = remeasured(o, rp, rf * self.split.weight[rs].mean(axis=1), rv, REMEASURE_TAIL)
+                    again = remeasured(o, rp, rf * wmean[rs], rv, REMEASURE_TAIL)
                     t = ~again
                     _add_parts(o, rp[t], rs[t], rf[t] * rv[t], self.split.weight)
+                    del t, rv
                     rp, rs, rf = rp[again], rs[again], rf[again]
                 out[sl] = o
                 return rp, rs, rf
