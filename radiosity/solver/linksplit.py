@@ -96,7 +96,8 @@ def _fit_kind(cen, radii, nch, r, c, ratio, tau):  # pragma: no cover - compiled
 
 
 @njit(nogil=True, cache=True)
-def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, rp, rs, rf, rv):  # pragma: no cover - compiled
+def _point_gather(x, nrm, lf, pairs, tree, polys, nv, w, tau, defer, out, rp, rs, rf,
+                  rv):  # pragma: no cover - compiled
     """Each point ``p`` (``x[p]``, normal ``nrm[p]``, leaf ``lf[p]``) gathers its leaf's pairs
     (``pairs``: CSR ``indptr, src, vis`` by node), each source pushed down while its radius exceeds
     ``tau`` times its distance from the point (as :func:`radiosity.solver.gather.expand_sources`

@@ -35,7 +35,6 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import scipy.sparse as sp
-
 from numba import njit
 
 from radiosity.elements.formfactor import clip_to_plane, contour, pair_point_form_factors, polygon_vertex_counts
@@ -53,7 +52,6 @@ from radiosity.solver.gather import (
 )
 from radiosity.solver.linksplit import LinkSplit
 from radiosity.visibility.backprojection import direct_irradiance
-
 
 #: where a point's gather lists the parts of partly visible links pushed down from it (without the
 #: leaf gather's pairs), the parts whose unoccluded share of the point's links' part is largest are
@@ -244,7 +242,7 @@ class PointValues:
             m = min(BATCH, len(points) - s0)
             bounds = np.linspace(s0, s0 + m, max(1, min(threads, m)) + 1).astype(np.int64)
 
-            def run(a, b):
+            def run(a, b, s0=s0):
                 r = rows[a:b]
                 cap = int((indptr[r + 1] - indptr[r]).sum())
                 lp, lk = np.empty(cap, np.int64), np.empty(cap, np.int64)
@@ -440,7 +438,8 @@ def solution_values(solution, *, exact_direct=True):
 
 @njit(nogil=True, cache=True)
 def _pair_gather(x, nrm, rows, indptr, src, w, polys, nv, exposure, bsrc, remeasure, use_m, m1, mradii, nch, centroid,
-                 normal, mratio, use_s, s_nfirst, s_radii, s_tau, s_centroid, out, lp, lk):  # pragma: no cover - compiled
+                 normal, mratio, use_s, s_nfirst, s_radii, s_tau, s_centroid, out, lp,
+                 lk):  # pragma: no cover - compiled
     """The loop of :meth:`PointValues._gathered`: point ``p`` (``x[p]``, normal ``nrm[p]``) gathers
     the pairs ``k`` of its row ``rows[p]`` (CSR ``indptr``, sources ``src``, weights ``w``: visibility
     times exposure), ``out[p] += F(x -> polys[src]) w bsrc[src]``, plus with ``use_m`` the first

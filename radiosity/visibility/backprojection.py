@@ -208,7 +208,6 @@ class _Backprojection:
         vlo, vhi = self.verts.min(axis=0), self.verts.max(axis=0)
         ec = 0.5 * (vlo + vhi)
         er = float(np.linalg.norm(self.verts - ec, axis=1).max())
-        pc, pr = self.pc, self.pr
         parts, hidden = [], []
         for s in range(0, n, GROUP):
             idx = order[s:s + GROUP]

@@ -9,12 +9,11 @@ from radiosity.display.reconstruct import point_mesh
 from radiosity.elements.formfactor import pair_point_form_factors, point_to_polygons
 from radiosity.meshers import build_mesh
 from radiosity.scene.format import parse_scene
-from radiosity.solver import linksplit
+from radiosity.solver import linksplit, points
 from radiosity.solver.gather import expand_sources, kernel_gradient, moment_operator, node_radii
 from radiosity.solver.hierarchical import solve
 from radiosity.solver.linksplit import fit_samples, quadratic_basis
 from radiosity.solver.options import SolveOptions
-from radiosity.solver import points
 from radiosity.solver.points import PointValues, remeasured, solution_values
 
 CAMERA = {"origin": [0.5, 0.5, -3.0], "target": [0.5, 0.5, 0.0], "up": [0.0, 1.0, 0.0], "fov": 40.0,
