@@ -146,18 +146,23 @@ def _kernel_gradient(x, nx, rows, y, ny, cols, out):  # pragma: no cover - compi
     ``d = y - x``, ``a = d . nx`` and ``b = -d . ny``."""
     for p in range(len(rows)):
         i, j = rows[p], cols[p]
-        d0, d1, d2 = y[j, 0] - x[i, 0], y[j, 1] - x[i, 1], y[j, 2] - x[i, 2]
-        r2 = max(d0 * d0 + d1 * d1 + d2 * d2, 1e-300)
-        a = d0 * nx[i, 0] + d1 * nx[i, 1] + d2 * nx[i, 2]
-        b = -(d0 * ny[j, 0] + d1 * ny[j, 1] + d2 * ny[j, 2])
-        if a > 0 and b > 0:
-            s1 = 1.0 / (math.pi * r2 * r2)
-            s2 = 4.0 * a * b / (math.pi * r2 ** 3)
-            out[p, 0] = (nx[i, 0] * b - ny[j, 0] * a) * s1 - s2 * d0
-            out[p, 1] = (nx[i, 1] * b - ny[j, 1] * a) * s1 - s2 * d1
-            out[p, 2] = (nx[i, 2] * b - ny[j, 2] * a) * s1 - s2 * d2
-        else:
-            out[p, 0] = out[p, 1] = out[p, 2] = 0.0
+        out[p, 0], out[p, 1], out[p, 2] = kernel_gradient_at(
+            y[j, 0] - x[i, 0], y[j, 1] - x[i, 1], y[j, 2] - x[i, 2], nx[i], ny[j])
+
+
+@njit(nogil=True, cache=True)
+def kernel_gradient_at(d0, d1, d2, nx, ny):  # pragma: no cover - compiled
+    """One pair of :func:`_kernel_gradient`: ``d = y - x`` and the two unit normals ``(3,)``,
+    ``-> (g0, g1, g2)`` (zero where either cosine is not positive)."""
+    r2 = max(d0 * d0 + d1 * d1 + d2 * d2, 1e-300)
+    a = d0 * nx[0] + d1 * nx[1] + d2 * nx[2]
+    b = -(d0 * ny[0] + d1 * ny[1] + d2 * ny[2])
+    if not (a > 0 and b > 0):
+        return 0.0, 0.0, 0.0
+    s1 = 1.0 / (math.pi * r2 * r2)
+    s2 = 4.0 * a * b / (math.pi * r2 ** 3)
+    return ((nx[0] * b - ny[0] * a) * s1 - s2 * d0, (nx[1] * b - ny[1] * a) * s1 - s2 * d1,
+            (nx[2] * b - ny[2] * a) * s1 - s2 * d2)
 
 
 #: a source's first moment is gathered only where its radius is at most this fraction of its distance

@@ -44,6 +44,7 @@ from radiosity.solver.gather import (
     BLOCK,
     MOMENT_MAX_RATIO,
     kernel_gradient,
+    kernel_gradient_at,
     moment_applies,
     moment_operator,
     node_radii,
@@ -472,16 +473,8 @@ def _pair_gather(x, nrm, rows, indptr, src, w, polys, nv, exposure, bsrc, remeas
                 out[p, c] += f * bsrc[j, c]
             if use_m and nch[j] > 0:
                 d0, d1, d2 = centroid[j, 0] - px, centroid[j, 1] - py, centroid[j, 2] - pz
-                r2 = max(d0 * d0 + d1 * d1 + d2 * d2, 1e-300)
-                if mradii[j] <= mratio * math.sqrt(r2):
-                    a = d0 * nx + d1 * ny + d2 * nz
-                    b = -(d0 * normal[j, 0] + d1 * normal[j, 1] + d2 * normal[j, 2])
-                    if a > 0 and b > 0:
-                        s1 = v / (math.pi * r2 * r2)
-                        s2 = v * 4.0 * a * b / (math.pi * r2 ** 3)
-                        g0 = (nx * b - normal[j, 0] * a) * s1 - s2 * d0
-                        g1 = (ny * b - normal[j, 1] * a) * s1 - s2 * d1
-                        g2 = (nz * b - normal[j, 2] * a) * s1 - s2 * d2
-                        for c in range(3):
-                            out[p, c] += g0 * m1[j, 0, c] + g1 * m1[j, 1, c] + g2 * m1[j, 2, c]
+                if mradii[j] <= mratio * math.sqrt(d0 * d0 + d1 * d1 + d2 * d2):
+                    g0, g1, g2 = kernel_gradient_at(d0, d1, d2, nrm[p], normal[j])
+                    for c in range(3):
+                        out[p, c] += v * (g0 * m1[j, 0, c] + g1 * m1[j, 1, c] + g2 * m1[j, 2, c])
     return n

@@ -186,10 +186,9 @@ class _Backprojection:
         self.P, self.nv, self.owner, self.pn = P[front], nv[front], owner[front], pn[front]
         self.hmin, self.hmax = hp[front].min(axis=1), hp[front].max(axis=1)
         self.p0 = self.P[:, 0]
-        self.plo, self.phi = self.P.min(axis=1), self.P.max(axis=1)
-        #: the pieces' bounding balls
-        self.pc = 0.5 * (self.plo + self.phi)
-        self.pr = 0.5 * np.linalg.norm(self.phi - self.plo, axis=1)
+        # the pieces' boxes and bounding balls: the scene's tree's, of the pieces in front
+        t = self.tree
+        self.plo, self.phi, self.pc, self.pr = t.plo[front], t.phi[front], t.pc[front], t.pr[front]
 
     def projections(self, X, recv):
         """Candidate occluder projections: ``(point, piece)`` pairs and ``(m, W, 2)`` unit polygons,
@@ -646,6 +645,13 @@ def _separates(a, b, sg):  # pragma: no cover - compiled
 
 
 @njit(nogil=True, cache=True)
+def _boxes_meet(alo, ahi, lo, hi):  # pragma: no cover - compiled
+    """Whether the boxes ``alo .. ahi`` and ``lo .. hi`` (``(3,)`` each) meet."""
+    return (alo[0] <= hi[0] and alo[1] <= hi[1] and alo[2] <= hi[2]
+            and ahi[0] >= lo[0] and ahi[1] >= lo[1] and ahi[2] >= lo[2])
+
+
+@njit(nogil=True, cache=True)
 def _ball_near_hull(c0, c1, c2, r, gc, gr, ec, er, eps):  # pragma: no cover - compiled
     """Whether a ball (centre ``c``, radius ``r``) may meet the hull of a group's ball (``gc``,
     ``gr``) and the emitter's (``ec``, ``er``) (see :meth:`_Backprojection.projections`)."""
@@ -668,8 +674,7 @@ def _near_hull(pc, pr, plo, phi, gc, gr, ec, er, lo, hi, eps):  # pragma: no cov
     ``lo .. hi``, ``(M,) bool`` (see :meth:`_Backprojection.projections`)."""
     out = np.zeros(len(pc), dtype=np.bool_)
     for k in range(len(pc)):
-        if not (plo[k, 0] <= hi[0] and plo[k, 1] <= hi[1] and plo[k, 2] <= hi[2]
-                and phi[k, 0] >= lo[0] and phi[k, 1] >= lo[1] and phi[k, 2] >= lo[2]):
+        if not _boxes_meet(plo[k], phi[k], lo, hi):
             continue
         out[k] = _ball_near_hull(pc[k, 0], pc[k, 1], pc[k, 2], pr[k], gc, gr, ec, er, eps)
     return out
@@ -689,8 +694,7 @@ def _near_hull_tree(nlo, nhi, nc, nr, left, right, start, end, members, local, p
     while top > 0:
         top -= 1
         k = stack[top]
-        if not (nlo[k, 0] <= hi[0] and nlo[k, 1] <= hi[1] and nlo[k, 2] <= hi[2]
-                and nhi[k, 0] >= lo[0] and nhi[k, 1] >= lo[1] and nhi[k, 2] >= lo[2]):
+        if not _boxes_meet(nlo[k], nhi[k], lo, hi):
             continue
         if not _ball_near_hull(nc[k, 0], nc[k, 1], nc[k, 2], nr[k], gc, gr, ec, er, eps):
             continue
@@ -705,8 +709,7 @@ def _near_hull_tree(nlo, nhi, nc, nr, left, right, start, end, members, local, p
             m = members[q]
             if local[m] < 0:
                 continue
-            if not (plo[m, 0] <= hi[0] and plo[m, 1] <= hi[1] and plo[m, 2] <= hi[2]
-                    and phi[m, 0] >= lo[0] and phi[m, 1] >= lo[1] and phi[m, 2] >= lo[2]):
+            if not _boxes_meet(plo[m], phi[m], lo, hi):
                 continue
             if _ball_near_hull(pc[m, 0], pc[m, 1], pc[m, 2], pr[m], gc, gr, ec, er, eps):
                 out[n] = local[m]

@@ -528,9 +528,8 @@ def _crossing_intervals(wd, feat, eps):
     inw = np.concatenate(feat.edge_inward + [np.zeros((0, 3))]).astype(np.float64)
     vf_ptr = np.concatenate([[0], np.cumsum([len(v) for v in feat.vert_faces])]).astype(np.int64)
     vf = np.concatenate(feat.vert_faces + [np.zeros((0, 3, 3))]).astype(np.float64)
-    nf = np.where(ve, 0, vf_ptr[np.minimum(feature + 1, len(vf_ptr) - 1)] - vf_ptr[np.minimum(feature,
-                                                                                          len(vf_ptr) - 1)])
-    cap = int(np.where(ve, 1, 2 * nf + 1).sum())
+    # rows out: one per VE wedge, at most one per interval between its rays' cuts per EV wedge
+    cap = int(ve.sum() + (2 * np.diff(vf_ptr)[feature[~ve]] + 1).sum())
     ow, o0, o1 = np.empty(cap, dtype=np.int64), np.empty(cap), np.empty(cap)
     n = _crossings(A, x0, x1, np.ascontiguousarray(N), ve, feature, inw_ptr, inw, vf_ptr, vf, ow, o0, o1)
     return ow[:n], o0[:n], o1[:n]

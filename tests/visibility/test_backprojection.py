@@ -188,6 +188,7 @@ def test_the_piece_tree_finds_the_pieces_the_scan_finds(monkeypatch, generator):
 
     data = office_floor(1500, seed=1) if generator == "office-floor" else boxes_room(120, seed=4)
     scene = parse_scene(data, f"{generator}.toml")
+    monkeypatch.setattr(bp, "PIECE_TREE", [True])  # _near below queries the tree
     rng = np.random.default_rng(3)
     x, n, r = _surface_points(scene, 2000, rng)
     found = 0
