@@ -477,8 +477,8 @@ def test_polygons_of_many_vertices_are_checked_and_decomposed_in_bounded_time():
 def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     """The initial links are counted (in blocks of bounded memory) and their memory estimated before
     they are evaluated: with 1 GiB available, 3,600 facing pieces (3.2e6 facing pairs, about 12 GiB)
-    are refused without clustering; clustered, with 16 MiB available, the pairs and cluster links
-    of the first refinement are."""
+    are refused without clustering; clustered, with 16 MiB available, the clusters' first
+    refinement is, at the step whose pairs would not fit."""
     from radiosity.meshers import build_mesh
     from radiosity.runtime import resources
     from radiosity.solver import hierarchical as solver
@@ -499,12 +499,38 @@ def test_a_scene_too_large_for_memory_is_refused_up_front(monkeypatch):
     monkeypatch.setattr(resources, "available_memory", lambda: 1 << 30)
     with pytest.raises(resources.SizeError, match=r"initial links, which need about .* GiB; 1.0 GiB is available"):
         solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(clustering="off"), progress=False)
-    # clustered (the default at this size), the count is the first refinement's, said before the
-    # element pairs are evaluated
+    # clustered (the default at this size), the clusters' first refinement is refused at its first
+    # step, before the element pairs are evaluated
     monkeypatch.setattr(resources, "available_memory", lambda: 1 << 24)
     with pytest.raises(resources.SizeError,
-                       match=r"initial links, .* GiB is available \(the clusters' first refinement"):
+                       match=r"the refinement \(round 0, clusters\) holds 0 links and has .* more pairs "
+                             r".*; 16.0 MiB is available"):
         solver.solve(s, build_mesh(s, "uniform"), solver.SolveOptions(), progress=False)
+
+
+def test_a_refinement_that_outgrows_memory_is_refused_at_its_step(monkeypatch):
+    """The initial links fit, but the refinement's candidates do not: with 1 MiB available, the
+    Cornell box's 99 initial links (99 KiB at 1 KiB each) pass the up-front check; the refinement
+    (56,000 links at default settings) is refused at the first step that needs more than 0.8 MiB
+    (resources.refinement_need), with the step, the links held and the figure named. Clustered, with
+    16 KiB, the clusters' refinement is checked the same way."""
+    from radiosity.meshers import build_mesh
+    from radiosity.runtime import resources
+    from radiosity.solver import hierarchical as solver
+
+    s = load_scene("cornell-box")
+    mesh = build_mesh(s, "uniform")
+    monkeypatch.setattr(resources, "available_memory", lambda: 1 << 20)
+    with pytest.raises(resources.SizeError) as e:
+        solver.solve(s, mesh, solver.SolveOptions(clustering="off"), progress=False)
+    m = e.value.args[0]
+    assert "scene 'cornell-box'" in m and "the refinement (round 0, initial, depth " in m and "1.0 GiB" not in m
+    held, more = (int(x.replace(",", "")) for x in
+                  __import__("re").search(r"holds ([\d,]+) links and has ([\d,]+) more pairs", m).groups())
+    assert resources.refinement_need(held, more) > 0.8 * (1 << 20) and held < 56000 and "; 1.0 MiB is available" in m
+    monkeypatch.setattr(resources, "available_memory", lambda: 1 << 14)
+    with pytest.raises(resources.SizeError, match=r"the refinement \(round 0, clusters\) holds 0 links"):
+        solver.solve(s, mesh, solver.SolveOptions(clustering="on"), progress=False)
 
 
 def test_main_reports_a_full_disk_as_a_named_error(tmp_path, capsys, monkeypatch):

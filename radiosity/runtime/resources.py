@@ -22,8 +22,8 @@ def leaf_gather_refusal(pairs):
     need, have = pairs * BYTES_PER_LEAF_GATHER_PAIR, available_memory()
     if have is None or need <= 0.5 * have:
         return None
-    return (f"the leaf gather's {pairs:,} pairs would need about {need / 2**30:.1f} GiB of the "
-            f"{have / 2**30:.1f} GiB available: the last solve gathered through the push")
+    return (f"the leaf gather's {pairs:,} pairs would need about {size_text(need)} of the "
+            f"{size_text(have)} available: the last solve gathered through the push")
 
 
 #: memory per initial link, for the up-front estimate: `benchmarks/scaling.py` measures about 430 B
@@ -67,7 +67,40 @@ def check_initial_links(scene, n_links, n_roots, clustered=False):
                     "turn clustering on")
         raise SizeError(f"scene {scene.name!r} ({scene.path}): its {len(scene.surfaces):,} surfaces in "
                         f"{n_roots:,} convex pieces make {n_links:,} initial links, which need about "
-                        f"{need / 2**30:.1f} GiB; {have / 2**30:.1f} GiB is available ({how})")
+                        f"{size_text(need)}; {size_text(have)} is available ({how})")
+
+
+#: memory of the refinement's next step, for the check at each of its steps (measured with
+#: tracemalloc on the Cornell box's refinement, 2.9 kB per pair of an evaluated block): per pair of the
+#: block being evaluated (its rays' end points, its quadrature; the solver evaluates
+#: ``radiosity.solver.links.EVAL_BLOCK`` pairs at a time), per candidate pair (its evaluated arrays
+#: and its split), and per link held (the links' arrays are copied when the accepted ones join them)
+BYTES_PER_EVALUATED_PAIR, BYTES_PER_CANDIDATE, BYTES_PER_HELD_LINK = 3072, 96, 40
+
+
+def refinement_need(held, candidates):
+    """Bytes the refinement's next step needs: ``candidates`` pairs to evaluate beside ``held`` links."""
+    from radiosity.solver.links import EVAL_BLOCK
+
+    return (min(candidates, EVAL_BLOCK) * BYTES_PER_EVALUATED_PAIR + candidates * BYTES_PER_CANDIDATE
+            + held * BYTES_PER_HELD_LINK)
+
+
+def check_refinement(scene, stage, held, candidates):
+    """Raise :class:`SizeError` when the refinement's next step (``stage`` names it) would not fit:
+    ``candidates`` pairs to evaluate or split beside the ``held`` links already made
+    (:func:`refinement_need`), against the memory still available."""
+    need = refinement_need(held, candidates)
+    have = available_memory()
+    if have is not None and need > 0.8 * have:
+        raise SizeError(f"scene {scene.name!r} ({scene.path}): the refinement ({stage}) holds {held:,} links and "
+                        f"has {candidates:,} more pairs to evaluate, which need about {size_text(need)}; "
+                        f"{size_text(have)} is available (raise bf_eps or f_eps, or lower max_elements)")
+
+
+def size_text(n):
+    """A byte count for a message: GiB to one decimal, or MiB below 1 GiB."""
+    return f"{n / 2**30:.1f} GiB" if n >= 2**30 else f"{n / 2**20:.1f} MiB"
 
 
 #: Mitsuba renders at most this many samples in one call (its variants index them with 32 bits;
@@ -97,5 +130,5 @@ def check_render(width, height, spp, what):
     need = width * height * RENDER_BYTES_PER_PIXEL
     have = available_memory()
     if have is not None and need > 0.8 * have:
-        raise SizeError(f"{what}: a film of {width:,} x {height:,} pixels needs about {need / 2**30:.1f} GiB "
-                        f"({RENDER_BYTES_PER_PIXEL} B a pixel); {have / 2**30:.1f} GiB is available")
+        raise SizeError(f"{what}: a film of {width:,} x {height:,} pixels needs about {size_text(need)} "
+                        f"({RENDER_BYTES_PER_PIXEL} B a pixel); {size_text(have)} is available")

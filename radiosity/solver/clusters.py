@@ -53,6 +53,7 @@ from numba import njit
 
 from radiosity.geometry import polygons as geo
 from radiosity.geometry.bvh import median_split
+from radiosity.runtime import resources
 from radiosity.solver.gather import node_radii
 from radiosity.solver.links import facing
 
@@ -573,6 +574,7 @@ def refine(s, a, b):
     cl, h = s.clusters, s.h
     out_i, out_j, acc_a, acc_b = [], [], [], []
     while len(a):
+        resources.check_refinement(s.scene, f"round {s.round}, clusters", len(cl.links), len(a))
         el = (a >= 0) & (b >= 0)
         if el.any():
             i, j = a[el], b[el]

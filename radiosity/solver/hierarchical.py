@@ -291,6 +291,9 @@ class _Solver:
         depth = 0
         with Progress(f"refine r{self.round}", enabled=None if self.progress else False) as bar:
             while len(i):
+                if evaluated is None:
+                    resources.check_refinement(self.scene, f"round {self.round}, {label}, depth {depth}",
+                                               len(self.links), len(i))
                 lk = evaluated if evaluated is not None else self.evaluate(i, j)
                 evaluated = None
                 split = self.decide(lk)

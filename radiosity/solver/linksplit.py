@@ -33,7 +33,7 @@ FIT_RATIO = 0.0625
 #: far links' sample-point pairs evaluated at once (each pair holds its ``2 V + 1`` values)
 FIT_BLOCK = 1 << 16
 #: links pushed down their receivers' subtrees at once (:class:`LinkSplit`)
-LINK_BLOCK = 1 << 18
+LINK_BLOCK = 1 << 16
 
 #: pairs per form-factor block evaluated on one thread
 BLOCK = 1 << 15
@@ -206,7 +206,9 @@ class LinkSplit:
                     if pts_all is None:
                         inner = np.flatnonzero(nch > 0)
                         pts_all, wt_all = np.zeros((N, S.shape[1], 3)), np.zeros((N, S.shape[1]))
-                        pts_all[inner], wt_all[inner] = fit_samples(h, inner)
+                        for b0 in range(0, len(inner), FIT_BLOCK):  # the samples' temporaries bounded
+                            blk = inner[b0:b0 + FIT_BLOCK]
+                            pts_all[blk], wt_all[blk] = fit_samples(h, blk)
                         pts_all, wt_all = np.ascontiguousarray(pts_all), np.ascontiguousarray(wt_all)
                     self._fit_pairs(pts_all, wt_all, r[fk], c[fk], v[fk], S, pool, threads)
                     fitted[r[fk]] = True
@@ -232,18 +234,19 @@ class LinkSplit:
         ``pts`` (``(N, q, 3)``, weights ``wts`` ``(N, q)``: a sample of weight 0 is not evaluated)
         to ``S`` (``(N, q, 3)``): a compiled loop (:func:`_fit_gather`) on ``threads`` of ``pool``,
         the pairs sorted by node and cut between nodes, so that each thread adds to its own rows."""
-        h = self.h
-        w = np.clip(v, 0.0, 1.0)
-        order = np.argsort(r, kind="stable")
-        r, c, w = r[order], c[order], w[order]
-        cuts = np.searchsorted(r, r[np.linspace(0, len(r), threads + 1).astype(np.int64)[1:-1]])
-        bounds = np.unique(np.concatenate([[0], cuts, [len(r)]]))
-        normals = np.ascontiguousarray(h.normal, dtype=np.float64)
+        normals = np.ascontiguousarray(self.h.normal, dtype=np.float64)
+        for a0 in range(0, len(r), FIT_BLOCK):
+            # in blocks of pairs (the sorted copies of one block in memory at a time)
+            rr = r[a0:a0 + FIT_BLOCK]
+            order = np.argsort(rr, kind="stable")
+            rr, cc, ww = rr[order], c[a0:a0 + FIT_BLOCK][order], np.clip(v[a0:a0 + FIT_BLOCK][order], 0.0, 1.0)
+            cuts = np.searchsorted(rr, rr[np.linspace(0, len(rr), threads + 1).astype(np.int64)[1:-1]])
+            bounds = np.unique(np.concatenate([[0], cuts, [len(rr)]]))
 
-        def run(a, b):
-            _fit_gather(pts, wts, normals, r[a:b], c[a:b], w[a:b], self._polys, self.counts, self.weight, S)
+            def run(a, b, rr=rr, cc=cc, ww=ww):
+                _fit_gather(pts, wts, normals, rr[a:b], cc[a:b], ww[a:b], self._polys, self.counts, self.weight, S)
 
-        list(pool.map(run, bounds[:-1], bounds[1:]))
+            list(pool.map(run, bounds[:-1], bounds[1:]))
         self.fit_pairs += len(r)
 
     def fitted(self, points, leaves):
