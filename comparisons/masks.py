@@ -9,6 +9,8 @@ camera:
   emitter at its centroid (backprojection); no face straddles a discontinuity of the
   shadow structure (edge-edge-edge events aside), so the labels are those of the real
   umbra and penumbra.
+  Past :data:`MESH_MASKS_MAX_POLYGONS` polygons the same labels are taken at one point per
+  pixel instead (the point each pixel sees; the full mesh of a large scene takes hours).
 * ``polygons``: the approximate shadow polygons of :mod:`radiosity.visibility.shadows`, as the
   approximate meshers use them (union of the umbras over occluders, which leaves a
   false penumbra where two occluders meet, like the Vega room's ceiling and window
@@ -128,16 +130,7 @@ def _exact_masks(scene, spp, variant):
     clusters = cluster_emitters(scene)
     umbras, penumbras = [], []
     for cluster in clusters:
-        states = []
-        for e in cluster:
-            fr = visible_fractions(scene, e, X, N, R)
-            states.append((fr <= FRACTION_TOL, (fr > FRACTION_TOL) & (fr < 1 - FRACTION_TOL),
-                           fr >= 1 - FRACTION_TOL))
-        hidden = np.logical_or.reduce([s[0] for s in states])
-        partial = np.logical_or.reduce([s[1] for s in states])
-        visible = np.logical_or.reduce([s[2] for s in states])
-        pen = partial | (hidden & visible)
-        umb = hidden & ~pen
+        pen, umb = _states(scene, cluster, X, N, R)
         vals = np.zeros((len(faces), 3))
         vals[umb[owner], 0] = 1.0
         vals[pen[owner], 1] = 1.0
@@ -149,6 +142,68 @@ def _exact_masks(scene, spp, variant):
     return ShadowMasks(names, umbras, penumbras, method="exact")
 
 
+#: the exact masks of a scene of more polygons than this are classified per pixel
+#: (:func:`_pixel_masks`): the full discontinuity mesh of a 10,000-polygon office takes hours
+MESH_MASKS_MAX_POLYGONS = 2000
+
+
+def _states(scene, cluster, X, N, R):
+    """Per point, whether some emitter of ``cluster`` lights it partly (or one hides it while another
+    lights it) and whether all of them hide it: ``-> (penumbra, umbra)`` ``(n,) bool``, from each
+    emitter's exactly visible fraction (backprojection)."""
+    states = []
+    for e in cluster:
+        fr = visible_fractions(scene, e, X, N, R)
+        states.append((fr <= FRACTION_TOL, (fr > FRACTION_TOL) & (fr < 1 - FRACTION_TOL), fr >= 1 - FRACTION_TOL))
+    hidden = np.logical_or.reduce([st[0] for st in states])
+    partial = np.logical_or.reduce([st[1] for st in states])
+    visible = np.logical_or.reduce([st[2] for st in states])
+    pen = partial | (hidden & visible)
+    return pen, hidden & ~pen
+
+
+def _pixel_masks(scene, variant):
+    """The exact labels at one point per pixel: the surface and the point each pixel sees (two
+    renders of the surfaces at one sample per pixel, the same sample: its surface's index, and
+    its position interpolated from the triangles' vertices, which is exact on a plane), each point
+    labelled by the exactly visible fraction of each emitter there (backprojection)."""
+    mi = backend.mitsuba(variant)
+    verts, faces, index, n = [], [], [], 0
+    for k, s in enumerate(scene.surfaces):
+        v, f = s.triangles()
+        verts.append(v + tol.ray_offset * scene.diagonal * s.normal)
+        faces.append(f + n)
+        index.append(np.full(len(f), k + 1.0))
+        n += len(v)
+    verts, faces, index = np.concatenate(verts), np.concatenate(faces), np.concatenate(index)
+    lo = verts.min(axis=0) - 1.0  # radiances stay positive
+    cam = scene.camera
+    ids = render(mi, emissive_scene(mi, cam, verts, faces, face_radiance=np.repeat(index[:, None], 3, 1), spp=1),
+                 seed=0, spp=1)[..., 0]
+    pos = render(mi, emissive_scene(mi, cam, verts, faces, vertex_radiance=verts - lo, spp=1), seed=0, spp=1)
+    R = np.rint(ids).astype(np.int64) - 1
+    hit = (R >= 0) & (R < len(scene.surfaces))
+    r = R[hit]
+    normals = np.array([s.normal for s in scene.surfaces])
+    origins = np.array([s.outer[0] for s in scene.surfaces])
+    X = pos[hit].astype(np.float64) + lo
+    N = normals[r]
+    X -= np.einsum("ij,ij->i", X - origins[r], N)[:, None] * N  # onto its own surface's plane
+    clusters = cluster_emitters(scene)
+    umbras, penumbras = [], []
+    for cluster in clusters:
+        pen, umb = np.zeros(R.shape, bool), np.zeros(R.shape, bool)
+        mine = ~np.isin(r, list(cluster))  # an emitter of the cluster is neither lit nor hidden by it
+        p, u = _states(scene, cluster, X[mine], N[mine], r[mine])
+        sel = np.flatnonzero(hit.reshape(-1))[mine]
+        pen.reshape(-1)[sel], umb.reshape(-1)[sel] = p, u
+        umbras.append(umb)
+        penumbras.append(pen & ~umb)
+    names = [tuple(scene.surfaces[k].name for k in c) for c in clusters]
+    return ShadowMasks(names, umbras, penumbras, method="exact",
+                       note=f"{len(scene.surfaces):,} polygons: labelled at one point per pixel")
+
+
 def shadow_masks(scene, *, spp=8, variant=None, method="exact") -> ShadowMasks:
     """Each emitter cluster's umbra and penumbra masks through the scene camera.
 
@@ -158,6 +213,8 @@ def shadow_masks(scene, *, spp=8, variant=None, method="exact") -> ShadowMasks:
     if method not in ("exact", "polygons"):
         raise ValueError(f"method must be 'exact' or 'polygons', not {method!r}")
     if method == "exact":
+        if len(scene.surfaces) > MESH_MASKS_MAX_POLYGONS:
+            return _pixel_masks(scene, variant)
         try:
             return _exact_masks(scene, spp, variant)
         except Exception as e:  # a scene the exact structure cannot handle still gets masks

@@ -68,3 +68,23 @@ def test_exact_masks_have_no_false_penumbra_where_occluders_meet():
     assert where <= {"floor"} | {n for n in names if n.startswith(("tabletop", "leg"))}, where
     back = names.index("back_wall")
     assert (labels[b.penumbra[k]] == back).sum() > 500  # the false strip of the polygons
+
+
+def test_pixel_masks_agree_with_the_meshed_masks(monkeypatch):
+    """Past :data:`MESH_MASKS_MAX_POLYGONS` polygons the exact masks label one point per pixel
+    (the point each pixel sees, from two renders of the same sample) instead of the faces of the
+    full discontinuity mesh: the same exact visibility, sampled at pixels. On the Vega room (two
+    emitter clusters) both constructions agree up to edge pixels (measured IoU: penumbra 0.964 and
+    0.919, umbra 0.971 and 0.994; the triangle occluder's penumbra 0.989)."""
+    from radiosity.comparisons import masks
+
+    s = load_scene("vega-room")
+    a = shadow_masks(s)
+    monkeypatch.setattr(masks, "MESH_MASKS_MAX_POLYGONS", len(s.surfaces) - 1)
+    b = shadow_masks(s)
+    assert a.method == b.method == "exact" and "one point per pixel" in b.note and not a.note
+    assert [list(c) for c in a.clusters] == [list(c) for c in b.clusters]
+    for k in range(len(a.clusters)):
+        assert not (b.umbra[k] & b.penumbra[k]).any()
+        assert _iou(a.penumbra[k], b.penumbra[k]) > 0.9, k
+        assert _iou(a.umbra[k], b.umbra[k]) > 0.95, k
