@@ -5,6 +5,7 @@ each; the property-based tests are in ``test_properties.py``, the interruptions 
 import copy
 import json
 import os
+import re
 import time
 from pathlib import Path
 
@@ -517,6 +518,7 @@ def test_a_refinement_that_outgrows_memory_is_refused_at_its_step(monkeypatch):
     from radiosity.meshers import build_mesh
     from radiosity.runtime import resources
     from radiosity.solver import hierarchical as solver
+    from radiosity.solver.links import EVAL_BLOCK
 
     s = load_scene("cornell-box")
     mesh = build_mesh(s, "uniform")
@@ -525,9 +527,10 @@ def test_a_refinement_that_outgrows_memory_is_refused_at_its_step(monkeypatch):
         solver.solve(s, mesh, solver.SolveOptions(clustering="off"), progress=False)
     m = e.value.args[0]
     assert "scene 'cornell-box'" in m and "the refinement (round 0, initial, depth " in m and "1.0 GiB" not in m
-    held, more = (int(x.replace(",", "")) for x in
-                  __import__("re").search(r"holds ([\d,]+) links and has ([\d,]+) more pairs", m).groups())
-    assert resources.refinement_need(held, more) > 0.8 * (1 << 20) and held < 56000 and "; 1.0 MiB is available" in m
+    found = re.search(r"holds ([\d,]+) links and has ([\d,]+) more pairs", m)
+    held, more = (int(x.replace(",", "")) for x in found.groups())
+    assert resources.refinement_need(held, more, EVAL_BLOCK) > 0.8 * (1 << 20) and held < 56000
+    assert "; 1.0 MiB is available" in m
     monkeypatch.setattr(resources, "available_memory", lambda: 1 << 14)
     with pytest.raises(resources.SizeError, match=r"the refinement \(round 0, clusters\) holds 0 links"):
         solver.solve(s, mesh, solver.SolveOptions(clustering="on"), progress=False)

@@ -71,26 +71,25 @@ def check_initial_links(scene, n_links, n_roots, clustered=False):
 
 
 #: memory of the refinement's next step, for the check at each of its steps (measured with
-#: tracemalloc on the Cornell box's refinement, 2.9 kB per pair of an evaluated block): per pair of the
-#: block being evaluated (its rays' end points, its quadrature; the solver evaluates
-#: ``radiosity.solver.links.EVAL_BLOCK`` pairs at a time), per candidate pair (its evaluated arrays
-#: and its split), and per link held (the links' arrays are copied when the accepted ones join them)
+#: tracemalloc on the Cornell box's refinement, 2.9 kB per pair of an evaluated block): per pair of
+#: the block being evaluated (its rays' end points, its quadrature; the caller gives the block's
+#: size), per candidate pair (its evaluated arrays and its split), and per link held (the links'
+#: arrays are copied when the accepted ones join them)
 BYTES_PER_EVALUATED_PAIR, BYTES_PER_CANDIDATE, BYTES_PER_HELD_LINK = 3072, 96, 40
 
 
-def refinement_need(held, candidates):
-    """Bytes the refinement's next step needs: ``candidates`` pairs to evaluate beside ``held`` links."""
-    from radiosity.solver.links import EVAL_BLOCK
-
-    return (min(candidates, EVAL_BLOCK) * BYTES_PER_EVALUATED_PAIR + candidates * BYTES_PER_CANDIDATE
+def refinement_need(held, candidates, block):
+    """Bytes the refinement's next step needs: ``candidates`` pairs to evaluate, ``block`` at a
+    time, beside ``held`` links."""
+    return (min(candidates, block) * BYTES_PER_EVALUATED_PAIR + candidates * BYTES_PER_CANDIDATE
             + held * BYTES_PER_HELD_LINK)
 
 
-def check_refinement(scene, stage, held, candidates):
+def check_refinement(scene, stage, held, candidates, block):
     """Raise :class:`SizeError` when the refinement's next step (``stage`` names it) would not fit:
-    ``candidates`` pairs to evaluate or split beside the ``held`` links already made
-    (:func:`refinement_need`), against the memory still available."""
-    need = refinement_need(held, candidates)
+    ``candidates`` pairs to evaluate (``block`` at a time) or split beside the ``held`` links
+    already made (:func:`refinement_need`), against the memory still available."""
+    need = refinement_need(held, candidates, block)
     have = available_memory()
     if have is not None and need > 0.8 * have:
         raise SizeError(f"scene {scene.name!r} ({scene.path}): the refinement ({stage}) holds {held:,} links and "

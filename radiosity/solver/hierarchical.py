@@ -293,7 +293,7 @@ class _Solver:
             while len(i):
                 if evaluated is None:
                     resources.check_refinement(self.scene, f"round {self.round}, {label}, depth {depth}",
-                                               len(self.links), len(i))
+                                               len(self.links), len(i), EVAL_BLOCK)
                 lk = evaluated if evaluated is not None else self.evaluate(i, j)
                 evaluated = None
                 split = self.decide(lk)
