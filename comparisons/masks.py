@@ -27,7 +27,7 @@ import numpy as np
 
 from radiosity.geometry.tolerances import tol
 from radiosity.runtime import backend
-from radiosity.scene.mitsuba_scene import emissive_scene, render
+from radiosity.scene.mitsuba_scene import emissive_scene, lifted_triangles, render
 from radiosity.visibility.backprojection import FRACTION_TOL, visible_fractions
 from radiosity.visibility.shadows import cluster_emitters, shadow
 
@@ -167,22 +167,15 @@ def _pixel_masks(scene, variant):
     renders of the surfaces at one sample per pixel, the same sample: its surface's index, and
     its position interpolated from the triangles' vertices, which is exact on a plane), each point
     labelled by the exactly visible fraction of each emitter there (backprojection)."""
+    from radiosity.display.image import surface_labels
+
     mi = backend.mitsuba(variant)
-    verts, faces, index, n = [], [], [], 0
-    for k, s in enumerate(scene.surfaces):
-        v, f = s.triangles()
-        verts.append(v + tol.ray_offset * scene.diagonal * s.normal)
-        faces.append(f + n)
-        index.append(np.full(len(f), k + 1.0))
-        n += len(v)
-    verts, faces, index = np.concatenate(verts), np.concatenate(faces), np.concatenate(index)
+    verts, faces, _ = lifted_triangles(scene)
     lo = verts.min(axis=0) - 1.0  # radiances stay positive
-    cam = scene.camera
-    ids = render(mi, emissive_scene(mi, cam, verts, faces, face_radiance=np.repeat(index[:, None], 3, 1), spp=1),
-                 seed=0, spp=1)[..., 0]
-    pos = render(mi, emissive_scene(mi, cam, verts, faces, vertex_radiance=verts - lo, spp=1), seed=0, spp=1)
-    R = np.rint(ids).astype(np.int64) - 1
-    hit = (R >= 0) & (R < len(scene.surfaces))
+    R = surface_labels(scene, spp=1, variant=variant)  # at one sample, every pixel's is pure
+    pos = render(mi, emissive_scene(mi, scene.camera, verts, faces, vertex_radiance=verts - lo, spp=1), seed=0,
+                 spp=1)  # the same sample as the labels' (the same sensor and seed)
+    hit = R >= 0
     r = R[hit]
     normals = np.array([s.normal for s in scene.surfaces])
     origins = np.array([s.outer[0] for s in scene.surfaces])
@@ -233,18 +226,13 @@ def polygon_masks(scene, *, spp=8, variant=None) -> ShadowMasks:
     its samples see it, so occluders in front of a shadow hide it.
     """
     mi = backend.mitsuba(variant)
-    base_v, base_f = [], []
-    n = 0
-    for s in scene.surfaces:
-        v, f = s.triangles()
-        base_v.append(v + tol.ray_offset * scene.diagonal * s.normal)
-        base_f.append(f + n)
-        n += len(v)
+    base_v, base_f, _ = lifted_triangles(scene)
+    n = len(base_v)
     names = [tuple(scene.surfaces[k].name for k in c) for c in cluster_emitters(scene)]
     umbras, penumbras = [], []
     lift = 2 * tol.ray_offset * scene.diagonal
     for cluster in cluster_emitters(scene):
-        verts, faces, vals = list(base_v), list(base_f), [np.zeros((sum(len(f) for f in base_f), 3))]
+        verts, faces, vals = [base_v], [base_f], [np.zeros((len(base_f), 3))]
         m = n
         for r, which, v, f in shadow_regions(scene, cluster):
             verts.append(v + lift * scene.surfaces[r].normal)

@@ -12,9 +12,8 @@ import math
 import numpy as np
 
 from radiosity.display.reconstruct import reconstruct
-from radiosity.geometry.tolerances import tol
 from radiosity.runtime import backend
-from radiosity.scene.mitsuba_scene import display_sampler, emissive_scene, load, render, sensor_dict
+from radiosity.scene.mitsuba_scene import display_sampler, emissive_scene, lifted_triangles, load, render, sensor_dict
 
 #: pixels left non-finite by the display render are rendered again in this many passes of
 #: spp / PASSES samples (see render_reconstruction): a pass of fewer samples meets a sliver less
@@ -100,17 +99,10 @@ def surface_labels(scene, *, spp=16, variant=None):
     surface ``k`` has exactly those values.
     """
     mi = backend.mitsuba(variant)
-    verts, faces, vals = [], [], []
-    base = 0
-    lift = tol.ray_offset * scene.diagonal  # off their surfaces: the two sides of a two-sided one part
-    for k, s in enumerate(scene.surfaces):
-        v, f = s.triangles()
-        verts.append(v + lift * s.normal)
-        faces.append(f + base)
-        vals.append(np.tile([k + 1.0, (k + 1.0) ** 2, 1.0], (len(f), 1)))
-        base += len(v)
-    ms = emissive_scene(mi, scene.camera, np.concatenate(verts), np.concatenate(faces),
-                        face_radiance=np.concatenate(vals), spp=spp)
+    verts, faces, owner = lifted_triangles(scene)
+    k1 = owner + 1.0
+    ms = emissive_scene(mi, scene.camera, verts, faces, face_radiance=np.stack([k1, k1 ** 2, np.ones_like(k1)], 1),
+                        spp=spp)
     img = render(mi, ms, seed=0, spp=spp).astype(np.float64)
     k = np.rint(img[..., 0])
     pure = (np.abs(img[..., 0] - k) < 1e-4) & (np.abs(img[..., 1] - k * k) < 1e-3 * np.maximum(k * k, 1)) \

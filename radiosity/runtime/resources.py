@@ -76,20 +76,25 @@ def check_initial_links(scene, n_links, n_roots, clustered=False):
 #: size), per candidate pair (its evaluated arrays and its split), and per link held (the links'
 #: arrays are copied when the accepted ones join them)
 BYTES_PER_EVALUATED_PAIR, BYTES_PER_CANDIDATE, BYTES_PER_HELD_LINK = 3072, 96, 40
+#: per candidate pair of a step of the clusters' refinement, which evaluates no pair with rays
+#: (its oracle and its split: 175 to 459 B measured the same way over the largest steps of a drawn
+#: 120-box room), rounded up
+BYTES_PER_CLUSTER_CANDIDATE = 512
 
 
-def refinement_need(held, candidates, block):
-    """Bytes the refinement's next step needs: ``candidates`` pairs to evaluate, ``block`` at a
-    time, beside ``held`` links."""
-    return (min(candidates, block) * BYTES_PER_EVALUATED_PAIR + candidates * BYTES_PER_CANDIDATE
+def refinement_need(held, candidates, block, per_candidate=BYTES_PER_CANDIDATE):
+    """Bytes the refinement's next step needs: ``candidates`` pairs (``per_candidate`` bytes each)
+    to evaluate, ``block`` at a time, beside ``held`` links."""
+    return (min(candidates, block) * BYTES_PER_EVALUATED_PAIR + candidates * per_candidate
             + held * BYTES_PER_HELD_LINK)
 
 
-def check_refinement(scene, stage, held, candidates, block):
+def check_refinement(scene, stage, held, candidates, block, per_candidate=BYTES_PER_CANDIDATE):
     """Raise :class:`SizeError` when the refinement's next step (``stage`` names it) would not fit:
-    ``candidates`` pairs to evaluate (``block`` at a time) or split beside the ``held`` links
-    already made (:func:`refinement_need`), against the memory still available."""
-    need = refinement_need(held, candidates, block)
+    ``candidates`` pairs to evaluate (``block`` at a time; 0 where the step traces no rays) or
+    split beside the ``held`` links already made (:func:`refinement_need`), against the memory
+    still available."""
+    need = refinement_need(held, candidates, block, per_candidate)
     have = available_memory()
     if have is not None and need > 0.8 * have:
         raise SizeError(f"scene {scene.name!r} ({scene.path}): the refinement ({stage}) holds {held:,} links and "

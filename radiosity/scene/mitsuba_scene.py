@@ -32,6 +32,23 @@ def surface_triangles(scene):
     return [(s.name, *s.triangles()) for s in scene.surfaces]
 
 
+def lifted_triangles(scene):
+    """The surfaces' triangles in one mesh, each lifted off its surface along its normal by the ray
+    offset (so that the two sides of a two-sided surface stay apart), ``-> vertices (n, 3),
+    faces (m, 3) int, owner (m,) int`` (each face's surface index)."""
+    from radiosity.geometry.tolerances import tol
+
+    lift = tol.ray_offset * scene.diagonal
+    verts, faces, owner, base = [], [], [], 0
+    for k, s in enumerate(scene.surfaces):
+        v, f = s.triangles()
+        verts.append(v + lift * s.normal)
+        faces.append(f + base)
+        owner.append(np.full(len(f), k, np.int64))
+        base += len(v)
+    return np.concatenate(verts), np.concatenate(faces), np.concatenate(owner)
+
+
 def clip_planes(camera, points):
     """Near and far clip distances that keep every point in view, in the scene's own units.
 

@@ -55,7 +55,7 @@ from radiosity.geometry import polygons as geo
 from radiosity.geometry.bvh import median_split
 from radiosity.runtime import resources
 from radiosity.solver.gather import node_radii
-from radiosity.solver.links import EVAL_BLOCK, facing
+from radiosity.solver.links import facing
 
 #: a cluster has at most this many roots at the bottom of the tree
 LEAF_SIZE = 4
@@ -574,7 +574,8 @@ def refine(s, a, b):
     cl, h = s.clusters, s.h
     out_i, out_j, acc_a, acc_b = [], [], [], []
     while len(a):
-        resources.check_refinement(s.scene, f"round {s.round}, clusters", len(cl.links), len(a), EVAL_BLOCK)
+        resources.check_refinement(s.scene, f"round {s.round}, clusters", len(cl.links), len(a), 0,
+                                   resources.BYTES_PER_CLUSTER_CANDIDATE)
         el = (a >= 0) & (b >= 0)
         if el.any():
             i, j = a[el], b[el]
