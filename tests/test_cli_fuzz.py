@@ -8,7 +8,7 @@ The options are read from the parser itself (``radiosity.cli.build_parser``), so
 fuzzed without a change here; values that would make a solve of the small scene long (a
 refinement threshold near 0, thousands of rays per link) are replaced by cheap valid ones
 (:data:`CHEAP`): the point is to reach every check and every combination, not to spend time. The
-scheduler address is left out (it would wait on the network). 100 cases by default, 1,000 in the
+scheduler address is left out (it would wait on the network). Four cases per command by default, 1,000 in the
 slow run; ``hypothesis.event`` records each command's outcomes (``--hypothesis-show-statistics``).
 """
 
@@ -282,7 +282,7 @@ def _fuzz(tmp_path_factory, n):
 
 
 def test_the_command_line_never_gives_a_traceback(tmp_path_factory):
-    _fuzz(tmp_path_factory, 100)
+    _fuzz(tmp_path_factory, 50)
 
 
 @pytest.mark.slow

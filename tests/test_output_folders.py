@@ -35,7 +35,8 @@ def _argv(command, tiny, out):
         return ["mesh", str(scene), "--mesher", "approx-dm", "--size", "64", "--out", str(out)]
     if command == "compare":
         return ["compare", str(scene), "--meshers", "uniform", "--reference", str(ref), "--pt-spp", "1,2",
-                "--sweep", "", "--breakdown", "none", "--workers", "0", "--no-denoise", "--out", str(out)]
+                "--sweep", "", "--breakdown", "none", "--workers", "0", "--no-denoise", "--seed", "0",
+                "--out", str(out)]
     spec = out.parent / "spec.toml"
     spec.write_text(f'scenes = ["{scene}"]\nvariants = ["uniform"]\nseeds = [0]\n[solver]\nbf_eps = 1e-2\n')
     (out.parent / "out" / "references").mkdir(parents=True, exist_ok=True)

@@ -81,18 +81,22 @@ def _metrics(data):
     return json.loads(json.dumps(out, sort_keys=True))
 
 
-def test_metrics_are_the_same_with_one_and_two_workers(tmp_path):
+def test_metrics_are_the_same_with_one_and_two_workers(tmp_path, tiny):
     """Every variant's metrics, mesh figures and error-curve points, and every path-traced point
     (plain and denoised), are identical whether one worker ran everything on all the cores or two
-    workers shared the tasks on one core each."""
-    s = load_scene("triangle-occluder")
+    workers shared the tasks on one core each (the small room of the command tests, its box's
+    shadow meshed by exact-dm; two seeds, for the seeds' tasks)."""
+    from radiosity.references.render import load_user_reference
+
+    s = load_scene(tiny[0])
+    ref = load_user_reference(s, tiny[1])
     variants = [Variant("coarse", "uniform", solver={"bf_eps": 3e-3}),
                 Variant("dm", "exact-dm", solver={"bf_eps": 3e-3})]
     runs = {}
     for n in (1, 2):
         with Executor(workers=n, cores_per_worker=usable_cores() if n == 1 else None) as ex:
             runs[n] = compare(s, variants, tmp_path / f"w{n}", pt_spp=(1, 4), sweep=(3.0,), breakdown="none",
-                              executor=ex, log=lambda *a: None, progress=False)
+                              executor=ex, log=lambda *a: None, progress=False, reference=ref, seeds=(0, 1))
         assert runs[n]["executor"]["workers"] == n
     assert _metrics(runs[1]) == _metrics(runs[2])
     assert (tmp_path / "w2" / "report.html").exists() and (tmp_path / "w2" / "variants" / "dm" / "image.exr").exists()

@@ -94,25 +94,24 @@ def test_denoising_lowers_the_error_at_a_few_samples():
     assert den["render_s"] > 0 and 0 < den["denoise_s"] < 5.0
 
 
-def test_compare_against_a_users_reference(tmp_path, capsys):
+def test_compare_against_a_users_reference(tmp_path, capsys, tiny):
     """``--reference``: an EXR without a sidecar is scored, and the report says its scene hash was
     not checked; a sidecar naming another scene hash is refused, naming both; one naming the
     scene's own hash is checked."""
     import json
     import shutil
 
-    from radiosity.references.render import STORE
-
+    scene, rendered = tiny  # the small room of the command tests and its reference
     ref = tmp_path / "mine.exr"
-    shutil.copy(STORE / "triangle-occluder.exr", ref)
-    argv = ["compare", "triangle-occluder", "--meshers", "uniform", "--pt-spp", "", "--sweep", "", "--breakdown",
-            "none", "--workers", "0", "--reference", str(ref)]
+    shutil.copy(rendered, ref)
+    argv = ["compare", str(scene), "--meshers", "uniform", "--pt-spp", "", "--sweep", "", "--breakdown",
+            "none", "--workers", "0", "--seed", "0", "--reference", str(ref)]
     assert main(argv + ["--out", str(tmp_path / "a")]) == 0
     md = (tmp_path / "a" / "report.md").read_text()
     assert "NOT checked against the scene" in md
     data = json.loads((tmp_path / "a" / "report.json").read_text())
     assert data["reference"]["path"] == str(ref) and data["reference"]["hash_checked"] is False
-    committed = json.loads((STORE / "triangle-occluder.json").read_text())
+    committed = json.loads(rendered.with_suffix(".json").read_text())
     (tmp_path / "mine.json").write_text(json.dumps({"scene_hash": "0" * 16}))
     capsys.readouterr()
     assert main(argv + ["--out", str(tmp_path / "b")]) == 2
@@ -125,7 +124,7 @@ def test_compare_against_a_users_reference(tmp_path, capsys):
     assert "its sidecar's scene hash checked" in (tmp_path / "c" / "report.md").read_text()
 
 
-def test_a_users_thresholds_are_held_with_a_junit_report_and_exit_status_3(tmp_path, capsys):
+def test_a_users_thresholds_are_held_with_a_junit_report_and_exit_status_3(tmp_path, capsys, tiny):
     """``compare --thresholds FILE`` (the thresholds file format, for any scene and variant): limits
     that hold exit 0; a broken one exits 3, names the metric, and ``thresholds.xml`` is a JUnit
     suite with one test case per limit and a failure for the broken one. A file for another scene
@@ -133,17 +132,18 @@ def test_a_users_thresholds_are_held_with_a_junit_report_and_exit_status_3(tmp_p
     import json
     import xml.etree.ElementTree as ET
 
-    argv = ["compare", "triangle-occluder", "--meshers", "uniform", "--pt-spp", "", "--sweep", "", "--breakdown",
-            "none", "--workers", "0", "--seed", "0"]
+    scene, ref = tiny  # the small room of the command tests (scene "tiny") and its reference
+    argv = ["compare", str(scene), "--meshers", "uniform", "--pt-spp", "", "--sweep", "", "--breakdown",
+            "none", "--workers", "0", "--seed", "0", "--reference", str(ref)]
     good = tmp_path / "good.toml"
-    good.write_text('scene = "triangle-occluder"\nvariant = "uniform"\n[limits]\n'
+    good.write_text('scene = "tiny"\nvariant = "uniform"\n[limits]\n'
                     'elements = { min = 1, max = 1000000, measured = 100 }\n'
                     'image_flip = { max = 1.0, measured = 0.1 }\n')
     assert main(argv + ["--thresholds", str(good), "--out", str(tmp_path / "a")]) == 0
     suite = ET.parse(tmp_path / "a" / "thresholds.xml").getroot()
     assert suite.tag == "testsuite" and suite.get("tests") == "2" and suite.get("failures") == "0"
     bad = tmp_path / "bad.toml"
-    bad.write_text('scene = "triangle-occluder"\nvariant = "uniform"\n[limits]\n'
+    bad.write_text('scene = "tiny"\nvariant = "uniform"\n[limits]\n'
                    'elements = { min = 1, max = 1000000, measured = 100 }\n'
                    'image_flip = { max = 1e-9, measured = 1e-9 }\n')
     capsys.readouterr()
@@ -159,4 +159,4 @@ def test_a_users_thresholds_are_held_with_a_junit_report_and_exit_status_3(tmp_p
     other = tmp_path / "other.toml"
     other.write_text('scene = "vega-room"\n[limits]\nelements = { max = 10, measured = 5 }\n')
     assert main(argv + ["--thresholds", str(other), "--out", str(tmp_path / "c")]) == 2
-    assert "not 'triangle-occluder'" in capsys.readouterr().err and not (tmp_path / "c").exists()
+    assert "not 'tiny'" in capsys.readouterr().err and not (tmp_path / "c").exists()

@@ -57,10 +57,14 @@ def test_the_suite_has_its_configurations_each_described():
         assert s.description and len(s.description) > 40, n
 
 
-@pytest.mark.parametrize("name", ["suite-contact", pytest.param("suite-legs", marks=pytest.mark.xfail(
+#: suite-legs's relation fails at seed 1: held as an expected failure in the slow run
+_LEGS = pytest.mark.xfail(
     strict=True, reason="the default variant's ratio to the grid at equal elements is 0.77 at seed 1 (0.66 over "
     "seeds 0-2 in radiosity compare --suite) since the quadratic display evaluates steep elements, which "
-    "lowered the grid's error most"))])
+    "lowered the grid's error most")
+
+
+@pytest.mark.parametrize("name", ["suite-contact", pytest.param("suite-legs", marks=[pytest.mark.slow, _LEGS])])
 def test_on_suite_scenes_dm_beats_the_grid_at_equal_elements_with_the_mean_held(name):
     """Two suite scenes whose references resolve the penumbra (noise under half the default
     variant's error): at seeds 0 and 1 the default variant's noise-corrected penumbra relMSE is at

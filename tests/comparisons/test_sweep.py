@@ -44,13 +44,21 @@ def test_spec_crosses_variants_with_solver_settings(tmp_path):
     assert spec.seeds == [0, 1]
 
 
-def test_a_rerun_with_nothing_changed_computes_nothing(tmp_path, capsys):
+def test_a_rerun_with_nothing_changed_computes_nothing(tmp_path, capsys, monkeypatch, tiny):
     """First run: 2 settings x 2 seeds = 4 tasks computed; the table has one row each. The
     rerun computes nothing, says so, and writes the same numbers. A new seed computes only its
-    own tasks."""
+    own tasks (on the small room of the command tests, its reference where ``radiosity reference
+    FILE`` writes it)."""
+    import shutil
+
+    scene, ref = tiny
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "out" / "references").mkdir(parents=True)
+    for ext in (".exr", ".json"):
+        shutil.copy(ref.with_suffix(ext), tmp_path / "out" / "references" / f"tiny{ext}")
     p = tmp_path / "s.toml"
-    p.write_text(SPEC)
-    cache, out = tmp_path / "cache", tmp_path / "out"
+    p.write_text(SPEC.replace('"triangle-occluder"', f'"{scene}"'))
+    cache, out = tmp_path / "cache", tmp_path / "sweep"
     assert main(["sweep", str(p), "--workers", "0", "--cache", str(cache), "--out", str(out)]) == 0
     first = pq.read_table(out / "results.parquet").to_pylist()
     assert len(first) == 4 and all(r["status"] == "ok" and not r["cached"] for r in first)
@@ -68,7 +76,7 @@ def test_a_rerun_with_nothing_changed_computes_nothing(tmp_path, capsys):
     coarse = [r for r in first if r["variant"].endswith("0.03]")]
     fine = [r for r in first if r["variant"].endswith("0.01]")]
     assert min(r["elements"] for r in fine) >= max(r["elements"] for r in coarse)
-    p.write_text(SPEC.replace("seeds = [0, 1]", "seeds = [0, 1, 2]"))
+    p.write_text(SPEC.replace('"triangle-occluder"', f'"{scene}"').replace("seeds = [0, 1]", "seeds = [0, 1, 2]"))
     spec = load_spec(p)
     res = run_sweep(spec, out, cache_dir=cache, log=lambda *a: None)
     assert res["computed"] == 2 and res["cached"] == 4
@@ -79,7 +87,7 @@ def test_a_rerun_with_nothing_changed_computes_nothing(tmp_path, capsys):
     assert pen["min"] <= pen["mean"] <= pen["max"] and pen["sd"] >= 0
     assert (out / "summary.md").read_text().count("uniform\\[bf") >= 2  # Markdown-escaped brackets
     assert (out / "summary.html").read_text().count("uniform[bf_eps=") >= 2
-    assert (out / "plots" / "triangle-occluder.png").stat().st_size > 1000
+    assert (out / "plots" / "tiny.png").stat().st_size > 1000
 
 
 def test_summary_statistics_over_seeds():

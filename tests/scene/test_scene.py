@@ -142,33 +142,33 @@ def test_there_are_builtin_scenes():
 
 
 @pytest.mark.parametrize("name", BUILTIN)
-def test_builtin_scene_loads_with_an_emitter(name):
+def test_builtin_scene_loads_with_an_emitter(name, scene):
     """Each built-in scene loads, has surfaces of positive area and at least
     one surface whose material has positive radiance."""
-    scene = load_scene(name)
-    assert scene.surfaces
-    assert all(s.area > 0 for s in scene.surfaces)
-    assert len(scene.emitters) >= 1
-    for i in scene.emitters:
-        assert np.any(scene.material_of(scene.surfaces[i]).radiance > 0)
+    sc = scene(name)  # loaded once per session
+    assert sc.surfaces
+    assert all(s.area > 0 for s in sc.surfaces)
+    assert len(sc.emitters) >= 1
+    for i in sc.emitters:
+        assert np.any(sc.material_of(sc.surfaces[i]).radiance > 0)
 
 
 @pytest.mark.parametrize("name", BUILTIN)
-def test_builtin_scene_convex_pieces_are_convex_and_ccw(name):
+def test_builtin_scene_convex_pieces_are_convex_and_ccw(name, scene):
     """Every convex piece of every surface is convex, and counter-clockwise
     seen from the front: its Newell normal points along the surface normal."""
-    scene = load_scene(name)
-    for s in scene.surfaces:
+    sc = scene(name)  # loaded once per session
+    for s in sc.surfaces:
         for piece in s.convex_pieces():
             assert_convex_ccw_3d(piece, s.normal)
 
 
 @pytest.mark.parametrize("name", BUILTIN)
-def test_builtin_scene_convex_pieces_sum_to_area(name):
+def test_builtin_scene_convex_pieces_sum_to_area(name, scene):
     """For every surface, the areas of its convex pieces add up to
     Surface.area within 1e-9 relative."""
-    scene = load_scene(name)
-    for s in scene.surfaces:
+    sc = scene(name)  # loaded once per session
+    for s in sc.surfaces:
         total = sum(float(np.linalg.norm(newell(p))) for p in s.convex_pieces())
         assert total == pytest.approx(s.area, rel=AREA_RTOL, abs=0), s.name
 

@@ -495,8 +495,14 @@ def test_the_compiled_pair_gather_sums_each_leafs_pairs(scene, moments):
     pl, lr, sc, w = sol.gather_pairs
     row = np.full(h.n, -1)
     row[pl] = np.arange(len(pl))
-    pick = row[leaves][:, None] == lr[None, :]  # (points, pairs): the pairs of each point's leaf
-    pi, k = np.nonzero(pick)
+    # each point's leaf's pairs: point index pi, pair index k (in pair order within each point)
+    order = np.argsort(lr, kind="stable")
+    ptr = np.searchsorted(lr[order], np.arange(len(pl) + 1))
+    rr = row[leaves]
+    start = np.where(rr >= 0, ptr[np.maximum(rr, 0)], 0)
+    count = np.where(rr >= 0, ptr[np.maximum(rr, 0) + 1] - start, 0)
+    pi = np.repeat(np.arange(len(x)), count)
+    k = order[np.repeat(start - np.cumsum(count) + count, count) + np.arange(count.sum())]
     normals = np.array([s.normal for s in sol.scene.surfaces])[h.surface[leaves]]
     f = pair_point_form_factors(x[:, None, :], normals, pi, h.verts, sc[k])[:, 0] * w[k]
     want = np.stack([np.bincount(pi, weights=f * pv.Bsrc[sc[k], c], minlength=len(x)) for c in range(3)], axis=1)
