@@ -6,6 +6,7 @@ module                     holds
 =========================  ================================================================
 :mod:`.hierarchical`       :func:`solve` and :class:`Solution`: refinement and solves
 :mod:`.options`            :class:`SolveOptions`, the solver's settings
+:mod:`.state`              :class:`SolverState`: what the stages of a solve share (links, ``B``, threshold)
 :mod:`.links`              facing pairs, the initial links, the last gather's pair count
 :mod:`.clusters`           volume clustering (cluster links, evaluated on the fly)
 :mod:`.gather`             the last gather's kernels: sources pushed down, moments, visibility
@@ -23,5 +24,6 @@ from radiosity.runtime.lazy import lazy_exports
 __getattr__, __all__ = lazy_exports(__name__, {
     "Solution": "radiosity.solver.hierarchical",
     "SolveOptions": "radiosity.solver.options",
+    "SolverState": "radiosity.solver.state",
     "solve": "radiosity.solver.hierarchical",
 })

@@ -539,7 +539,7 @@ def _gather(src, rcv, vis, members, start, end, center, centroid, normal, coef, 
     return rows
 
 
-# -- the solver's use of the clusters (``s``: a ``radiosity.solver.hierarchical._Solver``) ------------------
+# -- the solver's use of the clusters (``s``: a :class:`radiosity.solver.state.SolverState`) ------------------
 
 
 def start(s):
@@ -569,7 +569,7 @@ def refine(s, a, b):
     Returns
     -------
     i, j : (m,) int
-        The facing element pairs, for the solver's element links (``_Solver.refine``).
+        The facing element pairs, for the solver's element links.
     """
     cl, h = s.clusters, s.h
     out_i, out_j, acc_a, acc_b = [], [], [], []

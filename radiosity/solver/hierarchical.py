@@ -32,7 +32,7 @@ import os
 import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 
 import numpy as np
 import scipy.sparse as sp
@@ -67,39 +67,11 @@ from radiosity.solver.interpolation import interp_refine
 from radiosity.solver.links import EVAL_BLOCK, REGATHER_BLOCK, facing, initial_pairs, leaf_gather_pairs
 from radiosity.solver.options import SolveOptions
 from radiosity.solver.source_shapes import SHAPE_TAU, SourceShapes
-from radiosity.visibility.rays import Visibility
+from radiosity.solver.state import Links, SolverState
 
 #: in the last gather, a leaf whose radius is below this fraction of its distance from a source
 #: takes the form factor at its centroid for its mean over its quadrature points
 FAR_LEAF = 0.05
-
-
-@dataclass
-class Links:
-    """Unordered element pairs with both one-sided form factors and their visibility."""
-
-    i: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    j: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    fij: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    fji: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    vis: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    #: bumped by every change (cache key of the solver's operators)
-    version: int = 0
-
-    def __len__(self):
-        return len(self.i)
-
-    FIELDS = ("i", "j", "fij", "fji", "vis")
-
-    def extend(self, **arrays):
-        for k in self.FIELDS:
-            setattr(self, k, np.concatenate([getattr(self, k), arrays[k]]))
-        self.version += 1
-
-    def keep(self, mask):
-        for k in self.FIELDS:
-            setattr(self, k, getattr(self, k)[mask])
-        self.version += 1
 
 
 @dataclass
@@ -134,31 +106,15 @@ class Solution:
     shapes: object = None
 
 
-class _Solver:
-    def __init__(self, scene, hierarchy, options, progress=True):
-        self.scene, self.opt = scene, options
-        self.h = hierarchy
-        self.vis = Visibility(scene, options.variant)
-        self.progress = progress
-        mats = [scene.material_of(s) for s in scene.surfaces]
-        self.rho_s = np.array([m.reflectance for m in mats])  # (S, 3)
-        self.E_s = np.array([math.pi * m.radiance for m in mats])  # (S, 3)
-        self.total_area = scene.total_area
-        self.power = float((self.E_s * np.array([s.area for s in scene.surfaces])[:, None]).sum(0).max())
-        self.bf_abs = options.bf_eps * self.power  # until set_captured_power()
-        self.captured = None
-        self.a_min = options.a_eps * self.total_area
-        self.offset = self.vis.offset
-        self.links = Links()
-        self.round = 0
-        self.B = self.E_s[self.h.surface[: self.h.n]].copy()
-        self.evaluated = 0
-        self._ops_key = self._ops = None  # operators() cache
-        from radiosity.geometry.contacts import contact_segments
+class _Solver(SolverState):
+    """The refinement and the solve over a :class:`~radiosity.solver.state.SolverState` (which
+    the clustering and the interpolation refinement take on their own)."""
 
-        self.contact_surfaces = [k for k in range(len(scene.surfaces)) if len(contact_segments(scene, k))]
-        self._exposure = np.zeros(0)  # exposure() per node, NaN: not known
-        self.clusters = None  # radiosity.solver.clusters.Clusters, with clustering
+    def __init__(self, scene, hierarchy, options, progress=True):
+        super().__init__(scene, hierarchy, options)
+        self.progress = progress
+        self.captured = None
+        self._ops_key = self._ops = None  # operators() cache
         #: the leaf sources' parts and their constant term of the last gather (leaf_gather_matrix)
         self.shapes, self.shape_term = None, None
 
@@ -237,27 +193,6 @@ class _Solver:
         pick_i = np.where(h.area[i] >= h.area[j], can_i, can_i & ~can_j)
         pick_j = ~pick_i & can_j
         return np.where(want & pick_i, i, np.where(want & pick_j, j, -1))
-
-    def can_split(self, x):
-        """Whether elements ``x`` may be subdivided (or have children already), ``(m,) bool``."""
-        h = self.h
-        ok = h.refinable[x] & (h.area[x] > self.a_min)
-        if h.n >= self.opt.max_elements:
-            ok &= h.n_children[x] > 0
-        return ok
-
-    def extend_B(self):
-        """Give nodes created since the last solve their parent's radiosity."""
-        h, old = self.h, len(self.B)
-        if old == h.n:
-            return
-        B = np.zeros((h.n, 3))
-        B[:old] = self.B
-        new = np.arange(old, h.n)
-        for lvl in np.unique(h.level[new]):
-            sel = new[h.level[new] == lvl]
-            B[sel] = B[h.parent[sel]]
-        self.B = B
 
     def split_pairs(self, i, j, split):
         """Children pairs of the links to refine."""
@@ -377,78 +312,6 @@ class _Solver:
             h.subdivide(np.array(bad))
             total += len(bad)
         return total
-
-    def node_exposure(self):
-        """:meth:`exposure` of every node, ``(N,)`` (1 where no contact line is)."""
-        h = self.h
-        if not self.contact_surfaces:
-            return np.ones(h.n)
-        return self.exposure(np.arange(h.n))
-
-    def exposure_of_nodes(self):
-        """:meth:`exposure` of every leaf, then of every node as the area-weighted mean of its
-        leaves' (done once the contact lines are resolved: later nodes are leaves when first
-        asked, and inherit or measure theirs)."""
-        h = self.h
-        if not self.contact_surfaces:
-            return
-        leaves = h.leaves
-        e = self.exposure(leaves)
-        rows, anc = h.ancestors(leaves)
-        a = h.area[leaves]
-        num = np.bincount(anc, weights=(a * e)[rows], minlength=h.n)
-        den = np.bincount(anc, weights=a[rows], minlength=h.n)
-        self._exposure = np.where(den > 0, num / np.maximum(den, 1e-300), 1.0)
-
-    def exposure(self, leaves):
-        """The exposed fraction of each leaf's area, ``(len(leaves),)``: 1 but on surfaces with
-        contact lines, where a quadrature point whose every test direction (the normal and a ring
-        of directions 10 degrees above the surface) meets a back face lies inside a solid standing
-        on the surface (a covered region: it neither receives nor sends light)."""
-        h = self.h
-        ef = np.ones(len(leaves))
-        if not self.contact_surfaces:
-            return ef
-        if len(self._exposure) < h.n:
-            self._exposure = np.concatenate([self._exposure, np.full(h.n - len(self._exposure), np.nan)])
-        known = self._exposure[leaves]
-        todo = np.isnan(known) & np.isin(h.surface[leaves], self.contact_surfaces)
-        # children of a wholly exposed or wholly covered node are as their parent
-        par = h.parent[leaves]
-        pe = np.where(par >= 0, self._exposure[np.maximum(par, 0)], np.nan)
-        inherit = todo & ((pe == 0.0) | (pe == 1.0))
-        self._exposure[leaves[inherit]] = pe[inherit]
-        todo &= ~inherit
-        if todo.any():
-            ids = leaves[todo]
-            pts, wq = quadrature(h.verts[ids])
-            m, C, _ = pts.shape
-            n = h.normal[ids]
-            t1 = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
-            t1 /= np.maximum(np.linalg.norm(t1, axis=1, keepdims=True), 1e-300)
-            t2 = np.cross(n, t1)
-            az = np.arange(8) * (np.pi / 4)
-            el = math.radians(10.0)
-            dirs = np.concatenate([n[:, None, :], (math.cos(el) * (np.cos(az)[None, :, None] * t1[:, None, :]
-                                                                     + np.sin(az)[None, :, None] * t2[:, None, :])
-                                                   + math.sin(el) * n[:, None, :])], axis=1)  # (m, 9, 3)
-            K = dirs.shape[1]
-            o = (pts + self.offset * n[:, None, :])[:, :, None, :].repeat(K, 2)
-            d = dirs[:, None, :, :].repeat(C, 1)
-            back = self.vis.backfacing(o.reshape(-1, 3), d.reshape(-1, 3)).reshape(m, C, K).all(axis=2)
-            self._exposure[ids] = (wq * ~back).sum(axis=1)
-        out = self._exposure[leaves]
-        return np.where(np.isnan(out), 1.0, out)
-
-    def uncover(self, vis, i, j):
-        """Visible fractions measured between whole elements ``i`` and ``j``, turned into those
-        between their exposed parts: the rays that start or end in a covered region are all
-        blocked, so the fraction is divided by the product of the two exposures (see
-        :meth:`exposure`; the exposed-area pull gives the sources' radiosity over the same part)."""
-        if not self.contact_surfaces:
-            return vis
-        e = self.exposure(i) * self.exposure(j)
-        return np.where(e > 0, np.minimum(vis / np.maximum(e, 1e-300), 1.0), 0.0)
 
     # -- solve ----------------------------------------------------------------------------------
     def operators(self, leaf_gather=False):

@@ -15,7 +15,7 @@ INTERP_FLOOR = 0.05
 
 
 def interp_refine(s):
-    """Subdivide the leaves of solver ``s`` (a ``radiosity.solver.hierarchical._Solver``) whose point values a
+    """Subdivide the leaves of solve state ``s`` (:class:`radiosity.solver.state.SolverState`) whose point values a
     quadratic interpolant misses.
 
     For each leaf (large enough to refine), the radiosity is evaluated at its corners, at the
@@ -51,6 +51,8 @@ def interp_refine(s):
         lb = s.B[leaves] @ lum
         np.add.at(B_surf, h.surface[leaves], lb * h.area[leaves])
         floor = INTERP_FLOOR * float(B_surf[recv].sum() / max(area_s[recv].sum(), 1e-300))
+        if floor <= 0:  # no light on the receivers yet (a state before any solve): the whole scene's mean
+            floor = INTERP_FLOOR * float(B_surf.sum() / max(area_s.sum(), 1e-300))
         # the estimate needs the shape of the values, which the exact direct part gives: the
         # links' part is taken as the links have it (no sources pushed down)
         pv = PointValues(s.scene, h, s.links, s.B, exposure=s.node_exposure(), clusters=s.clusters)

@@ -190,7 +190,7 @@ class LinkSplit:
         S = np.zeros((N, 2 * h.verts.shape[1] + 1, 3))
         fitted = np.zeros(N, dtype=bool)
         pts_all, wt_all = None, None
-        leaf_r, leaf_s, leaf_v = [], [], []
+        leaf_r, leaf_s, leaf_v = [np.zeros(0, np.int32)], [np.zeros(0, np.int32)], [np.zeros(0)]  # none: no links
         for a0 in range(0, R.nnz, LINK_BLOCK):
             # the links in blocks: the parts of one block in flight at a time
             sl = slice(a0, a0 + LINK_BLOCK)

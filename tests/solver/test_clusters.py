@@ -4,6 +4,7 @@ scenes' answers with and without clustering."""
 import math
 
 import numpy as np
+import pytest
 
 from radiosity.elements.hierarchy import Hierarchy
 from radiosity.solver.clusters import ClusterLinks, Clusters, build_tree, endpoint
@@ -195,3 +196,54 @@ def test_a_cluster_links_last_gather_is_bounded_by_its_geometry_not_the_receiver
         assert rel.max() < 0.015 and rel.mean() < 0.004, (depth, rel.max(), rel.mean())
         assert abs(got @ h.area[leaves] / (ref @ h.area[leaves]) - 1) < 1e-4
     assert rows[8] == rows[7] == 4096 + 8
+
+
+def test_the_clustering_and_the_interpolation_refinement_run_on_the_solve_state_alone(scene, mesh):
+    """The stages take a public :class:`radiosity.solver.state.SolverState`, not the solver: on a
+    bare state of the table and chairs of the suite (117 roots), the clusters' refinement from the
+    root cluster's self-link covers every facing pair of roots, by element pairs or by cluster links'
+    member pairs, at most once over each part of their areas (the elements it subdivides counted
+    by their share of their root's); on the Cornell box, the interpolation refinement (from the
+    emission alone, no links yet) subdivides leaves and keeps the leaves' area equal to the
+    surfaces' within 1e-9."""
+    from radiosity.solver import clusters
+    from radiosity.solver.interpolation import interp_refine
+    from radiosity.solver.links import initial_pairs
+    from radiosity.solver.options import SolveOptions
+    from radiosity.solver.state import SolverState
+
+    s = scene("suite-legs")
+    h = mesh(s, "uniform").hierarchy.copy()
+    st = SolverState(s, h, SolveOptions(clustering="on"))
+    i, j = clusters.start(st)
+    lk = st.clusters.links
+    assert len(lk) > 0 and len(i) > 0
+    def root(x):  # an element's root (the refinement may subdivide an element facing a cluster)
+        x = np.asarray(x).copy()
+        while (h.parent[x] >= 0).any():
+            x = np.where(h.parent[x] >= 0, h.parent[x], x)
+        return x
+
+    def share(x):  # the fraction of its root's area
+        return h.area[x] / h.area[root(x)]
+
+    # each root pair's share of area that the element pairs and the cluster links' member pairs cover
+    n = h.n
+    cover = np.zeros((n, n))
+    ri, rj = root(i), root(j)
+    np.add.at(cover, (np.minimum(ri, rj), np.maximum(ri, rj)), share(i) * share(j))
+    ra, na = st.clusters.members(lk.a)
+    rb, nb = st.clusters.members(lk.b)
+    for k in range(len(lk)):
+        x, y = na[ra == k], nb[rb == k]
+        p, q = np.meshgrid(root(x), root(y), indexing="ij")
+        w = np.outer(share(x), share(y))
+        np.add.at(cover, (np.minimum(p, q).ravel(), np.maximum(p, q).ravel()), w.ravel())
+    fi, fj = initial_pairs(h)
+    assert cover.max() <= 1 + 1e-9  # no exchange counted twice
+    assert (cover[fi, fj] > 0).all()  # none lost
+    st2 = SolverState(s, mesh(s, "uniform").hierarchy.copy(), SolveOptions())
+    assert interp_refine(st2) > 0
+    h2 = st2.h
+    assert h2.area[h2.leaves].sum() == pytest.approx(s.total_area, rel=1e-9)
+    assert st2.B.shape == (h2.n, 3)
