@@ -12,4 +12,6 @@ export RADIOSITY_PROGRESS=0
 export RADIOSITY_REQUIRE_BROWSER=1
 # lint first (seconds): the configuration is in pyproject.toml
 .venv/bin/ruff check .
-.venv/bin/python -m pytest -q "$@"
+# two processes (pytest-xdist), each test file whole in one of them (its module fixtures built once);
+# RADIOSITY_TEST_WORKERS=0 runs in this process alone
+.venv/bin/python -m pytest -q -n "${RADIOSITY_TEST_WORKERS:-2}" --dist loadfile "$@"
