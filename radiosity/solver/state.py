@@ -55,7 +55,7 @@ class SolverState:
     Attributes
     ----------
     scene : Scene
-    h : ElementHierarchy
+    h : radiosity.elements.hierarchy.Hierarchy
         The hierarchy being refined (the solver's copy of the mesh's).
     opt : SolveOptions
     vis : Visibility
